@@ -1,0 +1,127 @@
+r"""Reduced model (τ_z → 0, ``eq:X_deltaRed0``), its linearization (``eq:A1tilde``) and time scales.
+
+The reduced nonlinear ODE is :math:`\dot{\bar X} = A_1\bar X + G_1\hat F_y(A_2\bar X + G_2\bar U)`;
+its Jacobian at an equilibrium is :math:`\tilde A_1 = A_1 + G_1\tilde C A_2`, with input matrix
+:math:`\tilde G_1 = G_1\tilde C G_2`. ``tau_X`` is ``eq:tau_xOpen``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import SingleTrack
+from .steady import Equilibrium, equilibrium, steady_state
+
+__all__ = ["ReducedModel", "reduce", "reduced_rhs", "tau_X", "critical_speed"]
+
+
+def tau_X(eigs) -> float:
+    r"""Time scale :math:`1/|\max\operatorname{Re}\lambda|` [s] (``eq:tau_xOpen``); inf if 0."""
+    m = float(np.max(np.real(eigs)))
+    return math.inf if m == 0.0 else 1.0 / abs(m)
+
+
+def critical_speed(C1: float, C2: float, m: float, l1: float, l2: float) -> float:
+    r"""Critical speed [m/s] where :math:`\det\tilde A_1 = 0`: :math:`v^2 = C_1C_2(l_1+l_2)^2/(m(C_1l_1-C_2l_2))`.
+
+    Infinite for an understeer or neutral vehicle (:math:`C_1l_1 \le C_2l_2`).
+    """
+    d = C1 * l1 - C2 * l2
+    if d <= 0:
+        return math.inf
+    return math.sqrt(C1 * C2 * (l1 + l2) ** 2 / (m * d))
+
+
+def reduced_rhs(model: SingleTrack, X, U) -> np.ndarray:
+    """Right-hand side of the reduced nonlinear ODE ``eq:X_deltaRed0``."""
+    al = model.alpha(X, U)
+    Fy = steady_state(model, al[None, :]).Fy[0]
+    return model.vehicle_rhs(X, Fy)
+
+
+@dataclass(frozen=True)
+class ReducedModel:
+    """Linearized reduced model at an equilibrium.
+
+    Attributes
+    ----------
+    A, G : ndarray (2, 2)
+        :math:`\\tilde A_1(\\alpha^*)`, :math:`\\tilde G_1(\\alpha^*)`.
+    C : ndarray (2,)
+        :math:`\\tilde C(\\alpha^*)` [N/rad].
+    eigenvalues : ndarray (2,) complex
+    hurwitz : bool
+    tau_X, tau_z, ratio : float
+        [s], [s], [-].
+    understeer_index : float
+        :math:`\\tilde C_1 l_1/(\\tilde C_2 l_2)`; > 1 oversteer.
+    critical_speed : float
+        [m/s]; inf for understeer.
+    equilibrium : Equilibrium
+    """
+
+    A: np.ndarray
+    G: np.ndarray
+    C: np.ndarray
+    eigenvalues: np.ndarray
+    hurwitz: bool
+    tau_X: float
+    tau_z: float
+    ratio: float
+    understeer_index: float
+    critical_speed: float
+    equilibrium: Equilibrium
+    vx: float
+    chi: int
+
+    @property
+    def status(self) -> int:
+        return self.equilibrium.status
+
+    @property
+    def message(self) -> str:
+        return self.equilibrium.message
+
+    def to_statespace(self):
+        """The reduced linear model as a :class:`control.StateSpace` (states β, r; inputs δ1, δ2)."""
+        import control
+
+        return control.ss(self.A, self.G, np.eye(2), np.zeros((2, 2)),
+                          states=["beta", "r"], inputs=["delta1", "delta2"], outputs=["beta", "r"],
+                          name="singletrack_reduced")
+
+    def to_dict(self) -> dict:
+        return {
+            "A": self.A.tolist(),
+            "G": self.G.tolist(),
+            "eigenvalues": [[float(e.real), float(e.imag)] for e in sorted(self.eigenvalues, key=lambda e: -e.real)],
+            "tau_X": _finite(self.tau_X),
+            "hurwitz": bool(self.hurwitz),
+        }
+
+
+def _finite(x: float):
+    return None if not math.isfinite(x) else float(x)
+
+
+def reduce(model: SingleTrack, eq: Equilibrium | None = None) -> ReducedModel:
+    """Linearize the reduced model at ``eq`` (default: the zero-steering equilibrium)."""
+    if eq is None:
+        eq = equilibrium(model)
+    v = model.params.vehicle
+    C = np.asarray(eq.C, dtype=float)
+    Cd = np.diag(C)
+    A = model.A1 + model.G1 @ Cd @ model.A2
+    G = model.G1 @ Cd @ model.G2
+    eigs = np.linalg.eigvals(A)
+    tX = tau_X(eigs)
+    ui = (C[0] * v.l1) / (C[1] * v.l2) if C[1] != 0 else math.inf
+    return ReducedModel(
+        A=A, G=G, C=C, eigenvalues=eigs, hurwitz=bool(np.all(eigs.real < 0)), tau_X=tX,
+        tau_z=model.tau_z, ratio=model.tau_z / tX if math.isfinite(tX) else 0.0,
+        understeer_index=ui, critical_speed=critical_speed(C[0], C[1], v.m, v.l1, v.l2),
+        equilibrium=eq, vx=v.vx, chi=v.chi,
+    )

@@ -1,0 +1,348 @@
+r"""Steady state (Lemma ``prop:pass``), cornering stiffness (``eq:matrixCorn``) and equilibria
+(``eq:equilibrium``).
+
+For fixed α the nonlocal ODE ``eq:PDEphi`` per axle is
+:math:`\hat z' = -a\hat z + \gamma` with a ξ-independent γ. Hence
+:math:`\hat z = \gamma\,\xi\varphi(a\xi)` with :math:`\varphi(x) = (1-e^{-x})/x`. Substituting back,
+:math:`\gamma = \psi\int\bar p(a\hat z + \hat z') + b = \psi\gamma + b` (integration by parts with
+:math:`\hat z(0) = 0` and :math:`\int\bar p = 1`), so :math:`\gamma = b/(1-\psi) = 2\bar\mu\alpha/\bar g`
+for *both* carcasses and every pressure:
+
+.. math::
+
+    \hat z(\xi, \alpha) = k(\alpha)\,\xi\,\varphi(a\xi), \quad k = 2\bar\mu\alpha/\bar g,\quad
+    \hat F = F_z k\,[\bar\sigma_0 I_0(a) + \sigma_1 v_x I_1(a)] + 2F_z\bar\sigma_2\alpha,
+
+with :math:`I_0(a) = \int\bar p\,\xi\varphi(a\xi)`, :math:`I_1(a) = \int\bar p e^{-a\xi}`. Both are
+integrated to round-off by graded Gauss-Legendre quadrature, and :math:`\tilde C = d\hat F/d\alpha`
+is differentiated analytically (no finite differences).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+
+from .model import AxleModel, SingleTrack
+
+__all__ = [
+    "phi_fun",
+    "dphi_fun",
+    "steady_profile",
+    "steady_force",
+    "cornering_stiffness",
+    "steady_state",
+    "SteadyState",
+    "equilibrium",
+    "Equilibrium",
+]
+
+_SERIES_N = 18
+
+
+def phi_fun(x):
+    r""":math:`\varphi(x) = (1 - e^{-x})/x`, stable at x → 0."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    small = np.abs(x) < 0.5
+    xs = x[small]
+    # series Σ (-x)^k/(k+1)!
+    acc = np.zeros_like(xs)
+    term = np.ones_like(xs)
+    for k in range(_SERIES_N):
+        acc += term
+        term = term * (-xs) / (k + 2)
+    out[small] = acc
+    xl = x[~small]
+    out[~small] = -np.expm1(-xl) / xl
+    return out
+
+
+def dphi_fun(x):
+    r""":math:`\varphi'(x) = (e^{-x}(1+x) - 1)/x^2`, stable at x → 0."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    small = np.abs(x) < 0.5
+    xs = x[small]
+    # d/dx Σ (-1)^k x^k/(k+1)! = Σ_{k≥1} (-1)^k k x^{k-1}/(k+1)!
+    acc = np.zeros_like(xs)
+    fact = 2.0  # (k+1)! for k=1
+    for k in range(1, _SERIES_N):
+        acc += (-1) ** k * k * xs ** (k - 1) / fact
+        fact *= k + 2
+    out[small] = acc
+    xl = x[~small]
+    out[~small] = (np.exp(-xl) * (1.0 + xl) - 1.0) / (xl * xl)
+    return out
+
+
+def _integrals(ax: AxleModel, a: float):
+    """I0, I0', I1, I1' at relaxation coefficient a (to round-off)."""
+    nodes, w = ax.pressure.quadrature(scale=a)
+    x = a * nodes
+    e = np.exp(-x)
+    I0 = float(np.dot(w, nodes * phi_fun(x)))
+    dI0 = float(np.dot(w, nodes * nodes * dphi_fun(x)))
+    I1 = float(np.dot(w, e))
+    dI1 = float(-np.dot(w, nodes * e))
+    return I0, dI0, I1, dI1
+
+
+def steady_profile(ax: AxleModel, alpha: float, xi) -> np.ndarray:
+    r"""Steady bristle profile :math:`\hat z(\xi, \alpha)` of one axle (Lemma ``prop:pass``)."""
+    a = float(ax.a(alpha))
+    xi = np.asarray(xi, dtype=float)
+    return float(ax.k(alpha)) * xi * phi_fun(a * xi)
+
+
+def _force_and_stiffness(ax: AxleModel, alpha: float) -> tuple[float, float]:
+    alpha = float(alpha)
+    vx = ax.vx
+    mu, dmu = float(ax.mu.value(alpha, vx)), float(ax.mu.deriv(alpha, vx))
+    g, dg = float(ax.g.value(alpha, vx)), float(ax.g.deriv(alpha, vx))
+    ae = float(ax.abs_eps(alpha))
+    a = ax.sb0 * ae / g
+    k = 2.0 * mu * alpha / g
+    dk = 2.0 * (mu / g + alpha * (dmu * g - mu * dg) / (g * g))
+    dae = alpha / ae if ae > 0 else 0.0
+    da = ax.sb0 * (dae / g - ae * dg / (g * g))
+    I0, dI0, I1, dI1 = _integrals(ax, a)
+    s1vx = ax.tire.sigma1 * vx
+    inner = ax.sb0 * I0 + s1vx * I1
+    dinner = (ax.sb0 * dI0 + s1vx * dI1) * da
+    F = ax.Fz * k * inner + 2.0 * ax.Fz * ax.sb2 * alpha
+    C = ax.Fz * (dk * inner + k * dinner) + 2.0 * ax.Fz * ax.sb2
+    return F, C
+
+
+def steady_force(ax: AxleModel, alpha):
+    r"""Steady axle force :math:`\hat F_{yi}(\alpha)` [N] (``eq:functionPhi``); vectorized in α."""
+    al = np.atleast_1d(np.asarray(alpha, dtype=float))
+    out = np.array([_force_and_stiffness(ax, v)[0] for v in al.ravel()]).reshape(al.shape)
+    return out if np.ndim(alpha) else float(out[0])
+
+
+def cornering_stiffness(ax: AxleModel, alpha):
+    r"""Generalized cornering stiffness :math:`\tilde C_i = d\hat F_{yi}/d\alpha_i` [N/rad], exact."""
+    al = np.atleast_1d(np.asarray(alpha, dtype=float))
+    out = np.array([_force_and_stiffness(ax, v)[1] for v in al.ravel()]).reshape(al.shape)
+    return out if np.ndim(alpha) else float(out[0])
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """Steady tire forces and stiffnesses at given slip angles.
+
+    Attributes
+    ----------
+    alpha : ndarray, shape (n,)
+        Slip angles [rad].
+    Fy : ndarray, shape (n, 2)
+        :math:`\\hat F_{y1}, \\hat F_{y2}` [N].
+    C : ndarray, shape (n, 2)
+        :math:`\\tilde C_1, \\tilde C_2` [N/rad].
+    """
+
+    alpha: np.ndarray
+    Fy: np.ndarray
+    C: np.ndarray
+    status: int = 0
+    message: str = "ok"
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    def to_dict(self) -> dict:
+        return {
+            "alpha": self.alpha.tolist(),
+            "Fy_front": self.Fy[:, 0].tolist(),
+            "Fy_rear": self.Fy[:, 1].tolist(),
+            "C_front": self.C[:, 0].tolist(),
+            "C_rear": self.C[:, 1].tolist(),
+        }
+
+    def to_xarray(self):
+        import xarray as xr
+
+        return xr.Dataset(
+            {
+                "Fy": (("alpha", "axle"), self.Fy, {"units": "N", "long_name": "steady axle force"}),
+                "C": (("alpha", "axle"), self.C, {"units": "N/rad", "long_name": "cornering stiffness"}),
+            },
+            coords={"alpha": ("alpha", self.alpha, {"units": "rad"}), "axle": ["front", "rear"]},
+        )
+
+
+def steady_state(model: SingleTrack, alpha) -> SteadyState:
+    """:math:`\\hat F_y` and :math:`\\tilde C` of both axles at the slip angles ``alpha`` [rad].
+
+    ``alpha`` is a scalar or 1-D array applied to both axles, or an array of shape (n, 2).
+    """
+    al = np.asarray(alpha, dtype=float)
+    if al.ndim == 0:
+        al = al[None]
+    pairs = al if al.ndim == 2 else np.stack([al, al], axis=1)
+    Fy = np.empty_like(pairs)
+    C = np.empty_like(pairs)
+    for n, (a1, a2) in enumerate(pairs):
+        for i, a in enumerate((a1, a2)):
+            Fy[n, i], C[n, i] = _force_and_stiffness(model.axles[i], a)
+    return SteadyState(alpha=al if al.ndim == 1 else pairs, Fy=Fy, C=C)
+
+
+# ------------------------------------------------------------------------------------------
+# Equilibria
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """An equilibrium ``eq:equilibrium`` with its status.
+
+    Attributes
+    ----------
+    X : ndarray (2,)
+        :math:`(\\beta^*, r^*)` [rad, rad/s].
+    U : ndarray (2,)
+        :math:`(\\delta_1^*, \\delta_2^*)` [rad].
+    alpha : ndarray (2,)
+        :math:`\\alpha^*` [rad].
+    Fy : ndarray (2,)
+        :math:`F_y^*` [N].
+    C : ndarray (2,)
+        :math:`\\tilde C(\\alpha^*)` [N/rad].
+    status : int
+        0 converged, < 0 failure (then the arrays hold the last iterate).
+    """
+
+    X: np.ndarray
+    U: np.ndarray
+    alpha: np.ndarray
+    Fy: np.ndarray
+    C: np.ndarray
+    status: int = 0
+    message: str = "converged"
+    residual: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    def to_dict(self) -> dict:
+        return {
+            "status": self.status,
+            "success": self.success,
+            "message": self.message,
+            "beta": float(self.X[0]),
+            "r": float(self.X[1]),
+            "delta1": float(self.U[0]),
+            "delta2": float(self.U[1]),
+            "alpha": self.alpha.tolist(),
+            "Fy": self.Fy.tolist(),
+            "C": self.C.tolist(),
+            "residual": self.residual,
+        }
+
+
+def _pack(model, X, U, status, message, **extra):
+    al = model.alpha(X, U)
+    ss = steady_state(model, al[None, :])
+    Fy, C = ss.Fy[0], ss.C[0]
+    res = float(np.linalg.norm(model.vehicle_rhs(X, Fy)))
+    return Equilibrium(np.asarray(X, float), np.asarray(U, float), al, Fy, C, status, message, res, extra)
+
+
+def _invert_force(ax: AxleModel, target: float, axle_name: str):
+    """Smallest |α| with F̂(α) = target on the rising branch; (alpha, status, message)."""
+    if target == 0.0:
+        return 0.0, 0, "ok"
+    s = math.copysign(1.0, target)
+    grid = np.concatenate([[0.0], np.geomspace(1e-6, math.pi / 2, 400)])
+    F = s * steady_force(ax, s * grid)
+    above = np.nonzero(F >= abs(target))[0]
+    if above.size == 0:
+        return float(s * grid[np.argmax(F)]), -2, (
+            f"the {axle_name} axle cannot deliver {target:.6g} N: its steady force saturates at "
+            f"{np.max(F):.6g} N (2μF_z bound); the target is beyond the limit of handling")
+    j = above[0]
+    lo, hi = grid[j - 1], grid[j]
+    root = optimize.brentq(lambda x: s * steady_force(ax, s * x) - abs(target), lo, hi, xtol=1e-15, rtol=1e-14)
+    return float(s * root), 0, "ok"
+
+
+def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_acceleration=None,
+                steer: str = "front", X0=None, tol: float = 1e-12) -> Equilibrium:
+    """Equilibrium of ``eq:equilibrium`` for a constant steering, or the steering for a target.
+
+    Exactly one of ``U``, ``yaw_rate`` [rad/s] or ``lateral_acceleration`` [m/s²] is given
+    (none means U = 0). For a target, the steering angle of ``steer`` ("front" or, with
+    χ = 1, "rear") is solved for; in steady cornering a_y = v_x r.
+
+    Returns
+    -------
+    Equilibrium
+        Never None: on failure ``status < 0`` and ``message`` says why, with the last iterate.
+    """
+    given = [v is not None for v in (U, yaw_rate, lateral_acceleration)]
+    if sum(given) > 1:
+        raise ValueError("give only one of `U`, `yaw_rate`, `lateral_acceleration`")
+    v = model.params.vehicle
+    if lateral_acceleration is not None:
+        yaw_rate = float(lateral_acceleration) / v.vx
+    if yaw_rate is not None:
+        return _equilibrium_for_yaw(model, float(yaw_rate), steer)
+    U = np.zeros(2) if U is None else np.asarray(U, dtype=float)
+    if U.shape != (2,) or not np.all(np.isfinite(U)):
+        raise ValueError(f"`U` must be two finite steering angles [δ1, δ2] in rad, got {U!r}")
+
+    def fun(X):
+        al = model.alpha(X, U)
+        ss = steady_state(model, al[None, :])
+        return model.vehicle_rhs(X, ss.Fy[0]), ss.C[0]
+
+    # linear guess: Ã1 X = -G1 C G2 U
+    C0 = steady_state(model, np.zeros((1, 2))).C[0]
+    At = model.A1 + model.G1 @ np.diag(C0) @ model.A2
+    Gt = model.G1 @ np.diag(C0) @ model.G2
+    try:
+        Xg = np.linalg.solve(At, -Gt @ U) if X0 is None else np.asarray(X0, float)
+    except np.linalg.LinAlgError:
+        Xg = np.zeros(2)
+    sol = optimize.root(lambda X: fun(X)[0], Xg,
+                        jac=lambda X: model.A1 + model.G1 @ np.diag(fun(X)[1]) @ model.A2,
+                        method="hybr", tol=tol)
+    X = sol.x
+    r = float(np.linalg.norm(fun(X)[0]))
+    scale = 1.0 + float(np.linalg.norm(model.G1 @ (np.diag(C0) @ model.A2 @ X)))
+    if sol.success and r <= 1e-9 * scale:
+        return _pack(model, X, U, 0, "converged")
+    return _pack(model, X, U, -1, f"equilibrium solver did not converge: {sol.message} "
+                 f"(residual {r:.3g}); try another initial guess `X0` or a smaller steering")
+
+
+def _equilibrium_for_yaw(model: SingleTrack, r: float, steer: str) -> Equilibrium:
+    v = model.params.vehicle
+    if steer not in ("front", "rear"):
+        raise ValueError(f"`steer` must be 'front' or 'rear', got {steer!r}")
+    if steer == "rear" and v.chi != 1:
+        raise ValueError("`steer='rear'` needs all-wheel steering (vehicle.chi = 1)")
+    l = v.l1 + v.l2
+    F1 = -v.m * v.vx * r * v.l2 / l
+    F2 = -v.m * v.vx * r * v.l1 / l
+    a1, s1, m1 = _invert_force(model.axles[0], F1, "front")
+    a2, s2, m2 = _invert_force(model.axles[1], F2, "rear")
+    if steer == "front":
+        beta = a2 + v.l2 * r / v.vx
+        U = np.array([beta + v.l1 * r / v.vx - a1, 0.0])
+    else:
+        beta = a1 - v.l1 * r / v.vx
+        U = np.array([0.0, (beta - v.l2 * r / v.vx - a2)])
+    X = np.array([beta, r])
+    status = min(s1, s2)
+    msg = "converged" if status == 0 else "; ".join(m for m in (m1, m2) if m != "ok")
+    return _pack(model, X, U, status, msg, target_yaw_rate=r, target_lateral_acceleration=v.vx * r)
