@@ -1,0 +1,4 @@
+site_name: singletrack
+docs_dir: docs
+nav:
+  - Home: index.md

@@ -1,0 +1,55 @@
+"""Figures from results: plotting only draws, it computes nothing of its own (STYLE.md).
+
+All functions return a :class:`matplotlib.figure.Figure`; the caller saves it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["plot_steady", "style"]
+
+
+def style():
+    """Readable defaults for every figure of the package."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({
+        "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
+        "axes.grid": True, "grid.alpha": 0.3, "figure.constrained_layout.use": True,
+    })
+    return plt
+
+
+def plot_steady(model, alpha=None, marks=()):
+    """Steady axle forces F̂_y(α) and cornering stiffnesses C̃(α) of both axles."""
+    from .steady import steady_state
+
+    plt = style()
+    alpha = np.linspace(-0.3, 0.3, 601) if alpha is None else np.asarray(alpha)
+    ss = steady_state(model, alpha)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    deg = np.degrees(alpha)
+    for i, (name, col) in enumerate((("front", "C0"), ("rear", "C1"))):
+        a1.plot(deg, ss.Fy[:, i] / 1e3, col, label=f"{name} axle")
+        a2.plot(deg, ss.C[:, i] / 1e3, col, label=f"{name} axle")
+        C0 = ss.C[np.argmin(np.abs(alpha)), i]
+        a1.plot(deg, C0 * alpha / 1e3, col + ":", lw=1, label=f"{name}: C̃(0)α")
+    if len(marks):
+        sm = steady_state(model, np.asarray(marks))
+        for i, col in enumerate(("C0", "C1")):
+            a1.plot(np.degrees(sm.alpha), sm.Fy[:, i] / 1e3, "o", color=col, ms=5)
+    lim = 2 * max(ax.Fz * ax.mu.value(0.0, ax.vx) for ax in model.axles) / 1e3
+    a1.set_ylim(-1.15 * lim, 1.15 * lim)
+    a1.set_xlabel("slip angle α [deg]")
+    a1.set_ylabel("steady axle force F̂_y [kN]")
+    a1.set_title("Steady axle force")
+    a1.legend()
+    a2.set_xlabel("slip angle α [deg]")
+    a2.set_ylabel("cornering stiffness C̃ [kN/rad]")
+    a2.set_title("Generalized cornering stiffness")
+    a2.legend()
+    return fig
