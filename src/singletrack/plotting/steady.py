@@ -1,32 +1,17 @@
-"""Figures from results: plotting only draws, it computes nothing of its own (STYLE.md).
-
-All functions return a :class:`matplotlib.figure.Figure`; the caller saves it.
-"""
+"""Steady tire curves F̂_y(α) and C̃(α) (``figure:typicalForce``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_steady", "style"]
+from ._style import style
 
-
-def style():
-    """Readable defaults for every figure of the package."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({
-        "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
-        "axes.grid": True, "grid.alpha": 0.3, "figure.constrained_layout.use": True,
-    })
-    return plt
+__all__ = ["plot_steady"]
 
 
 def plot_steady(model, alpha=None, marks=()):
     """Steady axle forces F̂_y(α) and cornering stiffnesses C̃(α) of both axles."""
-    from .steady import steady_state
+    from ..steady import steady_state
 
     plt = style()
     alpha = np.linspace(-0.3, 0.3, 601) if alpha is None else np.asarray(alpha)

@@ -1,0 +1,10 @@
+"""Figures from results. Plotting only draws; it computes nothing of its own (STYLE.md).
+
+Every function returns a :class:`matplotlib.figure.Figure`; the caller saves it. One module
+per kind of result: ``steady``, ``simulation``, ``spectrum``, ``chart``.
+"""
+
+from ._style import style
+from .steady import plot_steady
+
+__all__ = ["style", "plot_steady"]
