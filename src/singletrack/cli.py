@@ -342,7 +342,7 @@ def schemes_cmd():
         click.echo(f"{name:16s} order {getattr(cls, 'order', None)!s:6s} {(cls.__doc__ or '').strip().splitlines()[0]}")
 
 
-for _mod in ("cli_simulate", "cli_spectrum", "cli_reproduce"):
+for _mod in ("cli_simulate", "cli_spectrum", "cli_chart", "cli_reproduce"):
     try:
         importlib.import_module(f"singletrack.{_mod}")
     except ModuleNotFoundError as _e:  # not written yet
