@@ -1,0 +1,119 @@
+"""``singletrack chart``: stability chart over two parameters (SPEC §5).
+
+Registered on :data:`singletrack.cli.main` when :mod:`singletrack.cli` imports this module.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+import click
+
+from .cli import common_options, emit_json, load_from_cli, main
+
+__all__ = ["chart_cmd"]
+
+
+def _load_cell(ref: str):
+    """``MODULE:FUNCTION`` → the function (for user kernels)."""
+    from .errors import ConfigError
+
+    if ref.count(":") != 1:
+        raise ConfigError("--cell", ref, "MODULE:FUNCTION, e.g. mypkg.kernels:my_cell")
+    mod, name = ref.split(":")
+    try:
+        fn = getattr(importlib.import_module(mod), name)
+    except (ImportError, AttributeError) as e:
+        raise ConfigError("--cell", ref, "an importable MODULE:FUNCTION", f"{type(e).__name__}: {e}.") from None
+    if not callable(fn):
+        raise ConfigError("--cell", ref, "a callable cell(params, *, gain, delay, n, tol) -> dict")
+    return fn
+
+
+@main.command("chart")
+@common_options
+@click.option("--x", "x_axis", default=None, metavar="KEY:LO:HI:N",
+              help="x axis (default chart.x, vx:0.2:60:200). KEY is any numeric config key, e.g. "
+                   "tire.rear.sigma0, or understeer_index.")
+@click.option("--y", "y_axis", default=None, metavar="KEY:LO:HI:N",
+              help="y axis (default chart.y, understeer_index:0.4:1.6:200).")
+@click.option("--out", type=click.Path(file_okay=False), default="chart", show_default=True,
+              help="Output folder: chart.nc, chart.png, chart.log and checkpoints/.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786.")
+@click.option("--scheduler-file", type=click.Path(dir_okay=False), default=None,
+              help="Run on the Dask cluster described by `dask scheduler --scheduler-file`.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Workers of the local Dask cluster (default: the CPUs available).")
+@click.option("--serial", is_flag=True, help="Run in this process, no Dask.")
+@click.option("--local", "local", is_flag=True, help="Always use a local Dask cluster.")
+@click.option("--chunk", type=click.IntRange(1), default=None, help="Cells per chunk/checkpoint (default chart.chunk).")
+@click.option("--no-resume", is_flag=True, help="Ignore existing checkpoints and recompute every chunk.")
+@click.option("--closed-loop", is_flag=True,
+              help="Closed loop with controller.gain and controller.delay from the config (default: open loop, "
+                   "as in figureForcePostdocrg).")
+@click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop; overrides the config).")
+@click.option("--cell", "cell_ref", default=None, metavar="MODULE:FUNCTION",
+              help="Cell function to map instead of singletrack.spectrum.chart_cell.")
+@click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
+@click.option("--no-plot", is_flag=True, help="Write chart.nc only.")
+def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, scheduler_file, workers, serial, local,
+              chunk, no_resume, closed_loop, delay, cell_ref, no_progress, no_plot):
+    """Stability chart of the full ODE-PDE over two parameters (figureForcePostdocrg).
+
+    Each cell holds the rightmost eigenvalue of the linearization at the zero equilibrium, the
+    full and reduced verdicts and τ_z/τ_X. Writes OUT/chart.nc and OUT/chart.png; an interrupted
+    chart resumes from OUT/checkpoints. Example:
+
+        singletrack chart --preset paper --x vx:0.2:60:200 --y understeer_index:0.4:1.6:200 --out chart
+    """
+    from .charts import stability_chart
+    from .errors import ConfigError
+
+    chosen = [n for n, v in (("--serial", serial), ("--local", local), ("--scheduler", scheduler),
+                             ("--scheduler-file", scheduler_file)) if v]
+    if len(chosen) > 1:
+        raise click.UsageError(f"give only one of {', '.join(chosen)}")
+    cfg = load_from_cli(config, preset, sets)
+    gain = None
+    if closed_loop:
+        c = cfg["controller"]
+        if "gain" not in c:
+            raise ConfigError("controller.gain", None, "a 2×2 gain for --closed-loop",
+                              "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' or in the config "
+                              "(a gain from `singletrack design --poles P1 P2`).")
+        gain = c["gain"]
+        delay = c.get("delay", 0.0) if delay is None else delay
+    elif delay is not None:
+        raise click.UsageError("--delay acts through the feedback: add --closed-loop")
+    sched = "serial" if serial else "local" if local else scheduler
+    res = stability_chart(cfg, x_axis, y_axis, out=out, scheduler=sched, scheduler_file=scheduler_file,
+                          workers=workers, chunk=chunk, resume=not no_resume, progress=not no_progress,
+                          cell=_load_cell(cell_ref) if cell_ref else None, gain=gain, delay=delay)
+    folder = Path(out)
+    files = {"chart.nc": str(folder / "chart.nc")}
+    if not no_plot:
+        from .plotting.chart import plot_chart
+
+        fig = plot_chart(res.to_xarray())
+        fig.savefig(folder / "chart.png", dpi=150)
+        files["chart.png"] = str(folder / "chart.png")
+    d = res.to_dict()
+    d["files"] = files
+    if as_json:
+        emit_json(d)
+    else:
+        c = d["counts"]
+        click.echo(f"{d['cells']} cells ({res.y.n} × {res.x.n}) in {res.wall_time:.3g} s on {res.execution}: "
+                   f"{res.chunks_computed} chunks computed, {res.chunks_resumed} resumed from checkpoints")
+        click.echo(f"full model: {c['stable']} stable, {c['unstable']} unstable, {c['marginal']} marginal, "
+                   f"{c['unresolved']} unresolved; reduced model misses {c['full_unstable_reduced_stable']} "
+                   f"unstable cells and flags {c['full_stable_reduced_unstable']} stable ones as unstable")
+        if res.status != 0:
+            click.echo(f"note: {res.message}", err=True)
+        for f in files.values():
+            click.echo(f"wrote {f}")
+    if res.status < 0:
+        sys.exit(1)
