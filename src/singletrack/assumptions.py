@@ -98,9 +98,9 @@ def _check_dissipativity(model: SingleTrack):
         Lbi = ax.L / Lb
 
         def neg(nu, ax=ax, Lbi=Lbi):
-            return -_omega_axle(ax, nu, Lbi)
+            return -_omega_axle(ax, nu, Lbi, n=64)
 
-        grid = np.linspace(0.05, 8.0, 80)
+        grid = np.linspace(0.05, 8.0, 40)
         vals = [-neg(g) for g in grid]
         j = int(np.argmax(vals))
         lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]

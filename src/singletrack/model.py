@@ -253,14 +253,17 @@ class GeneralForm:
 
         return cls(model.A1, model.G1, model.A2, model.G2, Lam, tz, K1, K2, K3, K4, K5, Sigma, h1, h2)
 
-    def rhs(self, X, U, xi, w, z, dz):
-        r"""Right-hand sides (Ẋ, ∂z/∂t) on quadrature nodes ``xi`` with weights ``w``.
+    def rhs(self, X, U, xi, w, z, dz, z1):
+        r"""Right-hand sides (Ẋ, ∂z/∂t) of ``eq:originalSystems`` on quadrature nodes.
 
         Parameters
         ----------
-        z, dz : ndarray, shape (len(xi), 2)
-            z and ∂z/∂ξ at the nodes; ``z1`` (shape (2,)) is taken as z evaluated at ξ = 1,
-            which must be the last node.
+        xi, w : ndarray, shape (n,)
+            Quadrature nodes and weights on [0, 1] (integrals are Σ w f(ξ)).
+        z, dz : ndarray, shape (n, 2)
+            z and ∂z/∂ξ at the nodes.
+        z1 : ndarray, shape (2,)
+            z(1), the trace used by K_5.
         """
         alpha = self.A2 @ X + self.G2 @ U
         S = self.Sigma(alpha)
@@ -269,7 +272,7 @@ class GeneralForm:
             return np.einsum("n,nij,nj->i", w, K(xi), z)
 
         K3z = op(self.K3)
-        K4z = op(self.K4) + self.K5 @ z[-1]
+        K4z = op(self.K4) + self.K5 @ np.asarray(z1, dtype=float)
         Xdot = self.A1 @ X + self.G1 @ (op(self.K1) + S @ op(self.K2)) + self.G1 @ self.h1(alpha)
         zt = ((z + K3z[None, :]) @ S.T + K4z[None, :] + self.h2(alpha)[None, :] - dz @ self.Lam.T) / self.tau_z
         return Xdot, zt

@@ -257,22 +257,47 @@ def _pack(model, X, U, status, message, **extra):
     return Equilibrium(np.asarray(X, float), np.asarray(U, float), al, Fy, C, status, message, res, extra)
 
 
+class _Inverse:
+    """Inverse of F̂ on its rising branch: a table for the bracket, Newton with exact C̃ to finish."""
+
+    def __init__(self, ax: AxleModel):
+        self.ax = ax
+        g = np.concatenate([[0.0], np.geomspace(1e-7, math.pi / 2, 300)])
+        self.grid = g
+        self.Fp = steady_force(ax, g)
+        self.Fm = -steady_force(ax, -g)
+
+    def __call__(self, target: float, axle_name: str):
+        if target == 0.0:
+            return 0.0, 0, "ok"
+        s = 1.0 if target > 0 else -1.0
+        F = self.Fp if s > 0 else self.Fm
+        t = abs(target)
+        peak = int(np.argmax(F))
+        if t > F[peak]:
+            return float(s * self.grid[peak]), -2, (
+                f"the {axle_name} axle cannot deliver {target:.6g} N: its steady force saturates at "
+                f"{F[peak]:.6g} N (2μF_z bound); the target is beyond the limit of handling")
+        j = int(np.searchsorted(F[: peak + 1], t))
+        j = min(max(j, 1), peak)
+        lo, hi = self.grid[j - 1], self.grid[j]
+        x = lo + (hi - lo) * (t - F[j - 1]) / max(F[j] - F[j - 1], 1e-300)
+        for _ in range(30):
+            Fx, Cx = _force_and_stiffness(self.ax, s * x)
+            step = (s * Fx - t) / Cx if Cx > 0 else 0.0
+            xn = min(max(x - step, lo), hi)
+            if abs(xn - x) <= 1e-15 * max(1.0, abs(x)):
+                x = xn
+                break
+            x = xn
+        if abs(s * _force_and_stiffness(self.ax, s * x)[0] - t) > 1e-9 * t:
+            x = optimize.brentq(lambda y: s * steady_force(self.ax, s * y) - t, lo, hi, xtol=1e-16, rtol=1e-15)
+        return float(s * x), 0, "ok"
+
+
 def _invert_force(ax: AxleModel, target: float, axle_name: str):
     """Smallest |α| with F̂(α) = target on the rising branch; (alpha, status, message)."""
-    if target == 0.0:
-        return 0.0, 0, "ok"
-    s = math.copysign(1.0, target)
-    grid = np.concatenate([[0.0], np.geomspace(1e-6, math.pi / 2, 400)])
-    F = s * steady_force(ax, s * grid)
-    above = np.nonzero(F >= abs(target))[0]
-    if above.size == 0:
-        return float(s * grid[np.argmax(F)]), -2, (
-            f"the {axle_name} axle cannot deliver {target:.6g} N: its steady force saturates at "
-            f"{np.max(F):.6g} N (2μF_z bound); the target is beyond the limit of handling")
-    j = above[0]
-    lo, hi = grid[j - 1], grid[j]
-    root = optimize.brentq(lambda x: s * steady_force(ax, s * x) - abs(target), lo, hi, xtol=1e-15, rtol=1e-14)
-    return float(s * root), 0, "ok"
+    return _Inverse(ax)(target, axle_name)
 
 
 def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_acceleration=None,
@@ -300,29 +325,80 @@ def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_accelerati
     if U.shape != (2,) or not np.all(np.isfinite(U)):
         raise ValueError(f"`U` must be two finite steering angles [δ1, δ2] in rad, got {U!r}")
 
+    if X0 is not None:
+        sol = _newton(model, U, np.asarray(X0, dtype=float), tol)
+        if sol is not None:
+            return _pack(model, sol, U, 0, "converged")
+    return _equilibrium_by_yaw_scan(model, U)
+
+
+def _newton(model, U, X0, tol):
     def fun(X):
         al = model.alpha(X, U)
         ss = steady_state(model, al[None, :])
         return model.vehicle_rhs(X, ss.Fy[0]), ss.C[0]
 
-    # linear guess: Ã1 X = -G1 C G2 U
+    sol = optimize.root(lambda X: fun(X)[0], X0,
+                        jac=lambda X: model.A1 + model.G1 @ np.diag(fun(X)[1]) @ model.A2,
+                        method="hybr", tol=tol)
+    if sol.success and float(np.linalg.norm(fun(sol.x)[0])) < 1e-10 * (1 + abs(sol.x[1])):
+        return sol.x
+    return None
+
+
+def _equilibrium_by_yaw_scan(model, U):
+    r"""All equilibria for steering U, by a 1-D root search in the yaw rate r.
+
+    At equilibrium :math:`l_1F_1 = l_2F_2` and :math:`F_1+F_2 = -mv_xr`, so each axle force is a
+    known multiple of r; inverting :math:`\hat F_i` gives :math:`\alpha_i(r)`, and the slip
+    kinematics ``eq:slipAngles`` leave one scalar equation
+    :math:`g(r) = \alpha_2(r) + (l_1+l_2)r/v_x + \chi\delta_2 - \delta_1 - \alpha_1(r) = 0`.
+    The root closest to the linear prediction is returned; the others go in ``extra``.
+    """
+    v = model.params.vehicle
+    l = v.l1 + v.l2
+    d1, d2 = float(U[0]), float(U[1])
+    wts = (v.m * v.vx * v.l2 / l, v.m * v.vx * v.l1 / l)
+    inv = [_Inverse(ax) for ax in model.axles]
+    Fmax = [min(float(np.max(iv.Fp)), float(np.max(iv.Fm))) for iv in inv]
+    rmax = min(Fmax[0] / wts[0], Fmax[1] / wts[1])
+
+    def alphas(r):
+        a1, s1, _ = inv[0](-wts[0] * r, "front")
+        a2, s2, _ = inv[1](-wts[1] * r, "rear")
+        return a1, a2, min(s1, s2)
+
+    def g(r):
+        a1, a2, _ = alphas(r)
+        return a2 + l * r / v.vx + v.chi * d2 - d1 - a1
+
     C0 = steady_state(model, np.zeros((1, 2))).C[0]
     At = model.A1 + model.G1 @ np.diag(C0) @ model.A2
     Gt = model.G1 @ np.diag(C0) @ model.G2
     try:
-        Xg = np.linalg.solve(At, -Gt @ U) if X0 is None else np.asarray(X0, float)
+        r_lin = float(np.linalg.solve(At, -Gt @ U)[1])
     except np.linalg.LinAlgError:
-        Xg = np.zeros(2)
-    sol = optimize.root(lambda X: fun(X)[0], Xg,
-                        jac=lambda X: model.A1 + model.G1 @ np.diag(fun(X)[1]) @ model.A2,
-                        method="hybr", tol=tol)
-    X = sol.x
-    r = float(np.linalg.norm(fun(X)[0]))
-    scale = 1.0 + float(np.linalg.norm(model.G1 @ (np.diag(C0) @ model.A2 @ X)))
-    if sol.success and r <= 1e-9 * scale:
-        return _pack(model, X, U, 0, "converged")
-    return _pack(model, X, U, -1, f"equilibrium solver did not converge: {sol.message} "
-                 f"(residual {r:.3g}); try another initial guess `X0` or a smaller steering")
+        r_lin = 0.0
+    rs = rmax * (1 - 1e-9) * np.concatenate([-np.geomspace(1, 1e-6, 40), [0.0], np.geomspace(1e-6, 1, 40)])
+    gs = np.array([g(r) for r in rs])
+    roots = [float(r) for r, gv in zip(rs, gs) if gv == 0.0]
+    for j in range(len(rs) - 1):
+        if gs[j] * gs[j + 1] < 0:
+            roots.append(optimize.brentq(g, rs[j], rs[j + 1], xtol=1e-16, rtol=1e-15))
+    if not roots:
+        X = np.array([0.0, 0.0])
+        return _pack(model, X, U, -2, (
+            f"no equilibrium for steering δ = [{d1:.6g}, {d2:.6g}] rad: the axle forces needed exceed "
+            f"the friction limit (|r| < {rmax:.4g} rad/s is reachable); reduce the steering"))
+    roots.sort(key=lambda r: abs(r - r_lin))
+    r = roots[0]
+    a1, a2, st = alphas(r)
+    beta = a2 + v.l2 * r / v.vx + v.chi * d2
+    X = np.array([beta, r])
+    others = [float(x) for x in roots[1:]]
+    msg = "converged" if not others else (
+        f"converged; {len(others)} other equilibria at r = {[round(x, 6) for x in others]} rad/s")
+    return _pack(model, X, U, 0, msg, other_yaw_rates=others)
 
 
 def _equilibrium_for_yaw(model: SingleTrack, r: float, steer: str) -> Equilibrium:
@@ -334,8 +410,8 @@ def _equilibrium_for_yaw(model: SingleTrack, r: float, steer: str) -> Equilibriu
     l = v.l1 + v.l2
     F1 = -v.m * v.vx * r * v.l2 / l
     F2 = -v.m * v.vx * r * v.l1 / l
-    a1, s1, m1 = _invert_force(model.axles[0], F1, "front")
-    a2, s2, m2 = _invert_force(model.axles[1], F2, "rear")
+    a1, s1, m1 = _Inverse(model.axles[0])(F1, "front")
+    a2, s2, m2 = _Inverse(model.axles[1])(F2, "rear")
     if steer == "front":
         beta = a2 + v.l2 * r / v.vx
         U = np.array([beta + v.l1 * r / v.vx - a1, 0.0])

@@ -51,14 +51,19 @@ def gauss_legendre_panels(breaks: np.ndarray, n: int = _GL_N) -> tuple[np.ndarra
     return nodes, weights
 
 
+def _grading_level(scale: float) -> int:
+    """Number of geometric panels towards 0 needed for exp(-scale*xi) (0 for scale ≤ 8)."""
+    if not scale > 8.0:
+        return 0
+    return int(math.ceil(math.log(scale / 2.0, 4.0)))
+
+
 def _graded_breaks(scale: float, extra: np.ndarray | None = None) -> np.ndarray:
-    """Breakpoints on [0, 1] graded towards 0 for integrands like exp(-scale*xi)."""
-    pts = [0.0, 1.0]
-    if scale > 8.0:
-        k = 2.0 / scale
-        while k < 1.0:
-            pts.append(k)
-            k *= 4.0
+    """Breakpoints on [0, 1] graded towards 0 for integrands like exp(-scale*xi).
+
+    The panels are 4^-k, k = 1..K, with K from :func:`_grading_level`, so rules can be cached.
+    """
+    pts = [0.0, 1.0] + [4.0 ** -k for k in range(1, _grading_level(scale) + 1)]
     if extra is not None:
         pts.extend(np.asarray(extra, dtype=float).tolist())
     return np.unique(np.clip(pts, 0.0, 1.0))
@@ -93,9 +98,16 @@ class Pressure:
         return gauss_legendre_panels(_graded_breaks(scale, self.breakpoints()))
 
     def quadrature(self, scale: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Nodes ξ_j and weights w_j·p(ξ_j) so that Σ w_j f(ξ_j) = ∫ p f to round-off."""
-        nodes, w = self.rule(scale)
-        return nodes, w * self.p(nodes)
+        """Nodes ξ_j and weights w_j·p(ξ_j) so that Σ w_j f(ξ_j) = ∫ p f to round-off (cached)."""
+        key = _grading_level(scale)
+        cache = self.__dict__.setdefault("_qcache", {})  # frozen dataclass: private cache
+        hit = cache.get(key)
+        if hit is None:
+            nodes, w = self.rule(scale)
+            hit = cache[key] = (nodes, w * self.p(nodes))
+            for arr in hit:
+                arr.setflags(write=False)
+        return hit
 
     def integrate(self, f: Callable[[np.ndarray], np.ndarray], scale: float = 0.0) -> float:
         r""":math:`\int_0^1 \bar p(\xi) f(\xi)\,d\xi`; ``scale`` grades the panels near 0."""

@@ -1,0 +1,162 @@
+"""Steady state and cornering stiffness: analytic oracles, properties, finite differences."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from singletrack.model import SingleTrack
+from singletrack.params import TireParams, paper
+from singletrack.steady import cornering_stiffness, dphi_fun, phi_fun, steady_force, steady_profile, steady_state
+from singletrack.tire.friction import Constant, Stribeck
+from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform
+
+
+def _model(**tire_kw):
+    p = paper()
+    front = dataclasses.replace(p.front, **tire_kw)
+    rear = dataclasses.replace(p.rear, **tire_kw)
+    return SingleTrack(dataclasses.replace(p, front=front, rear=rear))
+
+
+PRESSURES = [Uniform(), Exponential(decay=2.0), Exponential(decay=0.3), Parabolic()]
+CASES = [
+    dict(carcass="flexible"),
+    dict(carcass="rigid", phi=1.0),
+    dict(carcass="rigid", sigma1=0.002, sigma2=0.0005),
+    dict(carcass="rigid", mu=Stribeck(mu_c=0.7, mu_s=1.0, v_s=3.0, delta=2.0)),
+    dict(carcass="rigid", mu=Constant(1.1), g=Stribeck(mu_c=0.8, mu_s=1.1, v_s=4.0, delta=1.5)),
+    dict(carcass="flexible", eps=1e-4),
+]
+
+
+def test_phi_series_matches_direct():
+    x = np.linspace(0.3, 0.7, 41)
+    direct = -np.expm1(-x) / x
+    dd = (np.exp(-x) * (1 + x) - 1) / x**2
+    assert np.allclose(phi_fun(x), direct, rtol=1e-14, atol=0)
+    assert np.allclose(dphi_fun(x), dd, rtol=1e-11, atol=0)
+    assert phi_fun(np.array([0.0]))[0] == 1.0
+    assert dphi_fun(np.array([0.0]))[0] == -0.5
+
+
+@pytest.mark.parametrize("carcass", ["flexible", "rigid"])
+def test_uniform_closed_form(carcass):
+    """SPEC §2: F̂ = 2 Fz μ [1 − (1 − e^{−a})/a] sign(α), a = σ̄0|α|/μ; ẑ = 2α(1 − e^{−aξ})/a."""
+    m = _model(carcass=carcass, phi=0.92 if carcass == "flexible" else 1.0, mu=Constant(0.9))
+    xi = np.linspace(0, 1, 11)
+    for ax in m.axles:
+        for alpha in (-0.3, -0.02, 1e-5, 0.004, 0.1, 0.7, 1.4):
+            a = ax.sb0 * abs(alpha) / 0.9
+            F = 2 * ax.Fz * 0.9 * (1 - (-math.expm1(-a)) / a) * math.copysign(1, alpha)
+            assert steady_force(ax, alpha) == pytest.approx(F, rel=1e-12)
+            z = 2 * alpha * (-np.expm1(-a * xi)) / a
+            assert np.allclose(steady_profile(ax, alpha, xi), z, rtol=1e-12, atol=1e-16)
+
+
+def test_cornering_stiffness_at_zero_is_FzsigmaL():
+    m = SingleTrack(paper())
+    C = steady_state(m, 0.0).C[0]
+    assert C[0] == pytest.approx(2660 * 240 * 0.11, rel=1e-14)
+    assert C[1] == pytest.approx(3720 * 269 * 0.09, rel=1e-14)
+
+
+@pytest.mark.parametrize("pressure", PRESSURES, ids=lambda p: p.describe())
+@pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(f"{k}" for k in c))
+def test_stiffness_matches_finite_differences(pressure, case):
+    m = _model(pressure=pressure, **case)
+    for ax in m.axles:
+        for alpha in (-0.2, -0.03, 0.001, 0.02, 0.15, 0.5):
+            h = 1e-6
+            fd = (steady_force(ax, alpha + h) - steady_force(ax, alpha - h)) / (2 * h)
+            C = cornering_stiffness(ax, alpha)
+            assert C == pytest.approx(fd, rel=2e-7, abs=1e-3)
+
+
+@pytest.mark.parametrize("pressure", PRESSURES, ids=lambda p: p.describe())
+@pytest.mark.parametrize("case", CASES[:3], ids=lambda c: "-".join(c))
+def test_profile_solves_nonlocal_ode(pressure, case):
+    """ẑ solves Lemma prop:pass: ẑ' = −a ẑ + γ(ẑ), ẑ(0) = 0 (quadrature for the functionals)."""
+    m = _model(pressure=pressure, **case)
+    for ax in m.axles:
+        for alpha in (-0.1, 0.01, 0.3):
+            xi = np.linspace(1e-3, 1 - 1e-3, 201)
+            z = lambda x: steady_profile(ax, alpha, x)  # noqa: E731
+            Pz, z1, Pdpz = ax.functionals(z)
+            gam = ax.source(alpha, Pz, z1, Pdpz)
+            h = 1e-6
+            dz = (z(xi + h) - z(xi - h)) / (2 * h)
+            resid = dz - (-ax.a(alpha) * z(xi) + gam)
+            assert np.max(np.abs(resid)) < 1e-7 * max(1.0, abs(gam))
+            assert z(np.array([0.0]))[0] == 0.0
+
+
+def test_force_from_profile_equals_steady_force():
+    """F̂ by eq:functionPhi (force of the steady profile) equals the closed expression."""
+    for case in CASES:
+        for pr in PRESSURES:
+            m = _model(pressure=pr, **case)
+            for ax in m.axles:
+                for alpha in (-0.2, 0.05):
+                    z = lambda x: steady_profile(ax, alpha, x)  # noqa: E731
+                    Pz, z1, Pdpz = ax.functionals(z)
+                    assert ax.force(alpha, Pz, z1, Pdpz) == pytest.approx(steady_force(ax, alpha), rel=1e-11)
+
+
+def test_exponential_pressure_laplace_closed_form():
+    lam = 1.7
+    pr = Exponential(decay=lam)
+    for a in (0.0, 0.3, 5.0, 60.0):
+        exact = lam / (-math.expm1(-lam)) * (-math.expm1(-(lam + a))) / (lam + a)
+        assert pr.integrate(lambda x: np.exp(-a * x), scale=a) == pytest.approx(exact, rel=1e-13)
+
+
+def test_table_pressure_reproduces_parabolic():
+    xi = np.linspace(0, 1, 41)
+    tab = Custom.from_table(xi, 6 * xi * (1 - xi)).check("tire.front.pressure")
+    m1 = _model(pressure=tab, carcass="flexible")
+    m2 = _model(pressure=Parabolic(), carcass="flexible")
+    for a in (0.01, 0.2):
+        assert steady_force(m1.axles[0], a) == pytest.approx(steady_force(m2.axles[0], a), rel=1e-10)
+
+
+alphas = st.floats(min_value=-1.5, max_value=1.5, allow_nan=False)
+tire_st = st.builds(
+    dict,
+    Fz=st.floats(100, 1e4),
+    L=st.floats(0.02, 0.3),
+    sigma0=st.floats(10, 2000),
+    mu=st.floats(0.2, 1.5).map(Constant),
+    carcass=st.sampled_from(["rigid", "flexible"]),
+    pressure=st.sampled_from(PRESSURES),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tire=tire_st, alpha=alphas)
+def test_force_is_odd_and_bounded(tire, alpha):
+    """F̂ is odd in α and bounded by 2 μ F_z (Dahl laws: σ1 = σ2 = 0, g = μ)."""
+    p = paper()
+    t = dataclasses.replace(p.front, phi=0.9 if tire["carcass"] == "flexible" else 1.0, **tire)
+    m = SingleTrack(dataclasses.replace(p, front=t))
+    ax = m.axles[0]
+    F, Fm = steady_force(ax, alpha), steady_force(ax, -alpha)
+    assert F == pytest.approx(-Fm, rel=1e-13, abs=1e-9)
+    assert abs(F) <= 2 * t.mu.mu * t.Fz * (1 + 1e-13)
+    assert cornering_stiffness(ax, alpha) >= 0.0
+
+
+def test_rigid_sigma_terms_add_linear_stiffness():
+    """With σ1, σ2 > 0 (LuGre), C̃(0) = 2Fz[σ̄0∫pξ + σ1 vx] + 2 Fz σ2 vx (μ = g)."""
+    m = _model(carcass="rigid", phi=1.0, sigma1=0.003, sigma2=0.001)
+    ax = m.axles[0]
+    exp = 2 * ax.Fz * (ax.sb0 * 0.5 + 0.003 * ax.vx) + 2 * ax.Fz * 0.001 * ax.vx
+    assert cornering_stiffness(ax, 0.0) == pytest.approx(exp, rel=1e-13)
+
+
+def test_tire_params_default_g_is_mu():
+    t = TireParams()
+    assert t.gfun is t.mu
