@@ -1039,11 +1039,26 @@ def _serial(spec, todo):
         yield ck, compute_chunk(spec, ck.start, ck.stop)
 
 
+def _probe(address: str, timeout: float) -> None:
+    """Fail fast when nothing listens at a ``tcp://HOST:PORT`` address (connection refused)."""
+    from urllib.parse import urlsplit
+
+    if "://" not in address:
+        address = "tcp://" + address
+    u = urlsplit(address)
+    if u.scheme != "tcp" or u.hostname is None or u.port is None:
+        return  # other protocols: let distributed try
+    with socket.create_connection((u.hostname, u.port), timeout=timeout):
+        pass
+
+
 def _connect(scheduler, scheduler_file, connect_timeout):
     from distributed import Client
 
     where = scheduler if scheduler is not None else f"scheduler file {scheduler_file}"
     try:
+        if scheduler_file is None:
+            _probe(str(scheduler), connect_timeout)
         if scheduler_file is not None:
             if not Path(scheduler_file).is_file():
                 raise OSError(f"no such file {scheduler_file}")
@@ -1062,7 +1077,7 @@ def _local_cluster(workers: int):
 
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR, env=dict(BLAS_ENV))
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, env=dict(BLAS_ENV))
     except Exception as e:  # noqa: BLE001 - said in one paragraph
         raise ChartError(f"cannot start a local Dask cluster with {workers} workers ({type(e).__name__}: {e}); "
                          "use --serial, or start one with `dask scheduler` / `dask worker` and pass "
