@@ -389,7 +389,8 @@ def _check_unknown(table: dict, allowed, prefix: str) -> None:
         if k not in allowed:
             import difflib
 
-            near = difflib.get_close_matches(k, list(allowed), n=1)
+            near = difflib.get_close_matches(k, list(allowed), n=1) or \
+                [a for a in allowed if k.lower().startswith(a.lower()) or a.lower().startswith(k.lower())][:1]
             hint = f" Did you mean `{prefix + '.' if prefix else ''}{near[0]}`?" if near else ""
             raise ConfigError(f"{prefix + '.' if prefix else ''}{k}", table[k],
                               "one of the keys " + ", ".join(repr(a) for a in allowed), "Unknown key." + hint)
@@ -559,8 +560,11 @@ def _build_params(merged: dict, tires: dict) -> Params:
 
 
 def _toml_value(v) -> str:
+    """One TOML value on one line (tables inline)."""
     import tomli_w
 
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
     return tomli_w.dumps({"v": v}).split("=", 1)[1].strip()
 
 
