@@ -199,7 +199,7 @@ def check_assumptions(model: SingleTrack, reduced: ReducedModel | None = None) -
         "ODEf2", ok2 and math.isfinite(LS),
         {"L_Sigma": LS, "Q": diss.witness["Q"], "min_form": [float(f) for f in forms]},
         ("Σ(y) ≤ 0 and ∫ζᵀQ(ζ + K3ζ) ≥ 0 for the same Q; Σ is Lipschitz with L_Σ = "
-         f"{LS:.4g} (1/sample over |α| ≤ π/2)") if ok2 else
+         f"{LS:.4g} (sampled on |α| ≤ π/2; exact for a constant g)") if ok2 else
         "∫ζᵀQ(ζ + K3ζ) takes negative values for this Q: inequality ineqP fails.",
     )
     return {"ODEf": diss, "ODEf2": f2, "differ": _check_differ(model), "stabilizability": _check_stabilizability(red)}

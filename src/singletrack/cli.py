@@ -201,8 +201,9 @@ def _print_analysis(d):
     t.add_column(style="bold")
     t.add_column()
     eq = d["equilibrium"]
-    t.add_row("equilibrium", f"β* = {eq['beta']:.6g} rad, r* = {eq['r']:.6g} rad/s, δ* = "
-              f"[{eq['delta1']:.6g}, {eq['delta2']:.6g}] rad ({eq['message']})")
+    z = {k: eq[k] + 0.0 for k in ("beta", "r", "delta1", "delta2")}  # no "-0"
+    t.add_row("equilibrium", f"β* = {z['beta']:.6g} rad, r* = {z['r']:.6g} rad/s, δ* = "
+              f"[{z['delta1']:.6g}, {z['delta2']:.6g}] rad ({eq['message']})")
     t.add_row("cornering stiffness C̃", f"[{d['cornering_stiffness'][0]:.6g}, {d['cornering_stiffness'][1]:.6g}] N/rad")
     t.add_row("understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} "
               f"({'oversteer' if d['oversteer'] else 'understeer'})")
