@@ -1,0 +1,828 @@
+r"""Spectrum of the full linearized ODE-PDE, verdicts, delay margin and the chart kernel.
+
+Two independent routes (``docs/spectrum.md``):
+
+1. **Discretized** (:func:`chebyshev_matrix`): Chebyshev collocation of each tire PDE
+   (``Eq:PDEz``/``Eq:PDEzFlex`` linearized by :mod:`singletrack.linearize`) on the
+   Gauss–Lobatto nodes without ξ = 0 (boundary condition :math:`z(0) = 0`), Clenshaw–Curtis
+   weights for :math:`\int\bar p z` and :math:`\int\bar p'z`, :math:`z(1)` from the last node;
+   the input delay of ``eq:controlLwX`` is a Chebyshev *delay line*
+   :math:`w_t + w_\theta/\delta_U = 0`, :math:`w(0, t) = X(t)`, delayed state :math:`w(1, t)`.
+   The eigenvalues of the matrix are computed at two resolutions and only those that agree
+   are kept; the result says how many were dropped.
+2. **Exact** (:mod:`singletrack.spectrum_exact`): the entire characteristic function
+   :math:`\chi(s) = D_1D_2\Delta(s)`; the kept eigenvalues are polished by Newton on χ, and the
+   rightmost one is certified by the argument principle (no root of χ to its right).
+
+:func:`spectrum` returns a :class:`SpectrumResult` with a verdict ``stable`` / ``unstable`` /
+``marginal`` / ``unresolved``; :func:`delay_margin` finds the smallest destabilizing input
+delay from the crossing frequencies of :math:`\chi(i\omega; e^{-i\omega\delta})`;
+:func:`chart_cell` / :func:`chart_cells` are the fast sweep kernels of the stability chart
+(``figureForcePostdocrg``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .chebyshev import cheb_grid
+from .errors import ConfigError, SingletrackError
+from .linearize import LinearizedSystem, check_delay, check_gain, linearize
+from .model import SingleTrack
+from .params import Params
+from .steady import Equilibrium
+
+__all__ = ["SpectrumResult", "DelayMargin", "spectrum", "chebyshev_matrix", "discrete_eigenvalues",
+           "count_roots_right", "delay_margin", "chart_cell", "chart_cells", "VERDICTS", "verdict_of"]
+
+#: Verdicts, with their integer codes in charts.
+VERDICTS = {"stable": 0, "marginal": 1, "unstable": 2, "unresolved": 3}
+
+_N_MIN, _N_MAX = 8, 128
+_M_MIN, _M_MAX = 8, 96
+_OMEGA_EST = 60.0  # rad/s: frequency scale of the micro-shimmy modes used to pick a resolution
+
+
+def verdict_of(max_real: float, tol: float) -> str:
+    """``stable`` if max Re λ < −tol, ``unstable`` if > tol, else ``marginal``; NaN → ``unresolved``."""
+    if not math.isfinite(max_real):
+        return "unresolved"
+    if max_real < -tol:
+        return "stable"
+    if max_real > tol:
+        return "unstable"
+    return "marginal"
+
+
+# ------------------------------------------------------------------------------------------
+# route 1: Chebyshev collocation
+# ------------------------------------------------------------------------------------------
+
+
+def chebyshev_matrix(lin: LinearizedSystem, n: int, m: int | None = None) -> np.ndarray:
+    r"""Matrix of the Chebyshev semi-discretization of the linearized system.
+
+    State ordering: :math:`[\delta X (2),\ z_1(\xi_1..\xi_n),\ z_2(\xi_1..\xi_n),\ w_\beta(\theta_1..\theta_m),
+    w_r(\theta_1..\theta_m)]` (the delay line only when the delayed state enters).
+
+    Parameters
+    ----------
+    lin : LinearizedSystem
+    n : int
+        Chebyshev intervals per tire (n unknowns per tire: ξ = 0 carries the boundary condition).
+    m : int, optional
+        Chebyshev intervals of the delay line (default n).
+    """
+    delayed = lin.delayed
+    m = (int(m) if m is not None else int(n)) if delayed else 0
+    n = int(n)
+    g = cheb_grid(n)
+    size = 2 + 2 * n + 2 * m
+    A = np.zeros((size, size))
+    Kx, Kd = lin.Kx, lin.Kd
+    iX = slice(0, 2)
+    iw_end = [2 + 2 * n + m - 1, 2 + 2 * n + 2 * m - 1] if delayed else None
+    A[iX, iX] += lin.A1
+    xi = g.nodes[1:]
+    w = g.weights[1:]
+    Dz = g.D[1:, 1:]
+    e1 = np.zeros(n)
+    e1[-1] = 1.0
+    for i, ax in enumerate(lin.axles):
+        sl = slice(2 + i * n, 2 + (i + 1) * n)
+        pr = ax.axle.pressure
+        rP = w * pr.p(xi)
+        rD = w * pr.dp(xi)
+        ell = ax.gP * rP + ax.g1 * e1 + ax.gD * rD  # δγ = ell·z + g_α δα
+        rowF = ax.FP * rP + ax.F1 * e1 + ax.FD * rD  # δF = rowF·z + F_α δα
+        c = ax.c
+        A[sl, sl] += -c * Dz - c * ax.a * np.eye(n) + c * np.outer(np.ones(n), ell)
+        col = c * (ax.forcing(xi) + ax.galpha)  # multiplies δα_i
+        A[sl, iX] += np.outer(col, Kx[i])
+        A[iX, sl] += np.outer(lin.G1[:, i], rowF)
+        A[iX, iX] += ax.Falpha * np.outer(lin.G1[:, i], Kx[i])
+        if delayed:
+            for j in range(2):
+                A[sl, iw_end[j]] += col * Kd[i, j]
+                A[iX, iw_end[j]] += ax.Falpha * lin.G1[:, i] * Kd[i, j]
+    if delayed:
+        gd = cheb_grid(m)
+        Dt = gd.D / lin.delay
+        for j in range(2):
+            sl = slice(2 + 2 * n + j * m, 2 + 2 * n + (j + 1) * m)
+            A[sl, sl] += -Dt[1:, 1:]
+            A[sl, j] += -Dt[1:, 0]
+    return A
+
+
+def discrete_eigenvalues(lin: LinearizedSystem, n: int, m: int | None = None) -> np.ndarray:
+    """Eigenvalues of :func:`chebyshev_matrix`, rightmost first."""
+    ev = np.linalg.eigvals(chebyshev_matrix(lin, n, m))
+    return ev[np.lexsort((-ev.imag, -ev.real))]
+
+
+def _auto_n(lin: LinearizedSystem) -> int:
+    """Resolution per tire: enough nodes for |s|/c up to the micro-shimmy frequency scale."""
+    cmin = min(ax.c for ax in lin.axles)
+    return int(np.clip(math.ceil(16 + 1.5 * _OMEGA_EST / cmin), 16, 96))
+
+
+def _auto_m(lin: LinearizedSystem) -> int:
+    return int(np.clip(math.ceil(12 + 1.5 * _OMEGA_EST * lin.delay), 12, 64)) if lin.delayed else 0
+
+
+def _match(ev1, ev2, rtol):
+    """For each ev1, the distance to the nearest ev2 (relative to max(1, |λ|))."""
+    if ev2.size == 0:
+        return np.full(ev1.shape, np.inf)
+    d = np.abs(ev1[:, None] - ev2[None, :]).min(axis=1)
+    return d / np.maximum(1.0, np.abs(ev1))
+
+
+# ------------------------------------------------------------------------------------------
+# argument principle: certificate that no root lies right of a line
+# ------------------------------------------------------------------------------------------
+
+
+def count_roots_right(f, sigma: float, *, omega_scale: float, omega_end: float | None = None,
+                      max_levels: int = 40) -> tuple[float, str]:
+    r"""Number of zeros of an entire, conjugate-symmetric f with Re s > σ, by the argument principle.
+
+    For :math:`f(s) \sim s^2` as :math:`|s| \to \infty` in Re s ≥ σ (χ is; ``docs/spectrum.md``),
+    :math:`N(\sigma) = 1 - \Delta_{\omega\in[0,\infty)}\arg f(\sigma + i\omega)/\pi`. The phase is
+    tracked on an adaptively refined grid (no step with a phase change above π/4); beyond
+    ``omega_end``, where :math:`|f/s^2 - 1| < 1/2` is checked on a geometric grid to 64×
+    ``omega_end``, the remaining change is read off the asymptote.
+
+    Returns
+    -------
+    (count, note) : (float, str)
+        ``count`` is NaN when the count could not be established (then ``note`` says why); an
+        integral value otherwise.
+    """
+    sc = max(float(omega_scale), 1e-6)
+    # find omega_end where f/s^2 is within 1/2 of 1, and stays so
+    if omega_end is None:
+        omega_end = 4.0 * sc
+    for _ in range(60):
+        ws = omega_end * np.geomspace(1.0, 64.0, 25)
+        ss = sigma + 1j * ws
+        with np.errstate(all="ignore"):
+            r = f(ss) / ss**2 - 1.0
+        if np.all(np.isfinite(r)) and np.all(np.abs(r) < 0.5):
+            break
+        omega_end *= 2.0
+    else:
+        return math.nan, "the characteristic function does not approach its s² asymptote"
+    # initial grid: fine near 0 and uniform with a step of a fraction of the scale
+    step = sc / 8.0
+    nuni = int(min(20000, math.ceil(omega_end / step))) + 1
+    w = np.unique(np.concatenate([np.linspace(0.0, omega_end, nuni), np.geomspace(1e-9 * sc, omega_end, 40)]))
+    with np.errstate(all="ignore"):
+        vals = f(sigma + 1j * w)
+    for _ in range(max_levels):
+        if not np.all(np.isfinite(vals)) or np.any(vals == 0):
+            return math.nan, "the characteristic function is zero or not finite on the counting line"
+        dph = np.angle(vals[1:] / vals[:-1])
+        bad = np.flatnonzero(np.abs(dph) > np.pi / 4)
+        if bad.size == 0:
+            break
+        mid = 0.5 * (w[bad] + w[bad + 1])
+        if np.any(mid <= w[bad]) or np.any(mid >= w[bad + 1]):
+            return math.nan, "a root lies on the counting line (phase cannot be resolved)"
+        with np.errstate(all="ignore"):
+            vm = f(sigma + 1j * mid)
+        w = np.insert(w, bad + 1, mid)
+        vals = np.insert(vals, bad + 1, vm)
+    else:
+        return math.nan, "phase refinement did not converge (a root very close to the counting line)"
+    total = float(np.sum(np.angle(vals[1:] / vals[:-1])))
+    # from omega_end to infinity: arg f = arg s^2 + arg(f/s^2), with |f/s^2 - 1| < 1/2
+    s_end = sigma + 1j * w[-1]
+    rem = (np.pi - 2.0 * np.angle(s_end)) - float(np.angle(vals[-1] / s_end**2))
+    # at omega = 0, f is real; start from its principal phase (0 or π)
+    count = 1.0 - (total + rem) / np.pi
+    k = round(count)
+    if abs(count - k) > 0.1:
+        return math.nan, f"argument-principle count {count:.3f} is not an integer"
+    return float(k), "ok"
+
+
+# ------------------------------------------------------------------------------------------
+# results
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SpectrumResult:
+    """Rightmost eigenvalues of the full linearized ODE-PDE and the stability verdict.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray complex
+        Converged eigenvalues [1/s], rightmost first (conjugate pairs: Im ≥ 0 first).
+        Polished by Newton on χ where ``polished`` is True.
+    discrete : ndarray complex
+        The same eigenvalues as route 1 gave them (resolution ``resolution["n"]``).
+    polished : ndarray bool
+    verdict : str
+        ``stable``, ``unstable``, ``marginal`` (:math:`|\\max\\operatorname{Re}\\lambda| \\le` ``tolerance``)
+        or ``unresolved``.
+    method : str
+        ``chebyshev`` or ``chebyshev+newton`` (route 1 polished by route 2).
+    status : int
+        0 ok, 1 resolved with a note, < 0 unresolved.
+    dropped : int
+        Route-1 eigenvalues that did not converge between the two resolutions and lay in the
+        reported range (right of the last reported eigenvalue).
+    max_real, max_imag : float
+        The rightmost eigenvalue (NaN when unresolved).
+    certified : bool
+        The argument principle confirmed that χ has no root right of the rightmost eigenvalue.
+    reduced_eigenvalues : ndarray complex
+        Eigenvalues of the reduced (τ_z → 0) closed or open loop, ``eq:A1tilde``/``eq:A1TildeStar``.
+    """
+
+    eigenvalues: np.ndarray
+    discrete: np.ndarray
+    polished: np.ndarray
+    verdict: str
+    method: str
+    status: int
+    message: str
+    dropped: int
+    max_real: float
+    max_imag: float
+    tolerance: float
+    certified: bool
+    resolution: dict
+    reduced_eigenvalues: np.ndarray
+    gain: np.ndarray | None
+    delay: float
+    vx: float
+    elapsed: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def stable(self) -> bool:
+        """True only for the verdict ``stable``."""
+        return self.verdict == "stable"
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    def to_dict(self) -> dict:
+        def pairs(ev):
+            return [[float(e.real), float(e.imag)] for e in ev]
+
+        red = sorted(self.reduced_eigenvalues, key=lambda e: (-e.real, -e.imag))
+        return {
+            "eigenvalues": pairs(self.eigenvalues),
+            "eigenvalues_discrete": pairs(self.discrete),
+            "polished": [bool(b) for b in self.polished],
+            "stable": self.stable,
+            "verdict": self.verdict,
+            "method": self.method,
+            "status": self.status,
+            "message": self.message,
+            "dropped": self.dropped,
+            "max_real": self.max_real,
+            "max_imag": self.max_imag,
+            "tolerance": self.tolerance,
+            "certified": self.certified,
+            "resolution": dict(self.resolution),
+            "reduced_eigenvalues": pairs(red),
+            "reduced_stable": bool(all(e.real < 0 for e in red)),
+            "gain": None if self.gain is None else self.gain.tolist(),
+            "delay": self.delay,
+            "vx": self.vx,
+            "elapsed_s": self.elapsed,
+            "version": __version__,
+            **{k: v for k, v in self.extra.items()},
+        }
+
+    def to_xarray(self):
+        import xarray as xr
+
+        k = np.arange(self.eigenvalues.size)
+        return xr.Dataset(
+            {
+                "eigenvalue_real": ("mode", self.eigenvalues.real, {"units": "1/s"}),
+                "eigenvalue_imag": ("mode", self.eigenvalues.imag, {"units": "1/s"}),
+                "discrete_real": ("mode", self.discrete.real, {"units": "1/s"}),
+                "discrete_imag": ("mode", self.discrete.imag, {"units": "1/s"}),
+                "polished": ("mode", self.polished.astype(np.int8)),
+                "reduced_real": ("reduced_mode", self.reduced_eigenvalues.real, {"units": "1/s"}),
+                "reduced_imag": ("reduced_mode", self.reduced_eigenvalues.imag, {"units": "1/s"}),
+            },
+            coords={"mode": k, "reduced_mode": np.arange(self.reduced_eigenvalues.size)},
+            attrs={"verdict": self.verdict, "method": self.method, "status": self.status,
+                   "message": self.message, "dropped": self.dropped, "max_real": self.max_real,
+                   "max_imag": self.max_imag, "tolerance": self.tolerance, "certified": int(self.certified),
+                   "n": self.resolution.get("n", 0), "n_check": self.resolution.get("n_check", 0),
+                   "m": self.resolution.get("m", 0), "delay": self.delay, "vx": self.vx,
+                   "gain": "none" if self.gain is None else str(self.gain.tolist()),
+                   "singletrack_version": __version__},
+        )
+
+
+def _as_linearized(model, equilibrium, gain, delay) -> LinearizedSystem:
+    if isinstance(model, LinearizedSystem):
+        if gain is not None or delay:
+            return model.with_gain(gain if gain is not None else model.gain,
+                                   delay if delay else model.delay)
+        return model
+    if isinstance(model, Params):
+        model = SingleTrack(model)
+    if not isinstance(model, SingleTrack):
+        raise ConfigError("model", type(model).__name__, "a SingleTrack, Params or LinearizedSystem")
+    return linearize(model, equilibrium, gain=gain, delay=delay)
+
+
+def _omega_scale(lin: LinearizedSystem, ev) -> float:
+    red = np.linalg.eigvals(lin.reduced_matrix())
+    sc = max([1.0, *np.abs(red)] + [abs(e) for e in ev[:4]])
+    return float(sc)
+
+
+def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay: float = 0.0, count: int = 6,
+             n: int | None = None, m: int | None = None, tol: float = 1e-6, rtol: float = 1e-7,
+             polish: bool = True, certify: bool = True, throw: bool = True) -> SpectrumResult:
+    """Rightmost eigenvalues of the full linearized ODE-PDE (routes 1 and 2, module docstring).
+
+    Parameters
+    ----------
+    model : SingleTrack, Params or LinearizedSystem
+    equilibrium : Equilibrium, optional
+        Default: the zero equilibrium (U* = 0).
+    gain : array_like (2, 2), optional
+        Feedback gain F of ``eq:controlLwX`` (row-major). None: open loop.
+    delay : float
+        Input delay δ_U ≥ 0 [s].
+    count : int
+        How many eigenvalues to report (≥ 1).
+    n, m : int, optional
+        Chebyshev intervals per tire and of the delay line (default: from v_x/L and δ_U). The
+        check resolution is n + max(8, n/2) (m likewise).
+    tol : float
+        Marginal band: ``marginal`` when |max Re λ| ≤ tol [1/s].
+    rtol : float
+        Two resolutions agree when |λ_n − λ_check| ≤ rtol·max(1, |λ|).
+    polish, certify : bool
+        Newton-polish on χ (route 2) and argument-principle certificate.
+    throw : bool
+        Raise :class:`SingletrackError` for bad input (always) and, if True, also when the
+        spectrum stays unresolved; if False, return ``verdict="unresolved"`` instead.
+    """
+    t0 = time.perf_counter()
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise ConfigError("count", count, "an integer ≥ 1 (how many eigenvalues to report)")
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise ConfigError("tol", tol, "a finite number > 0 [1/s]")
+    for name, v in (("n", n), ("m", m)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 4 <= v <= _N_MAX):
+            raise ConfigError(name, v, f"an integer in [4, {_N_MAX}] (Chebyshev intervals)")
+    lin = _as_linearized(model, equilibrium, check_gain(gain), check_delay(delay))
+    n1 = int(n) if n is not None else _auto_n(lin)
+    m1 = (int(m) if m is not None else _auto_m(lin)) if lin.delayed else 0
+    notes = []
+    status = 0
+    for attempt in range(4):
+        n2 = n1 + max(8, n1 // 2)
+        m2 = m1 + max(8, m1 // 2) if lin.delayed else 0
+        with np.errstate(all="ignore"):
+            ev1 = discrete_eigenvalues(lin, n1, m1 or None)
+            ev2 = discrete_eigenvalues(lin, n2, m2 or None)
+        rel = _match(ev1, ev2, rtol)
+        conv = rel <= rtol
+        if not np.any(conv):
+            right_unconv = True
+        else:
+            right_unconv = bool(np.any(~conv & (ev1.real > ev1[conv][0].real)))
+        if not right_unconv or n is not None or n1 >= _N_MAX:
+            break
+        n1 = min(_N_MAX, int(1.5 * n2))
+        m1 = min(_M_MAX, int(1.5 * m2)) if lin.delayed else 0
+    if not np.any(conv):
+        res = dict(n=n1, n_check=n2, m=m1, m_check=m2)
+        msg = (f"no eigenvalue converged between n = {n1} and n = {n2} Chebyshev intervals; "
+               "try a larger `n`")
+        if throw:
+            raise SingletrackError(msg)
+        return SpectrumResult(np.array([], complex), np.array([], complex), np.array([], bool), "unresolved",
+                              "chebyshev", -1, msg, int(ev1.size), math.nan, math.nan, tol, False, res,
+                              np.linalg.eigvals(lin.reduced_matrix()), lin.gain, lin.delay, lin.model.vx,
+                              time.perf_counter() - t0)
+    kept = ev1[conv]
+    # one representative per conjugate pair (Im ≥ 0 first), rightmost first
+    kept = kept[np.lexsort((-kept.imag, -kept.real))]
+    report = kept[:count]
+    last_re = report[-1].real
+    dropped = int(np.sum(~conv & (ev1.real >= last_re)))
+    if right_unconv:
+        status = 1
+        notes.append(f"{int(np.sum(~conv & (ev1.real > kept[0].real)))} unconverged route-1 eigenvalue(s) lie "
+                     f"right of the rightmost converged one at n = {n1}")
+    discrete = report.copy()
+    polished = np.zeros(report.shape, dtype=bool)
+    method = "chebyshev"
+    scale = _omega_scale(lin, report)
+    if polish:
+        from .spectrum_exact import polish_roots
+
+        with np.errstate(all="ignore"):
+            roots, ok = polish_roots(lin, report, scale=1.0, max_move=max(1e3 * rtol, 1e-4))
+        combined = np.where(ok, roots, report)
+        method = "chebyshev+newton"
+        if not np.all(ok):
+            notes.append(f"{int(np.sum(~ok))} eigenvalue(s) could not be polished on χ (kept as route 1 gave them)")
+        order = np.lexsort((-combined.imag, -combined.real))
+        report, discrete, polished = combined[order], discrete[order], ok[order]
+    certified = False
+    if certify and polish:
+        from .spectrum_exact import characteristic_entire
+
+        top = report[0]
+        eta = max(tol, 1e-6 * max(1.0, abs(top)))
+        f = lambda s: characteristic_entire(lin, s)  # noqa: E731
+        cnt, note = count_roots_right(f, top.real + eta, omega_scale=scale)
+        if math.isnan(cnt):
+            notes.append(f"argument-principle certificate failed: {note}")
+            status = max(status, 1)
+        elif cnt > 0:
+            status = -2
+            notes.append(f"the argument principle finds {int(cnt)} root(s) of χ right of Re s = {top.real + eta:.6g} "
+                         "that route 1 missed; increase `n`")
+        else:
+            certified = True
+    max_real = float(report[0].real)
+    max_imag = float(abs(report[0].imag))
+    verdict = verdict_of(max_real, tol) if status >= 0 else "unresolved"
+    if status < 0 and throw:
+        raise SingletrackError("spectrum unresolved: " + "; ".join(notes))
+    res = dict(n=n1, n_check=n2, m=m1, m_check=m2)
+    msg = "; ".join(notes) if notes else "converged"
+    return SpectrumResult(
+        eigenvalues=report, discrete=discrete, polished=polished, verdict=verdict, method=method, status=status,
+        message=msg, dropped=dropped, max_real=max_real, max_imag=max_imag, tolerance=tol, certified=certified,
+        resolution=res, reduced_eigenvalues=np.linalg.eigvals(lin.reduced_matrix()), gain=lin.gain,
+        delay=lin.delay, vx=lin.model.vx, elapsed=time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------------------------------
+# delay margin
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DelayMargin:
+    """Smallest input delay at which the closed loop loses stability.
+
+    Attributes
+    ----------
+    delay_margin : float
+        δ* [s]; 0 if the loop is not stable without delay; inf if no delay destabilizes it.
+    crossing_frequency : float
+        ω* [rad/s] of the root on the imaginary axis at δ*, s = iω*.
+    crossings : list of (float, float)
+        Every crossing (ω, smallest δ) found, sorted by δ.
+    verified : bool
+        Route 1 (Chebyshev with delay line) finds the loop stable at δ*(1 − ε) and unstable at
+        δ*(1 + ε) (ε = ``verify_eps``).
+    max_real_below, max_real_above : float
+        Rightmost real parts at δ*(1 ∓ ε).
+    crossing_speed : float
+        :math:`d\\,\\mathrm{Re}\\,s/d\\delta` at δ* (> 0: the root enters the right half-plane).
+    """
+
+    delay_margin: float
+    crossing_frequency: float
+    crossings: list
+    verified: bool
+    max_real_below: float
+    max_real_above: float
+    crossing_speed: float
+    status: int
+    message: str
+    method: str = "crossing frequencies: |z(ω)| = 1 for χ(iω; z) = 0, z = e^{-iωδ}"
+
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    def to_dict(self) -> dict:
+        return {
+            "delay_margin": self.delay_margin if math.isfinite(self.delay_margin) else None,
+            "delay_margin_infinite": not math.isfinite(self.delay_margin),
+            "crossing_frequency": self.crossing_frequency,
+            "crossings": [[float(w), float(d)] for w, d in self.crossings],
+            "verified": self.verified,
+            "max_real_below": self.max_real_below,
+            "max_real_above": self.max_real_above,
+            "crossing_speed": self.crossing_speed,
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+        }
+
+
+def _z_roots(c0, c1, c2):
+    """Roots z of c0 + c1 z + c2 z² per ω, sorted by modulus (shape (nω, 2); NaN when absent)."""
+    scale = np.abs(c0) + np.abs(c1)
+    out = np.full(c0.shape + (2,), np.nan + 0j)
+    lin_ = np.abs(c2) <= 1e-12 * scale
+    with np.errstate(all="ignore"):
+        out[lin_, 0] = -c0[lin_] / c1[lin_]
+        q = ~lin_
+        disc = np.sqrt(c1[q] ** 2 - 4 * c2[q] * c0[q])
+        # stable quadratic formula
+        sgn = np.where((np.conj(c1[q]) * disc).real >= 0, 1.0, -1.0)
+        qq = -0.5 * (c1[q] + sgn * disc)
+        r1 = qq / c2[q]
+        r2 = c0[q] / qq
+        out[q, 0] = r1
+        out[q, 1] = r2
+    mod = np.abs(out)
+    swap = np.nan_to_num(mod[:, 0], nan=np.inf) > np.nan_to_num(mod[:, 1], nan=np.inf)
+    out[swap] = out[swap][:, ::-1]
+    return out
+
+
+def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_max: float | None = None,
+                 tol: float = 1e-6, verify: bool = True, verify_eps: float = 1e-3) -> DelayMargin:
+    r"""Smallest input delay δ* that destabilizes the closed loop ``eq:controlLwX`` (root crossing).
+
+    χ is quadratic in :math:`z = e^{-s\delta}`: :math:`\chi(s; z) = c_0(s) + c_1(s)z + c_2(s)z^2`
+    (:func:`singletrack.spectrum_exact.delay_polynomial`). A root crosses the imaginary axis at
+    :math:`s = i\omega` for some delay exactly when a root :math:`z(\omega)` has :math:`|z| = 1`;
+    the delays are then :math:`\delta = (-\arg z \bmod 2\pi + 2\pi k)/\omega`. The crossing
+    frequencies are found as sign changes of :math:`\log|z(\omega)|` on a frequency grid (fine
+    on the scale of the tire transport rates), refined by Brent's method; δ* is the smallest
+    delay over all crossings. For a loop that is stable at δ = 0, no root can reach the
+    right half-plane before δ* (retarded type: roots move continuously with δ and do not come
+    from infinity), so δ* is the margin. It is verified with route 1 just below and above.
+
+    Parameters
+    ----------
+    gain : array_like (2, 2)
+        Feedback gain F (required).
+    omega_max : float, optional
+        Upper end of the frequency sweep [rad/s]; default: where :math:`|c_0| > 4(|c_1| + |c_2|)`
+        holds on a geometric grid to 64× that frequency (``H(iω) → 0``, so no crossing beyond).
+    """
+    from scipy.optimize import brentq
+
+    from .spectrum_exact import characteristic_entire, delay_polynomial, newton_root
+
+    F = check_gain(gain)
+    if F is None:
+        raise ConfigError("gain", None, "a 2×2 gain: the delay margin is a closed-loop property")
+    lin0 = _as_linearized(model, equilibrium, F, 0.0)
+    sp0 = spectrum(lin0, count=2, tol=tol, throw=False)
+    nan = math.nan
+    if sp0.verdict != "stable":
+        return DelayMargin(0.0, nan, [], False, sp0.max_real, sp0.max_real, nan, 1 if sp0.success else -1,
+                           f"the closed loop is {sp0.verdict} without delay (max Re λ = {sp0.max_real:.6g}); "
+                           "the delay margin is 0")
+    lin1 = lin0.with_delay(1.0)  # any δ > 0: the coefficients c_k do not depend on it
+
+    def zfun(w):
+        c0, c1, c2 = delay_polynomial(lin1, 1j * np.asarray(w, dtype=float))
+        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
+
+    scale = _omega_scale(lin0, sp0.eigenvalues)
+    cmin = min(ax.c for ax in lin0.axles)
+    if omega_max is None:
+        wmax = 4.0 * scale
+        for _ in range(60):
+            ws = wmax * np.geomspace(1.0, 64.0, 33)
+            c0, c1, c2 = delay_polynomial(lin1, 1j * ws)
+            if np.all(np.abs(c0) > 4.0 * (np.abs(c1) + np.abs(c2))):
+                break
+            wmax *= 2.0
+    else:
+        wmax = float(omega_max)
+    step = min(scale / 200.0, 2.0 * np.pi * cmin / 64.0)
+    nlin = int(min(200000, math.ceil(wmax / step)))
+    grid = np.unique(np.concatenate([np.geomspace(1e-6 * scale, wmax, 2000), np.linspace(0.0, wmax, nlin + 1)[1:]]))
+    Z = zfun(grid)
+    crossings = []
+    for b in range(2):
+        with np.errstate(all="ignore"):
+            g = np.log(np.abs(Z[:, b]))
+        ok = np.isfinite(g)
+        idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(g[:-1]) != np.sign(g[1:])))
+        for j in idx:
+            def gb(w, b=b):
+                return float(np.log(np.abs(zfun(np.array([w]))[0, b])))
+            try:
+                wc = brentq(gb, grid[j], grid[j + 1], xtol=1e-15 * grid[j + 1], rtol=4 * np.finfo(float).eps)
+            except ValueError:
+                continue
+            zc = zfun(np.array([wc]))[0, b]
+            d = float(np.mod(-np.angle(zc), 2 * np.pi) / wc)
+            crossings.append((float(wc), d))
+    crossings.sort(key=lambda t: t[1])
+    if not crossings:
+        return DelayMargin(math.inf, nan, [], True, sp0.max_real, sp0.max_real, nan, 0,
+                           f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay")
+    wc, dstar = crossings[0]
+    # polish the imaginary-axis root at δ* and measure the crossing speed dRe s/dδ
+    ld = lin0.with_delay(dstar)
+    root, conv, _ = newton_root(lambda s: characteristic_entire(ld, s), np.array([1j * wc]), scale=1.0)
+    h = 1e-6 * dstar
+    speeds = []
+    for sgn in (1, -1):
+        lh = lin0.with_delay(dstar + sgn * h)
+        r, c, _ = newton_root(lambda s: characteristic_entire(lh, s), root, scale=1.0)
+        speeds.append(r[0])
+    speed = float(((speeds[0] - speeds[1]) / (2 * h)).real)
+    status, notes = 0, []
+    if not (conv[0] and abs(root[0].real) < 1e-8 * max(1.0, wc)):
+        status = 1
+        notes.append(f"the crossing root did not polish onto the imaginary axis (s = {root[0]:.6g})")
+    below = above = nan
+    verified = False
+    if verify:
+        sb = spectrum(lin0.with_delay(dstar * (1 - verify_eps)), count=2, tol=tol * 1e-3, throw=False)
+        sa = spectrum(lin0.with_delay(dstar * (1 + verify_eps)), count=2, tol=tol * 1e-3, throw=False)
+        below, above = sb.max_real, sa.max_real
+        verified = bool(sb.verdict == "stable" and sa.verdict == "unstable")
+        if not verified:
+            status = 1
+            notes.append(f"route 1 does not confirm the crossing (max Re λ = {below:.3g} below, {above:.3g} above)")
+    msg = "; ".join(notes) if notes else (f"root crosses at s = ±{wc:.10g}i rad/s with dRe s/dδ = {speed:.4g} 1/s²")
+    return DelayMargin(dstar, wc, crossings, verified, below, above, speed, status, msg)
+
+
+# ------------------------------------------------------------------------------------------
+# chart kernel
+# ------------------------------------------------------------------------------------------
+
+_CHART_NSEED = 8
+_CHART_MAXEVAL = 200000
+
+
+def _chart_n(cmin: float) -> int:
+    return int(np.clip(math.ceil(8 + _OMEGA_EST / cmin), 8, 96))
+
+
+def _chart_m(delay: float) -> int:
+    return int(np.clip(math.ceil(8 + _OMEGA_EST * delay), 8, 64)) if delay > 0 else 0
+
+
+def _eig2(A):
+    tr = A[0, 0] + A[1, 1]
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    disc = complex(tr * tr / 4.0 - det) ** 0.5
+    return np.array([tr / 2.0 + disc, tr / 2.0 - disc])
+
+
+def _cell_result(max_real, max_imag, verdict, red_eigs, tau_z, status, message, extra=None):
+    red_max = float(np.max(red_eigs.real))
+    tX = math.inf if red_max == 0 else 1.0 / abs(red_max)
+    out = {
+        "max_real": float(max_real),
+        "max_imag": float(max_imag),
+        "verdict": verdict,
+        "reduced_verdict": "stable" if red_max < 0 else ("unstable" if red_max > 0 else "marginal"),
+        "reduced_max_real": red_max,
+        "ratio_tau_z_tau_X": float(tau_z / tX) if math.isfinite(tX) else 0.0,
+        "status": int(status),
+        "message": message,
+    }
+    if extra:
+        out.update(extra)
+    return out
+
+
+def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None = None, tol: float = 1e-6) -> dict:
+    r"""One stability-chart cell: the rightmost eigenvalue of the full model at U* = 0.
+
+    A pure function of ``params`` (and the controller arguments). The equilibrium is the exact
+    zero equilibrium (α* = 0, z* = 0). For uniform pressure on both axles it runs the compiled
+    fast path: route-1 seeds from a small Chebyshev matrix (``n`` intervals per tire, default
+    from :math:`v_x/L`), Newton on the exact χ, and an argument-principle certificate that χ has
+    no root right of the reported one (with a rigorous tail bound, ``docs/spectrum.md``). If
+    the certificate fails, ``n`` grows by 1.6× (up to 96). Other pressures go through
+    :func:`spectrum` (slower).
+
+    Parameters
+    ----------
+    params : Params
+    gain : array_like (2, 2), optional
+        Feedback gain (row-major); None: open loop.
+    delay : float
+        Input delay [s].
+    n : int, optional
+        Chebyshev intervals per tire for the seeds.
+    tol : float
+        Marginal band [1/s].
+
+    Returns
+    -------
+    dict
+        ``max_real``, ``max_imag`` [1/s] (rightmost eigenvalue, Im ≥ 0), ``verdict`` (str),
+        ``reduced_verdict`` (str, the reduced model ``eq:A1tilde`` with the gain, delay
+        ignored), ``reduced_max_real``, ``ratio_tau_z_tau_X``, ``status`` (0 certified,
+        1 resolved but the certificate was inconclusive, < 0 unresolved) and ``message``.
+        Never raises for numerical trouble (bad arguments still raise :class:`ConfigError`).
+    """
+    F = check_gain(gain)
+    d = check_delay(delay)
+    model = SingleTrack(params)
+    from .linearize import linearize_axle
+    from .tire.pressure import Uniform
+
+    if not all(isinstance(ax.pressure, Uniform) for ax in model.axles):
+        return _chart_cell_general(model, F, d, n, tol)
+    try:
+        return _chart_cell_fast(model, F, d, n, tol, linearize_axle)
+    except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
+        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3,
+                            f"numerical failure: {type(e).__name__}: {e}")
+
+
+def _chart_cell_general(model, F, d, n, tol):
+    try:
+        sp = spectrum(model, gain=F, delay=d, count=2, n=n, tol=tol, throw=False)
+    except SingletrackError as e:
+        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3, str(e))
+    except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
+        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3,
+                            f"numerical failure: {type(e).__name__}: {e}")
+    status = 0 if (sp.status == 0 and sp.certified) else (sp.status if sp.status < 0 else 1)
+    return _cell_result(sp.max_real, sp.max_imag, sp.verdict, sp.reduced_eigenvalues, model.tau_z, status,
+                        sp.message, {"n": sp.resolution["n"]})
+
+
+def _chart_cell_fast(model, F, d, n, tol, linearize_axle):
+    from .spectrum_exact import nb_cheb_matrix, nb_rightmost
+
+    axl = [linearize_axle(ax, 0.0, stiffness=False) for ax in model.axles]
+    co = np.array([[a.c, a.a, a.gP, a.g1, a.galpha, a.FP, a.F1, a.Falpha] for a in axl])
+    A1, G1, A2, G2 = model.A1, model.G1, model.A2, model.G2
+    if F is not None and model.params.vehicle.chi == 0 and np.any(F[1] != 0):
+        raise ConfigError("gain", F.tolist(), "a zero second row [F21, F22] = [0, 0] when vehicle.chi = 0")
+    delayed = F is not None and d > 0 and bool(np.any(F != 0))
+    if F is None:
+        Kx, Kd = A2, np.zeros((2, 2))
+    elif delayed:
+        Kx, Kd = A2, G2 @ F
+    else:
+        Kx, Kd = A2 + G2 @ F, np.zeros((2, 2))
+    dd = d if delayed else 0.0
+    # C̃_i(0) = H_i(0) (exact; equals steady.cornering_stiffness, tested)
+    from .spectrum_exact import _nb_axle
+
+    C = np.empty(2)
+    for i in range(2):
+        D0, H0 = _nb_axle(0j, co, i)
+        C[i] = (H0 / D0).real
+    Ared = A1 + G1 @ np.diag(C) @ A2
+    if F is not None:
+        Ared = Ared + G1 @ np.diag(C) @ G2 @ F
+    red = _eig2(Ared)
+    cmin = float(min(co[:, 0]))
+    nn = int(n) if n is not None else _chart_n(cmin)
+    mm = _chart_m(dd)
+    hcap = 2.0 * math.pi * cmin / 16.0
+    status, mr, mi = 3, math.nan, math.nan
+    # first try: the reduced eigenvalues as seeds (at speed the rightmost roots are near them);
+    # the certificate decides, so a wrong guess only costs the Chebyshev fallback below
+    if n is None and np.all(np.isfinite(red)):
+        mr, mi, status, _nev = nb_rightmost(red.astype(complex), 2, co, A1, G1, Kx, Kd, dd, hcap, _CHART_MAXEVAL)
+        if status == 0:
+            return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified (reduced seeds)",
+                                {"n": 0})
+    for _attempt in range(4):
+        g = cheb_grid(nn)
+        Dm = cheb_grid(mm).D if mm else np.zeros((1, 1))
+        M = nb_cheb_matrix(nn, mm, co, A1, G1, Kx, Kd, dd, g.D, g.weights, Dm)
+        ev = np.linalg.eigvals(M)
+        mr, mi, status, _nev = nb_rightmost(ev.astype(complex), _CHART_NSEED, co, A1, G1, Kx, Kd, dd, hcap,
+                                            _CHART_MAXEVAL)
+        if status == 0 or nn >= 96:
+            break
+        nn = min(96, int(1.6 * nn))
+        mm = min(64, int(1.6 * mm)) if mm else 0
+    if status == 0:
+        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified", {"n": nn})
+    if status == 1:
+        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 1,
+                            "rightmost root polished on χ; argument-principle certificate inconclusive", {"n": nn})
+    why = ("the argument principle finds roots right of the best polished one" if status == 2
+           else "no Chebyshev seed converged under Newton on χ")
+    return _cell_result(mr if math.isfinite(mr) else math.nan, mi if math.isfinite(mi) else math.nan,
+                        "unresolved", red, model.tau_z, -status, f"unresolved at n = {nn}: {why}", {"n": nn})
+
+
+def chart_cells(params_list, *, gain=None, delay: float = 0.0, n: int | None = None, tol: float = 1e-6) -> list:
+    """:func:`chart_cell` over a sequence of Params (one dict per cell, same order)."""
+    return [chart_cell(p, gain=gain, delay=delay, n=n, tol=tol) for p in params_list]
