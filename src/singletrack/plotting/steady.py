@@ -22,7 +22,7 @@ def plot_steady(model, alpha=None, marks=()):
         a1.plot(deg, ss.Fy[:, i] / 1e3, col, label=f"{name} axle")
         a2.plot(deg, ss.C[:, i] / 1e3, col, label=f"{name} axle")
         C0 = ss.C[np.argmin(np.abs(alpha)), i]
-        a1.plot(deg, C0 * alpha / 1e3, col + ":", lw=1, label=f"{name}: C̃(0)α")
+        a1.plot(deg, C0 * alpha / 1e3, col + ":", lw=1, label=rf"{name}: $\tilde C(0)\alpha$")
     if len(marks):
         sm = steady_state(model, np.asarray(marks))
         for i, col in enumerate(("C0", "C1")):
@@ -30,11 +30,11 @@ def plot_steady(model, alpha=None, marks=()):
     lim = 2 * max(ax.Fz * ax.mu.value(0.0, ax.vx) for ax in model.axles) / 1e3
     a1.set_ylim(-1.15 * lim, 1.15 * lim)
     a1.set_xlabel("slip angle α [deg]")
-    a1.set_ylabel("steady axle force F̂_y [kN]")
+    a1.set_ylabel(r"steady axle force $\hat F_y$ [kN]")
     a1.set_title("Steady axle force")
     a1.legend()
     a2.set_xlabel("slip angle α [deg]")
-    a2.set_ylabel("cornering stiffness C̃ [kN/rad]")
+    a2.set_ylabel(r"cornering stiffness $\tilde C$ [kN/rad]")
     a2.set_title("Generalized cornering stiffness")
     a2.legend()
     return fig
