@@ -1,0 +1,528 @@
+r"""Steering inputs: open-loop profiles and the delayed state-feedback law (SPEC §3).
+
+The steering applied to the vehicle is
+
+.. math::
+
+    U(t) = \operatorname{sat}\bigl(U_{ol}(t) + F\,(X(t-\delta_U) - X^*)\bigr),
+
+where :math:`U_{ol}` is an open-loop profile (with a constant profile it is the operating
+input :math:`U^*` of ``eq:controlLwX``), :math:`F` the gain, :math:`\delta_U` the input delay
+and sat an optional symmetric saturation :math:`|\delta_i| \le \delta_{max}`. For
+:math:`t < \delta_U` the feedback part is zero (a Simulink *Transport Delay* with initial output
+0, ``delay_initial="zero"``) or uses the held initial state :math:`X(t-\delta_U) = X_0`
+(``"hold"``). The delayed state is interpolated from the driver's history with cubic Hermite
+polynomials at the integrator's stage times, so delays that are not multiples of Δt keep the
+order of the time integrator.
+
+Python objects (:class:`Constant`, :class:`Step`, :class:`Sine`, :class:`Ramp`, :class:`Table`,
+:class:`CallableProfile`, :class:`StateFeedback`) describe the inputs; their ``kernel_spec``
+turns them into flat arrays evaluated by the compiled functions :func:`open_loop`,
+:func:`delayed_state` and :func:`control_input`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from numba import njit, objmode
+
+from .errors import ConfigError
+
+__all__ = ["SteeringProfile", "Constant", "Step", "Sine", "Ramp", "Table", "CallableProfile",
+           "StateFeedback", "profile_from_config", "as_profile", "NCTRL", "NINP"]
+
+NINP = 8
+NCTRL = 16
+
+_PY_INPUTS: dict[int, Callable] = {}
+_NEXT = [1]
+
+
+def _call_input(idx, t):
+    v = np.asarray(_PY_INPUTS[idx](t), dtype=np.float64).ravel()
+    out = np.zeros(2)
+    out[: min(2, v.size)] = v[:2]
+    return out
+
+
+def _finite(v, path, unit="rad"):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+        raise ConfigError(path, v, f"a finite number [{unit}]")
+    return float(v)
+
+
+class SteeringProfile:
+    """Base of the open-loop steering profiles :math:`U_{ol}(t) = (\\delta_1, \\delta_2)` [rad]."""
+
+    kind = "abstract"
+
+    def value(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def breakpoints(self, t_end: float) -> list[tuple[float, str]]:
+        """Times in (0, t_end) where the profile jumps ("jump") or has a kink ("kink")."""
+        return []
+
+    def kernel_spec(self):
+        """(inp, table_t, table_u) arrays for :func:`open_loop`."""
+        raise NotImplementedError  # pragma: no cover
+
+    def release(self) -> None:
+        """Free kernel resources (registered callables)."""
+
+    def describe(self) -> dict:
+        return {"kind": self.kind}
+
+
+def _inp(code, d1=0.0, d2=0.0, t0=0.0, f=0.0, rate=0.0, pyid=0.0, T=0.0):
+    a = np.zeros(NINP)
+    a[:] = [code, d1, d2, t0, f, rate, pyid, T]
+    return a, np.zeros(1), np.zeros((1, 2))
+
+
+@dataclass(frozen=True)
+class Constant(SteeringProfile):
+    """Constant steering :math:`(\\delta_1, \\delta_2)` [rad] (the operating input :math:`U^*`)."""
+
+    delta1: float = 0.0
+    delta2: float = 0.0
+    kind = "constant"
+
+    def value(self, t):
+        return np.array([self.delta1, self.delta2])
+
+    def kernel_spec(self):
+        return _inp(0, self.delta1, self.delta2)
+
+    def describe(self):
+        return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2}
+
+
+@dataclass(frozen=True)
+class Step(SteeringProfile):
+    """Zero before ``t0`` [s], :math:`(\\delta_1, \\delta_2)` [rad] from ``t0`` on."""
+
+    delta1: float = 0.0
+    delta2: float = 0.0
+    t0: float = 0.0
+    kind = "step"
+
+    def value(self, t):
+        return np.array([self.delta1, self.delta2]) * (1.0 if t >= self.t0 else 0.0)
+
+    def breakpoints(self, t_end):
+        return [(self.t0, "jump")] if 0.0 < self.t0 < t_end else []
+
+    def kernel_spec(self):
+        return _inp(1, self.delta1, self.delta2, self.t0)
+
+    def describe(self):
+        return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "t0": self.t0}
+
+
+@dataclass(frozen=True)
+class Sine(SteeringProfile):
+    """:math:`(\\delta_1, \\delta_2)\\sin(2\\pi f(t-t_0))` for :math:`t \\ge t_0`, zero before."""
+
+    delta1: float = 0.0
+    delta2: float = 0.0
+    frequency: float = 1.0
+    t0: float = 0.0
+    kind = "sine"
+
+    def value(self, t):
+        s = t - self.t0
+        return np.array([self.delta1, self.delta2]) * (math.sin(2 * math.pi * self.frequency * s) if s > 0 else 0.0)
+
+    def breakpoints(self, t_end):
+        return [(self.t0, "kink")] if 0.0 < self.t0 < t_end else []
+
+    def kernel_spec(self):
+        return _inp(2, self.delta1, self.delta2, self.t0, self.frequency)
+
+    def describe(self):
+        return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "frequency": self.frequency,
+                "t0": self.t0}
+
+
+@dataclass(frozen=True)
+class Ramp(SteeringProfile):
+    """Ramp-and-hold: from 0 at ``t0`` to :math:`(\\delta_1, \\delta_2)`, the larger channel moving at
+    ``rate`` [rad/s] (ISO ramp steer), then held."""
+
+    delta1: float = 0.0
+    delta2: float = 0.0
+    rate: float = 0.0
+    t0: float = 0.0
+    kind = "ramp"
+
+    def __post_init__(self):
+        if not self.rate > 0:
+            raise ConfigError("input.rate", self.rate, "a ramp rate > 0 [rad/s] when input.kind = \"ramp\"")
+        if self.delta1 == 0 and self.delta2 == 0:
+            raise ConfigError("input.delta1", self.delta1, "a nonzero ramp target (delta1 or delta2) [rad]")
+
+    @property
+    def duration(self) -> float:
+        return max(abs(self.delta1), abs(self.delta2)) / self.rate
+
+    def value(self, t):
+        s = min(1.0, max(0.0, t - self.t0) / self.duration)
+        return np.array([self.delta1, self.delta2]) * s
+
+    def breakpoints(self, t_end):
+        out = []
+        for tb in (self.t0, self.t0 + self.duration):
+            if 0.0 < tb < t_end:
+                out.append((tb, "kink"))
+        return out
+
+    def kernel_spec(self):
+        return _inp(3, self.delta1, self.delta2, self.t0, 0.0, self.rate, 0.0, self.duration)
+
+    def describe(self):
+        return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "rate": self.rate, "t0": self.t0}
+
+
+@dataclass(frozen=True)
+class Table(SteeringProfile):
+    """Tabulated steering, linear interpolation in t, held constant outside the table.
+
+    Parameters
+    ----------
+    t : array (n,)
+        Strictly increasing times [s].
+    delta : array (n, 2)
+        :math:`\\delta_1, \\delta_2` [rad].
+    """
+
+    t: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    delta: np.ndarray = field(default_factory=lambda: np.zeros((1, 2)))
+    source: str = ""
+    kind = "csv"
+
+    @classmethod
+    def from_csv(cls, path, key: str = "input.file") -> "Table":
+        """Read columns ``t, delta1[, delta2]`` (an optional header line is skipped)."""
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(key, str(path), "an existing CSV file with columns t, delta1[, delta2]")
+        try:
+            lines = [ln for ln in p.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+            try:
+                [float(x) for x in lines[0].split(",")]
+            except ValueError:
+                lines = lines[1:]
+            data = np.array([[float(x) for x in ln.split(",")] for ln in lines], dtype=float)
+        except (ValueError, IndexError) as e:
+            raise ConfigError(key, str(path), "a CSV file of numbers: t, delta1[, delta2] per line",
+                              f"Could not parse it: {e}.") from None
+        if data.ndim != 2 or data.shape[1] not in (2, 3) or data.shape[0] < 2:
+            raise ConfigError(key, str(path), "at least two rows of 2 or 3 columns: t, delta1[, delta2]")
+        delta = np.zeros((data.shape[0], 2))
+        delta[:, : data.shape[1] - 1] = data[:, 1:]
+        return cls.checked(data[:, 0], delta, key, str(path))
+
+    @classmethod
+    def checked(cls, t, delta, key="input.file", source=""):
+        t = np.asarray(t, dtype=float)
+        delta = np.asarray(delta, dtype=float)
+        if delta.ndim == 1:
+            delta = np.stack([delta, np.zeros_like(delta)], axis=1)
+        if t.ndim != 1 or delta.shape != (t.size, 2) or t.size < 2:
+            raise ConfigError(key, source or t.tolist(), "a table of n ≥ 2 times and (n, 2) steering angles")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(delta))):
+            raise ConfigError(key, source or t.tolist(), "finite times and angles (no NaN/inf)")
+        if not np.all(np.diff(t) > 0):
+            raise ConfigError(key, source or t.tolist(), "strictly increasing times in the first column")
+        return cls(t=t, delta=delta, source=source)
+
+    def value(self, t):
+        return np.array([np.interp(t, self.t, self.delta[:, 0]), np.interp(t, self.t, self.delta[:, 1])])
+
+    def breakpoints(self, t_end):
+        inside = self.t[(self.t > 0) & (self.t < t_end)]
+        if inside.size > 2000:  # too many to align steps with; linear interpolation is still exact
+            return []
+        return [(float(x), "kink") for x in inside]
+
+    def kernel_spec(self):
+        a = np.zeros(NINP)
+        a[0] = 4
+        return a, np.ascontiguousarray(self.t), np.ascontiguousarray(self.delta)
+
+    def describe(self):
+        return {"kind": self.kind, "file": self.source, "n": int(self.t.size)}
+
+
+class CallableProfile(SteeringProfile):
+    """Any Python callable ``f(t) -> (delta1, delta2)`` [rad] (slower: called from compiled code)."""
+
+    kind = "callable"
+
+    def __init__(self, func: Callable, breaks=()):
+        if not callable(func):
+            raise ConfigError("inputs", func, "a callable f(t) -> (delta1, delta2)")
+        self.func = func
+        self._breaks = list(breaks)
+        self._id: int | None = None
+
+    def value(self, t):
+        v = np.asarray(self.func(t), dtype=float).ravel()
+        out = np.zeros(2)
+        out[: min(2, v.size)] = v[:2]
+        return out
+
+    def breakpoints(self, t_end):
+        return [(float(b), "jump") for b in self._breaks if 0 < b < t_end]
+
+    def kernel_spec(self):
+        if self._id is None:
+            self._id = _NEXT[0]
+            _NEXT[0] += 1
+            _PY_INPUTS[self._id] = self.func
+        return _inp(-1, pyid=float(self._id))
+
+    def release(self):
+        if self._id is not None:
+            _PY_INPUTS.pop(self._id, None)
+            self._id = None
+
+    def describe(self):
+        return {"kind": self.kind, "func": getattr(self.func, "__name__", repr(self.func))}
+
+
+def as_profile(obj) -> SteeringProfile:
+    """A profile from a profile, a callable, a pair of numbers or a config-like dict."""
+    if obj is None:
+        return Constant()
+    if isinstance(obj, SteeringProfile):
+        return obj
+    if isinstance(obj, dict):
+        return profile_from_config(obj)
+    if callable(obj):
+        return CallableProfile(obj)
+    arr = np.asarray(obj, dtype=float).ravel()
+    if arr.size in (1, 2) and np.all(np.isfinite(arr)):
+        return Constant(float(arr[0]), float(arr[1]) if arr.size == 2 else 0.0)
+    raise ConfigError("inputs", obj, "a steering profile, a callable f(t), or constant [delta1, delta2] in rad")
+
+
+def profile_from_config(sec: dict, path: str = "input", base_dir: str | Path | None = None) -> SteeringProfile:
+    """The open-loop profile of a validated ``[input]`` table."""
+    kind = sec.get("kind", "constant")
+    d1 = _finite(sec.get("delta1", 0.0), f"{path}.delta1")
+    d2 = _finite(sec.get("delta2", 0.0), f"{path}.delta2")
+    t0 = float(sec.get("t0", 0.0))
+    if kind == "constant":
+        return Constant(d1, d2)
+    if kind == "step":
+        return Step(d1, d2, t0)
+    if kind == "sine":
+        return Sine(d1, d2, float(sec.get("frequency", 1.0)), t0)
+    if kind == "ramp":
+        return Ramp(d1, d2, float(sec.get("rate", 0.0)), t0)
+    if kind == "csv":
+        f = sec.get("file")
+        if f is None:
+            raise ConfigError(f"{path}.file", None, 'a CSV file path when input.kind = "csv"')
+        p = Path(f)
+        if not p.is_absolute() and base_dir is not None and not p.is_file():
+            p = Path(base_dir) / p
+        return Table.from_csv(p, f"{path}.file")
+    raise ConfigError(f"{path}.kind", kind, "one of 'constant', 'step', 'sine', 'ramp', 'csv'")
+
+
+@dataclass(frozen=True)
+class StateFeedback:
+    """Delayed state feedback :math:`U = U_{ol}(t) + F(X(t-\\delta_U) - X^*)` (``eq:controlLwX``).
+
+    Parameters
+    ----------
+    gain : array (2, 2)
+        :math:`F` [rad per (rad, rad/s)]; rows δ1, δ2.
+    delay : float
+        Input delay :math:`\\delta_U \\ge 0` [s].
+    x_star : array (2,)
+        Target equilibrium :math:`X^*` [rad, rad/s].
+    delay_initial : {"zero", "hold"}
+        Feedback before :math:`t = \\delta_U`: zero (Simulink Transport Delay with initial output
+        0) or computed from the held initial state.
+    """
+
+    gain: np.ndarray
+    delay: float = 0.0
+    x_star: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    delay_initial: str = "zero"
+
+    def __post_init__(self):
+        F = np.asarray(self.gain, dtype=float)
+        if F.shape != (2, 2) or not np.all(np.isfinite(F)):
+            raise ConfigError("controller.gain", np.asarray(self.gain).tolist(),
+                              "a finite 2×2 gain [[F11, F12], [F21, F22]] (rad/rad, rad·s/rad)")
+        object.__setattr__(self, "gain", F)
+        if not (math.isfinite(self.delay) and self.delay >= 0):
+            raise ConfigError("controller.delay", self.delay, "a finite number ≥ 0 [s]")
+        xs = np.asarray(self.x_star, dtype=float)
+        if xs.shape != (2,) or not np.all(np.isfinite(xs)):
+            raise ConfigError("controller.x_star", xs.tolist(), "two finite numbers [beta*, r*]")
+        object.__setattr__(self, "x_star", xs)
+        if self.delay_initial not in ("zero", "hold"):
+            raise ConfigError("controller.delay_initial", self.delay_initial, "'zero' or 'hold'")
+
+    def describe(self) -> dict:
+        return {"gain": self.gain.tolist(), "delay": self.delay, "x_star": self.x_star.tolist(),
+                "delay_initial": self.delay_initial}
+
+
+def control_spec(feedback: StateFeedback | None, saturation: float | None, x0, ttol: float) -> np.ndarray:
+    """Flat array for :func:`control_input`."""
+    c = np.zeros(NCTRL)
+    if feedback is not None:
+        c[0] = 1.0
+        c[1:5] = feedback.gain.ravel()
+        c[5:7] = feedback.x_star
+        c[9] = feedback.delay
+        c[10] = 1.0 if feedback.delay_initial == "hold" else 0.0
+    c[11] = 0.0 if saturation is None else float(saturation)
+    c[12:14] = np.asarray(x0, dtype=float)
+    c[14] = ttol
+    return c
+
+
+# ------------------------------------------------------------------------------------------
+# compiled evaluation
+# ------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def open_loop(inp, tt, tu, t, side, out):
+    """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only)."""
+    code = inp[0]
+    d1 = inp[1]
+    d2 = inp[2]
+    t0 = inp[3]
+    if code == 0.0:
+        out[0] = d1
+        out[1] = d2
+    elif code == 1.0:
+        on = (t > t0) if side == 1 else (t >= t0)
+        out[0] = d1 if on else 0.0
+        out[1] = d2 if on else 0.0
+    elif code == 2.0:
+        s = t - t0
+        v = math.sin(2.0 * math.pi * inp[4] * s) if s > 0.0 else 0.0
+        out[0] = d1 * v
+        out[1] = d2 * v
+    elif code == 3.0:
+        s = (t - t0) / inp[7]
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+        out[0] = d1 * s
+        out[1] = d2 * s
+    elif code == 4.0:
+        out[0] = np.interp(t, tt, tu[:, 0])
+        out[1] = np.interp(t, tt, tu[:, 1])
+    else:
+        with objmode(r="float64[:]"):
+            r = _call_input(int(inp[6]), t)
+        out[0] = r[0]
+        out[1] = r[1]
+
+
+@njit(cache=True)
+def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
+    """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest)."""
+    start, count, cap = hinfo[0], hinfo[1], hinfo[2]
+    if count > 0:
+        last = (start + count - 1) % cap
+        if t <= ht[last]:  # same point again: refresh it
+            hX[last, 0] = X[0]
+            hX[last, 1] = X[1]
+            hdr[last, 0] = dr[0]
+            hdr[last, 1] = dr[1]
+            return
+    idx = (start + count) % cap
+    if count == cap:
+        hinfo[0] = (start + 1) % cap
+    else:
+        hinfo[1] = count + 1
+    ht[idx] = t
+    hX[idx, 0] = X[0]
+    hX[idx, 1] = X[1]
+    hdl[idx, 0] = dl[0]
+    hdl[idx, 1] = dl[1]
+    hdr[idx, 0] = dr[0]
+    hdr[idx, 1] = dr[1]
+
+
+@njit(cache=True)
+def delayed_state(ht, hX, hdl, hdr, hinfo, td):
+    """X(td) by cubic Hermite interpolation of the history (4th order, dense output)."""
+    start, count, cap = hinfo[0], hinfo[1], hinfo[2]
+    i0 = start
+    il = (start + count - 1) % cap
+    if count == 1 or td <= ht[i0]:
+        return hX[i0, 0], hX[i0, 1]
+    if td >= ht[il]:
+        return hX[il, 0], hX[il, 1]
+    lo = 0
+    hi = count - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ht[(start + mid) % cap] <= td:
+            lo = mid
+        else:
+            hi = mid
+    a = (start + lo) % cap
+    b = (start + hi) % cap
+    h = ht[b] - ht[a]
+    s = (td - ht[a]) / h
+    h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
+    h10 = s * (1.0 - s) * (1.0 - s)
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    x0 = h00 * hX[a, 0] + h10 * h * hdr[a, 0] + h01 * hX[b, 0] + h11 * h * hdl[b, 0]
+    x1 = h00 * hX[a, 1] + h10 * h * hdr[a, 1] + h01 * hX[b, 1] + h11 * h * hdl[b, 1]
+    return x0, x1
+
+
+@njit(cache=True)
+def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
+    """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
+    open_loop(inp, tt, tu, t, side, out)
+    if ctrl[0] != 0.0:
+        d = ctrl[9]
+        tol = ctrl[14]
+        x0 = 0.0
+        x1 = 0.0
+        use = True
+        if d == 0.0:
+            x0 = Xcur[0]
+            x1 = Xcur[1]
+        else:
+            td = t - d
+            on = (td > tol) if side == 1 else (td > -tol)
+            if on:
+                x0, x1 = delayed_state(ht, hX, hdl, hdr, hinfo, td)
+            elif ctrl[10] != 0.0:
+                x0 = ctrl[12]
+                x1 = ctrl[13]
+            else:
+                use = False
+        if use:
+            e0 = x0 - ctrl[5]
+            e1 = x1 - ctrl[6]
+            out[0] += ctrl[1] * e0 + ctrl[2] * e1
+            out[1] += ctrl[3] * e0 + ctrl[4] * e1
+    s = ctrl[11]
+    if s > 0.0:
+        for j in range(2):
+            if out[j] > s:
+                out[j] = s
+            elif out[j] < -s:
+                out[j] = -s

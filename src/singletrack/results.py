@@ -1,0 +1,246 @@
+"""Simulation results: a frozen dataclass with status, provenance and standard-format writers.
+
+:class:`SimulationResult` holds the time series of SPEC §3 (t, β, r, δ₁, δ₂, F_y1, F_y2, α₁,
+α₂, ‖(X − X*, z_δ)‖_𝒳), the decimated bristle profiles z(ξ, t) and z_δ = z − ẑ(ξ, α(t)),
+``status``/``message``/``success``, the package version and the resolved config. Writers:
+:meth:`~SimulationResult.to_csv` (``timeseries.csv``), :meth:`~SimulationResult.to_netcdf`
+(``result.nc``), :meth:`~SimulationResult.to_mat` (``result.mat``) and
+:meth:`~SimulationResult.save` (all of them plus ``simulation.png``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS"]
+
+#: status codes (scipy style: success = status >= 0)
+STATUS_MESSAGES = {
+    0: "completed",
+    -1: "stopped: non-finite value",
+    -2: "stopped: state beyond the configured bounds",
+    -3: "stopped: internal discretization error",
+    -4: "interrupted by the user",
+}
+
+CSV_COLUMNS = ["t", "beta", "r", "delta1", "delta2", "Fy1", "Fy2", "alpha1", "alpha2", "norm", "z1_front", "z1_rear"]
+
+_UNITS = {"t": "s", "beta": "rad", "r": "rad/s", "delta1": "rad", "delta2": "rad", "Fy1": "N", "Fy2": "N",
+          "alpha1": "rad", "alpha2": "rad", "norm": "-", "z1_front": "-", "z1_rear": "-"}
+_LONG = {"beta": "sideslip angle β", "r": "yaw rate r", "delta1": "front steering angle δ1",
+         "delta2": "rear steering angle δ2", "Fy1": "front axle force F_y1", "Fy2": "rear axle force F_y2",
+         "alpha1": "front slip angle α1", "alpha2": "rear slip angle α2",
+         "norm": "‖(X − X*, z_δ)‖_𝒳 (paper eq:ODeredudec2)", "z1_front": "front bristle deflection z1(1, t)",
+         "z1_rear": "rear bristle deflection z2(1, t)"}
+
+
+def _toml_clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _toml_clean(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [_toml_clean(v) for v in obj if v is not None]
+    if isinstance(obj, np.ndarray):
+        return _toml_clean(obj.tolist())
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    return obj
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Outcome of :func:`singletrack.simulate` (never None; check ``success``).
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Sample times [s] (``simulation.output_dt``; the last good step is appended on failure).
+    X : ndarray (n, 2)
+        β [rad], r [rad/s].
+    U : ndarray (n, 2)
+        δ₁, δ₂ [rad] (right limits at the sample times).
+    Fy : ndarray (n, 2)
+        Axle forces [N] (``eq:Fi``).
+    alpha : ndarray (n, 2)
+        Slip angles [rad] (``eq:slipAngles``).
+    norm : ndarray (n,)
+        :math:`\\sqrt{|X-X^*|^2 + \\sum_i\\int_0^1 (z_i - \\hat z_i(\\xi, \\alpha_i(t)))^2 d\\xi}`.
+    z1 : ndarray (n, 2)
+        Trailing-edge deflections z_i(1, t).
+    t_z, xi : ndarray
+        Times of the decimated profiles [s] and the ξ grid [-].
+    z, z_delta : ndarray (m, 2, k)
+        z_i(ξ, t) and z_δ = z − ẑ(ξ, α(X(t), U(t))).
+    status : int
+        0 completed; < 0 stopped (see :data:`STATUS_MESSAGES`); ``message`` says when and why.
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    U: np.ndarray
+    Fy: np.ndarray
+    alpha: np.ndarray
+    norm: np.ndarray
+    z1: np.ndarray
+    t_z: np.ndarray
+    xi: np.ndarray
+    z: np.ndarray
+    z_delta: np.ndarray
+    status: int
+    message: str
+    t_end: float
+    scheme: str
+    grid: dict
+    x_star: np.ndarray
+    version: str
+    config: dict = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+
+    # --- convenience -----------------------------------------------------------------------
+    @property
+    def success(self) -> bool:
+        return self.status >= 0
+
+    @property
+    def beta(self) -> np.ndarray:
+        return self.X[:, 0]
+
+    @property
+    def r(self) -> np.ndarray:
+        return self.X[:, 1]
+
+    @property
+    def delta1(self) -> np.ndarray:
+        return self.U[:, 0]
+
+    @property
+    def delta2(self) -> np.ndarray:
+        return self.U[:, 1]
+
+    @property
+    def t_reached(self) -> float:
+        return float(self.t[-1]) if self.t.size else 0.0
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {"t": self.t, "beta": self.X[:, 0], "r": self.X[:, 1], "delta1": self.U[:, 0],
+                "delta2": self.U[:, 1], "Fy1": self.Fy[:, 0], "Fy2": self.Fy[:, 1], "alpha1": self.alpha[:, 0],
+                "alpha2": self.alpha[:, 1], "norm": self.norm, "z1_front": self.z1[:, 0], "z1_rear": self.z1[:, 1]}
+
+    def config_toml(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps(_toml_clean(self.config))
+
+    def summary(self) -> dict:
+        """The ``--json`` summary: status, message, t_end, max |δ₁| [deg] and more."""
+        def mx(a):
+            return float(np.max(np.abs(a))) if a.size else None
+
+        return {
+            "status": self.status,
+            "success": self.success,
+            "message": self.message,
+            "t_end": self.t_reached,
+            "t_end_requested": self.t_end,
+            "max_abs_delta1_deg": None if not self.t.size else math.degrees(mx(self.U[:, 0])),
+            "max_abs_delta2_deg": None if not self.t.size else math.degrees(mx(self.U[:, 1])),
+            "max_abs_beta": mx(self.X[:, 0]),
+            "max_abs_r": mx(self.X[:, 1]),
+            "max_abs_Fy": [mx(self.Fy[:, 0]), mx(self.Fy[:, 1])],
+            "final": {"beta": float(self.X[-1, 0]), "r": float(self.X[-1, 1]), "norm": float(self.norm[-1])}
+            if self.t.size else None,
+            "x_star": self.x_star.tolist(),
+            "scheme": self.scheme,
+            "grid": self.grid,
+            "samples": int(self.t.size),
+            "profiles": int(self.t_z.size),
+            "stats": self.stats,
+            "version": self.version,
+        }
+
+    # --- xarray / files -------------------------------------------------------------------
+    def to_xarray(self):
+        """An :class:`xarray.Dataset`: time series over ``t``, profiles over (``t_z``, ``axle``, ``xi``)."""
+        import xarray as xr
+
+        cols = self.columns()
+        data = {k: ("t", v, {"units": _UNITS[k], "long_name": _LONG[k]}) for k, v in cols.items() if k != "t"}
+        data["z"] = (("t_z", "axle", "xi"), self.z, {"units": "-", "long_name": "bristle deflection z_i(ξ, t)"})
+        data["z_delta"] = (("t_z", "axle", "xi"), self.z_delta,
+                           {"units": "-", "long_name": "z_δ = z − ẑ(ξ, α(X(t), U(t)))"})
+        import json
+
+        attrs = {
+            "title": "singletrack ODE-PDE simulation",
+            "version": self.version,
+            "status": int(self.status),
+            "message": self.message,
+            "scheme": self.scheme,
+            "grid": json.dumps(_toml_clean(self.grid)),
+            "dt": float(self.grid.get("dt", float("nan"))),
+            "t_end": float(self.t_end),
+            "x_star": [float(v) for v in self.x_star],
+            "config": self.config_toml(),
+            "norm_definition": "sqrt(|X-X*|^2 + sum_i int_0^1 (z_i - zhat_i(xi, alpha_i(t)))^2 dxi)",
+        }
+        return xr.Dataset(
+            data,
+            coords={"t": ("t", self.t, {"units": "s"}), "t_z": ("t_z", self.t_z, {"units": "s"}),
+                    "xi": ("xi", self.xi, {"units": "-", "long_name": "normalized contact-patch coordinate"}),
+                    "axle": ["front", "rear"]},
+            attrs=attrs,
+        )
+
+    def to_csv(self, path) -> Path:
+        """``timeseries.csv``: header ``t,beta,r,delta1,delta2,Fy1,Fy2,alpha1,alpha2,norm,...``."""
+        path = Path(path)
+        cols = self.columns()
+        arr = np.column_stack([cols[k] for k in CSV_COLUMNS]) if self.t.size else np.zeros((0, len(CSV_COLUMNS)))
+        np.savetxt(path, arr, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g")
+        return path
+
+    def to_netcdf(self, path) -> Path:
+        path = Path(path)
+        self.to_xarray().to_netcdf(path)
+        return path
+
+    def to_mat(self, path) -> Path:
+        """MATLAB file: every column, the profiles, and the status, message and config as strings."""
+        from scipy.io import savemat
+
+        path = Path(path)
+        d = {k: np.asarray(v, dtype=float).reshape(-1, 1) for k, v in self.columns().items()}
+        d.update({"t_z": self.t_z.reshape(-1, 1), "xi": self.xi.reshape(1, -1), "z_front": self.z[:, 0, :],
+                  "z_rear": self.z[:, 1, :], "z_delta_front": self.z_delta[:, 0, :],
+                  "z_delta_rear": self.z_delta[:, 1, :], "x_star": self.x_star.reshape(1, -1),
+                  "status": float(self.status), "message": self.message, "scheme": self.scheme,
+                  "version": self.version, "config": self.config_toml(), "dt": float(self.grid.get("dt", np.nan))})
+        savemat(path, d, do_compression=True)
+        return path
+
+    def plot(self):
+        from .plotting.simulation import plot_simulation
+
+        return plot_simulation(self)
+
+    def save(self, folder, plot: bool = True) -> list[Path]:
+        """Write timeseries.csv, result.nc, result.mat (and simulation.png) into ``folder``."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        out = [self.to_csv(folder / "timeseries.csv"), self.to_netcdf(folder / "result.nc"),
+               self.to_mat(folder / "result.mat")]
+        if plot:
+            import matplotlib.pyplot as plt
+
+            fig = self.plot()
+            fig.savefig(folder / "simulation.png", dpi=150)
+            plt.close(fig)
+            out.append(folder / "simulation.png")
+        return out

@@ -1,0 +1,49 @@
+"""Registry of PDE schemes (one plug-in axis, STYLE.md).
+
+``SCHEMES`` maps names to scheme classes; :func:`get_scheme` accepts a registered name,
+``"default"``, a :class:`~singletrack.schemes.base.Scheme` subclass or an instance. Unknown
+names fail with the list of registered ones. The CLI (``singletrack schemes``), the TOML key
+``simulation.scheme`` and the tests read this registry.
+"""
+
+from __future__ import annotations
+
+from ..errors import SchemeError
+from .base import Grid, Scheme, Stepper
+from .characteristics import Characteristics
+from .upwind import Upwind
+
+__all__ = ["SCHEMES", "DEFAULT_SCHEME", "get_scheme", "register", "Scheme", "Stepper", "Grid",
+           "Characteristics", "Upwind"]
+
+#: registered schemes, name -> class
+SCHEMES: dict[str, type[Scheme]] = {}
+#: the scheme used for ``scheme = "default"``
+DEFAULT_SCHEME = "characteristics"
+
+
+def register(cls: type[Scheme]) -> type[Scheme]:
+    """Register a scheme class under ``cls.name`` (usable as a decorator)."""
+    if not (isinstance(cls, type) and issubclass(cls, Scheme)):
+        raise SchemeError(f"cannot register {cls!r}: expected a subclass of singletrack.schemes.Scheme")
+    SCHEMES[cls.name] = cls
+    return cls
+
+
+register(Characteristics)
+register(Upwind)
+
+
+def get_scheme(spec="default", **options) -> Scheme:
+    """A scheme instance from a name, ``"default"``, a Scheme subclass or an instance."""
+    if isinstance(spec, Scheme):
+        return spec
+    if isinstance(spec, type) and issubclass(spec, Scheme):
+        return spec(**options)
+    if spec is None or spec == "default":
+        spec = DEFAULT_SCHEME
+    if isinstance(spec, str) and spec in SCHEMES:
+        return SCHEMES[spec](**options)
+    raise SchemeError(
+        f"`simulation.scheme` = {spec!r} is not allowed: unknown scheme. Registered schemes are "
+        + ", ".join(repr(k) for k in SCHEMES) + " (or 'default' = " + repr(DEFAULT_SCHEME) + ")")

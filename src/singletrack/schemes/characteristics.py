@@ -1,0 +1,773 @@
+r"""Method of characteristics on a moving bristle lattice with Lawson-RK4 (the default scheme).
+
+Physics used (``Eq:PDEz``, ``Eq:PDEzFlex`` in transport form, see :mod:`singletrack.model`):
+per axle :math:`z_t + c z_\xi = c(-a(\alpha)z + \gamma)` with a ξ-independent source γ. Along
+a characteristic :math:`\xi = c(t-\tau)` (a *bristle* that entered the patch at time τ) every
+bristle obeys the **same** scalar linear ODE
+
+.. math:: \dot Z = c\,(-a(t) Z + \gamma(t)), \qquad Z(\tau) = 0 .
+
+Discretization:
+
+* **Transport is exact.** A bristle enters at every lattice time :math:`t_n = n\Delta t` and
+  moves one cell :math:`\Delta\xi_i = c_i\Delta t` per step (per axle, since :math:`c_1 \ne c_2`).
+  The initial profile is carried by bristles that entered at negative times. Bristles are
+  kept slightly beyond ξ = 1 so that every stencil is centred.
+* **Breaks are tracked.** The jump of an incompatible initial profile at ξ = ct (z₀(0) ≠ 0 vs
+  z(0,t) = 0) and the kinks created by input discontinuities (the delayed feedback switching
+  on at :math:`t = \delta_U`, steps, ramps) travel on marked bristles; quadrature and
+  interpolation never cross them, and the driver puts step boundaries where they enter and
+  where a jump leaves at ξ = 1 (``z(1,t)`` jumps there).
+* **Nonlocal terms** :math:`\int\bar p z`, :math:`\int\bar p' z`, :math:`z(1)` by local Lagrange
+  interpolation of degree ``stencil - 1`` (6 points: error :math:`O(\Delta\xi^6)`) integrated
+  exactly by Gauss-Legendre per cell, piecewise between breaks; the bristle entering at ξ = 0
+  during a step is the node z = 0 at ξ = 0.
+* **Time: Lawson (integrating-factor) RK4.** The relaxation :math:`-c\,a(t_n)Z` is integrated
+  exactly, the rest (the change of a within the step, γ, the vehicle ODE ``eq:rigid``) by
+  classical RK4. Because all bristles share the ODE, every stage value is
+  :math:`\rho_s Z + \sigma_s` with scalars :math:`\rho_s, \sigma_s`: a step costs a few dot
+  products per axle plus one affine update :math:`Z \leftarrow RZ + S`.
+
+Order 4 in Δt (Δξ = cΔt shrinks with Δt; the spatial error :math:`O(\Delta t^6)` is
+dominated). Reference: R. Courant, K. O. Friedrichs, H. Lewy (1928) for characteristics;
+J. D. Lawson, *Generalized Runge-Kutta processes for stable systems with large Lipschitz
+constants*, SIAM J. Numer. Anal. 4 (1967) 372-380. Derivation and measured orders:
+``docs/schemes.md``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..errors import SchemeError
+from ..inputs import control_input, hist_push
+from ._physics import AX, VEH, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
+from .base import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT, Grid, Scheme, Stepper
+
+__all__ = ["Characteristics", "cells_for_rtol", "NREC"]
+
+#: recorded columns: beta, r, delta1, delta2, Fy1, Fy2, alpha1, alpha2, norm, z1_front, z1_rear
+NREC = 11
+
+_NG = 4
+_GLX, _GLW = np.polynomial.legendre.leggauss(_NG)
+
+
+# ------------------------------------------------------------------------------------------
+# local Lagrange quadrature / interpolation on sorted nodes
+# ------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
+    """Accumulate into w[j0:j0+n] the weights of ∫_a^b of the piecewise local interpolant."""
+    qq = q if q < n else n
+    for j in range(j0, j0 + n - 1):
+        lo = x[j] if x[j] > a else a
+        hi = x[j + 1] if x[j + 1] < b else b
+        if hi <= lo:
+            continue
+        s = j - qq // 2 + 1
+        if s < j0:
+            s = j0
+        if s > j0 + n - qq:
+            s = j0 + n - qq
+        half = 0.5 * (hi - lo)
+        mid = 0.5 * (hi + lo)
+        for g in range(glx.shape[0]):
+            xg = mid + half * glx[g]
+            wg = half * glw[g]
+            for m in range(qq):
+                L = wg
+                xm = x[s + m]
+                for l in range(qq):
+                    if l != m:
+                        L *= (xg - x[s + l]) / (xm - x[s + l])
+                w[s + m] += L
+
+
+@njit(cache=True)
+def _lagrange_point(x, j0, n, xe, q, w):
+    """Accumulate into w the interpolation weights at xe (stencil centred on xe, in the segment)."""
+    qq = q if q < n else n
+    # cell containing xe
+    j = j0
+    while j < j0 + n - 2 and x[j + 1] < xe:
+        j += 1
+    s = j - qq // 2 + 1
+    if s < j0:
+        s = j0
+    if s > j0 + n - qq:
+        s = j0 + n - qq
+    for m in range(qq):
+        L = 1.0
+        xm = x[s + m]
+        for l in range(qq):
+            if l != m:
+                L *= (xe - x[s + l]) / (xm - x[s + l])
+        w[s + m] += L
+
+
+@njit(cache=True)
+def _segments(brk, tail, head, off, nn, segs):
+    """Split the ascending node list (j = off + head - s) at marked bristles; return count.
+
+    brk 1 = kink (node shared by both sides), 2 = jump (this newer bristle ends its segment,
+    the next older one starts the next segment).
+    """
+    ns = 0
+    j0 = 0
+    while j0 < nn:
+        j1 = nn - 1
+        for j in range(j0, nn):
+            if j < off:
+                continue
+            f = brk[head - (j - off)]
+            if f == 2 or (f == 1 and j > j0):
+                j1 = j
+                break
+        segs[ns, 0] = j0
+        segs[ns, 1] = j1
+        ns += 1
+        if j1 == nn - 1:
+            break
+        f = brk[head - (j1 - off)]
+        j0 = j1 + 1 if f == 2 else j1
+    return ns
+
+
+@njit(cache=True)
+def _nodes(tau, tail, head, c, t, xs):
+    """Ascending node positions at time t (phantom z = 0 node at ξ = 0 first if needed)."""
+    nb = head - tail + 1
+    off = 1 if c * (t - tau[head]) > 1e-13 else 0
+    if off == 1:
+        xs[0] = 0.0
+    for j in range(nb):
+        xs[off + j] = c * (t - tau[head - j])
+    return off, nb + off
+
+
+@njit(cache=True)
+def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb):
+    """Irregular weights at time t, ascending order: geometric wg, z(1) wz, p-weighted wp, p'-weighted wd."""
+    c = ph[AX * i]
+    off, nn = _nodes(tau, tail, head, c, t, xs)
+    for j in range(nn):
+        wg[j] = 0.0
+        wz[j] = 0.0
+    ns = _segments(brk, tail, head, off, nn, segs)
+    found = False
+    for k in range(ns):
+        j0 = segs[k, 0]
+        j1 = segs[k, 1]
+        a = xs[j0] if xs[j0] > 0.0 else 0.0
+        if a >= 1.0:
+            break
+        b = xs[j1] if xs[j1] < 1.0 else 1.0
+        if j1 > j0 and b > a:
+            _lagrange_quad(xs, j0, j1 - j0 + 1, a, b, q, glx, glw, wg)
+        if not found and j1 > j0 and xs[j0] < 1.0 and xs[j1] >= 1.0:
+            _lagrange_point(xs, j0, j1 - j0 + 1, 1.0, q, wz)
+            found = True
+    pressure_eval(ph, i, xs[:nn], pb, 0)
+    for j in range(nn):
+        wp[j] = wg[j] * pb[j]
+    pressure_eval(ph, i, xs[:nn], pb, 1)
+    for j in range(nn):
+        wd[j] = wg[j] * pb[j]
+    return off, nn, found
+
+
+@njit(cache=True)
+def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
+    """out = (Σwp Z, Σwp, Σwd Z, Σwd, Σwz Z, Σwz) over the real bristles."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    s4 = 0.0
+    s5 = 0.0
+    for j in range(off, nn):
+        z = Z[head - (j - off)]
+        s0 += wp[j] * z
+        s1 += wp[j]
+        s2 += wd[j] * z
+        s3 += wd[j]
+        s4 += wz[j] * z
+        s5 += wz[j]
+    out[0] = s0
+    out[1] = s1
+    out[2] = s2
+    out[3] = s3
+    out[4] = s4
+    out[5] = s5
+
+
+@njit(cache=True)
+def _dots_reg(Z, head, Nw, W, S, th, out):
+    """Regular-lattice dot products with precomputed weights W[th, kind, m] (storage order)."""
+    s0 = 0.0
+    s2 = 0.0
+    s4 = 0.0
+    base = head - Nw + 1
+    for m in range(Nw):
+        z = Z[base + m]
+        s0 += W[th, 0, m] * z
+        s2 += W[th, 1, m] * z
+        s4 += W[th, 2, m] * z
+    out[0] = s0
+    out[1] = S[th, 0]
+    out[2] = s2
+    out[3] = S[th, 1]
+    out[4] = s4
+    out[5] = S[th, 2]
+
+
+@njit(cache=True)
+def _norm_part(ph, i, Z, head, off, nn, xs, wg, k, a):
+    """∫ (z − ẑ(ξ, α))² dξ with geometric weights at the current time."""
+    acc = 0.0
+    for j in range(off, nn):
+        d = Z[head - (j - off)] - steady_z(k, a, xs[j])
+        acc += wg[j] * d * d
+    return acc
+
+
+@njit(cache=True)
+def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, k, a):
+    """z and z − ẑ at the output points xo (ascending), segment-aware interpolation."""
+    c = ph[AX * i]
+    off, nn = _nodes(tau, tail, head, c, t, xs)
+    if off == 1:
+        vals[0] = 0.0
+    for j in range(off, nn):
+        vals[j] = Z[head - (j - off)]
+    ns = _segments(brk, tail, head, off, nn, segs)
+    tmp = np.zeros(nn)
+    ks = 0
+    for m in range(xo.shape[0]):
+        x = xo[m]
+        while ks < ns - 1 and xs[segs[ks, 1]] < x:
+            ks += 1
+        j0 = segs[ks, 0]
+        j1 = segs[ks, 1]
+        n = j1 - j0 + 1
+        if n == 1:
+            zo[m] = vals[j0]
+        else:
+            for j in range(j0, j1 + 1):
+                tmp[j] = 0.0
+            _lagrange_point(xs, j0, n, x, q, tmp)
+            acc = 0.0
+            for j in range(j0, j1 + 1):
+                acc += tmp[j] * vals[j]
+            zo[m] = acc
+        zdo[m] = zo[m] - steady_z(k, a, x)
+
+
+@njit(cache=True)
+def _compact(tau, Z, brk, ring, i):
+    tail = ring[i, 0]
+    head = ring[i, 1]
+    n = head - tail + 1
+    for m in range(n):
+        tau[i, m] = tau[i, tail + m]
+        Z[i, m] = Z[i, tail + m]
+        brk[i, m] = brk[i, tail + m]
+    ring[i, 0] = 0
+    ring[i, 1] = n - 1
+    ring[i, 2] = ring[i, 2] - tail
+
+
+@njit(cache=True)
+def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
+    """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
+    control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
+    slip_angles(ph, X, U, al)
+    for i in range(2):
+        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms[i])
+    vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
+
+
+@njit(cache=True)
+def _fun_from(d, rho, sig, fun, i):
+    fun[i, 0] = rho * d[0] + sig * d[1]
+    fun[i, 1] = rho * d[2] + sig * d[3]
+    fun[i, 2] = rho * d[4] + sig * d[5]
+
+
+@njit(cache=True)
+def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur):
+    """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
+    nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
+    for i in range(2):
+        c = ph[AX * i]
+        if regular[i]:
+            base = ring[i, 1] - Nw[i] + 1
+            acc = 0.0
+            for m in range(Nw[i]):
+                sidx = base + m
+                dd = Z[i, sidx] - steady_z(kamp[i], a1[i], c * (cur - tau[i, sidx]))
+                acc += Wreg[i, 0, 3, m] * dd * dd
+            nrm += acc
+        else:
+            nrm += _norm_part(ph, i, Z[i], ring[i, 1], offs[0, i], nns[0, i], xs[0, i], wg[0, i], kamp[i], a1[i])
+    return nrm
+
+
+@njit(cache=True)
+def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
+            X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f,
+            Wreg, Sreg, Nw, q, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
+            status, fstat):
+    """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
+    glx = np.array([-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526])
+    glw = np.array([0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538])
+    cap = tau.shape[1]
+    xs = np.zeros((3, 2, cap + 2))
+    wg = np.zeros((3, 2, cap + 2))
+    wz = np.zeros((3, 2, cap + 2))
+    wp = np.zeros((3, 2, cap + 2))
+    wd = np.zeros((3, 2, cap + 2))
+    pb = np.zeros(cap + 2)
+    segs = np.zeros((cap + 2, 2), dtype=np.int64)
+    vals = np.zeros(cap + 2)
+    offs = np.zeros((3, 2), dtype=np.int64)
+    nns = np.zeros((3, 2), dtype=np.int64)
+    regular = np.zeros(2, dtype=np.bool_)
+    d = np.zeros(6)
+    fun = np.zeros((2, 3))
+    U = np.zeros(2)
+    Ul = np.zeros(2)
+    al = np.zeros(2)
+    terms = np.zeros((2, 4))
+    termsl = np.zeros((2, 4))
+    k1 = np.zeros(2)
+    k2 = np.zeros(2)
+    k3 = np.zeros(2)
+    k4 = np.zeros(2)
+    kl = np.zeros(2)
+    Xs = np.zeros(2)
+    a1 = np.zeros(2)
+    Eh = np.zeros(2)
+    Ef = np.zeros(2)
+    rho = np.zeros((5, 2))
+    sig = np.zeros((5, 2))
+    nu = np.zeros((5, 2))
+    mu = np.zeros((5, 2))
+    R = np.zeros(2)
+    S = np.zeros(2)
+    Xn = np.zeros(2)
+    rec = np.zeros(NREC)
+    kamp = np.zeros(2)
+    tol = 1e-9 * h
+    nev = ev_t.shape[0]
+    ie = 0
+    n = n0
+    last_rec = -1e300
+    while True:
+        if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
+            break
+        t_a = t_end if n == nfinal else n * h
+        t_b = t_end if n + 1 >= nfinal else (n + 1) * h
+        cur = t_a
+        while True:
+            fl = 0
+            while ie < nev and ev_t[ie] <= cur + tol:
+                fl |= ev_f[ie]
+                ie += 1
+            # --- a break entering at cur: mark (lattice) or insert (off-lattice) a bristle
+            if fl & EV_BREAK:
+                for i in range(2):
+                    hd = ring[i, 1]
+                    if abs(tau[i, hd] - cur) <= tol:
+                        if brk[i, hd] == 0:
+                            brk[i, hd] = 1
+                        ring[i, 2] = hd
+                    else:
+                        if ring[i, 1] + 2 >= cap:
+                            _compact(tau, Z, brk, ring, i)
+                        hh = ring[i, 1] + 1
+                        ring[i, 1] = hh
+                        tau[i, hh] = cur
+                        Z[i, hh] = 0.0
+                        brk[i, hh] = 1
+                        ring[i, 2] = hh
+            nxt = t_b
+            if ie < nev and ev_t[ie] < t_b - tol:
+                nxt = ev_t[ie]
+            final = n == nfinal
+            full = (not final) and abs(cur - t_a) <= tol and abs(nxt - t_b) <= tol and abs((t_b - t_a) - h) <= tol
+            for i in range(2):
+                regular[i] = full and (ring[i, 1] - ring[i, 2] >= Nw[i]) and (ring[i, 1] - ring[i, 0] + 1 >= Nw[i])
+            hp = nxt - cur
+            times = (cur, cur + 0.5 * hp, nxt)
+            # --- weights at the stage times (irregular axles only)
+            for i in range(2):
+                if not regular[i]:
+                    nst = 1 if final else 3
+                    for s in range(nst):
+                        o, nn_, okz = _weights(ph, i, tau[i], brk[i], ring[i, 0], ring[i, 1], times[s], q, glx, glw,
+                                               xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i], wd[s, i], pb)
+                        offs[s, i] = o
+                        nns[s, i] = nn_
+                        if not okz:
+                            status[0] = -3
+                            status[1] = 3 + i
+                            fstat[0] = times[s]
+                            return
+            # --- stage 1 at cur (right limit)
+            for i in range(2):
+                if regular[i]:
+                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 0, d)
+                else:
+                    _dots_irr(Z[i], ring[i, 1], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
+                _fun_from(d, 1.0, 0.0, fun, i)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, X, fun, U, al, terms, k1)
+            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, 2])
+                    and math.isfinite(terms[1, 2])):
+                status[0] = -1
+                status[1] = 5
+                fstat[0] = cur
+                return
+            rec[0] = X[0]
+            rec[1] = X[1]
+            rec[2] = U[0]
+            rec[3] = U[1]
+            rec[4] = terms[0, 2]
+            rec[5] = terms[1, 2]
+            rec[6] = al[0]
+            rec[7] = al[1]
+            rec[9] = fun[0, 2]
+            rec[10] = fun[1, 2]
+            for i in range(2):
+                kamp[i] = terms[i, 3]
+                a1[i] = terms[i, 0]
+            if fl & EV_JUMP:
+                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 1, X, fun, Ul, al, termsl, kl)
+                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
+            else:
+                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
+            # --- outputs at cur
+            if fl & (EV_OUTPUT | EV_ZOUT) or final:
+                rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
+                                             kamp, a1, cur))
+                if (fl & EV_OUTPUT or final) and oinfo[0] < out_t.shape[0] and cur > last_rec:
+                    r = oinfo[0]
+                    out_t[r] = cur
+                    for j in range(NREC):
+                        out_v[r, j] = rec[j]
+                    oinfo[0] = r + 1
+                    last_rec = cur
+                if fl & EV_ZOUT and zinfo[0] < zt.shape[0]:
+                    r = zinfo[0]
+                    zt[r] = cur
+                    for i in range(2):
+                        _profile(ph, i, tau[i], Z[i], brk[i], ring[i, 0], ring[i, 1], cur, q, xs[2, i], segs,
+                                 vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i])
+                    zinfo[0] = r + 1
+            if final:
+                return
+            # --- Lawson-RK4 step cur -> nxt
+            for i in range(2):
+                c = ph[AX * i]
+                Eh[i] = math.exp(-c * a1[i] * 0.5 * hp)
+                Ef[i] = Eh[i] * Eh[i]
+                rho[1, i] = 1.0
+                sig[1, i] = 0.0
+                nu[1, i] = 0.0
+                mu[1, i] = c * terms[i, 1]
+                rho[2, i] = Eh[i]
+                sig[2, i] = Eh[i] * 0.5 * hp * mu[1, i]
+            # stage 2
+            for j in range(2):
+                Xs[j] = X[j] + 0.5 * hp * k1[j]
+            for i in range(2):
+                if regular[i]:
+                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 1, d)
+                else:
+                    _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
+                _fun_from(d, rho[2, i], sig[2, i], fun, i)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k2)
+            for i in range(2):
+                c = ph[AX * i]
+                da = terms[i, 0] - a1[i]
+                nu[2, i] = -c * da * rho[2, i]
+                mu[2, i] = -c * da * sig[2, i] + c * terms[i, 1]
+                rho[3, i] = Eh[i] + 0.5 * hp * nu[2, i]
+                sig[3, i] = 0.5 * hp * mu[2, i]
+            # stage 3
+            for j in range(2):
+                Xs[j] = X[j] + 0.5 * hp * k2[j]
+            for i in range(2):
+                if regular[i]:
+                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 1, d)
+                else:
+                    _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
+                _fun_from(d, rho[3, i], sig[3, i], fun, i)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k3)
+            for i in range(2):
+                c = ph[AX * i]
+                da = terms[i, 0] - a1[i]
+                nu[3, i] = -c * da * rho[3, i]
+                mu[3, i] = -c * da * sig[3, i] + c * terms[i, 1]
+                rho[4, i] = Ef[i] + hp * Eh[i] * nu[3, i]
+                sig[4, i] = hp * Eh[i] * mu[3, i]
+            # stage 4 at nxt (left limit)
+            for j in range(2):
+                Xs[j] = X[j] + hp * k3[j]
+            for i in range(2):
+                if regular[i]:
+                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 2, d)
+                else:
+                    _dots_irr(Z[i], ring[i, 1], offs[2, i], nns[2, i], wp[2, i], wd[2, i], wz[2, i], d)
+                _fun_from(d, rho[4, i], sig[4, i], fun, i)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, nxt, 1, Xs, fun, U, al, terms, k4)
+            for i in range(2):
+                c = ph[AX * i]
+                da = terms[i, 0] - a1[i]
+                nu[4, i] = -c * da * rho[4, i]
+                mu[4, i] = -c * da * sig[4, i] + c * terms[i, 1]
+                R[i] = Ef[i] + hp / 6.0 * (Ef[i] * nu[1, i] + 2.0 * Eh[i] * (nu[2, i] + nu[3, i]) + nu[4, i])
+                S[i] = hp / 6.0 * (Ef[i] * mu[1, i] + 2.0 * Eh[i] * (mu[2, i] + mu[3, i]) + mu[4, i])
+            for j in range(2):
+                Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            # --- checks before committing
+            bad = 0
+            if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
+                bad = -1
+                status[1] = 1 if not math.isfinite(Xn[0]) else 2
+            elif abs(Xn[0]) > bounds[0]:
+                bad = -2
+                status[1] = 1
+                fstat[1] = Xn[0]
+            elif abs(Xn[1]) > bounds[1]:
+                bad = -2
+                status[1] = 2
+                fstat[1] = Xn[1]
+            if bad == 0:
+                for i in range(2):
+                    zmax = 0.0
+                    fin = math.isfinite(R[i]) and math.isfinite(S[i])
+                    for sidx in range(ring[i, 0], ring[i, 1] + 1):
+                        v = abs(R[i] * Z[i, sidx] + S[i])
+                        if v > zmax:
+                            zmax = v
+                    if not fin or not math.isfinite(zmax):
+                        bad = -1
+                        status[1] = 3 + i
+                        break
+                    if zmax > bounds[2]:
+                        bad = -2
+                        status[1] = 3 + i
+                        fstat[1] = zmax
+                        break
+            if bad != 0:
+                status[0] = bad
+                fstat[0] = nxt
+                # keep the last good point in the time series
+                if oinfo[0] < out_t.shape[0] and cur > last_rec:
+                    rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
+                                                 kamp, a1, cur))
+                    r = oinfo[0]
+                    out_t[r] = cur
+                    for j in range(NREC):
+                        out_v[r, j] = rec[j]
+                    oinfo[0] = r + 1
+                    oinfo[1] = 1
+                return
+            for j in range(2):
+                X[j] = Xn[j]
+            for i in range(2):
+                for sidx in range(ring[i, 0], ring[i, 1] + 1):
+                    Z[i, sidx] = R[i] * Z[i, sidx] + S[i]
+            status[2] += 1
+            if not (regular[0] and regular[1]):
+                status[3] += 1
+            cur = nxt
+            if abs(cur - t_b) <= tol:
+                break
+        # --- end of the lattice step: a bristle enters at t_b; old ones leave beyond ξ = 1
+        for i in range(2):
+            if ring[i, 1] + 2 >= cap:
+                _compact(tau, Z, brk, ring, i)
+            hh = ring[i, 1] + 1
+            ring[i, 1] = hh
+            tau[i, hh] = t_b
+            Z[i, hh] = 0.0
+            brk[i, hh] = 0
+            c = ph[AX * i]
+            keep = q // 2 + 2
+            while ring[i, 1] - ring[i, 0] + 1 > keep and c * (t_b - tau[i, ring[i, 0] + keep]) > 1.0:
+                ring[i, 0] += 1
+        n += 1
+
+
+# ------------------------------------------------------------------------------------------
+# Python side: grid choice, lattice weights, stepper
+# ------------------------------------------------------------------------------------------
+
+#: rtol -> cells per patch on the faster axle: N = ceil(_K_RTOL * rtol**(-1/4)) (docs/schemes.md)
+_K_RTOL = 1.0
+_N_MIN = 6
+
+
+def cells_for_rtol(rtol: float) -> int:
+    """Cells per contact patch (on the axle with the largest c = v_x/L) for a relative accuracy.
+
+    The scheme is 4th order in Δt with Δξ = cΔt, so the error of β, r scales as N⁻⁴; the
+    constant was calibrated on the paper's closed-loop case and validated on other speeds,
+    pressures and friction laws (``docs/schemes.md``, "rtol mapping").
+    """
+    return max(_N_MIN, int(math.ceil(_K_RTOL * rtol ** (-0.25))))
+
+
+def stability_step(problem) -> float:
+    """Heuristic explicit-stability bound of the non-relaxation terms (RK4 real-axis limit 2.78).
+
+    The relaxation -c a z is integrated exactly (Lawson); what stays explicit is the carcass
+    feedback ψ c (p(1) z(1) − ∫p'z + a∫pz) and the tire-vehicle loop, whose frequency is
+    :math:`\\omega^2 = \\sum_i 2 c_i F_{zi}\\bar\\sigma_{0,i}(1/(m v_x) + l_i^2/(I_z v_x))`.
+    """
+    model = problem.model
+    v = model.params.vehicle
+    lam = 0.0
+    w2 = 0.0
+    for i, ax in enumerate(model.axles):
+        xs = np.linspace(0.0, 1.0, 201)
+        dp1 = float(np.trapezoid(np.abs(ax.pressure.dp(xs)), xs))
+        lam = max(lam, ax.c * ax.psi * (abs(ax.p1) + dp1))
+        li = v.l1 if i == 0 else v.l2
+        w2 += 2.0 * ax.c * ax.Fz * max(ax.sb0, 1e-12) * (1.0 / (v.m * v.vx) + li * li / (v.Iz * v.vx))
+    return 2.78 / (lam + math.sqrt(w2))
+
+
+class _MOCStepper(Stepper):
+    def __init__(self, scheme, problem, grid, buf):
+        self.p = problem
+        self.b = buf
+        self.q = scheme.stencil
+        h = grid.dt
+        cs = [ax.c for ax in problem.model.axles]
+        self.Nw = np.array([int(math.floor(1.0 / (c * h) + 1e-9)) + 1 + self.q // 2 + 1 for c in cs], dtype=np.int64)
+        M0 = [max(self.q, int(math.ceil(1.0 / (c * h) - 1e-9))) for c in cs]
+        cap = 4 * (max(M0) + int(self.Nw.max())) + 64
+        self.tau = np.zeros((2, cap))
+        self.Z = np.zeros((2, cap))
+        self.brk = np.zeros((2, cap), dtype=np.int8)
+        self.ring = np.zeros((2, 4), dtype=np.int64)
+        for i in range(2):
+            xi0 = np.linspace(0.0, 1.0, M0[i] + 1)[::-1]  # oldest (ξ0 = 1) first
+            m = xi0.size
+            self.tau[i, :m] = -xi0 / cs[i]
+            self.Z[i, :m] = problem.z0_values(i, xi0)
+            self.tau[i, m] = 0.0  # first boundary bristle: z(0, t) = 0, jump marker
+            self.Z[i, m] = 0.0
+            self.brk[i, m] = 2
+            self.ring[i] = (0, m, m, 0)
+        nwm = int(self.Nw.max())
+        self.Wreg = np.zeros((2, 3, 4, nwm))
+        self.Sreg = np.zeros((2, 3, 3))
+        for i in range(2):
+            self._lattice_weights(i, h)
+        self.X = np.asarray(problem.x0, dtype=float).copy()
+        self.h = h
+        self.grid = grid
+
+    def _lattice_weights(self, i, h):
+        Nw = int(self.Nw[i])
+        cap = Nw + 4
+        tau = np.zeros(cap)
+        tau[:Nw] = (np.arange(Nw) - (Nw - 1)) * h
+        brk = np.zeros(cap, dtype=np.int8)
+        glx, glw = _GLX.copy(), _GLW.copy()
+        for th, t in enumerate((0.0, 0.5 * h, h)):
+            xs = np.zeros(cap + 2)
+            segs = np.zeros((cap + 2, 2), dtype=np.int64)
+            wg, wz, wp, wd, pb = (np.zeros(cap + 2) for _ in range(5))
+            off, nn, ok = _weights(self.p.phys, i, tau, brk, 0, Nw - 1, t, self.q, glx, glw, xs, segs, wg, wz, wp,
+                                   wd, pb)
+            if not ok:  # pragma: no cover - the lattice window always covers ξ = 1
+                raise SchemeError("internal: lattice window does not reach ξ = 1")
+            for m in range(Nw):
+                j = off + (Nw - 1 - m)
+                self.Wreg[i, th, 0, m] = wp[j]
+                self.Wreg[i, th, 1, m] = wd[j]
+                self.Wreg[i, th, 2, m] = wz[j]
+                self.Wreg[i, th, 3, m] = wg[j]
+            self.Sreg[i, th] = (wp[off:nn].sum(), wd[off:nn].sum(), wz[off:nn].sum())
+
+    def advance(self, n0, n1, ev_t, ev_f):
+        p, b = self.p, self.b
+        moc_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo,
+                self.X, self.tau, self.Z, self.brk, self.ring, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f,
+                self.Wreg, self.Sreg, self.Nw, self.q, p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz,
+                b.zd, b.zinfo, b.status, b.fstat)
+
+
+class Characteristics(Scheme):
+    """Method of characteristics: exact transport, tracked breaks, Lawson-RK4 (default)."""
+
+    name = "characteristics"
+    order = 4
+    reference = ("Courant, Friedrichs & Lewy (1928); Lawson, SIAM J. Numer. Anal. 4 (1967) 372-380; "
+                 "docs/schemes.md")
+    supports_rtol = True
+
+    def __init__(self, stencil: int = 6):
+        if stencil not in (2, 4, 6, 8):
+            raise SchemeError(f"`stencil` = {stencil!r} is not allowed: expected 2, 4, 6 or 8 interpolation points")
+        self.stencil = stencil
+
+    def grid(self, problem, dt, nxi, rtol):
+        cs = [ax.c for ax in problem.model.axles]
+        cmax = max(cs)
+        hstab = stability_step(problem)
+        if dt is not None and nxi:
+            raise SchemeError(
+                f"`simulation.nxi` = {nxi} and `simulation.dt` = {dt!r} both set the step of scheme "
+                f"'{self.name}' (Δξ = c Δt); give only one of them")
+        if dt is not None:
+            h = float(dt)
+            if h > hstab:
+                raise SchemeError(
+                    f"`simulation.dt` = {h:g} s is above the stability limit of scheme '{self.name}': "
+                    f"Δt ≤ {hstab:.3g} s (explicit carcass and tire-vehicle coupling, RK4 bound 2.78/λ); "
+                    "use a smaller dt or dt = \"auto\"")
+            if problem.delay > 0 and h > problem.delay * (1 + 1e-12):
+                raise SchemeError(
+                    f"`simulation.dt` = {h:g} s is larger than the input delay controller.delay = {problem.delay:g} s; "
+                    f"scheme '{self.name}' interpolates the delayed state from completed steps, so it needs "
+                    f"dt ≤ {problem.delay:g} s")
+            how = "dt"
+        else:
+            if nxi:
+                N = int(nxi)
+                how = "nxi"
+            else:
+                N = cells_for_rtol(rtol if rtol is not None else 1e-5)
+                how = "rtol"
+            h_target = min(1.0 / (cmax * N), 0.5 * hstab, problem.h_physics(rtol))
+            h = problem.align(h_target)
+        cells = tuple(int(round(1.0 / (c * h))) for c in cs)
+        return Grid(dt=h, cells=cells, dxi=tuple(c * h for c in cs),
+                    info={"scheme": self.name, "set_by": how, "stencil": self.stencil,
+                          "rtol": rtol if how == "rtol" else None, "stability_dt": hstab})
+
+    def extra_events(self, problem, grid):
+        """Step boundaries where a tracked jump or kink leaves the patch (z(1, t) is nonsmooth)."""
+        out = []
+        entries = [(0.0, "jump")] + [(tb, kind) for tb, kind in problem.breaks]
+        for tb, _ in entries:
+            for ax in problem.model.axles:
+                te = tb + 1.0 / ax.c
+                if 0.0 < te < problem.t_end:
+                    out.append((te, EV_SPLIT))
+        return out
+
+    def stepper(self, problem, grid, buffers):
+        return _MOCStepper(self, problem, grid, buffers)
