@@ -629,6 +629,19 @@ def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
     a = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", scheduler="serial", **kw)
     b = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", scheduler="local", workers=2,
                         out=tmp_path, **kw)
-    assert (a.verdict == b.verdict).all()
-    np.testing.assert_allclose(a.max_real, b.max_real, rtol=1e-9, atol=1e-9)
-    assert np.all(a.cell_status >= 0) or not np.any(a.cell_status == CELL_RAISED)
+    assert a.success and b.success
+    _same(a, b)
+
+
+def test_real_kernel_finds_low_speed_islands_for_understeer_vehicles():
+    """Micro-shimmy: oscillatory instability at low v_x with C̃1l1 < C̃2l2, missed by the reduced model."""
+    cell = _real_cell()
+    res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", cell=cell, scheduler="serial",
+                          progress=False, n=12)
+    assert res.success, res.message
+    missed = (res.verdict == "unstable") & (res.reduced_verdict == "stable")
+    assert missed.any(), res.counts()
+    assert np.all(res.max_imag[missed] > 0)  # oscillatory: a tire mode, not divergence
+    assert (res.reduced_verdict == "stable").all()  # an understeer vehicle is stable for the reduced model
+    fast = res.x.values >= 1.6
+    assert (res.verdict[:, fast] == "stable").all()  # islands: bounded in speed
