@@ -266,14 +266,79 @@ def stage_numbers(ctx) -> StageOutput:
     return StageOutput("numbers", [], rows, {"method": "reduced model, exact C̃(0)", "wall_s": d["_wall_s"]})
 
 
+def stage_spectra(ctx) -> StageOutput:
+    """Full versus reduced spectra at 50 and 1 m/s, open and closed loop, and the delay margin."""
+    from .spectrum import delay_margin, spectrum
+
+    gain50 = ctx.base["controller"]["gain"]
+    delay50 = ctx.base["controller"]["delay"]
+    inputs = {"params": ctx.base.resolved, "gain": gain50, "delay": delay50}
+
+    def compute():
+        cases = {}
+        F1 = design(reduce(SingleTrack(ctx.params.with_vx(1.0))), (-5.0, -7.5)).F
+        plan = [("50_open", 50.0, None, 0.0), ("50_closed", 50.0, gain50, 0.0),
+                ("50_closed_delay", 50.0, gain50, delay50), ("1_open", 1.0, None, 0.0), ("1_closed", 1.0, F1, 0.0)]
+        for key, vx, F, dl in plan:
+            r = spectrum(SingleTrack(ctx.params.with_vx(vx)), gain=F, delay=dl, count=40)
+            cases[key] = {**r.to_dict(), "label": key}
+        dm = delay_margin(SingleTrack(ctx.params), gain=np.asarray(gain50))
+        return {"cases": cases, "delay_margin": dm.to_dict(), "gain_1": F1}
+
+    d = ctx.cache.get("spectra", inputs, compute)
+    from .plotting.paper import plot_spectra
+
+    _save(plot_spectra(d), ctx.out, "spectra")
+    c = d["cases"]
+
+    def ev(key, k=0):
+        e = c[key]["eigenvalues"][k]
+        return complex(e[0], e[1])
+
+    dm = d["delay_margin"]
+    rows = [
+        _row("full spectrum, 50 m/s open loop: rightmost", None, f"{ev('50_open', 0).real:.10g}", "1/s",
+             f"real; reduced model: {_eigs(c['50_open']['reduced_eigenvalues'])} — tire modes are far left"),
+        _row("full spectrum, 50 m/s open loop: second", None, f"{ev('50_open', 1).real:.10g}", "1/s",
+             "real, next to the reduced −4.4075"),
+        _row("full spectrum, 1 m/s open loop: rightmost", None,
+             f"{ev('1_open').real:.10g} ± {abs(ev('1_open').imag):.10g}i", "1/s",
+             f"a complex tire mode; the reduced model predicts {_eigs(c['1_open']['reduced_eigenvalues'])}"),
+        _row("full spectrum, 50 m/s closed loop (paper gain, no delay)", None, f"{ev('50_closed').real:.8g}"
+             + (f" ± {abs(ev('50_closed').imag):.6g}i" if ev('50_closed').imag else ""), "1/s",
+             f"reduced closed loop: {_eigs(c['50_closed']['reduced_eigenvalues'])}"),
+        _row("full spectrum, 50 m/s closed loop, 0.02 s delay", None, f"{ev('50_closed_delay').real:.8g}"
+             + (f" ± {abs(ev('50_closed_delay').imag):.6g}i" if ev('50_closed_delay').imag else ""), "1/s",
+             f"verdict {c['50_closed_delay']['verdict']}; the delay is a Chebyshev delay line, polished on χ(s)"),
+        _row("delay margin of the paper's gain at 50 m/s", None, dm["delay_margin"], "s",
+             f"root crossing at ω = {dm['crossing_frequency']:.5g} rad/s; verified by route 1 just below/above: "
+             f"{dm['verified']}", "{:.6g}"),
+        _row("full spectrum, 1 m/s closed loop (poles −5, −7.5)", None, _eigs(c["1_closed"]["eigenvalues"][:4]),
+             "1/s", f"the reduced poles {_eigs(c['1_closed']['reduced_eigenvalues'])} do not predict these: "
+             "no time-scale separation at 1 m/s (paper, figure:vx5)"),
+    ]
+    res = c["50_open"]["resolution"]
+    return StageOutput("spectra", [("spectra", "Rightmost eigenvalues of the full linearized ODE-PDE (dots) and of "
+                                    "the reduced model (crosses), at 50 and 1 m/s, open and closed loop.")],
+                       rows, {"method": c["50_open"]["method"], "chebyshev_n": res.get("n"),
+                              "check_n": res.get("n_check"), "wall_s": d["_wall_s"]})
+
+
 def _eigs(ev) -> str:
     vals = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in ev]
-    return ", ".join(f"{v.real:.4g}" + (f"{v.imag:+.4g}i" if v.imag else "") for v in sorted(vals, key=lambda z: -z.real))
+    vals = sorted(vals, key=lambda z: (-z.real, -z.imag))
+    out = []
+    for v in vals:
+        if v.imag < 0 and any(abs(w - v.conjugate()) < 1e-9 * (1 + abs(v)) for w in vals):
+            continue  # shown with its conjugate
+        out.append(f"{v.real:.4g}" + (f" ± {abs(v.imag):.4g}i" if v.imag else ""))
+    return ", ".join(out)
 
 
 STAGES: list[tuple[str, Callable]] = [
     ("tire curves", stage_force),
     ("time scales and gains", stage_numbers),
+    ("spectra", stage_spectra),
 ]
 
 

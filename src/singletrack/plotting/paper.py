@@ -30,3 +30,32 @@ def plot_typical_force(d: dict, decay: float):
     ax.set_ylim(-lim, lim)
     ax.legend(ncol=2, loc="lower right")
     return fig
+
+
+def plot_spectra(d: dict):
+    """Full (dots) versus reduced (crosses) spectra, 50 and 1 m/s, open and closed loop."""
+    plt = style()
+    c = d["cases"]
+    panels = [("50_open", "50 m/s, open loop"), ("50_closed_delay", "50 m/s, paper gain, 0.02 s delay"),
+              ("1_open", "1 m/s, open loop"), ("1_closed", "1 m/s, poles −5, −7.5, no delay")]
+    fig, axs = plt.subplots(2, 2, figsize=(11, 8))
+    for ax, (key, title) in zip(axs.ravel(), panels):
+        ev = np.array([complex(*e) for e in c[key]["eigenvalues"]])
+        red = np.array([complex(*e) for e in c[key]["reduced_eigenvalues"]])
+        if key == "50_closed_delay":
+            ev0 = np.array([complex(*e) for e in c["50_closed"]["eigenvalues"]])
+            ax.plot(ev0.real, ev0.imag, "s", mfc="none", color="0.5", ms=6, label="full, no delay")
+        ax.plot(ev.real, ev.imag, "o", color="C0", ms=5, label="full ODE-PDE")
+        ax.plot(red.real, red.imag, "x", color="C3", ms=10, mew=2, label="reduced (τ_z → 0)")
+        lo = min(np.min(red.real), np.min(ev.real[:4])) * 1.3
+        hi = max(0.0, np.max(ev.real)) + 0.08 * abs(lo)
+        ax.set_xlim(lo, hi)
+        vis = ev[(ev.real >= lo) & (ev.real <= hi)]
+        top = max(1.0, np.max(np.abs(vis.imag)) if vis.size else 1.0, np.max(np.abs(red.imag)))
+        ax.set_ylim(-1.15 * top, 1.15 * top)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_title(title)
+        ax.set_xlabel("Re λ [1/s]")
+        ax.set_ylabel("Im λ [rad/s]")
+        ax.legend(loc="upper left", fontsize=9)
+    return fig
