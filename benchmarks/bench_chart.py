@@ -51,7 +51,8 @@ def run(quick: bool = False) -> list[dict]:
 
     t, _ = median_time(lambda: stability_chart(paper(), x, y, cell=trivial_cell, scheduler="serial",
                                                progress=False), repeats=1 if quick else 3)
-    rows.append({"case": "driver/serial", "cells": cells, "wall_s": t, "us_per_cell": 1e6 * t / cells, "note": "trivial cell"})
+    rows.append({"case": "driver/serial", "cells": cells, "wall_s": t, "us_per_cell": 1e6 * t / cells,
+                 "note": "trivial cell"})
 
     t0 = time.perf_counter()
     r = stability_chart(paper(), x, y, cell=trivial_cell, scheduler="local", workers=2, progress=False)

@@ -16,11 +16,11 @@ import subprocess
 import sys
 import threading
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from singletrack.charts import (
     CELL_RAISED,
