@@ -149,8 +149,8 @@ def _match(ev1, ev2, rtol):
 # ------------------------------------------------------------------------------------------
 
 
-def count_roots_right(f, sigma: float, *, omega_scale: float, omega_end: float | None = None,
-                      max_levels: int = 40) -> tuple[float, str]:
+def count_roots_right(f, sigma: float, *, omega_scale: float, step_cap: float | None = None,
+                      omega_end: float | None = None, max_levels: int = 40) -> tuple[float, str]:
     r"""Number of zeros of an entire, conjugate-symmetric f with Re s > σ, by the argument principle.
 
     For :math:`f(s) \sim s^2` as :math:`|s| \to \infty` in Re s ≥ σ (χ is; ``docs/spectrum.md``),
@@ -179,8 +179,9 @@ def count_roots_right(f, sigma: float, *, omega_scale: float, omega_end: float |
         omega_end *= 2.0
     else:
         return math.nan, "the characteristic function does not approach its s² asymptote"
-    # initial grid: fine near 0 and uniform with a step of a fraction of the scale
-    step = sc / 8.0
+    # initial grid: fine near 0 and uniform with a step of a fraction of the scale; ``step_cap``
+    # (a fraction of the tire period 2πc) keeps the oscillation of e^{-s/c} resolved
+    step = sc / 8.0 if step_cap is None else min(sc / 8.0, float(step_cap))
     nuni = int(min(20000, math.ceil(omega_end / step))) + 1
     w = np.unique(np.concatenate([np.linspace(0.0, omega_end, nuni), np.geomspace(1e-9 * sc, omega_end, 40)]))
     with np.errstate(all="ignore"):
@@ -451,7 +452,10 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         top = report[0]
         eta = max(tol, 1e-6 * max(1.0, abs(top)))
         f = lambda s: characteristic_entire(lin, s)  # noqa: E731
-        cnt, note = count_roots_right(f, top.real + eta, omega_scale=scale)
+        cap = 2.0 * math.pi * min(ax.c for ax in lin.axles) / 16.0
+        if lin.delayed:
+            cap = min(cap, 2.0 * math.pi / lin.delay / 16.0)
+        cnt, note = count_roots_right(f, top.real + eta, omega_scale=scale, step_cap=cap)
         if math.isnan(cnt):
             notes.append(f"argument-principle certificate failed: {note}")
             status = max(status, 1)
@@ -670,7 +674,7 @@ _CHART_MAXEVAL = 200000
 
 
 def _chart_n(cmin: float) -> int:
-    return int(np.clip(math.ceil(8 + _OMEGA_EST / cmin), 8, 96))
+    return int(np.clip(math.ceil(8 + 0.5 * _OMEGA_EST / cmin), 8, 96))
 
 
 def _chart_m(delay: float) -> int:
@@ -790,13 +794,16 @@ def _chart_cell_fast(model, F, d, n, tol, linearize_axle):
         Ared = Ared + G1 @ np.diag(C) @ G2 @ F
     red = _eig2(Ared)
     cmin = float(min(co[:, 0]))
-    nn = int(n) if n is not None else _chart_n(cmin)
+    nn = max(int(n) if n is not None else 0, _chart_n(cmin))
+    tries = 0
     mm = _chart_m(dd)
     hcap = 2.0 * math.pi * cmin / 16.0
+    if dd > 0:
+        hcap = min(hcap, 2.0 * math.pi / dd / 16.0)
     status, mr, mi = 3, math.nan, math.nan
     # first try: the reduced eigenvalues as seeds (at speed the rightmost roots are near them);
     # the certificate decides, so a wrong guess only costs the Chebyshev fallback below
-    if n is None and np.all(np.isfinite(red)):
+    if np.all(np.isfinite(red)):
         mr, mi, status, _nev = nb_rightmost(red.astype(complex), 2, co, A1, G1, Kx, Kd, dd, hcap, _CHART_MAXEVAL)
         if status == 0:
             return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified (reduced seeds)",
@@ -808,12 +815,13 @@ def _chart_cell_fast(model, F, d, n, tol, linearize_axle):
         ev = np.linalg.eigvals(M)
         mr, mi, status, _nev = nb_rightmost(ev.astype(complex), _CHART_NSEED, co, A1, G1, Kx, Kd, dd, hcap,
                                             _CHART_MAXEVAL)
+        tries += 1
         if status == 0 or nn >= 96:
             break
         nn = min(96, int(1.6 * nn))
         mm = min(64, int(1.6 * mm)) if mm else 0
     if status == 0:
-        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified", {"n": nn})
+        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified", {"n": nn, "tries": tries})
     if status == 1:
         return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 1,
                             "rightmost root polished on χ; argument-principle certificate inconclusive", {"n": nn})
