@@ -324,6 +324,97 @@ def stage_spectra(ctx) -> StageOutput:
                               "check_n": res.get("n_check"), "wall_s": d["_wall_s"]})
 
 
+def _sim_record(r, zfull: bool = False) -> dict:
+    """What the figures need from a SimulationResult (JSON-cacheable)."""
+    d = {"t": r.t, "X": r.X, "U": r.U, "Fy": r.Fy, "alpha": r.alpha, "norm": r.norm,
+         "status": r.status, "message": r.message, "grid": r.grid, "wall_s": r.stats.get("wall_time_s"),
+         "scheme": r.scheme,
+         "max_abs_delta1_deg": float(np.degrees(np.max(np.abs(r.U[:, 0])))) if len(r.t) else float("nan")}
+    if r.status < 0:
+        raise RuntimeError(f"simulation failed: {r.message}")
+    if zfull:
+        d.update({"t_z": r.t_z, "xi": r.xi, "z": r.z, "z_delta": r.z_delta})
+    return d
+
+
+def stage_simulations(ctx) -> StageOutput:
+    """Time histories: open and closed loop at 50 m/s, z_δ(ξ, t), initial conditions, speeds, 1 m/s."""
+    from .simulate import simulate
+
+    c = ctx.base
+    X0 = np.array([c["initial"]["beta"], c["initial"]["r"]])
+    z0 = c["initial"]["z"]
+    gain = np.asarray(c["controller"]["gain"])
+    delay = c["controller"]["delay"]
+    T_open, T_closed, T_vx1 = (1.0, 0.5, 1.0) if ctx.quick else (4.0, 1.5, 3.0)
+    inputs = {"params": c.resolved, "T": [T_open, T_closed, T_vx1]}
+    zero = np.zeros((2, 2))
+
+    def compute():
+        out = {}
+        out["open"] = _sim_record(simulate(c, t_end=T_open, gain=zero, delay=0.0))
+        out["closed"] = _sim_record(simulate(c, t_end=T_closed, gain=gain, delay=delay))
+        # the bristle transients last a transit time L/v_x ≈ 2 ms: sample them finely on a short window
+        out["pde"] = _sim_record(simulate(c, t_end=3 * delay, gain=gain, delay=delay, output_dt=1e-4,
+                                          z_output_dt=1e-4), zfull=True)
+        out["ics"] = {}
+        for k in (1, 3, 6):
+            out["ics"][str(k)] = _sim_record(simulate(c, t_end=T_closed, x0=-k * X0, z0=z0, gain=gain, delay=delay))
+        out["speeds"] = {}
+        for vx in (10.0, 20.0, 50.0):
+            cv = load_config(preset="paper", overrides=[f"vehicle.vx={vx}"])
+            Fv = design(reduce(SingleTrack(cv.params)), (-10.0, -15.0)).F
+            out["speeds"][str(int(vx))] = {**_sim_record(simulate(cv, t_end=T_closed, gain=Fv, delay=delay)),
+                                          "gain": Fv}
+        c1 = load_config(preset="paper", overrides=["vehicle.vx=1.0"])
+        F1 = design(reduce(SingleTrack(c1.params)), (-5.0, -7.5)).F
+        out["vx1_open"] = _sim_record(simulate(c1, t_end=T_vx1, gain=zero, delay=0.0))
+        out["vx1_closed"] = {**_sim_record(simulate(c1, t_end=T_vx1, gain=F1, delay=0.0)), "gain": F1}
+        return out
+
+    d = ctx.cache.get("simulations", inputs, compute)
+    from .plotting.paper import plot_ics, plot_pde, plot_speeds, plot_states, plot_vx1
+
+    _save(plot_states(d["open"], "Open loop at 50 m/s (F = 0) from X₀ = (0.03, −0.25), z₀ = (0.027, 0.033)"),
+          ctx.out, "open_loop")
+    _save(plot_states(d["closed"], f"Closed loop at 50 m/s: paper gain, {delay:g} s input delay"),
+          ctx.out, "closed_loop")
+    _save(plot_pde(d["pde"]), ctx.out, "pde_closed_loop")
+    _save(plot_ics(d["ics"]), ctx.out, "initial_conditions")
+    _save(plot_speeds(d["speeds"]), ctx.out, "speeds")
+    _save(plot_vx1(d["vx1_open"], d["vx1_closed"]), ctx.out, "vx1")
+    op, cl = d["open"], d["closed"]
+    beta_end = op["X"][-1][0]
+    rows = [
+        _row("max |δ₁| in closed loop at 50 m/s", PAPER_VALUES["max_delta1_deg"], cl["max_abs_delta1_deg"], "deg",
+             f"F(0)·X₀ alone is {np.degrees(abs(gain[0] @ X0)):.1f}° when the {delay:g} s delay ends; "
+             "the paper's '< 4°' is not what its equations give", "{:.2f}"),
+        _row("open loop at 50 m/s", "unstable", f"β({op['t'][-1]:.3g} s) = {beta_end:.3f} rad, growing", "",
+             "the reduced linearization at 0 is stable (v_cr = 58.3 m/s); X₀ lies beyond the saddle equilibria "
+             "of the saturating tires, so the state diverges (physics, not a numerical failure)"),
+        _row("closed loop at 50 m/s: norm at t_end", None, cl["norm"][-1], "-",
+             f"‖(X − X*, z_δ)‖ from {cl['norm'][0]:.3g} at t = 0", "{:.3g}"),
+        _row("v_x = 1 m/s: norm at t_end, open / closed", None,
+             f"{d['vx1_open']['norm'][-1]:.3g} / {d['vx1_closed']['norm'][-1]:.3g}", "-",
+             "both decay; the closed loop (reduced poles −5, −7.5) is governed by the full spectrum (stage spectra)"),
+    ]
+    g = cl["grid"]
+    figs = [
+        ("open_loop", "Open loop at 50 m/s (figure:StatesOpen): (a) β, r; (b) F_y1, F_y2; (c) δ₁, δ₂."),
+        ("closed_loop", "Closed loop at 50 m/s with F(0) = [[2.038, −0.458], [0, 0]] and a 0.02 s input delay "
+                        "(figure:StatesClosed)."),
+        ("pde_closed_loop", "z_δ(ξ, t) = z − ẑ(ξ, α(t)) in closed loop (figure:PDEs), with the initial condition "
+                            "(blue) and the boundary value at ξ = 0 (orange)."),
+        ("initial_conditions", "‖(X − X*, z_δ)‖ for X₀ = −k(0.03, −0.25), k = 1, 3, 6 (figure:ICs)."),
+        ("speeds", "‖(X − X*, z_δ)‖ at v_x = 10, 20, 50 m/s, each with a gain placing the reduced poles at "
+                   "−10, −15, 0.02 s delay (figure:vx)."),
+        ("vx1", "v_x = 1 m/s, open loop and closed loop with reduced poles −5, −7.5, no delay (figure:vx5)."),
+    ]
+    info = {"scheme": cl["scheme"], "dt": g.get("dt"), "cells": g.get("cells"), "rtol": g.get("rtol"),
+            "wall_s": d["_wall_s"]}
+    return StageOutput("simulations", figs, rows, info)
+
+
 def _eigs(ev) -> str:
     vals = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in ev]
     vals = sorted(vals, key=lambda z: (-z.real, -z.imag))
@@ -339,6 +430,7 @@ STAGES: list[tuple[str, Callable]] = [
     ("tire curves", stage_force),
     ("time scales and gains", stage_numbers),
     ("spectra", stage_spectra),
+    ("simulations", stage_simulations),
 ]
 
 

@@ -59,3 +59,111 @@ def plot_spectra(d: dict):
         ax.set_ylabel("Im λ [rad/s]")
         ax.legend(loc="upper left", fontsize=9)
     return fig
+
+
+def plot_states(d: dict, title: str):
+    """Three panels like the paper: (a) β, r; (b) F_y1, F_y2; (c) δ₁, δ₂."""
+    plt = style()
+    t = np.asarray(d["t"])
+    X, Fy, U = np.asarray(d["X"]), np.asarray(d["Fy"]), np.asarray(d["U"])
+    fig, axs = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    a = axs[0]
+    a.plot(t, X[:, 0], label="β [rad]")
+    a.plot(t, X[:, 1], label="r [rad/s]")
+    a.set_ylabel("β [rad], r [rad/s]")
+    a.set_title("(a) kinematic variables")
+    a.legend()
+    b = axs[1]
+    b.plot(t, Fy[:, 0] / 1e3, label="$F_{y1}$ (front)")
+    b.plot(t, Fy[:, 1] / 1e3, label="$F_{y2}$ (rear)")
+    b.set_ylabel("axle force [kN]")
+    b.set_title("(b) axle forces")
+    b.legend()
+    c = axs[2]
+    c.plot(t, np.degrees(U[:, 0]), label="δ₁ (front)")
+    c.plot(t, np.degrees(U[:, 1]), "--", label="δ₂ (rear)")
+    c.set_ylabel("steering [deg]")
+    c.set_xlabel("time t [s]")
+    c.set_title("(c) steering inputs")
+    c.legend()
+    fig.suptitle(title)
+    return fig
+
+
+def plot_pde(d: dict):
+    """z_δ(ξ, t) of both axles: surfaces with the IC (blue) and the BC at ξ = 0 (orange), and profiles."""
+    plt = style()
+    import matplotlib as mpl
+
+    tz, xi = np.asarray(d["t_z"]), np.asarray(d["xi"])
+    zd = np.asarray(d["z_delta"])
+    fig = plt.figure(figsize=(12, 9))
+    T, Xi = np.meshgrid(tz * 1e3, xi, indexing="ij")
+    picks = [0.0, 0.5e-3, 1e-3, 2e-3, 5e-3, 0.0199, 0.0205, 0.021, 0.022, 0.03, tz[-1]]
+    idx = sorted({int(np.argmin(np.abs(tz - p))) for p in picks})
+    cmap = mpl.colormaps["viridis"]
+    for i, name in enumerate(("front", "rear")):
+        ax = fig.add_subplot(2, 2, i + 1, projection="3d")
+        ax.plot_surface(Xi, T, zd[:, i, :], cmap="viridis", linewidth=0, antialiased=True, alpha=0.8,
+                        rcount=120, ccount=51)
+        ax.plot(xi, np.zeros_like(xi), zd[0, i, :], color="C0", lw=2.5, label="initial condition")
+        ax.plot(np.zeros_like(tz), tz * 1e3, zd[:, i, 0], color="C1", lw=2.5, label="boundary ξ = 0")
+        ax.set_xlabel("ξ [-]")
+        ax.set_ylabel("t [ms]")
+        ax.set_zlabel(r"$z_{\delta}$ [-]")
+        ax.set_title(f"{name} axle: $z_{{\\delta{i + 1}}}(\\xi, t)$")
+        ax.legend(loc="upper right", fontsize=9)
+        ax.view_init(elev=28, azim=-55)
+        b = fig.add_subplot(2, 2, i + 3)
+        for j in idx:
+            b.plot(xi, zd[j, i, :], color=cmap(j / max(1, len(tz) - 1)), label=f"t = {tz[j] * 1e3:.1f} ms")
+        b.plot(xi, zd[0, i, :], color="C0", lw=2.5)
+        b.plot([0], [zd[0, i, 0]], "o", color="C1")
+        b.set_xlabel("ξ [-]")
+        b.set_ylabel(r"$z_{\delta}$ [-]")
+        b.set_title(f"{name} axle: profiles (initial condition thick blue)")
+        b.legend(fontsize=7, ncol=2)
+    fig.suptitle("Closed loop at 50 m/s: $z_\\delta = z - \\hat z(\\xi, \\alpha(t))$; the delayed feedback "
+                 "switches on at t = 20 ms; transit time L/v_x ≈ 2 ms")
+    return fig
+
+
+def _norm_plot(ax, runs, labels):
+    for (key, run), lab in zip(runs.items(), labels):
+        n = np.asarray(run["norm"])
+        ax.semilogy(np.asarray(run["t"]), np.maximum(n, 1e-16), label=lab)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"$\|(X - X^*, z_\delta)\|_{\mathcal{X}}$")
+    ax.legend()
+
+
+def plot_ics(runs: dict):
+    plt = style()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    _norm_plot(ax, runs, [f"k = {k}" for k in runs])
+    ax.set_title(r"Closed loop at 50 m/s, $X_0 = -k\,(0.03, -0.25)$")
+    return fig
+
+
+def plot_speeds(runs: dict):
+    plt = style()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    _norm_plot(ax, runs, [f"v_x = {k} m/s" for k in runs])
+    ax.set_title("Closed loop, reduced poles −10, −15 at each speed")
+    return fig
+
+
+def plot_vx1(op: dict, cl: dict):
+    plt = style()
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
+    _norm_plot(axs[0], {"open": op, "closed": cl}, ["open loop", "closed loop (poles −5, −7.5)"])
+    axs[0].set_title("v_x = 1 m/s: norm")
+    for run, lab, ls in ((op, "open", "-"), (cl, "closed", "--")):
+        t, X = np.asarray(run["t"]), np.asarray(run["X"])
+        axs[1].plot(t, X[:, 0], ls, color="C0", label=f"β, {lab} [rad]")
+        axs[1].plot(t, X[:, 1], ls, color="C1", label=f"r, {lab} [rad/s]")
+    axs[1].set_xlabel("time t [s]")
+    axs[1].set_ylabel("β [rad], r [rad/s]")
+    axs[1].set_title("v_x = 1 m/s: states")
+    axs[1].legend(ncol=2, fontsize=9)
+    return fig
