@@ -120,6 +120,10 @@ def test_parse_axis_names_and_values():
     assert (b.key, b.name, b.units) == ("tire.rear.sigma0", "tire_rear_sigma0", "1/m")
     assert parse_axis("understeer_index:0.4:1.6:3").name == "understeer_index"
     assert parse_axis("tire.Fz:1000:2000:3").name == "tire_Fz"
+    g = parse_axis("vx:0.2:60:5:log")
+    assert g.spacing == "log" and g.values[0] == 0.2 and g.values[-1] == 60.0
+    np.testing.assert_allclose(g.values[1:] / g.values[:-1], (60 / 0.2) ** 0.25, rtol=1e-12)
+    assert parse_axis(g.spec) == g
 
 
 @pytest.mark.parametrize("text, words", [
@@ -132,6 +136,8 @@ def test_parse_axis_names_and_values():
     ("vx:a:60:10", ["numbers"]),
     ("initial.beta:0:1:3", ["initial.beta", "does not change the spectrum"]),
     ("understeer_index:0:1:3", ["> 0"]),
+    ("vx:0.2:60:10:cubic", ["`log` or `lin`", "cubic"]),
+    ("tire.sigma1:0:1:10:log", ["LO > 0"]),
 ])
 def test_bad_axes_are_named(text, words):
     with pytest.raises(ConfigError) as e:
@@ -585,6 +591,16 @@ def test_plot_draws_verdicts_and_the_critical_speed(reference):
     np.testing.assert_allclose(xs, vcr[rows, 0])
     texts = " ".join(t.get_text() for t in a2.get_legend().get_texts())
     assert "missed by the reduced model" in texts
+
+
+def test_log_axis_chart_and_figure():
+    from singletrack.plotting.chart import plot_chart
+
+    res = stability_chart(paper(), "vx:0.2:60:12:log", Y, cell=toy_cell, scheduler="serial", progress=False)
+    ds = res.to_xarray()
+    assert ds["vx"].attrs["spacing"] == "log" and ds.attrs["x_axis"].endswith(":log")
+    fig = plot_chart(ds)
+    assert fig.axes[0].get_xscale() == "log" and fig.axes[0].get_yscale() == "linear"
 
 
 # ------------------------------------------------------------------------------------------

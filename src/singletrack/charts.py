@@ -196,7 +196,7 @@ def _dim_name(key: str) -> str:
 
 @dataclass(frozen=True)
 class Axis:
-    """One chart axis: ``n`` equally spaced values of a parameter from ``lo`` to ``hi``.
+    """One chart axis: ``n`` values of a parameter from ``lo`` to ``hi``, both included.
 
     Attributes
     ----------
@@ -209,6 +209,9 @@ class Axis:
         Number of values, ≥ 2.
     given : str
         The key as the user wrote it (``"vx"``).
+    spacing : {"linear", "log"}
+        Equal steps (default) or equal ratios (``KEY:LO:HI:N:log``, LO > 0), which resolves
+        the narrow low-speed islands of a v_x axis with few points.
     """
 
     key: str
@@ -216,6 +219,7 @@ class Axis:
     hi: float
     n: int
     given: str = ""
+    spacing: str = "linear"
 
     @property
     def name(self) -> str:
@@ -224,15 +228,17 @@ class Axis:
 
     @functools.cached_property
     def values(self) -> np.ndarray:
-        """The ``n`` axis values, ``numpy.linspace(lo, hi, n)`` (read-only)."""
-        v = np.linspace(self.lo, self.hi, self.n)
+        """The ``n`` axis values, ``linspace`` or ``geomspace(lo, hi, n)`` (read-only)."""
+        f = np.geomspace if self.spacing == "log" else np.linspace
+        v = f(self.lo, self.hi, self.n)
+        v[0], v[-1] = self.lo, self.hi
         v.flags.writeable = False
         return v
 
     @property
     def spec(self) -> str:
-        """The axis as ``"KEY:LO:HI:N"`` (canonical key)."""
-        return f"{self.given or self.key}:{self.lo!r}:{self.hi!r}:{self.n}"
+        """The axis as ``"KEY:LO:HI:N"`` (``":log"`` appended for a log axis)."""
+        return f"{self.given or self.key}:{self.lo!r}:{self.hi!r}:{self.n}" + (":log" if self.spacing == "log" else "")
 
     @property
     def label(self) -> str:
@@ -246,12 +252,13 @@ class Axis:
 
 
 def parse_axis(text: str | Axis, what: str = "axis") -> Axis:
-    """Parse ``"KEY:LO:HI:N"`` into an :class:`Axis`.
+    """Parse ``"KEY:LO:HI:N"`` (or ``"KEY:LO:HI:N:log"``) into an :class:`Axis`.
 
     Parameters
     ----------
     text : str or Axis
-        The axis text, e.g. ``"vx:0.2:60:200"`` or ``"tire.rear.sigma0:200:300:50"``.
+        The axis text, e.g. ``"vx:0.2:60:200"``, ``"vx:0.2:60:200:log"`` or
+        ``"tire.rear.sigma0:200:300:50"``.
     what : str
         How the argument is called in messages (``"--x"``).
 
@@ -262,10 +269,13 @@ def parse_axis(text: str | Axis, what: str = "axis") -> Axis:
     """
     if isinstance(text, Axis):
         return text
-    form = 'an axis "KEY:LO:HI:N", e.g. "vx:0.2:60:200"'
-    if not isinstance(text, str) or text.count(":") != 3:
+    form = 'an axis "KEY:LO:HI:N" or "KEY:LO:HI:N:log", e.g. "vx:0.2:60:200"'
+    if not isinstance(text, str) or text.count(":") not in (3, 4):
         raise ConfigError(what, text, form)
-    key, lo, hi, n = (s.strip() for s in text.split(":"))
+    key, lo, hi, n, *rest = (s.strip() for s in text.split(":"))
+    spacing = {"": "linear", "lin": "linear", "linear": "linear", "log": "log"}.get(rest[0] if rest else "")
+    if spacing is None:
+        raise ConfigError(what, text, form, f"The spacing must be `log` or `lin`, got {rest[0]!r}.")
     canon = _canonical_key(key, what)
     try:
         lo_f, hi_f = float(lo), float(hi)
@@ -284,7 +294,9 @@ def parse_axis(text: str | Axis, what: str = "axis") -> Axis:
         raise ConfigError(what, text, "an axis with N ≥ 2 points", f"N = {n_i}; a chart axis needs at least 2.")
     if canon == "understeer_index" and lo_f <= 0:
         raise ConfigError(what, text, "understeer index values > 0", "C̃₁l₁/(C̃₂l₂) is positive; use LO > 0.")
-    return Axis(canon, lo_f, hi_f, n_i, given=key)
+    if spacing == "log" and lo_f <= 0:
+        raise ConfigError(what, text, "a log axis with LO > 0", "Use a linear axis to include 0 or negative values.")
+    return Axis(canon, lo_f, hi_f, n_i, given=key, spacing=spacing)
 
 
 # ------------------------------------------------------------------------------------------
@@ -754,8 +766,8 @@ def _write_checkpoint(folder: Path, ck: _Chunk, res: dict) -> Path:
             "omp_num_threads": res["omp_num_threads"], "version": __version__}
     with open(tmp, "wb") as f:
         np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
-        f.flush()
-        os.fsync(f.fileno())
+    # atomic against a killed process (the case resume handles); no fsync: after an OS crash a
+    # damaged file fails the read-back checks and is recomputed
     os.replace(tmp, final)
     return final
 
@@ -889,7 +901,7 @@ class ChartResult:
 
         def coord(a: Axis):
             return (a.name, a.values, {"units": a.units, "long_name": a.label, "config_key": a.key,
-                                       "axis_spec": a.spec})
+                                       "axis_spec": a.spec, "spacing": a.spacing})
 
         verdict_doc = "one of " + ", ".join(VERDICTS)
         ds = xr.Dataset(

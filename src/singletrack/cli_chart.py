@@ -17,12 +17,20 @@ __all__ = ["chart_cmd"]
 
 
 def _load_cell(ref: str):
-    """``MODULE:FUNCTION`` → the function (for user kernels)."""
+    """``MODULE:FUNCTION`` → the function (for user kernels).
+
+    The current directory is searched first, as ``python -m`` does; local Dask workers inherit
+    the search path, remote workers must be able to import MODULE themselves.
+    """
+    import os
+
     from .errors import ConfigError
 
     if ref.count(":") != 1:
         raise ConfigError("--cell", ref, "MODULE:FUNCTION, e.g. mypkg.kernels:my_cell")
     mod, name = ref.split(":")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
     try:
         fn = getattr(importlib.import_module(mod), name)
     except (ImportError, AttributeError) as e:

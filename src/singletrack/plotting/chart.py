@@ -97,6 +97,15 @@ def _categorical(ax, ds, codes, colours):
                   rasterized=True)
     ax.set_xlabel(_axis_label(ds[xd]))
     ax.set_ylabel(_axis_label(ds[yd]))
+    from matplotlib.ticker import FuncFormatter, LogLocator
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    for name, scale, axis in ((xd, ax.set_xscale, ax.xaxis), (yd, ax.set_yscale, ax.yaxis)):
+        if ds[name].attrs.get("spacing") == "log":
+            scale("log")
+            axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(plain)
+            axis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
     ax.grid(False)
 
 
