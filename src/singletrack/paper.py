@@ -415,6 +415,51 @@ def stage_simulations(ctx) -> StageOutput:
     return StageOutput("simulations", figs, rows, info)
 
 
+def stage_chart(ctx) -> StageOutput:
+    """The stability chart v_x × understeer index (``figureForcePostdocrg``) and the disagreement map.
+
+    The chart driver checkpoints its chunks under ``OUT/chart`` keyed by the resolved config,
+    so an unchanged chart is read back, not recomputed (``--force`` recomputes it).
+    """
+    from .charts import stability_chart
+    from .plotting.chart import plot_chart
+
+    nx, ny = (40, 30) if ctx.quick else (ctx.chart_n, ctx.chart_n)
+    x, y = f"vx:0.2:60:{nx}", f"understeer_index:0.4:1.6:{ny}"
+    folder = ctx.out / "chart"
+    res = stability_chart(ctx.base, x, y, out=folder, progress=ctx.progress, resume=not ctx.cache.force)
+    ds = res.to_xarray()
+    _save(plot_chart(ds), ctx.out, "stability_chart")
+    v = np.asarray(ds["verdict"])
+    rv = np.asarray(ds["reduced_verdict"])
+    full_unstable = v == 2
+    missed = int(np.sum(full_unstable & (rv == 0)))
+    false_alarm = int(np.sum((v == 0) & (rv == 2)))
+    vxs = np.asarray(ds["vx"])
+    ui = np.asarray(ds["understeer_index"])
+    under = ui[:, None] < 1.0 if ui.ndim == 1 else ui < 1.0
+    isl = full_unstable & np.broadcast_to(under, v.shape)
+    vmax_island = float(np.max(np.broadcast_to(vxs, v.shape)[isl])) if np.any(isl) else float("nan")
+    rows = [
+        _row("chart: cells where the full model is unstable but the reduced one is stable", None, missed, "cells",
+             (f"micro-shimmy: unstable islands of understeer vehicles up to v_x ≈ {vmax_island:.3g} m/s"
+              if math.isfinite(vmax_island) else "no unstable island of an understeer vehicle at this grid "
+              "resolution (the islands lie below ~2 m/s)"), "{:d}"),
+        _row("chart: cells where the reduced model is unstable but the full one is stable", None, false_alarm,
+             "cells", "on the oversteer divergence boundary the verdicts agree: a real root crosses at s = 0, "
+             "which only C̃(0) sees", "{:d}"),
+        _row("chart: unresolved cells", None, int(np.sum(v == 3)), "cells",
+             "cells whose rightmost eigenvalue did not converge (never a silent NaN)", "{:d}"),
+    ]
+    info = {"grid": f"{nx} × {ny}", "kernel": ds.attrs.get("kernel", ""), "wall_s": res.wall_time,
+            "chunks_computed": res.chunks_computed, "chunks_resumed": res.chunks_resumed,
+            "execution": res.execution}
+    return StageOutput("stability chart", [("stability_chart", "Local stability chart of the full ODE-PDE at the "
+                                            "zero equilibrium over v_x and the understeer index (rear σ0 scaled), "
+                                            "left; right, where the reduced model's verdict differs "
+                                            "(figureForcePostdocrg).")], rows, info)
+
+
 def _eigs(ev) -> str:
     vals = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in ev]
     vals = sorted(vals, key=lambda z: (-z.real, -z.imag))
@@ -431,6 +476,7 @@ STAGES: list[tuple[str, Callable]] = [
     ("time scales and gains", stage_numbers),
     ("spectra", stage_spectra),
     ("simulations", stage_simulations),
+    ("stability chart", stage_chart),
 ]
 
 
@@ -447,10 +493,11 @@ class Context:
     params: object
     quick: bool
     progress: bool
+    chart_n: int = 200
 
 
 def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: bool = False,
-              stages: list[str] | None = None) -> Reproduction:
+              stages: list[str] | None = None, chart_n: int = 200) -> Reproduction:
     """Regenerate every figure and number of the paper from the embedded ``paper`` preset.
 
     Parameters
@@ -465,11 +512,13 @@ def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: b
         Coarser charts and shorter horizons (for tests); the report says so.
     stages : list of str, optional
         Only these stages (names as in :data:`STAGES`).
+    chart_n : int
+        Points per axis of the stability chart (default 200 × 200).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = load_config(preset="paper")
-    ctx = Context(out, Cache(out, force), base, base.params, quick, progress)
+    ctx = Context(out, Cache(out, force), base, base.params, quick, progress, chart_n)
     todo = [(n, f) for n, f in STAGES if stages is None or n in stages or f.__name__ in stages]
     results = []
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
