@@ -452,3 +452,64 @@ def test_chart_cell_never_raises_for_numerics(monkeypatch):
     d = chart_cell(paper())
     assert d["verdict"] == "unresolved" and d["status"] < 0 and "overflow" in d["message"]
     assert math.isnan(d["max_real"])
+
+
+# ------------------------------------------------------------------------------------------
+# command line
+# ------------------------------------------------------------------------------------------
+
+
+def _cli(*args, code=0):
+    from click.testing import CliRunner
+
+    from singletrack.cli import main
+
+    r = CliRunner().invoke(main, list(args))
+    assert r.exit_code == code, r.output
+    return r
+
+
+def test_cli_spectrum_open_loop_json():
+    d = json.loads(_cli("spectrum", "--preset", "paper", "--open-loop", "--count", "3", "--json").stdout)
+    for k in ("eigenvalues", "stable", "verdict", "method", "delay_margin", "reduced_eigenvalues", "dropped",
+              "resolution"):
+        assert k in d
+    assert d["loop"] == "open" and d["verdict"] == "stable" and d["stable"] is True
+    assert len(d["eigenvalues"]) == 3 and all(len(e) == 2 for e in d["eigenvalues"])
+    assert d["eigenvalues"][0][0] > d["eigenvalues"][1][0] > d["eigenvalues"][2][0]
+    assert d["delay_margin"] is None
+    sp = spectrum(paper(), count=3)
+    assert d["eigenvalues"][0][0] == pytest.approx(sp.max_real, rel=1e-12)
+
+
+def test_cli_spectrum_gain_delay_margin(tmp_path):
+    g = ["--gain", "2.038", "-0.458", "0", "0"]
+    d = json.loads(_cli("spectrum", "--preset", "paper", *g, "--delay", "0.02", "--delay-margin", "--json",
+                        "--out", str(tmp_path)).stdout)
+    assert d["loop"] == "closed" and d["gain"] == PAPER_GAIN and d["delay"] == 0.02
+    dm = delay_margin(paper(), gain=PAPER_GAIN)
+    assert d["delay_margin"] == pytest.approx(dm.delay_margin, rel=1e-12)
+    assert (tmp_path / "spectrum.png").stat().st_size > 10_000
+    # the preset's [controller] (paper gain, 0.02 s) is the default loop
+    d2 = json.loads(_cli("spectrum", "--preset", "paper", "--count", "2", "--json").stdout)
+    assert d2["gain_source"] == "controller.gain" and d2["delay"] == 0.02
+    assert d2["eigenvalues"][0] == pytest.approx(d["eigenvalues"][0], rel=1e-12)
+    # --poles designs the gain on the reduced model
+    d3 = json.loads(_cli("spectrum", "--preset", "paper", "--poles", "-10", "-15", "--delay", "0",
+                         "--count", "1", "--json").stdout)
+    assert d3["gain_source"] == "--poles" and d3["verdict"] == "stable"
+    assert sorted(e[0] for e in d3["reduced_eigenvalues"]) == pytest.approx([-15.0, -10.0], abs=1e-9)
+
+
+@pytest.mark.parametrize("args, what", [
+    (["--delay", "-0.1"], "--delay"),
+    (["--gain", "1", "2", "3", "4"], "--gain"),
+    (["--count", "0"], "--count"),
+    (["--open-loop", "--delay", "0.1"], "--delay"),
+    (["--gain", "1", "2", "0", "0", "--poles", "-1", "-2"], "at most one"),
+    (["--poles", "1", "-2"], "--poles"),
+    (["--open-loop", "--delay-margin"], "--delay-margin"),
+])
+def test_cli_spectrum_bad_input(args, what):
+    r = _cli("spectrum", "--preset", "paper", *args, code=2)
+    assert what in r.output and "Traceback" not in r.output

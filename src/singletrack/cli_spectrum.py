@@ -1,0 +1,192 @@
+"""``singletrack spectrum``: eigenvalues of the full linearized ODE-PDE, verdict, delay margin.
+
+The loop is taken, in this order, from ``--open-loop``; ``--gain F11 F12 F21 F22`` (row-major);
+``--poles P1 P2`` (pole placement on the reduced pair, ``sect:Controllllll``); the config's
+``[controller]`` ``gain`` or ``poles``; else open loop. The input delay is ``--delay`` or the
+config's ``controller.delay`` (closed loop only). Registered on :data:`singletrack.cli.main`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import click
+import numpy as np
+
+from .cli import common_options, emit_json, load_from_cli, main, op_options
+from .errors import ConfigError
+
+__all__ = ["spectrum_cmd", "spectrum_dict"]
+
+
+def _loop(cfg, model, eq, open_loop, gain, poles, delay):
+    from .control import design
+    from .linearize import check_delay, check_gain
+    from .reduced import reduce
+
+    given = [open_loop, gain is not None, poles is not None]
+    if sum(given) > 1:
+        raise ConfigError("--gain/--poles/--open-loop", {"open_loop": open_loop, "gain": gain, "poles": poles},
+                          "at most one of --open-loop, --gain F11 F12 F21 F22, --poles P1 P2")
+    ctl = cfg["controller"]
+    source = "open loop"
+    F = None
+    if gain is not None:
+        F = check_gain(list(gain), "--gain")
+        if model.params.vehicle.chi == 0 and np.any(F[1] != 0):
+            raise ConfigError("--gain", list(gain), "F21 = F22 = 0 when vehicle.chi = 0 (front steering only)",
+                              "Set --set vehicle.chi=1 for all-wheel steering, or zero the second row.")
+        source = "--gain"
+    elif poles is not None:
+        for i, p in enumerate(poles):
+            if not (math.isfinite(p) and p < 0):
+                raise ConfigError(f"--poles[{i}]", p, "a finite number < 0 [1/s] (a stable reduced pole)")
+        F = design(reduce(model, eq), poles).F
+        source = "--poles"
+    elif not open_loop and "gain" in ctl:
+        F = check_gain(ctl["gain"], "controller.gain")
+        source = "controller.gain"
+    elif not open_loop and "poles" in ctl:
+        F = design(reduce(model, eq), ctl["poles"]).F
+        source = "controller.poles"
+    if delay is not None:
+        d = check_delay(delay, "--delay")
+        if F is None and d > 0:
+            raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
+                              "Give --gain or --poles (or a [controller] gain in the config).")
+    else:
+        d = float(ctl.get("delay", 0.0)) if F is not None else 0.0
+    return F, d, source
+
+
+def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay=None, count=6, n=None,
+                  tol=None, want_margin=False):
+    """The ``spectrum`` JSON for a config (see module docstring for the loop)."""
+    from .linearize import zero_equilibrium
+    from .model import SingleTrack
+    from .spectrum import delay_margin, spectrum
+
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ConfigError("--count", count, "an integer ≥ 1 (how many eigenvalues to report)")
+    if n is not None and not (4 <= n <= 128):
+        raise ConfigError("--n", n, "an integer in [4, 128] (Chebyshev intervals per tire)")
+    model = SingleTrack(cfg.params)
+    eq = zero_equilibrium(model) if eq is None else eq
+    if not eq.success:
+        raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
+    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay)
+    tol = float(cfg["chart"].get("tolerance", 1e-6)) if tol is None else tol
+    if not (math.isfinite(tol) and tol > 0):
+        raise ConfigError("--tolerance", tol, "a finite number > 0 [1/s]")
+    sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False)
+    out = sp.to_dict()
+    out.update({
+        "loop": "open" if F is None else "closed",
+        "gain_source": source,
+        "equilibrium": eq.to_dict(),
+        "tau_z": model.tau_z,
+        "delay_margin": None,
+    })
+    if want_margin:
+        if F is None:
+            raise ConfigError("--delay-margin", True, "a closed loop (give --gain or --poles)",
+                              "The delay margin is a property of the feedback loop.")
+        dm = delay_margin(model, eq, gain=F, tol=tol)
+        out["delay_margin"] = dm.delay_margin if math.isfinite(dm.delay_margin) else None
+        out["delay_margin_detail"] = dm.to_dict()
+    return out, sp
+
+
+@main.command("spectrum")
+@common_options
+@op_options
+@click.option("--gain", nargs=4, type=float, default=None, metavar="F11 F12 F21 F22",
+              help="State-feedback gain F, row-major (rows δ1, δ2) [rad/rad, rad·s/rad].")
+@click.option("--poles", nargs=2, type=float, default=None, metavar="P1 P2",
+              help="Design F by placing the reduced closed-loop poles [1/s].")
+@click.option("--open-loop", is_flag=True, help="Ignore any [controller] gain in the config.")
+@click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop).")
+@click.option("--count", type=int, default=6, show_default=True, help="Eigenvalues to report.")
+@click.option("--n", "n", type=int, default=None, help="Chebyshev intervals per tire (default from v_x/L).")
+@click.option("--tolerance", "tol", type=float, default=None,
+              help="Marginal band |max Re λ| ≤ tolerance [1/s] (default chart.tolerance).")
+@click.option("--delay-margin", "want_margin", is_flag=True, help="Also compute the delay margin.")
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Folder for spectrum.png.")
+def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, delay, count,
+                 n, tol, want_margin, out):
+    """Rightmost eigenvalues of the full linearized ODE-PDE (two routes), verdict, delay margin.
+
+    Example: singletrack spectrum --preset paper --open-loop --json
+    """
+    from .model import SingleTrack
+    from .steady import equilibrium
+
+    cfg = load_from_cli(config, preset, sets)
+    model = SingleTrack(cfg.params)
+    if yaw_rate is not None or ay is not None:
+        if yaw_rate is not None and ay is not None:
+            raise click.UsageError("give only one of --yaw-rate and --lateral-acceleration")
+        eq = equilibrium(model, yaw_rate=yaw_rate, lateral_acceleration=ay)
+    elif delta1 != 0.0 or delta2 != 0.0:
+        eq = equilibrium(model, U=[delta1, delta2])
+    else:
+        eq = None
+    d, sp = spectrum_dict(cfg, eq=eq, open_loop=open_loop, gain=gain, poles=poles, delay=delay, count=count, n=n,
+                          tol=tol, want_margin=want_margin)
+    if out is not None:
+        from pathlib import Path
+
+        from .plotting.spectrum import plot_spectrum
+        from .spectrum import spectrum
+
+        wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
+                        throw=False)
+        fig = plot_spectrum(wide, highlight=count)
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        fig.savefig(folder / "spectrum.png", dpi=150)
+        d["figure"] = str(folder / "spectrum.png")
+    if as_json:
+        emit_json(d)
+    else:
+        _print(d)
+    if d["verdict"] == "unresolved":
+        sys.exit(1)
+
+
+def _print(d):
+    from rich.console import Console
+    from rich.table import Table
+
+    c = Console()
+    title = (f"singletrack spectrum — v_x = {d['vx']:g} m/s, {d['loop']} loop"
+             + (f", δ_U = {d['delay']:g} s" if d["loop"] == "closed" else ""))
+    t = Table(title=title)
+    t.add_column("#", justify="right")
+    t.add_column("Re λ [1/s]", justify="right")
+    t.add_column("Im λ [1/s]", justify="right")
+    t.add_column("polished", justify="center")
+    for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"]), 1):
+        t.add_row(str(k), f"{re:.10g}", f"{im:.10g}", "yes" if pol else "no")
+    c.print(t)
+    red = ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in d["reduced_eigenvalues"])
+    c.print(f"reduced model (τ_z → 0): {red} 1/s")
+    c.print(f"verdict: [bold]{d['verdict']}[/bold] (tolerance {d['tolerance']:g} 1/s); method {d['method']}; "
+            f"resolution n = {d['resolution']['n']} (check {d['resolution']['n_check']})"
+            + (f", delay line m = {d['resolution']['m']}" if d["resolution"]["m"] else "")
+            + f"; dropped {d['dropped']}; certified {d['certified']}")
+    if d["gain"] is not None:
+        F = np.asarray(d["gain"])
+        c.print(f"gain ({d['gain_source']}): [[{F[0, 0]:.6g}, {F[0, 1]:.6g}], [{F[1, 0]:.6g}, {F[1, 1]:.6g}]]")
+    if "delay_margin_detail" in d:
+        dm = d["delay_margin_detail"]
+        if dm["delay_margin_infinite"]:
+            c.print("delay margin: infinite (no delay destabilizes the loop)")
+        else:
+            c.print(f"delay margin: {dm['delay_margin']:.10g} s at ω = {dm['crossing_frequency']:.10g} rad/s "
+                    f"(verified by route 1: {dm['verified']})")
+    if d["message"] != "converged":
+        c.print(f"note: {d['message']}")
+    if "figure" in d:
+        c.print(f"wrote {d['figure']}")
