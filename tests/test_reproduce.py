@@ -1,0 +1,31 @@
+"""`singletrack reproduce --quick`: every figure, the report table, the cache."""
+
+import json
+
+from click.testing import CliRunner
+
+from singletrack.cli import main
+
+FIGURES = ["typical_force", "spectra", "open_loop", "closed_loop", "pde_closed_loop", "initial_conditions",
+           "speeds", "vx1", "stability_chart"]
+
+
+def test_reproduce_quick(tmp_path):
+    r = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--quick", "--quiet", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["status"] == 0, d["message"]
+    for stem in FIGURES:
+        assert (tmp_path / f"{stem}.png").stat().st_size > 5_000, stem
+        assert (tmp_path / f"{stem}.pdf").exists(), stem
+    md = (tmp_path / "report.md").read_text()
+    for q in ("τ_z at 50 m/s", "τ_X(0) at 50 m/s", "τ_z/τ_X(0) at 50 m/s", "F₁₁", "F₁₂", "closed loop at 50 m/s",
+              "τ_z/τ_X(0) at 1 m/s", "max |δ₁|", "open loop at 50 m/s"):
+        assert q in md, q
+    assert (tmp_path / "report.html").read_text().count("<img") == len(FIGURES)
+    # a second run reuses the cache
+    r2 = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--quick", "--quiet", "--json"])
+    d2 = json.loads(r2.stdout)
+    assert all(s["info"]["cached"] or s["name"] == "stability chart" for s in d2["stages"])
+    chart = [s for s in d2["stages"] if s["name"] == "stability chart"][0]
+    assert chart["info"]["chunks_computed"] == 0 and chart["info"]["chunks_resumed"] > 0
