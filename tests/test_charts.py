@@ -560,6 +560,35 @@ def test_cli_chart_writes_and_resumes(tmp_path, reference):
     assert (d2["chunks_computed"], d2["chunks_resumed"]) == (0, 15)
 
 
+def test_cli_ctrl_c_says_how_to_resume(tmp_path, reference):
+    out = tmp_path / "c"
+    args = [str(BIN / "singletrack"), "chart", "--x", X, "--y", Y, "--out", str(out), "--serial", "--chunk", "20",
+            "--cell", f"{__name__}:slow_cell", "--no-progress", "--json"]
+    env = _module_env()
+    env["SLOW_CELL_S"] = "0.01"
+    p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and p.poll() is None:
+            if len(list((out / "checkpoints").glob("chunk-*.npz"))) >= 3:
+                break
+            time.sleep(0.01)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(10)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Run the same command again to resume" in err and "Traceback" not in err
+    env["SLOW_CELL_S"] = "0"
+    r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
+    d = json.loads(r.stdout)
+    assert d["chunks_resumed"] >= 3 and d["chunks_resumed"] + d["chunks_computed"] == 15
+    np.testing.assert_array_equal(load_chart(out / "chart.nc")["max_real"].values, reference.max_real)
+
+
 @pytest.mark.parametrize("args, words", [
     (["--x", "speed:0:1:3"], ["speed", "Valid axes", "vx"]),
     (["--y", "understeer_index:1.6:0.4:10"], ["LO = 1.6", "HI = 0.4"]),

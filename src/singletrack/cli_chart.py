@@ -97,10 +97,17 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
     elif delay is not None:
         raise click.UsageError("--delay acts through the feedback: add --closed-loop")
     sched = "serial" if serial else "local" if local else scheduler
-    res = stability_chart(cfg, x_axis, y_axis, out=out, scheduler=sched, scheduler_file=scheduler_file,
-                          workers=workers, chunk=chunk, resume=not no_resume, progress=not no_progress,
-                          cell=_load_cell(cell_ref) if cell_ref else None, gain=gain, delay=delay)
+    cell = _load_cell(cell_ref) if cell_ref else None
     folder = Path(out)
+    try:
+        res = stability_chart(cfg, x_axis, y_axis, out=out, scheduler=sched, scheduler_file=scheduler_file,
+                              workers=workers, chunk=chunk, resume=not no_resume, progress=not no_progress,
+                              cell=cell, gain=gain, delay=delay)
+    except KeyboardInterrupt:
+        done = len(list((folder / "checkpoints").glob("chunk-*.npz")))
+        click.echo(f"singletrack: interrupted; {done} finished chunks are checkpointed in {folder / 'checkpoints'}. "
+                   "Run the same command again to resume.", err=True)
+        sys.exit(130)
     files = {"chart.nc": str(folder / "chart.nc")}
     if not no_plot:
         from .plotting.chart import plot_chart
