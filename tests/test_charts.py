@@ -622,6 +622,20 @@ def test_plot_draws_verdicts_and_the_critical_speed(reference):
     assert "missed by the reduced model" in texts
 
 
+def test_closed_loop_chart_over_the_delay(tmp_path):
+    gain = [[2.038, -0.458], [0.0, 0.0]]
+    res = stability_chart(paper(), "vx:1:60:6", "controller.delay:0:0.1:4", cell=toy_cell, gain=gain, delay=0.02,
+                          scheduler="serial", progress=False)
+    ds = res.to_xarray()
+    assert ds["max_real"].dims == ("controller_delay", "vx")
+    # the cell saw the axis' delay, not the default one
+    expected = [[toy_cell(paper().with_vx(v), gain=gain, delay=d)["max_real"] for v in res.x.values]
+                for d in res.y.values]
+    np.testing.assert_array_equal(res.max_real, expected)
+    assert np.isnan(res.critical_speed).all()  # the open-loop v_cr does not apply
+    assert json.loads(ds.attrs["gain"]) == gain
+
+
 def test_log_axis_chart_and_figure():
     from singletrack.plotting.chart import plot_chart
 

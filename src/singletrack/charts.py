@@ -15,8 +15,9 @@ ODE-PDE at the zero equilibrium); any function with that signature can be given 
 
 Axes
 ----
-An axis is written ``"KEY:LO:HI:N"`` (N equally spaced values from LO to HI, both included).
-``KEY`` is a config key path with a numeric value, or the special key ``understeer_index``:
+An axis is written ``"KEY:LO:HI:N"`` (N equally spaced values from LO to HI, both included)
+or ``"KEY:LO:HI:N:log"`` (equal ratios, LO > 0). ``KEY`` is a config key path with a numeric
+value, or the special key ``understeer_index``:
 
 * ``vx``, ``m``, ``Iz``, ``l1``, ``l2`` (short for ``vehicle.<name>``) or ``vehicle.<name>``;
 * ``tire.front.<name>``, ``tire.rear.<name>`` or ``tire.<name>`` (both axles), for
@@ -28,9 +29,11 @@ An axis is written ``"KEY:LO:HI:N"`` (N equally spaced values from LO to HI, bot
   scaling is solved exactly from two evaluations (checked at a third); with ε > 0 it is a
   root solve to round-off.
 
-Each axis value is validated once through the config loader at both ends (the message names
-the key); a cell's parameters are then built with :func:`dataclasses.replace` on the one field,
-which is checked against the config route at the first value.
+Each axis is validated once through the config loader at both ends (the message names the
+key). A cell's parameters are then a copy of the base parameters with the one field replaced,
+without re-running the validation (every check is an interval, and both ends passed); the copy
+is compared with the config route at LO, and keys whose value is not a plain field
+(``pressure_decay``) go through the config loader for every cell.
 
 **Dimension names.** The dataset's dims are named after the parameters: the ``vehicle.``
 prefix is dropped and the remaining dots become underscores (``vx``, ``understeer_index``,
@@ -51,8 +54,8 @@ unit of work and of checkpointing. Chunks run
   and on a local cluster for the rest if the estimated serial time of what is left exceeds
   ``auto_parallel_s`` (big grids).
 
-Dask tasks are submitted with ``retries``, so a chunk whose worker dies is run again on another
-worker. Workers of a local cluster start with one BLAS/OpenMP thread
+When a worker dies the scheduler hands its tasks to the remaining workers; tasks are also
+submitted with ``retries`` for errors raised inside a task. Workers of a local cluster start with one BLAS/OpenMP thread
 (``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``); each chunk also limits
 the BLAS pools with :mod:`threadpoolctl` when that package is installed, and reports the
 worker's ``OMP_NUM_THREADS``.
@@ -670,7 +673,8 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
         n, tol = spec.settings["n"], spec.settings["tol"]
         raised = 0
         for j, (p, delay, st, msg, vcr) in enumerate(cell_params(spec, iy, ix)):
-            res["critical_speed"][j] = vcr
+            # the open-loop divergence boundary; a closed loop has no such closed form: NaN there
+            res["critical_speed"][j] = vcr if gain is None else math.nan
             if p is None:
                 res["status"][j] = st
                 res["message"][j] = msg_id(msg)
@@ -813,8 +817,9 @@ class ChartResult:
     ratio_tau_z_tau_X : ndarray
         :math:`\\tau_z/\\tau_X` [-].
     critical_speed : ndarray
-        Reduced model's critical speed :math:`v_{cr}` from :math:`\\tilde C(0)` [m/s] (inf for
-        understeer); the oversteer divergence boundary is where v_x = v_cr.
+        Reduced model's open-loop critical speed :math:`v_{cr}` from :math:`\\tilde C(0)` [m/s]
+        (inf for understeer, NaN in a closed-loop chart); the oversteer divergence boundary is
+        where v_x = v_cr.
     cell_status : ndarray of int
         The cell function's status, :data:`CELL_RAISED` or :data:`CELL_UNREACHABLE`.
     cell_message : ndarray of str
@@ -917,8 +922,8 @@ class ChartResult:
                                      "flag_meanings": verdict_doc}),
                 "ratio_tau_z_tau_X": (dims, self.ratio_tau_z_tau_X, {"units": "1", "long_name": "τ_z/τ_X"}),
                 "reduced_critical_speed": (dims, self.critical_speed, {
-                    "units": "m/s", "long_name": "critical speed of the reduced model from C̃(0) "
-                    "(inf: understeer, no divergence)"}),
+                    "units": "m/s", "long_name": "open-loop critical speed of the reduced model from C̃(0) "
+                    "(inf: understeer, no divergence; NaN: closed-loop chart, not applicable)"}),
                 "status": (dims, self.cell_status, {"long_name": "cell status (< 0: failed; "
                                                     f"{CELL_RAISED}: cell raised; {CELL_UNREACHABLE}: "
                                                     "understeer index unreachable)"}),

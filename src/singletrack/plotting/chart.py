@@ -123,10 +123,12 @@ def _neutral_line(ax, ds):
 def _setting_text(ds) -> str:
     gain = json.loads(ds.attrs.get("gain", "null"))
     n = ds.attrs.get("n", "?")
+    axes_keys = {ds.attrs.get("x_key"), ds.attrs.get("y_key")}
     if gain is None:
         loop = "open loop"
     else:
-        loop = f"closed loop, F = {gain}, δ_U = {float(ds.attrs.get('delay', 0.0)):g} s"
+        d = "δ_U on an axis" if "controller.delay" in axes_keys else f"δ_U = {float(ds.attrs.get('delay', 0.0)):g} s"
+        loop = f"closed loop, F = {gain}, {d}"
     return f"{loop}, zero equilibrium, N = {n} per tire"
 
 
