@@ -400,7 +400,15 @@ def control_spec(feedback: StateFeedback | None, saturation: float | None, x0, t
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="never")
+def _py_input(idx, t, out):
+    with objmode(r="float64[:]"):
+        r = _call_input(idx, t)
+    out[0] = r[0]
+    out[1] = r[1]
+
+
+@njit(cache=True, inline="always")
 def open_loop(inp, tt, tu, t, side, out):
     """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only)."""
     code = inp[0]
@@ -428,13 +436,10 @@ def open_loop(inp, tt, tu, t, side, out):
         out[0] = np.interp(t, tt, tu[:, 0])
         out[1] = np.interp(t, tt, tu[:, 1])
     else:
-        with objmode(r="float64[:]"):
-            r = _call_input(int(inp[6]), t)
-        out[0] = r[0]
-        out[1] = r[1]
+        _py_input(int(inp[6]), t, out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -460,7 +465,7 @@ def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     hdr[idx, 1] = dr[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     """X(td) by cubic Hermite interpolation of the history (4th order, dense output)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -470,16 +475,19 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
         return hX[i0, 0], hX[i0, 1]
     if td >= ht[il]:
         return hX[il, 0], hX[il, 1]
-    lo = 0
-    hi = count - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ht[(start + mid) % cap] <= td:
-            lo = mid
-        else:
-            hi = mid
+    # logical index lo with t(lo) <= td < t(lo+1); start the walk at the last answer
+    lo = hinfo[3] - start
+    if lo < 0:
+        lo += cap
+    if lo > count - 2:
+        lo = count - 2
+    while lo > 0 and ht[(start + lo) % cap] > td:
+        lo -= 1
+    while lo < count - 2 and ht[(start + lo + 1) % cap] <= td:
+        lo += 1
     a = (start + lo) % cap
-    b = (start + hi) % cap
+    b = (start + lo + 1) % cap
+    hinfo[3] = a
     h = ht[b] - ht[a]
     s = (td - ht[a]) / h
     h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
@@ -491,7 +499,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     return x0, x1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
     """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
     open_loop(inp, tt, tu, t, side, out)

@@ -488,7 +488,7 @@ def _buffers(prob: Problem, h, ev_t, nxi_out):
     del n_ev
     return _Buffers(
         ht=np.zeros(cap), hX=np.zeros((cap, 2)), hdl=np.zeros((cap, 2)), hdr=np.zeros((cap, 2)),
-        hinfo=np.array([0, 0, cap], dtype=np.int64),
+        hinfo=np.array([0, 0, cap, 0], dtype=np.int64),
         out_t=np.zeros(n_out), out_v=np.zeros((n_out, 11)), oinfo=np.zeros(2, dtype=np.int64),
         xi_out=xi_out, zt=np.zeros(n_z), zz=np.zeros((n_z, 2, xi_out.size)), zd=np.zeros((n_z, 2, xi_out.size)),
         zinfo=np.zeros(1, dtype=np.int64), status=np.zeros(4, dtype=np.int64), fstat=np.zeros(4))

@@ -116,17 +116,33 @@ def pack_physics(model, frozen_vehicle: bool = False):
     return ph, ids
 
 
-@njit(cache=True)
+@njit(cache=True, inline="never")
+def _py_law(idx, alpha, vx):
+    with objmode(r="float64"):
+        r = _call_law(idx, alpha, vx)
+    return r
+
+
+@njit(cache=True, inline="always")
 def law_value(code, p1, p2, p3, p4, alpha, vx):
     """Friction law value: 0 constant p1; 1 Stribeck (mu_c, mu_s, v_S, delta); -1 Python id p1."""
     if code == 0.0:
         return p1
     if code == 1.0:
         x = vx * abs(alpha) / p3
+        if p4 == 2.0:
+            return p1 + (p2 - p1) * math.exp(-x * x)
         return p1 + (p2 - p1) * math.exp(-(x ** p4))
-    with objmode(r="float64"):
-        r = _call_law(int(p1), alpha, vx)
-    return r
+    return _py_law(int(p1), alpha, vx)
+
+
+@njit(cache=True, inline="never")
+def _py_pressure(idx, x, n, out, which):
+    xx = x[:n].copy()
+    with objmode(r="float64[:]"):
+        r = _call_pressure(idx, xx, which)
+    for j in range(n):
+        out[j] = r[j]
 
 
 @njit(cache=True)
@@ -149,14 +165,10 @@ def pressure_eval(ph, i, x, out, which):
         for j in range(n):
             out[j] = fac * 6.0 * x[j] * (1.0 - x[j]) if which == 0 else fac * (6.0 - 12.0 * x[j])
     else:
-        xx = x[:n].copy()
-        with objmode(r="float64[:]"):
-            r = _call_pressure(int(lam), xx, which)
-        for j in range(n):
-            out[j] = r[j]
+        _py_pressure(int(lam), x, n, out, which)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def slip_angles(ph, X, U, out):
     """α = A2 X + G2 U (``eq:slipAngles``)."""
     vx = ph[VEH + 5]
@@ -164,9 +176,9 @@ def slip_angles(ph, X, U, out):
     out[1] = X[0] - ph[VEH + 3] * X[1] / vx - ph[VEH + 4] * U[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def axle_terms(ph, i, alpha, Pz, z1, Pdpz, out):
-    """out = (a, gamma, Fy, k) of axle i; k = 2μα/g is the steady-profile amplitude."""
+    """out[i] = (a, gamma, Fy, k) of axle i; k = 2μα/g is the steady-profile amplitude."""
     b = AX * i
     vx = ph[VEH + 5]
     g = law_value(ph[b + 15], ph[b + 16], ph[b + 17], ph[b + 18], ph[b + 19], alpha, vx)
@@ -187,13 +199,13 @@ def axle_terms(ph, i, alpha, Pz, z1, Pdpz, out):
     F = Fz * ph[b + 2] * Pz + 2.0 * Fz * ph[b + 4] * alpha
     if ph[b + 3] != 0.0:
         F = F + Fz * ph[b + 3] * ph[b + 0] * (-a * Pz + gam)
-    out[0] = a
-    out[1] = gam
-    out[2] = F
-    out[3] = k
+    out[i, 0] = a
+    out[i, 1] = gam
+    out[i, 2] = F
+    out[i, 3] = k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vehicle_rhs(ph, X, F1, F2, out):
     """Ẋ = A1 X + G1 F_y (``eq:rigid``); zero for a frozen vehicle (tire test rig)."""
     if ph[VEH + 6] != 0.0:
@@ -206,7 +218,7 @@ def vehicle_rhs(ph, X, F1, F2, out):
     out[1] = -(ph[VEH + 2] * F1 - ph[VEH + 3] * F2) / ph[VEH + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def phi_fun(x):
     r""":math:`\varphi(x) = (1-e^{-x})/x`, stable at 0."""
     if abs(x) < 1e-5:
@@ -214,7 +226,7 @@ def phi_fun(x):
     return -math.expm1(-x) / x
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def steady_z(k, a, xi):
     r"""Steady profile :math:`\hat z(\xi) = k\,\xi\,\varphi(a\xi)` (Lemma ``prop:pass``)."""
     return k * xi * phi_fun(a * xi)

@@ -52,8 +52,9 @@ __all__ = ["Characteristics", "cells_for_rtol", "NREC"]
 #: recorded columns: beta, r, delta1, delta2, Fy1, Fy2, alpha1, alpha2, norm, z1_front, z1_rear
 NREC = 11
 
-_NG = 4
-_GLX, _GLW = np.polynomial.legendre.leggauss(_NG)
+def _gauss(q):
+    """Gauss-Legendre rule exact for the degree q-1 interpolants."""
+    return np.polynomial.legendre.leggauss(max(1, (q + 1) // 2))
 
 
 # ------------------------------------------------------------------------------------------
@@ -63,8 +64,17 @@ _GLX, _GLW = np.polynomial.legendre.leggauss(_NG)
 
 @njit(cache=True)
 def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
-    """Accumulate into w[j0:j0+n] the weights of ∫_a^b of the piecewise local interpolant."""
+    """Accumulate into w[j0:j0+n] the weights of ∫_a^b of the piecewise local interpolant.
+
+    Cell [x_j, x_{j+1}] uses the q-point stencil centred on it (clipped to the segment); the
+    interpolant of degree q-1 is integrated exactly by the Gauss-Legendre rule (glx, glw).
+    """
     qq = q if q < n else n
+    inv = np.empty(8)
+    dif = np.empty(8)
+    pre = np.empty(9)
+    suf = np.empty(9)
+    last_s = -1
     for j in range(j0, j0 + n - 1):
         lo = x[j] if x[j] > a else a
         hi = x[j + 1] if x[j + 1] < b else b
@@ -75,18 +85,30 @@ def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
             s = j0
         if s > j0 + n - qq:
             s = j0 + n - qq
+        if s != last_s:
+            for m in range(qq):
+                den = 1.0
+                xm = x[s + m]
+                for l in range(qq):
+                    if l != m:
+                        den *= xm - x[s + l]
+                inv[m] = 1.0 / den
+            last_s = s
         half = 0.5 * (hi - lo)
         mid = 0.5 * (hi + lo)
         for g in range(glx.shape[0]):
             xg = mid + half * glx[g]
             wg = half * glw[g]
+            for l in range(qq):
+                dif[l] = xg - x[s + l]
+            pre[0] = 1.0
+            for l in range(qq):
+                pre[l + 1] = pre[l] * dif[l]
+            suf[qq] = 1.0
+            for l in range(qq - 1, -1, -1):
+                suf[l] = suf[l + 1] * dif[l]
             for m in range(qq):
-                L = wg
-                xm = x[s + m]
-                for l in range(qq):
-                    if l != m:
-                        L *= (xg - x[s + l]) / (xm - x[s + l])
-                w[s + m] += L
+                w[s + m] += wg * pre[m] * suf[m + 1] * inv[m]
 
 
 @njit(cache=True)
@@ -207,24 +229,39 @@ def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
     out[5] = s5
 
 
-@njit(cache=True)
-def _dots_reg(Z, head, Nw, W, S, th, out):
-    """Regular-lattice dot products with precomputed weights W[th, kind, m] (storage order)."""
+@njit(cache=True, inline="always")
+def _dots_reg(Z, i, head, Nw, W, S, th, out):
+    """Regular-lattice dot products with precomputed weights W[i, th, kind, m] (storage order)."""
     s0 = 0.0
     s2 = 0.0
     s4 = 0.0
     base = head - Nw + 1
     for m in range(Nw):
-        z = Z[base + m]
-        s0 += W[th, 0, m] * z
-        s2 += W[th, 1, m] * z
-        s4 += W[th, 2, m] * z
+        z = Z[i, base + m]
+        s0 += W[i, th, 0, m] * z
+        s2 += W[i, th, 1, m] * z
+        s4 += W[i, th, 2, m] * z
     out[0] = s0
-    out[1] = S[th, 0]
+    out[1] = S[i, th, 0]
     out[2] = s2
-    out[3] = S[th, 1]
+    out[3] = S[i, th, 1]
     out[4] = s4
-    out[5] = S[th, 2]
+    out[5] = S[i, th, 2]
+
+
+@njit(cache=True)
+def _zhat_uniform(k, a, dx, n, out):
+    """ẑ(j dx) for j = 0..n-1 (exp by recurrence; series for small a dx)."""
+    if a * dx < 1e-3 or a * dx * n > 600.0:
+        for j in range(n):
+            out[j] = steady_z(k, a, j * dx)
+        return
+    r = math.exp(-a * dx)
+    e = 1.0
+    ka = k / a
+    for j in range(n):
+        out[j] = ka * (1.0 - e)
+        e *= r
 
 
 @njit(cache=True)
@@ -283,17 +320,17 @@ def _compact(tau, Z, brk, ring, i):
     ring[i, 2] = ring[i, 2] - tail
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
     """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
     control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
     slip_angles(ph, X, U, al)
     for i in range(2):
-        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms[i])
+        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms)
     vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fun_from(d, rho, sig, fun, i):
     fun[i, 0] = rho * d[0] + sig * d[1]
     fun[i, 1] = rho * d[2] + sig * d[3]
@@ -307,11 +344,13 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
     for i in range(2):
         c = ph[AX * i]
         if regular[i]:
-            base = ring[i, 1] - Nw[i] + 1
+            nw = Nw[i]
+            base = ring[i, 1] - nw + 1
+            zh = np.empty(nw)
+            _zhat_uniform(kamp[i], a1[i], c * (tau[i, ring[i, 1]] - tau[i, ring[i, 1] - 1]), nw, zh)
             acc = 0.0
-            for m in range(Nw[i]):
-                sidx = base + m
-                dd = Z[i, sidx] - steady_z(kamp[i], a1[i], c * (cur - tau[i, sidx]))
+            for m in range(nw):
+                dd = Z[i, base + m] - zh[nw - 1 - m]
                 acc += Wreg[i, 0, 3, m] * dd * dd
             nrm += acc
         else:
@@ -322,11 +361,9 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
 @njit(cache=True)
 def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f,
-            Wreg, Sreg, Nw, q, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
+            Wreg, Sreg, Preg, Nw, q, glx, glw, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
             status, fstat):
     """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
-    glx = np.array([-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526])
-    glw = np.array([0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538])
     cap = tau.shape[1]
     xs = np.zeros((3, 2, cap + 2))
     wg = np.zeros((3, 2, cap + 2))
@@ -423,7 +460,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             # --- stage 1 at cur (right limit)
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 0, d)
+                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 0, d)
                 else:
                     _dots_irr(Z[i], ring[i, 1], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
                 _fun_from(d, 1.0, 0.0, fun, i)
@@ -466,9 +503,21 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 if fl & EV_ZOUT and zinfo[0] < zt.shape[0]:
                     r = zinfo[0]
                     zt[r] = cur
+                    nxo = xi_out.shape[0]
+                    zh = np.empty(nxo)
                     for i in range(2):
-                        _profile(ph, i, tau[i], Z[i], brk[i], ring[i, 0], ring[i, 1], cur, q, xs[2, i], segs,
-                                 vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i])
+                        if regular[i]:
+                            base = ring[i, 1] - Nw[i] + 1
+                            _zhat_uniform(kamp[i], a1[i], xi_out[1] - xi_out[0], nxo, zh)
+                            for mo in range(nxo):
+                                acc = 0.0
+                                for m in range(Nw[i]):
+                                    acc += Preg[i, mo, m] * Z[i, base + m]
+                                zz[r, i, mo] = acc
+                                zd[r, i, mo] = acc - zh[mo]
+                        else:
+                            _profile(ph, i, tau[i], Z[i], brk[i], ring[i, 0], ring[i, 1], cur, q, xs[2, i], segs,
+                                     vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i])
                     zinfo[0] = r + 1
             if final:
                 return
@@ -488,7 +537,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + 0.5 * hp * k1[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 1, d)
+                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 1, d)
                 else:
                     _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
                 _fun_from(d, rho[2, i], sig[2, i], fun, i)
@@ -505,7 +554,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + 0.5 * hp * k2[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 1, d)
+                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 1, d)
                 else:
                     _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
                 _fun_from(d, rho[3, i], sig[3, i], fun, i)
@@ -522,7 +571,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + hp * k3[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z[i], ring[i, 1], Nw[i], Wreg[i], Sreg[i], 2, d)
+                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 2, d)
                 else:
                     _dots_irr(Z[i], ring[i, 1], offs[2, i], nns[2, i], wp[2, i], wd[2, i], wz[2, i], d)
                 _fun_from(d, rho[4, i], sig[4, i], fun, i)
@@ -651,6 +700,7 @@ class _MOCStepper(Stepper):
         self.p = problem
         self.b = buf
         self.q = scheme.stencil
+        self.glx, self.glw = _gauss(self.q)
         h = grid.dt
         cs = [ax.c for ax in problem.model.axles]
         self.Nw = np.array([int(math.floor(1.0 / (c * h) + 1e-9)) + 1 + self.q // 2 + 1 for c in cs], dtype=np.int64)
@@ -672,6 +722,7 @@ class _MOCStepper(Stepper):
         nwm = int(self.Nw.max())
         self.Wreg = np.zeros((2, 3, 4, nwm))
         self.Sreg = np.zeros((2, 3, 3))
+        self.Preg = np.zeros((2, buf.xi_out.size, nwm))
         for i in range(2):
             self._lattice_weights(i, h)
         self.X = np.asarray(problem.x0, dtype=float).copy()
@@ -684,7 +735,7 @@ class _MOCStepper(Stepper):
         tau = np.zeros(cap)
         tau[:Nw] = (np.arange(Nw) - (Nw - 1)) * h
         brk = np.zeros(cap, dtype=np.int8)
-        glx, glw = _GLX.copy(), _GLW.copy()
+        glx, glw = self.glx, self.glw
         for th, t in enumerate((0.0, 0.5 * h, h)):
             xs = np.zeros(cap + 2)
             segs = np.zeros((cap + 2, 2), dtype=np.int64)
@@ -700,12 +751,19 @@ class _MOCStepper(Stepper):
                 self.Wreg[i, th, 2, m] = wz[j]
                 self.Wreg[i, th, 3, m] = wg[j]
             self.Sreg[i, th] = (wp[off:nn].sum(), wd[off:nn].sum(), wz[off:nn].sum())
+            if th == 0:
+                xo = self.b.xi_out
+                for mo in range(xo.size):
+                    wtmp = np.zeros(cap + 2)
+                    _lagrange_point(xs, 0, nn, float(xo[mo]), self.q, wtmp)
+                    for m in range(Nw):
+                        self.Preg[i, mo, m] = wtmp[off + (Nw - 1 - m)]
 
     def advance(self, n0, n1, ev_t, ev_f):
         p, b = self.p, self.b
         moc_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo,
                 self.X, self.tau, self.Z, self.brk, self.ring, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f,
-                self.Wreg, self.Sreg, self.Nw, self.q, p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz,
+                self.Wreg, self.Sreg, self.Preg, self.Nw, self.q, self.glx, self.glw, p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz,
                 b.zd, b.zinfo, b.status, b.fstat)
 
 

@@ -76,7 +76,7 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, w
     control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
     slip_angles(ph, X, U, al)
     for i in range(2):
-        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms[i])
+        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms)
     vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
     for i in range(2):
         c = ph[AX * i]

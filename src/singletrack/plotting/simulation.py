@@ -1,0 +1,94 @@
+"""Figures of a :class:`~singletrack.results.SimulationResult` (drawing only, no computation).
+
+:func:`plot_simulation` draws the three panels of the paper's ``figure:StatesOpen`` /
+``figure:StatesClosed``: (a) kinematic variables β, r; (b) axle forces F_y1, F_y2;
+(c) steering inputs δ1, δ2. :func:`plot_bristles` draws z_δ(ξ, t) (``figure:PDEs``) and
+:func:`plot_norm` the norm ‖(X − X*, z_δ)‖_𝒳 of one or more runs (``figure:ICs``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._style import style
+
+__all__ = ["plot_simulation", "plot_bristles", "plot_norm"]
+
+
+def plot_simulation(result, title: str | None = None):
+    """Three stacked panels: (a) β [rad] and r [rad/s]; (b) F_y [kN]; (c) δ [deg]."""
+    plt = style()
+    fig, (a, b, c) = plt.subplots(3, 1, figsize=(8.5, 9.0), sharex=True)
+    t = result.t
+    lb = a.plot(t, result.beta, color="C0", lw=1.6, label="β (sideslip) [rad]")
+    a.set_ylabel("sideslip angle β [rad]", color="C0")
+    a.tick_params(axis="y", labelcolor="C0")
+    a2 = a.twinx()
+    a2.grid(False)
+    lr = a2.plot(t, result.r, color="C3", lw=1.6, label="r (yaw rate) [rad/s]")
+    a2.set_ylabel("yaw rate r [rad/s]", color="C3")
+    a2.tick_params(axis="y", labelcolor="C3")
+    a.legend(lb + lr, [ln.get_label() for ln in lb + lr], loc="best")
+    a.set_title("(a) kinematic variables", loc="left")
+    b.plot(t, result.Fy[:, 0] / 1e3, color="C0", lw=1.6, label="front axle F$_{y1}$")
+    b.plot(t, result.Fy[:, 1] / 1e3, color="C1", lw=1.6, label="rear axle F$_{y2}$")
+    b.set_ylabel("axle force [kN]")
+    b.legend(loc="best")
+    b.set_title("(b) axle forces", loc="left")
+    c.plot(t, np.degrees(result.U[:, 0]), color="C0", lw=1.6, label="front δ$_1$")
+    c.plot(t, np.degrees(result.U[:, 1]), color="C1", lw=1.6, ls="--", label="rear δ$_2$")
+    c.set_ylabel("steering angle [deg]")
+    c.set_xlabel("time t [s]")
+    c.legend(loc="best")
+    c.set_title("(c) steering inputs", loc="left")
+    vx = result.config.get("vehicle", {}).get("vx")
+    head = title or (f"singletrack simulation — v$_x$ = {vx:g} m/s, scheme {result.scheme}" if vx is not None
+                     else f"singletrack simulation — scheme {result.scheme}")
+    if not result.success:
+        head += "\n" + _wrap(result.message, 95)
+        fig.suptitle(head, fontsize=10, color="C3")
+    else:
+        fig.suptitle(head, fontsize=12)
+    return fig
+
+
+def _wrap(text, width):
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)[:3])
+
+
+def plot_bristles(result, axle: int = 0, delta: bool = True):
+    """z_δ(ξ, t) (or z) of one axle as a colour map over (t, ξ), with the IC and BC lines."""
+    plt = style()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    Zs = result.z_delta if delta else result.z
+    data = Zs[:, axle, :].T
+    if result.t_z.size >= 2:
+        m = ax.pcolormesh(result.t_z, result.xi, data, shading="nearest", cmap="RdBu_r",
+                          vmin=-np.max(np.abs(data)), vmax=np.max(np.abs(data)))
+        fig.colorbar(m, ax=ax, label=("z$_δ$" if delta else "z") + " [-]")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("contact-patch coordinate ξ [-]")
+    ax.set_title(f"{'z_δ = z − ẑ' if delta else 'z'} of the {'front' if axle == 0 else 'rear'} tire")
+    return fig
+
+
+def plot_norm(results, labels=None):
+    """‖(X − X*, z_δ)‖_𝒳 against time for one or more results (log scale)."""
+    plt = style()
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for k, r in enumerate(results):
+        lab = labels[k] if labels else f"run {k + 1}"
+        ok = np.isfinite(r.norm) & (r.norm > 0)
+        ax.semilogy(r.t[ok], r.norm[ok], lw=1.6, label=lab)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("‖(X − X*, z$_δ$)‖$_𝒳$")
+    ax.legend(loc="best")
+    if math.isfinite(ax.get_ylim()[0]):
+        ax.set_title("distance from the equilibrium")
+    return fig
