@@ -84,6 +84,16 @@ def raising_cell(params, **kw):
     return toy_cell(params, **kw)
 
 
+def toy_cells(params_list, **kw):
+    """Batched ``toy_cell``; counts its calls in ``CALLS['batches']``."""
+    CALLS["batches"] = CALLS.get("batches", 0) + 1
+    return [toy_cell(p, **kw) for p in params_list]
+
+
+def broken_batch(params_list, **kw):
+    raise RuntimeError("batch kernel bug")
+
+
 def _module_env():
     """Environment in which worker processes can import this module by its name."""
     env = dict(os.environ)
@@ -246,6 +256,19 @@ def test_chunking_does_not_change_cells(reference):
     _same(reference, other)
     assert reference.chunks_total == 15 and other.chunks_total == 43
     assert reference.status == 0 and reference.success
+
+
+def test_batched_cell_gives_the_same_chart(reference):
+    CALLS["batches"] = 0
+    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=toy_cells, scheduler="serial", chunk=20,
+                          progress=False)
+    assert CALLS["batches"] == 15  # one call per chunk
+    _same(reference, res)
+    # a batch that raises falls back to one call per cell
+    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=broken_batch, scheduler="serial", chunk=20,
+                          progress=False)
+    _same(reference, res)
+    assert res.success
 
 
 def test_netcdf_layout_and_provenance(tmp_path, reference):

@@ -508,6 +508,10 @@ class ChartSpec:
     index_rows : tuple of _IndexRow
         For an ``understeer_index`` axis: C̃₁(0) and the affine law C̃₂(0)(σ0_2), one per value
         of the other axis (computed once by the driver with :func:`index_rows`).
+    batch : callable, optional
+        Batched variant of ``cell``, ``batch(params_list, *, gain, delay, n, tol) -> list of
+        dict`` with the same results; a chunk calls it once per delay value and falls back to
+        ``cell`` per cell if it raises.
     """
 
     params: Any
@@ -518,6 +522,7 @@ class ChartSpec:
     settings: dict
     cell: Callable
     index_rows: tuple = ()
+    batch: Callable | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -672,7 +677,23 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
         gain = None if gain is None else np.asarray(gain, dtype=float)
         n, tol = spec.settings["n"], spec.settings["tol"]
         raised = 0
-        for j, (p, delay, st, msg, vcr) in enumerate(cell_params(spec, iy, ix)):
+        cells = cell_params(spec, iy, ix)
+        outs: list = [None] * m
+        if spec.batch is not None:  # the batched kernel, one call per delay value
+            groups: dict[float, list[int]] = {}
+            for j, c in enumerate(cells):
+                if c[0] is not None:
+                    groups.setdefault(c[1], []).append(j)
+            for delay, js in groups.items():
+                try:
+                    got = list(spec.batch([cells[j][0] for j in js], gain=gain, delay=delay, n=n, tol=tol))
+                    if len(got) != len(js):
+                        raise ValueError(f"the batched cell returned {len(got)} results for {len(js)} cells")
+                except Exception:  # noqa: BLE001 - fall back to one call per cell, which records errors
+                    continue
+                for j, d in zip(js, got, strict=True):
+                    outs[j] = d
+        for j, (p, delay, st, msg, vcr) in enumerate(cells):
             # the open-loop divergence boundary; a closed loop has no such closed form: NaN there
             res["critical_speed"][j] = vcr if gain is None else math.nan
             if p is None:
@@ -680,7 +701,7 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
                 res["message"][j] = msg_id(msg)
                 continue
             try:
-                d = spec.cell(p, gain=gain, delay=delay, n=n, tol=tol)
+                d = outs[j] if outs[j] is not None else spec.cell(p, gain=gain, delay=delay, n=n, tol=tol)
                 v = d["verdict"]
                 rv = d["reduced_verdict"]
                 if v not in _VCODE or rv not in _VCODE:
@@ -977,13 +998,15 @@ def load_chart(path):
 
 
 def _default_cell():
+    """(chart_cell, chart_cells or None) from :mod:`singletrack.spectrum`."""
     try:
-        from .spectrum import chart_cell
-    except ImportError as e:
+        from . import spectrum
+        cell = spectrum.chart_cell
+    except (ImportError, AttributeError) as e:
         raise ChartError(
             "the spectrum kernel `singletrack.spectrum.chart_cell` is not available "
             f"({e}); pass `cell=` (a function cell(params, *, gain, delay, n, tol) -> dict)") from None
-    return chart_cell
+    return cell, getattr(spectrum, "chart_cells", None)
 
 
 def _config_of(cfg_or_params):
@@ -1126,7 +1149,8 @@ def _dask(client, spec, todo, retries):
 def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Axis | None = None, *,
                     out=None, checkpoint_dir=None, scheduler=None, scheduler_file=None, workers: int | None = None,
                     chunk: int | None = None, resume: bool = True, progress: bool = True,
-                    cell: Callable | None = None, gain=None, delay: float | None = None, n: int | None = None,
+                    cell: Callable | None = None, batch: Callable | None = None, gain=None,
+                    delay: float | None = None, n: int | None = None,
                     tol: float | None = None, retries: int = 3, connect_timeout: float = 10.0,
                     auto_parallel_s: float = 5.0) -> ChartResult:
     """Stability chart of the full model over two parameters (SPEC §2, ``figureForcePostdocrg``).
@@ -1157,6 +1181,9 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         Progress bar on stderr.
     cell : callable, optional
         Cell function; default :func:`singletrack.spectrum.chart_cell`.
+    batch : callable, optional
+        Batched variant of ``cell`` with identical results (default
+        :func:`singletrack.spectrum.chart_cells` with the default cell, else none).
     gain : array_like (2, 2), optional
         State-feedback gain F for closed-loop charts (rad/rad, rad·s/rad); None is open loop.
     delay : float, optional
@@ -1212,12 +1239,15 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
                           "a closed-loop chart for a delay axis",
                           "The delay acts through the feedback only: give gain= (CLI --closed-loop).")
     kinds = (_validate_axis(cfg, x, _setter_kind(x.key), "--x"), _validate_axis(cfg, y, _setter_kind(y.key), "--y"))
-    cell = _default_cell() if cell is None else cell
-    if not callable(cell):
-        raise TypeError(f"`cell` must be callable, got {cell!r}")
+    if cell is None:
+        cell, default_batch = _default_cell()
+        batch = default_batch if batch is None else batch
+    if not callable(cell) or (batch is not None and not callable(batch)):
+        raise TypeError(f"`cell` and `batch` must be callable, got {cell!r}, {batch!r}")
     settings = {"gain": gain, "delay": delay, "n": n, "tol": tol}
     resolved = _resolved_with_axes(cfg, x, y, settings, chunk)
-    spec = ChartSpec(params=cfg.params, resolved=cfg.resolved, x=x, y=y, kinds=kinds, settings=settings, cell=cell)
+    spec = ChartSpec(params=cfg.params, resolved=cfg.resolved, x=x, y=y, kinds=kinds, settings=settings, cell=cell,
+                     batch=batch)
     spec = dataclasses.replace(spec, index_rows=index_rows(spec))
 
     chunks = _chunks(spec, chunk)
