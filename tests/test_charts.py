@@ -717,9 +717,10 @@ def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
 
 def test_real_kernel_finds_low_speed_islands_for_understeer_vehicles():
     """Micro-shimmy: oscillatory instability at low v_x with C̃1l1 < C̃2l2, missed by the reduced model."""
-    cell = _real_cell()
-    res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", cell=cell, scheduler="serial",
-                          progress=False, n=12)
+    _real_cell()
+    res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", scheduler="serial",
+                          progress=False, n=12)  # the default cell
+    assert res.kernel == "singletrack.spectrum.chart_cell"
     assert res.success, res.message
     missed = (res.verdict == "unstable") & (res.reduced_verdict == "stable")
     assert missed.any(), res.counts()
@@ -727,3 +728,13 @@ def test_real_kernel_finds_low_speed_islands_for_understeer_vehicles():
     assert (res.reduced_verdict == "stable").all()  # an understeer vehicle is stable for the reduced model
     fast = res.x.values >= 1.6
     assert (res.verdict[:, fast] == "stable").all()  # islands: bounded in speed
+
+
+def test_real_kernel_is_the_cli_default(tmp_path):
+    _real_cell()
+    r = _cli(["chart", "--x", "vx:20:60:5", "--y", "understeer_index:1.1:1.5:3", "--out", str(tmp_path), "--serial",
+              "--json", "--no-plot"])
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["kernel"] == "singletrack.spectrum.chart_cell" and d["status"] == 0
+    assert d["counts"]["unstable"] > 0 and d["counts"]["stable"] > 0

@@ -999,8 +999,11 @@ def load_chart(path):
 
 def _default_cell():
     """(chart_cell, chart_cells or None) from :mod:`singletrack.spectrum`."""
+    import importlib
+
     try:
-        from . import spectrum
+        # not `from . import spectrum`: the package's lazy attribute `spectrum` is the function
+        spectrum = importlib.import_module("singletrack.spectrum")
         cell = spectrum.chart_cell
     except (ImportError, AttributeError) as e:
         raise ChartError(
