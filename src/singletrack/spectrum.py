@@ -23,6 +23,7 @@ delay from the crossing frequencies of :math:`\chi(i\omega; e^{-i\omega\delta})`
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -688,14 +689,14 @@ def _eig2(A):
     return np.array([tr / 2.0 + disc, tr / 2.0 - disc])
 
 
-def _cell_result(max_real, max_imag, verdict, red_eigs, tau_z, status, message, extra=None):
-    red_max = float(np.max(red_eigs.real))
-    tX = math.inf if red_max == 0 else 1.0 / abs(red_max)
+def _cell_result(tol, max_real, max_imag, verdict, red_eigs, tau_z, status, message, extra=None):
+    red_max = float(max(e.real for e in red_eigs))
+    tX = math.inf if red_max == 0 or not math.isfinite(red_max) else 1.0 / abs(red_max)
     out = {
         "max_real": float(max_real),
         "max_imag": float(max_imag),
         "verdict": verdict,
-        "reduced_verdict": "stable" if red_max < 0 else ("unstable" if red_max > 0 else "marginal"),
+        "reduced_verdict": verdict_of(red_max, tol),
         "reduced_max_real": red_max,
         "ratio_tau_z_tau_X": float(tau_z / tX) if math.isfinite(tX) else 0.0,
         "status": int(status),
@@ -709,13 +710,19 @@ def _cell_result(max_real, max_imag, verdict, red_eigs, tau_z, status, message, 
 def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None = None, tol: float = 1e-6) -> dict:
     r"""One stability-chart cell: the rightmost eigenvalue of the full model at U* = 0.
 
-    A pure function of ``params`` (and the controller arguments). The equilibrium is the exact
-    zero equilibrium (α* = 0, z* = 0). For uniform pressure on both axles it runs the compiled
-    fast path: route-1 seeds from a small Chebyshev matrix (``n`` intervals per tire, default
-    from :math:`v_x/L`), Newton on the exact χ, and an argument-principle certificate that χ has
-    no root right of the reported one (with a rigorous tail bound, ``docs/spectrum.md``). If
-    the certificate fails, ``n`` grows by 1.6× (up to 96). Other pressures go through
-    :func:`spectrum` (slower).
+    A pure function of ``params`` and the controller arguments. The equilibrium is the exact
+    zero equilibrium (α* = 0, z* = 0). For uniform pressure on both axles a compiled path runs
+    (``docs/spectrum.md``, "Chart kernel"):
+
+    1. Newton on the exact χ from the reduced eigenvalues;
+    2. argument-principle sweeps along vertical lines (with a rigorous tail bound): while roots
+       lie right of the line through the best root, Newton from the sweep's phase-rate minima
+       finds them;
+    3. the answer is *certified*: χ has no root right of Re λ + η, η = 10⁻⁶ max(1, |λ|).
+
+    If that fails, route-1 seeds from a Chebyshev matrix (at least ``n`` intervals per tire,
+    more at low speed, ×1.6 on failure up to 96) are polished and certified instead. Other
+    pressures go through :func:`spectrum` (slower).
 
     Parameters
     ----------
@@ -725,7 +732,8 @@ def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None =
     delay : float
         Input delay [s].
     n : int, optional
-        Chebyshev intervals per tire for the seeds.
+        Minimum Chebyshev intervals per tire of the fallback seeds (the result is certified,
+        so ``n`` changes the cost, not the answer).
     tol : float
         Marginal band [1/s].
 
@@ -735,79 +743,108 @@ def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None =
         ``max_real``, ``max_imag`` [1/s] (rightmost eigenvalue, Im ≥ 0), ``verdict`` (str),
         ``reduced_verdict`` (str, the reduced model ``eq:A1tilde`` with the gain, delay
         ignored), ``reduced_max_real``, ``ratio_tau_z_tau_X``, ``status`` (0 certified,
-        1 resolved but the certificate was inconclusive, < 0 unresolved) and ``message``.
-        Never raises for numerical trouble (bad arguments still raise :class:`ConfigError`).
+        1 resolved but the certificate was inconclusive, < 0 unresolved), ``message`` and ``n``
+        (0: no matrix was needed). Never raises for numerical trouble; bad arguments raise
+        :class:`ConfigError`.
     """
     F = check_gain(gain)
     d = check_delay(delay)
-    model = SingleTrack(params)
-    from .linearize import linearize_axle
+    if not isinstance(params, Params):
+        raise ConfigError("params", type(params).__name__, "a singletrack.Params")
+    if not (_is_uniform(params.front) and _is_uniform(params.rear)):
+        return _chart_cell_general(SingleTrack(params), F, d, n, tol)
+    if F is not None and params.vehicle.chi == 0 and (F[1, 0] != 0 or F[1, 1] != 0):
+        raise ConfigError("gain", F.tolist(), "a zero second row [F21, F22] = [0, 0] when vehicle.chi = 0")
+    try:
+        return _chart_cell_fast(params, F, d, n, tol)
+    except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
+        return _cell_result(tol, math.nan, math.nan, "unresolved", np.array([math.nan]), params.tau_z, -3,
+                            f"numerical failure: {type(e).__name__}: {e}")
+
+
+def _is_uniform(tire) -> bool:
     from .tire.pressure import Uniform
 
-    if not all(isinstance(ax.pressure, Uniform) for ax in model.axles):
-        return _chart_cell_general(model, F, d, n, tol)
-    try:
-        return _chart_cell_fast(model, F, d, n, tol, linearize_axle)
-    except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
-        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3,
-                            f"numerical failure: {type(e).__name__}: {e}")
+    return isinstance(tire.pressure, Uniform)
+
+
+def _cacheable(tire) -> bool:
+    """Tires whose equality is their physics (no user callables compared by label only)."""
+    from .tire.friction import Constant, Stribeck
+
+    return all(law is None or type(law) in (Constant, Stribeck) for law in (tire.mu, tire.g))
+
+
+def _axle_row_uncached(tire, vx: float) -> tuple:
+    from .linearize import linearize_axle
+    from .model import AxleModel
+
+    a = linearize_axle(AxleModel(tire, vx), 0.0, stiffness=False)
+    return (a.c, a.a, a.gP, a.g1, a.galpha, a.FP, a.F1, a.Falpha)
+
+
+_axle_row_cached = functools.lru_cache(maxsize=8192)(_axle_row_uncached)
+
+
+def _axle_row(tire, vx: float) -> tuple:
+    """Chart coefficients [c, a, gP, g1, g_α, F_P, F_1, F_α] of one axle at α* = 0 (memoized)."""
+    if _cacheable(tire):
+        return _axle_row_cached(tire, float(vx))
+    return _axle_row_uncached(tire, vx)
+
+
+@functools.lru_cache(maxsize=4096)
+def _vehicle_matrices(vehicle) -> tuple:
+    from .params import Params as _P
+
+    m = SingleTrack(_P(vehicle=vehicle))
+    return m.A1, m.G1, m.A2, m.G2
 
 
 def _chart_cell_general(model, F, d, n, tol):
     try:
         sp = spectrum(model, gain=F, delay=d, count=2, n=n, tol=tol, throw=False)
     except SingletrackError as e:
-        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3, str(e))
+        return _cell_result(tol, math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3, str(e))
     except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
-        return _cell_result(math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3,
+        return _cell_result(tol, math.nan, math.nan, "unresolved", np.array([math.nan]), model.tau_z, -3,
                             f"numerical failure: {type(e).__name__}: {e}")
     status = 0 if (sp.status == 0 and sp.certified) else (sp.status if sp.status < 0 else 1)
-    return _cell_result(sp.max_real, sp.max_imag, sp.verdict, sp.reduced_eigenvalues, model.tau_z, status,
+    return _cell_result(tol, sp.max_real, sp.max_imag, sp.verdict, sp.reduced_eigenvalues, model.tau_z, status,
                         sp.message, {"n": sp.resolution["n"]})
 
 
-def _chart_cell_fast(model, F, d, n, tol, linearize_axle):
-    from .spectrum_exact import nb_cheb_matrix, nb_rightmost
+_ZERO2 = np.zeros((2, 2))
 
-    axl = [linearize_axle(ax, 0.0, stiffness=False) for ax in model.axles]
-    co = np.array([[a.c, a.a, a.gP, a.g1, a.galpha, a.FP, a.F1, a.Falpha] for a in axl])
-    A1, G1, A2, G2 = model.A1, model.G1, model.A2, model.G2
-    if F is not None and model.params.vehicle.chi == 0 and np.any(F[1] != 0):
-        raise ConfigError("gain", F.tolist(), "a zero second row [F21, F22] = [0, 0] when vehicle.chi = 0")
-    delayed = F is not None and d > 0 and bool(np.any(F != 0))
-    if F is None:
-        Kx, Kd = A2, np.zeros((2, 2))
+
+def _chart_cell_fast(params, F, d, n, tol):
+    from .spectrum_exact import nb_chart_core, nb_cheb_matrix, nb_rightmost
+
+    vx = params.vehicle.vx
+    co = np.array([_axle_row(params.front, vx), _axle_row(params.rear, vx)])
+    A1, G1, A2, G2 = _vehicle_matrices(params.vehicle)
+    tau_z = params.tau_z
+    closed = F is not None
+    mr, mi, status, _C1, _C2, e1, e2 = nb_chart_core(co, A1, G1, A2, G2, F if closed else _ZERO2, closed, d)
+    red = np.array([e1, e2])
+    if status == 0:
+        return _cell_result(tol, mr, mi, verdict_of(mr, tol), red, tau_z, 0, "certified", {"n": 0})
+    # fallback: route-1 seeds from a Chebyshev matrix
+    delayed = closed and d > 0 and bool(np.any(F != 0))
+    if not closed:
+        Kx, Kd = A2, _ZERO2
     elif delayed:
         Kx, Kd = A2, G2 @ F
     else:
-        Kx, Kd = A2 + G2 @ F, np.zeros((2, 2))
+        Kx, Kd = A2 + G2 @ F, _ZERO2
     dd = d if delayed else 0.0
-    # C̃_i(0) = H_i(0) (exact; equals steady.cornering_stiffness, tested)
-    from .spectrum_exact import _nb_axle
-
-    C = np.empty(2)
-    for i in range(2):
-        D0, H0 = _nb_axle(0j, co, i)
-        C[i] = (H0 / D0).real
-    Ared = A1 + G1 @ np.diag(C) @ A2
-    if F is not None:
-        Ared = Ared + G1 @ np.diag(C) @ G2 @ F
-    red = _eig2(Ared)
     cmin = float(min(co[:, 0]))
     nn = max(int(n) if n is not None else 0, _chart_n(cmin))
-    tries = 0
     mm = _chart_m(dd)
     hcap = 2.0 * math.pi * cmin / 16.0
     if dd > 0:
         hcap = min(hcap, 2.0 * math.pi / dd / 16.0)
-    status, mr, mi = 3, math.nan, math.nan
-    # first try: the reduced eigenvalues as seeds (at speed the rightmost roots are near them);
-    # the certificate decides, so a wrong guess only costs the Chebyshev fallback below
-    if np.all(np.isfinite(red)):
-        mr, mi, status, _nev = nb_rightmost(red.astype(complex), 2, co, A1, G1, Kx, Kd, dd, hcap, _CHART_MAXEVAL)
-        if status == 0:
-            return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified (reduced seeds)",
-                                {"n": 0})
+    tries = 0
     for _attempt in range(4):
         g = cheb_grid(nn)
         Dm = cheb_grid(mm).D if mm else np.zeros((1, 1))
@@ -821,14 +858,15 @@ def _chart_cell_fast(model, F, d, n, tol, linearize_axle):
         nn = min(96, int(1.6 * nn))
         mm = min(64, int(1.6 * mm)) if mm else 0
     if status == 0:
-        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 0, "certified", {"n": nn, "tries": tries})
+        return _cell_result(tol, mr, mi, verdict_of(mr, tol), red, tau_z, 0, "certified (Chebyshev seeds)",
+                            {"n": nn})
     if status == 1:
-        return _cell_result(mr, mi, verdict_of(mr, tol), red, model.tau_z, 1,
+        return _cell_result(tol, mr, mi, verdict_of(mr, tol), red, tau_z, 1,
                             "rightmost root polished on χ; argument-principle certificate inconclusive", {"n": nn})
     why = ("the argument principle finds roots right of the best polished one" if status == 2
            else "no Chebyshev seed converged under Newton on χ")
-    return _cell_result(mr if math.isfinite(mr) else math.nan, mi if math.isfinite(mi) else math.nan,
-                        "unresolved", red, model.tau_z, -status, f"unresolved at n = {nn}: {why}", {"n": nn})
+    return _cell_result(tol, mr if math.isfinite(mr) else math.nan, mi if math.isfinite(mi) else math.nan,
+                        "unresolved", red, tau_z, -status, f"unresolved at n = {nn}: {why}", {"n": nn})
 
 
 def chart_cells(params_list, *, gain=None, delay: float = 0.0, n: int | None = None, tol: float = 1e-6) -> list:

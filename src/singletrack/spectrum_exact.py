@@ -426,20 +426,22 @@ def nb_chi(s, co, A1, G1, Kx, Kd, delay):
 
 
 @numba.njit(**_NB)
-def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
-    """Newton on χ with a 4-point derivative; real seeds stay real. Returns (root, converged)."""
+def nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter):
+    """Newton on χ with a 4-point derivative; real seeds stay real. Returns (root, converged, χ evaluations)."""
     s = s0
     real = s0.imag == 0.0
+    nev = 0
     for _ in range(maxiter):
         h = 1e-4 * max(1.0, abs(s))
         f = nb_chi(s, co, A1, G1, Kx, Kd, delay)
+        nev += 5
         if f == 0:
-            return s, True
+            return s, True, nev
         d = (nb_chi(s + h, co, A1, G1, Kx, Kd, delay) - nb_chi(s - h, co, A1, G1, Kx, Kd, delay)
              - 1j * (nb_chi(s + 1j * h, co, A1, G1, Kx, Kd, delay)
                      - nb_chi(s - 1j * h, co, A1, G1, Kx, Kd, delay))) / (4.0 * h)
         if d == 0 or not (np.isfinite(d.real) and np.isfinite(d.imag)):
-            return s, False
+            return s, False, nev
         step = f / d
         lim = 0.5 * max(1.0, abs(s))
         if abs(step) > lim:
@@ -448,10 +450,17 @@ def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
         if real:
             s = complex(s.real, 0.0)
         if not (np.isfinite(s.real) and np.isfinite(s.imag)):
-            return s, False
+            return s, False, nev
         if abs(step) <= 1e-14 * max(1.0, abs(s)):
-            return s, True
-    return s, False
+            return s, True, nev
+    return s, False, nev
+
+
+@numba.njit(**_NB)
+def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
+    """Newton on χ (:func:`nb_newton_it` without the count). Returns (root, converged)."""
+    s, ok, _ = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter)
+    return s, ok
 
 
 @numba.njit(**_NB)
@@ -486,14 +495,21 @@ def _nb_tail_bound(sigma, w, co, A1, G1, Kx, Kd, delay):
 
 
 @numba.njit(**_NB)
-def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
-    """Argument-principle count of the roots of χ with Re s > σ (NaN if it cannot be established).
+def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
+    """Argument-principle count of the roots of χ with Re s > σ, and seeds from the sweep.
 
     The phase of χ(σ + iω) is tracked from ω = 0 with steps that change it by less than π/4
-    (halving otherwise; at most ``hcap``); it stops where the bound of :func:`_nb_tail_bound`
-    is below 1/2 and reads the rest off the s² asymptote. Returns (count, evaluations).
+    and its modulus by less than a factor e (halving otherwise; steps at most ``hcap``); the
+    sweep stops where the bound of :func:`_nb_tail_bound` is below 1/2 and reads the rest of
+    the phase off the s² asymptote: :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
+
+    A simple root r = σ + d + iω_r right of the line (d > 0) turns the phase clockwise by π,
+    at the rate :math:`-d/(d^2 + (\\omega - \\omega_r)^2)`; every local minimum of the phase rate
+    below zero therefore marks a counted root, and :math:`\\sigma + 1/|\\text{rate}| + i\\omega` is a
+    seed for it. The seeds go into ``mins`` (complex).
+
+    Returns (count, evaluations, number of seeds); count is NaN if it cannot be established.
     """
-    # end of the sweep: the bound decreases with ω
     wend = 1.0
     for _ in range(200):
         if _nb_tail_bound(sigma, wend, co, A1, G1, Kx, Kd, delay) < 0.5:
@@ -501,39 +517,146 @@ def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
         wend *= 1.5
     f0 = nb_chi(complex(sigma, 0.0), co, A1, G1, Kx, Kd, delay)
     if f0 == 0 or not np.isfinite(f0.real):
-        return np.nan, 1
+        return np.nan, 1, 0
     w = 0.0
     fw = f0
     total = 0.0
     h = min(hcap, 1e-3 * max(1.0, abs(sigma)))
     nev = 1
+    nmin = 0
+    r_prev2 = np.inf
+    r_prev = np.inf
+    w_prev = 0.0
     while w < wend:
         hh = min(h, hcap, wend - w)
         fn = nb_chi(complex(sigma, w + hh), co, A1, G1, Kx, Kd, delay)
         nev += 1
         if nev > maxeval or not (np.isfinite(fn.real) and np.isfinite(fn.imag)) or fn == 0:
-            return np.nan, nev
+            return np.nan, nev, nmin
         r = fn / fw
         dph = cmath.phase(r)
         if abs(dph) > np.pi / 4 or abs(np.log(abs(r))) > 1.0:
             h = hh * 0.5
             if h < 1e-13 * max(1.0, w):
-                return np.nan, nev
+                return np.nan, nev, nmin
             continue
         total += dph
+        rate = dph / hh
+        if r_prev < 0.0 and r_prev < r_prev2 and r_prev <= rate and nmin < mins.size:
+            mins[nmin] = complex(sigma - 1.0 / r_prev, w_prev)
+            nmin += 1
+        r_prev2 = r_prev
+        r_prev = rate
+        w_prev = w + 0.5 * hh
         w += hh
         fw = fn
         if abs(dph) < np.pi / 16:
             h = hh * 2.0
         else:
             h = hh
+    if r_prev < 0.0 and r_prev < r_prev2 and nmin < mins.size:
+        mins[nmin] = complex(sigma - 1.0 / r_prev, w_prev)
+        nmin += 1
     s_end = complex(sigma, w)
     rem = (np.pi - 2.0 * cmath.phase(s_end)) - cmath.phase(fw / (s_end * s_end))
     cnt = 1.0 - (total + rem) / np.pi
     k = np.floor(cnt + 0.5)
     if abs(cnt - k) > 0.1:
-        return np.nan, nev
-    return k, nev
+        return np.nan, nev, nmin
+    return k, nev, nmin
+
+
+@numba.njit(**_NB)
+def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
+    """Count of the roots of χ with Re s > σ (:func:`nb_sweep` without the seeds). Returns (count, evaluations)."""
+    mins = np.empty(0, dtype=np.complex128)
+    cnt, nev, _ = nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+    return cnt, nev
+
+
+@numba.njit(**_NB)
+def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_floor):
+    """Rightmost root of χ without a matrix: Newton from ``seeds``, then argument-principle sweeps.
+
+    1. Polish the seeds (the reduced eigenvalues) by Newton; the best is the candidate.
+    2. Sweep the line Re s = max(candidate + η, σ_floor) (σ_floor keeps |e^{-s/c}| moderate).
+       If roots lie right of it, Newton from the minima of |χ| along the line finds them; the
+       rightmost becomes the candidate; repeat.
+    3. Stop when the line through candidate + η holds no root to its right (certified).
+
+    Returns (max_real, max_imag, status, evaluations): status 0 certified, 1 a sweep was
+    inconclusive, 2 roots right of the line that no sweep seed reached, 3 nothing converged.
+    """
+    best = complex(np.nan, np.nan)
+    found = False
+    nev = 0
+    for k in range(seeds.size):
+        r, ok, k1 = nb_newton_it(seeds[k], co, A1, G1, Kx, Kd, delay, 40)
+        nev += k1
+        if ok and ((not found) or r.real > best.real):
+            best = r
+            found = True
+    mins = np.empty(128, dtype=np.complex128)
+    for _it in range(12):
+        target = best.real + 1e-6 * max(1.0, abs(best)) if found else sigma_floor
+        line = max(target, sigma_floor)
+        cnt, k, nmin = nb_sweep(line, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+        nev += k
+        if np.isnan(cnt):
+            return best.real, abs(best.imag), 1, nev
+        if cnt == 0:
+            if found and line == target:
+                return best.real, abs(best.imag), 0, nev
+            if not found:
+                return np.nan, np.nan, 3, nev
+            # nothing right of the floor and the candidate lies left of it: certify on its own line
+            cnt2, k2, nmin = nb_sweep(target, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+            nev += k2
+            if np.isnan(cnt2):
+                return best.real, abs(best.imag), 1, nev
+            if cnt2 == 0:
+                return best.real, abs(best.imag), 0, nev
+            line = target
+        improved = False
+        # seeds from the phase-rate minima (counted roots), nearest first (a sharp phase drop
+        # means a root close to the line); near the real axis also a real seed. Stop once the
+        # distinct roots found right of the line account for the whole count.
+        order = np.argsort(mins[:nmin].real)
+        got = np.empty(nmin * 2 + 1, dtype=np.complex128)
+        ngot = 0
+        counted = 0.0
+        for jj in range(nmin):
+            j = order[jj]
+            for real in (False, True):
+                s0 = mins[j]
+                if real:
+                    if s0.imag > s0.real - line:
+                        continue
+                    s0 = complex(s0.real, 0.0)
+                r, ok, k1 = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, 30)
+                nev += k1
+                if not (ok and r.real > line):
+                    continue
+                r = complex(r.real, abs(r.imag))
+                new = True
+                for q in range(ngot):
+                    if abs(got[q] - r) <= 1e-8 * max(1.0, abs(r)):
+                        new = False
+                        break
+                if not new:
+                    continue
+                got[ngot] = r
+                ngot += 1
+                counted += 1.0 if r.imag == 0.0 else 2.0
+                if (not found) or r.real > best.real:
+                    best = r
+                    found = True
+                    improved = True
+            if counted >= cnt:
+                break
+        if not improved:
+            return best.real, abs(best.imag), 2, nev
+    return best.real, abs(best.imag), 2, nev
 
 
 @numba.njit(**_NB)
@@ -637,3 +760,48 @@ def nb_rightmost(ev, nseed, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
         if pos >= order.size or taken >= nseed:
             break
     return best.real, abs(best.imag), status, nev
+
+
+@numba.njit(**_NB)
+def nb_chart_core(co, A1, G1, A2, G2, F, closed, delay):
+    """Reduced model and certified rightmost root of one chart cell (compiled part of ``chart_cell``).
+
+    ``F`` is the gain (ignored unless ``closed``); with ``delay`` > 0 the delayed state enters
+    through :math:`K_d = G_2F`. Returns (max_real, max_imag, status, C1, C2, reduced
+    eigenvalue 1, reduced eigenvalue 2); status as :func:`nb_find_rightmost`.
+    """
+    # C̃_i(0) = H_i(0)
+    D1, H1 = _nb_axle(0j, co, 0)
+    D2, H2 = _nb_axle(0j, co, 1)
+    C1 = (H1 / D1).real
+    C2 = (H2 / D2).real
+    GC = np.empty((2, 2))
+    for r in range(2):
+        GC[r, 0] = G1[r, 0] * C1
+        GC[r, 1] = G1[r, 1] * C2
+    Ared = A1 + GC @ A2
+    Kx = A2.copy()
+    Kd = np.zeros((2, 2))
+    dd = 0.0
+    if closed:
+        GF = G2 @ F
+        Ared = Ared + GC @ GF
+        if delay > 0.0 and np.any(F != 0.0):
+            Kd = GF
+            dd = delay
+        else:
+            Kx = A2 + GF
+    tr = Ared[0, 0] + Ared[1, 1]
+    det = Ared[0, 0] * Ared[1, 1] - Ared[0, 1] * Ared[1, 0]
+    disc = cmath.sqrt(complex(tr * tr / 4.0 - det, 0.0))
+    e1 = tr / 2.0 + disc
+    e2 = tr / 2.0 - disc
+    seeds = np.empty(2, dtype=np.complex128)
+    seeds[0] = e1
+    seeds[1] = e2
+    cmin = min(co[0, 0], co[1, 0])
+    hcap = 2.0 * np.pi * cmin / 16.0
+    if dd > 0.0:
+        hcap = min(hcap, 2.0 * np.pi / dd / 16.0)
+    mr, mi, st, _nev = nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, dd, hcap, 200000, -2.0 * cmin)
+    return mr, mi, st, C1, C2, e1, e2
