@@ -1120,7 +1120,7 @@ def _local_cluster(workers: int):
 
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, env=dict(BLAS_ENV))
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL, env=dict(BLAS_ENV))
     except Exception as e:  # noqa: BLE001 - said in one paragraph
         raise ChartError(f"cannot start a local Dask cluster with {workers} workers ({type(e).__name__}: {e}); "
                          "use --serial, or start one with `dask scheduler` / `dask worker` and pass "
@@ -1321,12 +1321,12 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
 
     client = cluster = None
     own_client = False
-    starter = None
     try:
         mode = scheduler
         if mode is None and scheduler_file is None and todo:
-            # auto: time the first chunk here; for a big grid, start a local cluster in the
-            # background and keep computing here until it is up
+            # auto: time the first chunk here; a big grid goes on to a local cluster. (Computing
+            # here while the cluster boots was tried: the boot runs on this process's event-loop
+            # thread and starves for the GIL, so it gained nothing.)
             ck = todo.pop(0)
             t0 = time.perf_counter()
             finish(ck, compute_chunk(spec, ck.start, ck.stop))
@@ -1334,23 +1334,7 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
             per_cell = (time.perf_counter() - t0) / max(ck.stop - ck.start, 1)
             k = workers or _cpu_count()
             left = sum(c.stop - c.start for c in todo)
-            mode = "serial"
-            if k >= 2 and len(todo) >= 2 and per_cell * left > auto_parallel_s:
-                import concurrent.futures
-
-                starter = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="singletrack-cluster")
-                boot = starter.submit(_local_cluster, k)
-                while todo and not boot.done():
-                    ck = todo.pop(0)
-                    finish(ck, compute_chunk(spec, ck.start, ck.stop))
-                try:
-                    cluster, client = boot.result()
-                    own_client = True
-                    mode = "cluster"
-                    if todo:
-                        execution.append(f"local dask ({k} workers)")
-                except ChartError as e:
-                    warnings.warn(f"{e}; continuing serially", RuntimeWarning, stacklevel=2)
+            mode = "local" if (k >= 2 and len(todo) >= 2 and per_cell * left > auto_parallel_s) else "serial"
         if not todo:
             pass
         elif mode == "serial":
@@ -1359,9 +1343,7 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
             if "serial" not in execution:
                 execution.append("serial")
         else:
-            if mode == "cluster":
-                pass
-            elif mode == "local":
+            if mode == "local":
                 k = workers or _cpu_count()
                 cluster, client = _local_cluster(k)
                 own_client = True
@@ -1381,8 +1363,6 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
             client.close()
         if cluster is not None:
             cluster.close()
-        if starter is not None:
-            starter.shutdown(wait=True)
 
     bad_omp = sorted(s for s in omp_seen if s not in ("1",))
     if any(e.startswith("dask") for e in execution) and bad_omp:
