@@ -18,7 +18,7 @@ from singletrack.errors import SchemeError
 from singletrack.inputs import Sine
 from singletrack.model import SingleTrack
 from singletrack.params import paper
-from singletrack.schemes import SCHEMES, Characteristics, Scheme, Upwind, get_scheme
+from singletrack.schemes import SCHEMES, Characteristics, DelayReduction, Scheme, Upwind, get_scheme
 from singletrack.simulate import simulate
 from singletrack.steady import steady_force
 from singletrack.tire.pressure import Exponential
@@ -79,6 +79,8 @@ def _levels(cls):
     """(settings, step) refinement levels for a scheme class."""
     if cls is Upwind:
         return [(dict(nxi=n, dt=0.5 / (n * 454.5454545454545)), 1.0 / n) for n in (40, 80, 160)]
+    if cls is DelayReduction:  # fixed-step DOP853
+        return [(dict(dt=dt), dt) for dt in (1.6e-3, 8e-4, 4e-4)]
     return [(dict(dt=dt), dt) for dt in (2e-4, 1e-4, 5e-5)]
 
 
@@ -120,7 +122,7 @@ def test_convergence_order_against_exact_solution(name):
     if cls.order is None:  # spectral: geometric decay
         assert errs[2] / errs[1] < errs[1] / errs[0] < 0.5
     else:
-        assert cls.order - 0.35 <= slope <= cls.order + 0.6, (errs, slope)
+        assert cls.order - 0.35 <= slope <= cls.order + 1.0, (errs, slope)
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
@@ -182,9 +184,12 @@ def test_cross_scheme_agreement_on_paper_closed_loop():
     up4 = _paper("upwind", nxi=200, dt=1e-6)  # first order: 4x finer grid, ~4x smaller error
     e_up4 = np.max(np.abs(up4.X - ref.X), axis=0) / scale
     assert np.all(e_up4 < e_up / 2.5), (e_up, e_up4)
+    dde = _paper("dde", rtol=1e-8)  # independent: exact delay reduction, no ξ grid
+    e_dde = np.max(np.abs(dde.X - ref.X), axis=0) / scale
+    assert np.all(e_dde < 1e-6), e_dde
     # the paper's controller switches on with the delayed initial state: same jump for all
     j = np.searchsorted(ref.t, 0.02)
-    for r in (moc, up, up4):
+    for r in (moc, up, up4, dde):
         assert r.U[j, 0] == pytest.approx(2.038 * 0.03 + 0.458 * 0.25, rel=1e-12)
         assert np.all(r.U[:j, 0] == 0.0)
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 from ..errors import SchemeError
 from .base import Grid, Scheme, Stepper
 from .characteristics import Characteristics
+from .delay import DelayReduction
 from .upwind import Upwind
 
 __all__ = ["SCHEMES", "DEFAULT_SCHEME", "get_scheme", "register", "Scheme", "Stepper", "Grid",
-           "Characteristics", "Upwind"]
+           "Characteristics", "Upwind", "DelayReduction"]
 
 #: registered schemes, name -> class
 SCHEMES: dict[str, type[Scheme]] = {}
@@ -32,6 +33,7 @@ def register(cls: type[Scheme]) -> type[Scheme]:
 
 register(Characteristics)
 register(Upwind)
+register(DelayReduction)
 
 
 def get_scheme(spec="default", **options) -> Scheme:

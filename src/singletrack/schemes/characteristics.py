@@ -174,8 +174,13 @@ def _nodes(tau, tail, head, c, t, xs):
 
 
 @njit(cache=True)
-def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb):
-    """Irregular weights at time t, ascending order: geometric wg, z(1) wz, p-weighted wp, p'-weighted wd."""
+def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb, side):
+    """Irregular weights at time t, ascending order: geometric wg, z(1) wz, p-weighted wp, p'-weighted wd.
+
+    z(1, t) is the trace from inside the patch. When a tracked jump sits exactly at ξ = 1, the
+    left limit in time (side = 1, the last stage of a step ending there) takes the older
+    bristles, which are still inside; the right limit (side = 0) takes the newer ones.
+    """
     c = ph[AX * i]
     off, nn = _nodes(tau, tail, head, c, t, xs)
     for j in range(nn):
@@ -187,12 +192,16 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
         j0 = segs[k, 0]
         j1 = segs[k, 1]
         a = xs[j0] if xs[j0] > 0.0 else 0.0
-        if a >= 1.0:
+        if a > 1.0 + 1e-12 or (a >= 1.0 and found):
             break
         b = xs[j1] if xs[j1] < 1.0 else 1.0
         if j1 > j0 and b > a:
             _lagrange_quad(xs, j0, j1 - j0 + 1, a, b, q, glx, glw, wg)
-        if not found and j1 > j0 and xs[j0] < 1.0 and xs[j1] >= 1.0:
+        if side == 1:
+            take = xs[j0] <= 1.0 + 1e-12 and xs[j1] > 1.0 + 1e-12
+        else:
+            take = xs[j0] < 1.0 and xs[j1] >= 1.0
+        if not found and j1 > j0 and take:
             _lagrange_point(xs, j0, j1 - j0 + 1, 1.0, q, wz)
             found = True
     pressure_eval(ph, i, xs[:nn], pb, 0)
@@ -449,7 +458,8 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                     nst = 1 if final else 3
                     for s in range(nst):
                         o, nn_, okz = _weights(ph, i, tau[i], brk[i], ring[i, 0], ring[i, 1], times[s], q, glx, glw,
-                                               xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i], wd[s, i], pb)
+                                               xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i], wd[s, i], pb,
+                                               1 if s == 2 else 0)
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
@@ -741,7 +751,7 @@ class _MOCStepper(Stepper):
             segs = np.zeros((cap + 2, 2), dtype=np.int64)
             wg, wz, wp, wd, pb = (np.zeros(cap + 2) for _ in range(5))
             off, nn, ok = _weights(self.p.phys, i, tau, brk, 0, Nw - 1, t, self.q, glx, glw, xs, segs, wg, wz, wp,
-                                   wd, pb)
+                                   wd, pb, 0)
             if not ok:  # pragma: no cover - the lattice window always covers ξ = 1
                 raise SchemeError("internal: lattice window does not reach ξ = 1")
             for m in range(Nw):
