@@ -410,9 +410,15 @@ def test_raising_cell_is_recorded_and_not_checkpointed(tmp_path):
 # ------------------------------------------------------------------------------------------
 
 
-def test_local_cluster_equals_serial(tmp_path, reference):
-    res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="local", workers=2, chunk=20, out=tmp_path,
-                          progress=False)
+@pytest.fixture(scope="module")
+def local_result(tmp_path_factory):
+    """The toy chart on a local cluster (2 workers), with checkpoints."""
+    return stability_chart(paper(), X, Y, cell=toy_cell, scheduler="local", workers=2, chunk=20,
+                           out=tmp_path_factory.mktemp("local"), progress=False)
+
+
+def test_local_cluster_equals_serial(local_result, reference):
+    res = local_result
     assert res.execution == "local dask (2 workers)"
     assert len(set(res.chunk_workers)) == 2  # both workers took part
     assert os.getpid() not in {int(w.split(":")[1]) for w in res.chunk_workers}
@@ -481,14 +487,12 @@ def bare_cluster(tmp_path):
         c.close()
 
 
-def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, reference):
+def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, reference):
     res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler=cli_cluster.address, chunk=20,
                           out=tmp_path / "remote", progress=False)
     assert res.execution == f"dask {cli_cluster.address}"
     assert len(set(res.chunk_workers)) == 2
-    local = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="local", workers=2, chunk=20,
-                            out=tmp_path / "local", progress=False)
-    _same(local, res)
+    _same(local_result, res)
     _same(reference, res)
     # also through the scheduler file
     by_file = stability_chart(paper(), X, Y, cell=toy_cell, scheduler_file=cli_cluster.file, chunk=20,
@@ -578,7 +582,7 @@ def test_cli_chart_writes_and_resumes(tmp_path, reference):
     assert "cell" in r.stderr and "300/300" in r.stderr  # the progress bar
     ds = load_chart(out / "chart.nc")
     np.testing.assert_array_equal(ds["max_real"].values, reference.max_real)
-    r2 = _cli(args)
+    r2 = _cli([*args, "--no-plot"])
     d2 = json.loads(r2.stdout)
     assert (d2["chunks_computed"], d2["chunks_resumed"]) == (0, 15)
 
@@ -586,7 +590,7 @@ def test_cli_chart_writes_and_resumes(tmp_path, reference):
 def test_cli_ctrl_c_says_how_to_resume(tmp_path, reference):
     out = tmp_path / "c"
     args = [str(BIN / "singletrack"), "chart", "--x", X, "--y", Y, "--out", str(out), "--serial", "--chunk", "20",
-            "--cell", f"{__name__}:slow_cell", "--no-progress", "--json"]
+            "--cell", f"{__name__}:slow_cell", "--no-progress", "--json", "--no-plot"]
     env = _module_env()
     env["SLOW_CELL_S"] = "0.01"
     p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
