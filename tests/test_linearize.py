@@ -73,7 +73,7 @@ def test_chebyshev_spectral_accuracy():
         df = -3 * f - 5 * np.exp(-3.0 * g.nodes) * np.sin(5 * g.nodes)
         errs.append(np.max(np.abs(g.D @ f - df)))
     assert errs[-1] < 1e-7
-    assert all(b < 0.1 * a for a, b in zip(errs, errs[1:]))  # geometric decay
+    assert all(b < 0.1 * a for a, b in zip(errs, errs[1:], strict=False))  # geometric decay
 
 
 # ------------------------------------------------------------------------------------------
@@ -108,8 +108,8 @@ def test_axle_coefficients_match_model_functions(case, alpha):
             assert lin.da == pytest.approx(float(_fd(ax.a, alpha, h)), rel=1e-7)
             assert lin.db == pytest.approx(float(_fd(ax.b, alpha, h)), rel=1e-7)
             # α-derivative of source and force at fixed functionals
-            dg = _fd(lambda a: ax.source(a, Pz, z1, Pd), alpha, h)
-            dF = _fd(lambda a: ax.force(a, Pz, z1, Pd), alpha, h)
+            dg = _fd(lambda a, ax=ax, v=(Pz, z1, Pd): ax.source(a, *v), alpha, h)
+            dF = _fd(lambda a, ax=ax, v=(Pz, z1, Pd): ax.force(a, *v), alpha, h)
             assert lin.galpha == pytest.approx(float(dg), rel=1e-7)
             assert lin.Falpha == pytest.approx(float(dF), rel=1e-7, abs=1e-6 * abs(lin.FP))
         else:

@@ -105,7 +105,7 @@ def test_transfer_function_at_zero_is_cornering_stiffness(case, yaw_rate):
     eq = equilibrium(m, yaw_rate=yaw_rate)
     assert eq.success
     lin = linearize(m, eq)
-    for ax, axm, al in zip(lin.axles, m.axles, eq.alpha):
+    for ax, axm, al in zip(lin.axles, m.axles, eq.alpha, strict=True):
         H0 = transfer_function(ax, np.array([0.0, 1e-9j]))
         C = cornering_stiffness(axm, al)
         assert H0[0].real == pytest.approx(C, rel=1e-10)
@@ -241,13 +241,16 @@ def test_routes_agree_to_eight_digits(name, make):
     m = SingleTrack(p)
     eq = None if yaw is None else equilibrium(m, yaw_rate=yaw)
     lin = linearize(m, eq, gain=F, delay=d)
-    from singletrack.spectrum import _match
+    from singletrack.spectrum import _auto_m, _auto_n, _match
 
-    # route 1 alone: eigenvalues converged between two resolutions (spurious ones move with n)
-    ev = discrete_eigenvalues(lin, 56, 40 if lin.delayed else None)[:12]
-    ev2 = discrete_eigenvalues(lin, 84, 60 if lin.delayed else None)
-    ev = ev[_match(ev, ev2, 0.0) < 1e-11][:4]
-    assert ev.size >= 2
+    # route 1 alone: eigenvalues converged between two resolutions (spurious ones move with n).
+    # Not too fine a grid: round-off grows like eps·c·n² and would pollute the slow modes.
+    n, mm = _auto_n(lin) + 8, (_auto_m(lin) + 8 if lin.delayed else None)
+    ev = discrete_eigenvalues(lin, n, mm)[:12]
+    ev2 = discrete_eigenvalues(lin, n + n // 2, mm + mm // 2 if mm else None)
+    conv = _match(ev, ev2, 0.0) < 1e-10
+    assert np.all(conv[:2])  # the two rightmost converge
+    ev = ev[conv][:4]
     roots, ok = polish_roots(lin, ev, max_move=1e-4)  # route 2: Newton on χ
     assert np.all(ok)
     assert np.all(np.abs(characteristic_entire(lin, roots)) <= 1e-9 * np.abs(characteristic_entire(lin, ev + 1.0)))
@@ -260,7 +263,7 @@ def test_route1_converges_geometrically():
     exact = polish_roots(lin, discrete_eigenvalues(lin, 48)[:1])[0][0]
     errs = [abs(discrete_eigenvalues(lin, n)[0] - exact) for n in (8, 12, 16, 20)]
     assert errs[-1] < 1e-9 * abs(exact)
-    assert all(b < 0.2 * a for a, b in zip(errs, errs[1:]))
+    assert all(b < 0.2 * a for a, b in zip(errs, errs[1:], strict=False))
 
 
 # ------------------------------------------------------------------------------------------

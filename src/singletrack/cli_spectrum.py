@@ -167,7 +167,7 @@ def _print(d):
     t.add_column("Re λ [1/s]", justify="right")
     t.add_column("Im λ [1/s]", justify="right")
     t.add_column("polished", justify="center")
-    for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"]), 1):
+    for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"], strict=True), 1):
         t.add_row(str(k), f"{re:.10g}", f"{im:.10g}", "yes" if pol else "no")
     c.print(t)
     red = ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in d["reduced_eigenvalues"])

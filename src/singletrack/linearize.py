@@ -346,6 +346,6 @@ def linearize(model: SingleTrack | Params, equilibrium: Equilibrium | None = Non
     eq = zero_equilibrium(model) if equilibrium is None else equilibrium
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium")
-    axles = tuple(linearize_axle(ax, float(al)) for ax, al in zip(model.axles, eq.alpha))
+    axles = tuple(linearize_axle(ax, float(al)) for ax, al in zip(model.axles, eq.alpha, strict=True))
     return LinearizedSystem(A1=model.A1, G1=model.G1, A2=model.A2, G2=model.G2, axles=axles, gain=F,
                             delay=d, equilibrium=eq, model=model)

@@ -395,7 +395,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
     m1 = (int(m) if m is not None else _auto_m(lin)) if lin.delayed else 0
     notes = []
     status = 0
-    for attempt in range(4):
+    for _attempt in range(4):
         n2 = n1 + max(8, n1 // 2)
         m2 = m1 + max(8, m1 // 2) if lin.delayed else 0
         with np.errstate(all="ignore"):
@@ -493,6 +493,9 @@ class DelayMargin:
     ----------
     delay_margin : float
         δ* [s]; 0 if the loop is not stable without delay; inf if no delay destabilizes it.
+    reduced_delay_margin : float
+        The same for the reduced loop :math:`\\det(sI - \\tilde A_1 - \\tilde G_1Fe^{-s\\delta})`
+        (for comparison; the paper designs F on it).
     crossing_frequency : float
         ω* [rad/s] of the root on the imaginary axis at δ*, s = iω*.
     crossings : list of (float, float)
@@ -515,6 +518,7 @@ class DelayMargin:
     crossing_speed: float
     status: int
     message: str
+    reduced_delay_margin: float = math.nan
     method: str = "crossing frequencies: |z(ω)| = 1 for χ(iω; z) = 0, z = e^{-iωδ}"
 
     @property
@@ -531,6 +535,8 @@ class DelayMargin:
             "max_real_below": self.max_real_below,
             "max_real_above": self.max_real_above,
             "crossing_speed": self.crossing_speed,
+            "reduced_delay_margin": (self.reduced_delay_margin if math.isfinite(self.reduced_delay_margin)
+                                     else None),
             "status": self.status,
             "message": self.message,
             "method": self.method,
@@ -559,6 +565,49 @@ def _z_roots(c0, c1, c2):
     return out
 
 
+def _crossings(zfun, grid, Z) -> list:
+    """(ω, smallest δ) where a root z(ω) of the delay polynomial has |z| = 1, sorted by δ."""
+    from scipy.optimize import brentq
+
+    out = []
+    for b in range(2):
+        with np.errstate(all="ignore"):
+            g = np.log(np.abs(Z[:, b]))
+        ok = np.isfinite(g)
+        idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(g[:-1]) != np.sign(g[1:])))
+        for j in idx:
+            def gb(w, b=b):
+                return float(np.log(np.abs(zfun(np.array([w]))[0, b])))
+            try:
+                wc = brentq(gb, grid[j], grid[j + 1], xtol=1e-15 * grid[j + 1], rtol=4 * np.finfo(float).eps)
+            except ValueError:
+                continue
+            zc = zfun(np.array([wc]))[0, b]
+            out.append((float(wc), float(np.mod(-np.angle(zc), 2 * np.pi) / wc)))
+    out.sort(key=lambda t: t[1])
+    return out
+
+
+def _reduced_delay_margin(lin: LinearizedSystem, grid) -> float:
+    r"""Delay margin of the reduced loop :math:`\det(sI - \tilde A_1 - \tilde G_1Fe^{-s\delta})` (for comparison)."""
+    C = np.diag([ax.C for ax in lin.axles])
+    At = lin.A1 + lin.G1 @ C @ lin.A2
+    B = lin.G1 @ C @ lin.G2 @ lin.gain
+    if np.any(np.linalg.eigvals(At + B).real >= 0):
+        return 0.0
+
+    def zfun(w):
+        s = 1j * np.asarray(w, dtype=float)
+        t00, t01, t10, t11 = s - At[0, 0], -At[0, 1] + 0 * s, -At[1, 0] + 0 * s, s - At[1, 1]
+        c0 = t00 * t11 - t01 * t10
+        c1 = -(t11 * B[0, 0] - t01 * B[1, 0] - t10 * B[0, 1] + t00 * B[1, 1])
+        c2 = (B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]) + 0 * s
+        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
+
+    cr = _crossings(zfun, grid, zfun(grid))
+    return cr[0][1] if cr else math.inf
+
+
 def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_max: float | None = None,
                  tol: float = 1e-6, verify: bool = True, verify_eps: float = 1e-3) -> DelayMargin:
     r"""Smallest input delay δ* that destabilizes the closed loop ``eq:controlLwX`` (root crossing).
@@ -581,7 +630,6 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         Upper end of the frequency sweep [rad/s]; default: where :math:`|c_0| > 4(|c_1| + |c_2|)`
         holds on a geometric grid to 64× that frequency (``H(iω) → 0``, so no crossing beyond).
     """
-    from scipy.optimize import brentq
 
     from .spectrum_exact import characteristic_entire, delay_polynomial, newton_root
 
@@ -613,30 +661,20 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
             wmax *= 2.0
     else:
         wmax = float(omega_max)
-    step = min(scale / 200.0, 2.0 * np.pi * cmin / 64.0)
-    nlin = int(min(200000, math.ceil(wmax / step)))
+    # grid step: fine on the slow scale of the loop (reduced and rightmost modes) and on the
+    # tire period 2πc, so that no pair of crossings falls between two grid points
+    red = np.linalg.eigvals(lin0.reduced_matrix())
+    slow = max(1e-3, min(float(np.min(np.abs(red))), float(abs(sp0.eigenvalues[0]))))
+    step = min(slow / 20.0, 2.0 * np.pi * cmin / 64.0)
+    nlin = int(min(400000, math.ceil(wmax / step)))
     grid = np.unique(np.concatenate([np.geomspace(1e-6 * scale, wmax, 2000), np.linspace(0.0, wmax, nlin + 1)[1:]]))
     Z = zfun(grid)
-    crossings = []
-    for b in range(2):
-        with np.errstate(all="ignore"):
-            g = np.log(np.abs(Z[:, b]))
-        ok = np.isfinite(g)
-        idx = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(g[:-1]) != np.sign(g[1:])))
-        for j in idx:
-            def gb(w, b=b):
-                return float(np.log(np.abs(zfun(np.array([w]))[0, b])))
-            try:
-                wc = brentq(gb, grid[j], grid[j + 1], xtol=1e-15 * grid[j + 1], rtol=4 * np.finfo(float).eps)
-            except ValueError:
-                continue
-            zc = zfun(np.array([wc]))[0, b]
-            d = float(np.mod(-np.angle(zc), 2 * np.pi) / wc)
-            crossings.append((float(wc), d))
-    crossings.sort(key=lambda t: t[1])
+    crossings = _crossings(zfun, grid, Z)
+    reduced_margin = _reduced_delay_margin(lin0, grid)
     if not crossings:
         return DelayMargin(math.inf, nan, [], True, sp0.max_real, sp0.max_real, nan, 0,
-                           f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay")
+                           f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay",
+                           reduced_margin)
     wc, dstar = crossings[0]
     # polish the imaginary-axis root at δ* and measure the crossing speed dRe s/dδ
     ld = lin0.with_delay(dstar)
@@ -645,7 +683,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     speeds = []
     for sgn in (1, -1):
         lh = lin0.with_delay(dstar + sgn * h)
-        r, c, _ = newton_root(lambda s: characteristic_entire(lh, s), root, scale=1.0)
+        r, c, _ = newton_root(lambda s, lh=lh: characteristic_entire(lh, s), root, scale=1.0)
         speeds.append(r[0])
     speed = float(((speeds[0] - speeds[1]) / (2 * h)).real)
     status, notes = 0, []
@@ -663,7 +701,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
             status = 1
             notes.append(f"route 1 does not confirm the crossing (max Re λ = {below:.3g} below, {above:.3g} above)")
     msg = "; ".join(notes) if notes else (f"root crosses at s = ±{wc:.10g}i rad/s with dRe s/dδ = {speed:.4g} 1/s²")
-    return DelayMargin(dstar, wc, crossings, verified, below, above, speed, status, msg)
+    return DelayMargin(dstar, wc, crossings, verified, below, above, speed, status, msg, reduced_margin)
 
 
 # ------------------------------------------------------------------------------------------
@@ -872,3 +910,26 @@ def _chart_cell_fast(params, F, d, n, tol):
 def chart_cells(params_list, *, gain=None, delay: float = 0.0, n: int | None = None, tol: float = 1e-6) -> list:
     """:func:`chart_cell` over a sequence of Params (one dict per cell, same order)."""
     return [chart_cell(p, gain=gain, delay=delay, n=n, tol=tol) for p in params_list]
+
+
+def warmup() -> float:
+    """Compile (or load from numba's on-disk cache) every chart-kernel function; returns seconds.
+
+    Call it once per process before timing or mapping :func:`chart_cell` (a fresh checkout
+    compiles for ≈ 15 s; later processes load the cache in well under a second).
+    """
+    from .params import paper
+    from .spectrum_exact import nb_cheb_matrix, nb_count_right, nb_rightmost
+
+    t0 = time.perf_counter()
+    p = paper()
+    chart_cell(p)
+    chart_cell(p, gain=[[2.038, -0.458], [0.0, 0.0]], delay=0.02)
+    co = np.array([_axle_row(p.front, p.vehicle.vx), _axle_row(p.rear, p.vehicle.vx)])
+    A1, G1, A2, _ = _vehicle_matrices(p.vehicle)
+    g = cheb_grid(8)
+    M = nb_cheb_matrix(8, 0, co, A1, G1, A2, _ZERO2, 0.0, g.D, g.weights, np.zeros((1, 1)))
+    ev = np.linalg.eigvals(M).astype(complex)
+    nb_rightmost(ev, 2, co, A1, G1, A2, _ZERO2, 0.0, 10.0, 1000)
+    nb_count_right(0.0, co, A1, G1, A2, _ZERO2, 0.0, 10.0, 1000)
+    return time.perf_counter() - t0

@@ -196,7 +196,10 @@ def axle_terms(ax: AxleLinearization, s, *, quadrature: bool | None = None):
 
 
 def transfer_function(ax: AxleLinearization, s, **kw):
-    r"""Tire transfer function :math:`H(s) = \delta\hat F/\delta\hat\alpha` [N/rad]; :math:`H(0) = \tilde C(\alpha^*)`."""
+    r"""Tire transfer function :math:`H(s) = \delta\hat F/\delta\hat\alpha` [N/rad].
+
+    :math:`H(0) = \tilde C(\alpha^*)`, the cornering stiffness of ``eq:matrixCorn``.
+    """
     D, _, Hh = axle_terms(ax, s, **kw)
     return Hh / D
 
