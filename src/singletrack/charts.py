@@ -866,6 +866,10 @@ class ChartResult:
     wall_time : float
         Seconds spent in :func:`stability_chart`.
     version : str
+    extra : dict
+        ``timing``: seconds of ``setup``, ``cluster_start``, ``run`` (computing, cluster start
+        included), ``save``, and ``chunk_seconds`` (the chunks' own times summed over workers).
+        A local cluster is shut down in the background after ``run``.
     """
 
     x: Axis
@@ -917,7 +921,8 @@ class ChartResult:
                 "cells": int(self.max_real.size), "counts": self.counts(), "kernel": self.kernel,
                 "settings": self.settings, "chart_key": self.chart_key, "chunks_total": self.chunks_total,
                 "chunks_computed": self.chunks_computed, "chunks_resumed": self.chunks_resumed,
-                "execution": self.execution, "wall_time": self.wall_time, "version": self.version}
+                "execution": self.execution, "wall_time": self.wall_time, "version": self.version,
+                "timing": self.extra.get("timing", {})}
 
     def to_xarray(self):
         """Labelled dataset: dims/coords named after the parameters (``chart.nc`` layout)."""
@@ -936,9 +941,9 @@ class ChartResult:
                                                    "spectral abscissa max Re λ of the full linearized ODE-PDE"}),
                 "max_imag": (dims, self.max_imag, {"units": "rad/s", "long_name":
                                                    "imaginary part of the rightmost eigenvalue"}),
-                "verdict": (dims, self.verdict.astype(object), {"long_name": "full-model verdict",
+                "verdict": (dims, self.verdict.astype(str), {"long_name": "full-model verdict",
                                                                 "flag_meanings": verdict_doc}),
-                "reduced_verdict": (dims, self.reduced_verdict.astype(object),
+                "reduced_verdict": (dims, self.reduced_verdict.astype(str),
                                     {"long_name": "reduced-model verdict (eq:X_deltaRed0)",
                                      "flag_meanings": verdict_doc}),
                 "ratio_tau_z_tau_X": (dims, self.ratio_tau_z_tau_X, {"units": "1", "long_name": "τ_z/τ_X"}),
@@ -948,7 +953,7 @@ class ChartResult:
                 "status": (dims, self.cell_status, {"long_name": "cell status (< 0: failed; "
                                                     f"{CELL_RAISED}: cell raised; {CELL_UNREACHABLE}: "
                                                     "understeer index unreachable)"}),
-                "message": (dims, self.cell_message.astype(object), {"long_name": "cell message"}),
+                "message": (dims, self.cell_message.astype(str), {"long_name": "cell message"}),
             },
             coords={self.x.name: coord(self.x), self.y.name: coord(self.y)},
             attrs={
@@ -979,7 +984,14 @@ class ChartResult:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        self.to_xarray().to_netcdf(tmp)
+        ds = self.to_xarray()
+        if "dask" in sys.modules:  # a live distributed Client would make xarray take a cluster-wide lock
+            import dask
+
+            with dask.config.set(scheduler="synchronous"):
+                ds.to_netcdf(tmp)
+        else:
+            ds.to_netcdf(tmp)
         os.replace(tmp, path)
         return path
 
@@ -1126,6 +1138,14 @@ def _local_cluster(workers: int):
                          "use --serial, or start one with `dask scheduler` / `dask worker` and pass "
                          "--scheduler ADDRESS") from None
     return cluster, Client(cluster)
+
+
+def _close_quietly(cluster) -> None:
+    """Close a local cluster, ignoring errors of the teardown."""
+    try:
+        cluster.close()
+    except Exception:  # noqa: BLE001 - nothing useful to report after the chart is done
+        pass
 
 
 def _dask(client, spec, todo, retries):
@@ -1308,7 +1328,11 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
     execution: list[str] = []
     omp_seen: set = set()
 
+    chunk_seconds = 0.0
+
     def finish(ck, res):
+        nonlocal chunk_seconds
+        chunk_seconds += float(res["seconds"])
         store(ck, res)
         computed.append(ck.index)
         omp_seen.add(res["omp_num_threads"])
@@ -1321,6 +1345,8 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
 
     client = cluster = None
     own_client = False
+    timing = {"setup": time.perf_counter() - t_start}
+    t_run = time.perf_counter()
     try:
         mode = scheduler
         if mode is None and scheduler_file is None and todo:
@@ -1345,7 +1371,9 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         else:
             if mode == "local":
                 k = workers or _cpu_count()
+                t_boot = time.perf_counter()
                 cluster, client = _local_cluster(k)
+                timing["cluster_start"] = time.perf_counter() - t_boot
                 own_client = True
                 execution.append(f"local dask ({k} workers)")
             elif scheduler_file is not None or isinstance(mode, str):
@@ -1359,10 +1387,17 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
                 finish(ck, res)
     finally:
         bar.close()
+        t_close = time.perf_counter()
+        timing["run"] = t_close - t_run
         if own_client and client is not None:
             client.close()
         if cluster is not None:
-            cluster.close()
+            # a local cluster takes seconds to shut down: do it while the result is assembled and
+            # saved (a non-daemon thread, so the interpreter still waits for it at exit)
+            import threading
+
+            threading.Thread(target=_close_quietly, args=(cluster,), name="singletrack-cluster-close",
+                             daemon=False).start()
 
     bad_omp = sorted(s for s in omp_seen if s not in ("1",))
     if any(e.startswith("dask") for e in execution) and bad_omp:
@@ -1395,9 +1430,12 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         execution=" + ".join(execution) if execution else "checkpoints", wall_time=0.0,
     )
     log(f"chart {chart_key}: {len(computed)} chunks computed, {resumed} resumed; {message}")
+    t_save = time.perf_counter()
     if out is not None:
         result.save(out / "chart.nc")
-    return dataclasses.replace(result, wall_time=time.perf_counter() - t_start)
+    timing["save"] = time.perf_counter() - t_save
+    timing["chunk_seconds"] = chunk_seconds
+    return dataclasses.replace(result, wall_time=time.perf_counter() - t_start, extra={"timing": timing})
 
 
 def _tomlable(obj):
