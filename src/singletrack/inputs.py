@@ -400,7 +400,7 @@ def control_spec(feedback: StateFeedback | None, saturation: float | None, x0, t
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="never")
+@njit(cache=True, error_model="numpy", inline="never")
 def _py_input(idx, t, out):
     with objmode(r="float64[:]"):
         r = _call_input(idx, t)
@@ -408,7 +408,7 @@ def _py_input(idx, t, out):
     out[1] = r[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def open_loop(inp, tt, tu, t, side, out):
     """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only)."""
     code = inp[0]
@@ -439,7 +439,7 @@ def open_loop(inp, tt, tu, t, side, out):
         _py_input(int(inp[6]), t, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -465,7 +465,7 @@ def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     hdr[idx, 1] = dr[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     """X(td) by cubic Hermite interpolation of the history (4th order, dense output)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -499,7 +499,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     return x0, x1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
     """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
     open_loop(inp, tt, tu, t, side, out)

@@ -116,14 +116,14 @@ def pack_physics(model, frozen_vehicle: bool = False):
     return ph, ids
 
 
-@njit(cache=True, inline="never")
+@njit(cache=True, error_model="numpy", inline="never")
 def _py_law(idx, alpha, vx):
     with objmode(r="float64"):
         r = _call_law(idx, alpha, vx)
     return r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def law_value(code, p1, p2, p3, p4, alpha, vx):
     """Friction law value: 0 constant p1; 1 Stribeck (mu_c, mu_s, v_S, delta); -1 Python id p1."""
     if code == 0.0:
@@ -136,7 +136,7 @@ def law_value(code, p1, p2, p3, p4, alpha, vx):
     return _py_law(int(p1), alpha, vx)
 
 
-@njit(cache=True, inline="never")
+@njit(cache=True, error_model="numpy", inline="never")
 def _py_pressure(idx, x, n, out, which):
     xx = x[:n].copy()
     with objmode(r="float64[:]"):
@@ -145,7 +145,7 @@ def _py_pressure(idx, x, n, out, which):
         out[j] = r[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pressure_eval(ph, i, x, out, which):
     """p (which=0) or p' (which=1) of axle i at the points x (vectorized)."""
     b = AX * i
@@ -168,7 +168,7 @@ def pressure_eval(ph, i, x, out, which):
         _py_pressure(int(lam), x, n, out, which)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def slip_angles(ph, X, U, out):
     """α = A2 X + G2 U (``eq:slipAngles``)."""
     vx = ph[VEH + 5]
@@ -176,7 +176,7 @@ def slip_angles(ph, X, U, out):
     out[1] = X[0] - ph[VEH + 3] * X[1] / vx - ph[VEH + 4] * U[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def axle_terms(ph, i, alpha, Pz, z1, Pdpz, out):
     """out[i] = (a, gamma, Fy, k) of axle i; k = 2μα/g is the steady-profile amplitude."""
     b = AX * i
@@ -205,7 +205,7 @@ def axle_terms(ph, i, alpha, Pz, z1, Pdpz, out):
     out[i, 3] = k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def vehicle_rhs(ph, X, F1, F2, out):
     """Ẋ = A1 X + G1 F_y (``eq:rigid``); zero for a frozen vehicle (tire test rig)."""
     if ph[VEH + 6] != 0.0:
@@ -218,7 +218,7 @@ def vehicle_rhs(ph, X, F1, F2, out):
     out[1] = -(ph[VEH + 2] * F1 - ph[VEH + 3] * F2) / ph[VEH + 1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def phi_fun(x):
     r""":math:`\varphi(x) = (1-e^{-x})/x`, stable at 0."""
     if abs(x) < 1e-5:
@@ -226,7 +226,7 @@ def phi_fun(x):
     return -math.expm1(-x) / x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def steady_z(k, a, xi):
     r"""Steady profile :math:`\hat z(\xi) = k\,\xi\,\varphi(a\xi)` (Lemma ``prop:pass``)."""
     return k * xi * phi_fun(a * xi)

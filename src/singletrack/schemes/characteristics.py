@@ -62,7 +62,7 @@ def _gauss(q):
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
     """Accumulate into w[j0:j0+n] the weights of ∫_a^b of the piecewise local interpolant.
 
@@ -111,7 +111,7 @@ def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
                 w[s + m] += wg * pre[m] * suf[m + 1] * inv[m]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lagrange_point(x, j0, n, xe, q, w):
     """Accumulate into w the interpolation weights at xe (stencil centred on xe, in the segment)."""
     qq = q if q < n else n
@@ -133,7 +133,19 @@ def _lagrange_point(x, j0, n, xe, q, w):
         w[s + m] += L
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _interp_matrix(xs, nn, off, Nw, xo, q, P):
+    """P[m_out, m] interpolation weights of a lattice window (storage order) at the points xo."""
+    wtmp = np.zeros(nn)
+    for mo in range(xo.shape[0]):
+        for j in range(nn):
+            wtmp[j] = 0.0
+        _lagrange_point(xs, 0, nn, xo[mo], q, wtmp)
+        for m in range(Nw):
+            P[mo, m] = wtmp[off + (Nw - 1 - m)]
+
+
+@njit(cache=True, error_model="numpy")
 def _segments(brk, tail, head, off, nn, segs):
     """Split the ascending node list (j = off + head - s) at marked bristles; return count.
 
@@ -161,7 +173,7 @@ def _segments(brk, tail, head, off, nn, segs):
     return ns
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nodes(tau, tail, head, c, t, xs):
     """Ascending node positions at time t (phantom z = 0 node at ξ = 0 first if needed)."""
     nb = head - tail + 1
@@ -173,7 +185,7 @@ def _nodes(tau, tail, head, c, t, xs):
     return off, nb + off
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb, side):
     """Irregular weights at time t, ascending order: geometric wg, z(1) wz, p-weighted wp, p'-weighted wd.
 
@@ -200,7 +212,7 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
         if side == 1:
             take = xs[j0] <= 1.0 + 1e-12 and xs[j1] > 1.0 + 1e-12
         else:
-            take = xs[j0] < 1.0 and xs[j1] >= 1.0
+            take = xs[j0] < 1.0 and xs[j1] >= 1.0 - 1e-12
         if not found and j1 > j0 and take:
             _lagrange_point(xs, j0, j1 - j0 + 1, 1.0, q, wz)
             found = True
@@ -213,7 +225,7 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
     return off, nn, found
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
     """out = (Σwp Z, Σwp, Σwd Z, Σwd, Σwz Z, Σwz) over the real bristles."""
     s0 = 0.0
@@ -238,7 +250,7 @@ def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
     out[5] = s5
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _dots_reg(Z, i, head, Nw, W, S, th, out):
     """Regular-lattice dot products with precomputed weights W[i, th, kind, m] (storage order)."""
     s0 = 0.0
@@ -258,7 +270,7 @@ def _dots_reg(Z, i, head, Nw, W, S, th, out):
     out[5] = S[i, th, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _zhat_uniform(k, a, dx, n, out):
     """ẑ(j dx) for j = 0..n-1 (exp by recurrence; series for small a dx)."""
     if a * dx < 1e-3 or a * dx * n > 600.0:
@@ -273,7 +285,7 @@ def _zhat_uniform(k, a, dx, n, out):
         e *= r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _norm_part(ph, i, Z, head, off, nn, xs, wg, k, a):
     """∫ (z − ẑ(ξ, α))² dξ with geometric weights at the current time."""
     acc = 0.0
@@ -283,7 +295,7 @@ def _norm_part(ph, i, Z, head, off, nn, xs, wg, k, a):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, k, a):
     """z and z − ẑ at the output points xo (ascending), segment-aware interpolation."""
     c = ph[AX * i]
@@ -315,7 +327,7 @@ def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, 
         zdo[m] = zo[m] - steady_z(k, a, x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _compact(tau, Z, brk, ring, i):
     tail = ring[i, 0]
     head = ring[i, 1]
@@ -329,7 +341,7 @@ def _compact(tau, Z, brk, ring, i):
     ring[i, 2] = ring[i, 2] - tail
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
     """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
     control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
@@ -339,14 +351,14 @@ def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al
     vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _fun_from(d, rho, sig, fun, i):
     fun[i, 0] = rho * d[0] + sig * d[1]
     fun[i, 1] = rho * d[2] + sig * d[3]
     fun[i, 2] = rho * d[4] + sig * d[5]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
     nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
@@ -367,7 +379,7 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
     return nrm
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f,
             Wreg, Sreg, Preg, Nw, q, glx, glw, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
@@ -671,7 +683,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
 # ------------------------------------------------------------------------------------------
 
 #: rtol -> cells per patch on the faster axle: N = ceil(_K_RTOL * rtol**(-1/4)) (docs/schemes.md)
-_K_RTOL = 1.0
+_K_RTOL = 0.55
 _N_MIN = 6
 
 
@@ -705,6 +717,10 @@ def stability_step(problem) -> float:
     return 2.78 / (lam + math.sqrt(w2))
 
 
+#: lattice weights by (physics, Δt, stencil, output grid): repeated runs skip their setup
+_LATTICE_CACHE: dict = {}
+
+
 class _MOCStepper(Stepper):
     def __init__(self, scheme, problem, grid, buf):
         self.p = problem
@@ -730,11 +746,19 @@ class _MOCStepper(Stepper):
             self.brk[i, m] = 2
             self.ring[i] = (0, m, m, 0)
         nwm = int(self.Nw.max())
-        self.Wreg = np.zeros((2, 3, 4, nwm))
-        self.Sreg = np.zeros((2, 3, 3))
-        self.Preg = np.zeros((2, buf.xi_out.size, nwm))
-        for i in range(2):
-            self._lattice_weights(i, h)
+        key = (problem.phys.tobytes(), h, self.q, buf.xi_out.tobytes())
+        hit = _LATTICE_CACHE.get(key) if -1.0 not in (problem.phys[20], problem.phys[AX + 20]) else None
+        if hit is not None:
+            self.Wreg, self.Sreg, self.Preg = (a.copy() for a in hit)
+        else:
+            self.Wreg = np.zeros((2, 3, 4, nwm))
+            self.Sreg = np.zeros((2, 3, 3))
+            self.Preg = np.zeros((2, buf.xi_out.size, nwm))
+            for i in range(2):
+                self._lattice_weights(i, h)
+            if len(_LATTICE_CACHE) > 32:
+                _LATTICE_CACHE.clear()
+            _LATTICE_CACHE[key] = (self.Wreg.copy(), self.Sreg.copy(), self.Preg.copy())
         self.X = np.asarray(problem.x0, dtype=float).copy()
         self.h = h
         self.grid = grid
@@ -762,12 +786,7 @@ class _MOCStepper(Stepper):
                 self.Wreg[i, th, 3, m] = wg[j]
             self.Sreg[i, th] = (wp[off:nn].sum(), wd[off:nn].sum(), wz[off:nn].sum())
             if th == 0:
-                xo = self.b.xi_out
-                for mo in range(xo.size):
-                    wtmp = np.zeros(cap + 2)
-                    _lagrange_point(xs, 0, nn, float(xo[mo]), self.q, wtmp)
-                    for m in range(Nw):
-                        self.Preg[i, mo, m] = wtmp[off + (Nw - 1 - m)]
+                _interp_matrix(xs, nn, off, Nw, self.b.xi_out, self.q, self.Preg[i])
 
     def advance(self, n0, n1, ev_t, ev_f):
         p, b = self.p, self.b

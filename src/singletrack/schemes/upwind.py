@@ -57,7 +57,7 @@ def _rk4_cfl() -> float:
 CFL_MAX = _rk4_cfl()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _functionals(Zi, wp, wd, N, fun, i):
     s0 = 0.0
     s1 = 0.0
@@ -69,7 +69,7 @@ def _functionals(Zi, wp, wd, N, fun, i):
     fun[i, 2] = Zi[N]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, wd, N, fun, U, al, terms, Xd, K, dxi):
     for i in range(2):
         _functionals(Zs[i], wp[i], wd[i], N, fun, i)
@@ -88,7 +88,7 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, w
             K[i, j] = -inv * (Zs[i, j] - Zs[i, j - 1]) + c * (g - a * Zs[i, j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg, xg, N, dxi,
                h, n0, n1, nfinal, t_end, ev_t, ev_f, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
                status, fstat):
