@@ -136,7 +136,8 @@ def test_flexible_steady_state_is_preserved(name, pressure):
                                 rear=dataclasses.replace(p.rear, pressure=pr))
     model = SingleTrack(p)
     x0 = (0.02, 0.1)
-    res = simulate(model, t_end=0.01, scheme=name, x0=x0, z0="steady", frozen_vehicle=True, output_dt=1e-3)
+    res = simulate(model, t_end=0.01, scheme=name, x0=x0, z0="steady", frozen_vehicle=True, output_dt=1e-3,
+                   rtol=1e-7)
     al = model.alpha(np.array(x0), np.zeros(2))
     Fhat = np.array([steady_force(ax, a) for ax, a in zip(model.axles, al)])
     err = np.max(np.abs(res.Fy - Fhat) / np.abs(Fhat))
