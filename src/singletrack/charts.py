@@ -646,9 +646,9 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
         Arrays ``max_real``, ``max_imag``, ``ratio_tau_z_tau_X``, ``critical_speed`` (float),
         ``verdict``, ``reduced_verdict`` (int8 codes of :data:`VERDICTS`), ``status`` (int32),
         ``message`` (index into ``messages``), the list ``messages``, and ``raised``, ``pid``,
-        ``host``, ``seconds``, ``omp_num_threads``.
+        ``host``, ``seconds`` (wall), ``cpu_seconds`` (this process's CPU), ``omp_num_threads``.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     limiter = _pin_blas()
     try:
         idx = np.arange(start, stop)
@@ -725,6 +725,7 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
         res["host"] = socket.gethostname()
         res["omp_num_threads"] = os.environ.get("OMP_NUM_THREADS", "")
         res["seconds"] = time.perf_counter() - t0
+        res["cpu_seconds"] = time.process_time() - c0
         return res
     finally:
         if limiter is not None:
@@ -868,7 +869,8 @@ class ChartResult:
     version : str
     extra : dict
         ``timing``: seconds of ``setup``, ``cluster_start``, ``run`` (computing, cluster start
-        included), ``save``, and ``chunk_seconds`` (the chunks' own times summed over workers).
+        included), ``save``, ``chunk_seconds`` and ``chunk_cpu_seconds`` (the computed chunks'
+        wall and CPU times summed over workers; on a busy machine the two differ).
         A local cluster is shut down in the background after ``run``.
     """
 
@@ -1328,11 +1330,12 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
     execution: list[str] = []
     omp_seen: set = set()
 
-    chunk_seconds = 0.0
+    chunk_seconds = chunk_cpu = 0.0
 
     def finish(ck, res):
-        nonlocal chunk_seconds
+        nonlocal chunk_seconds, chunk_cpu
         chunk_seconds += float(res["seconds"])
+        chunk_cpu += float(res.get("cpu_seconds", math.nan))
         store(ck, res)
         computed.append(ck.index)
         omp_seen.add(res["omp_num_threads"])
@@ -1435,6 +1438,7 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         result.save(out / "chart.nc")
     timing["save"] = time.perf_counter() - t_save
     timing["chunk_seconds"] = chunk_seconds
+    timing["chunk_cpu_seconds"] = chunk_cpu
     return dataclasses.replace(result, wall_time=time.perf_counter() - t_start, extra={"timing": timing})
 
 
