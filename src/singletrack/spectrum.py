@@ -156,7 +156,8 @@ def count_roots_right(f, sigma: float, *, omega_scale: float, step_cap: float | 
 
     For :math:`f(s) \sim s^2` as :math:`|s| \to \infty` in Re s ≥ σ (χ is; ``docs/spectrum.md``),
     :math:`N(\sigma) = 1 - \Delta_{\omega\in[0,\infty)}\arg f(\sigma + i\omega)/\pi`. The phase is
-    tracked on an adaptively refined grid (no step with a phase change above π/4); beyond
+    tracked on an adaptively refined grid (no interval with a phase change above π/4, a modulus
+    change above e, or a local log-derivative |f'/f| times its length above π/4); beyond
     ``omega_end``, where :math:`|f/s^2 - 1| < 1/2` is checked on a geometric grid to 64×
     ``omega_end``, the remaining change is read off the asymptote.
 
@@ -185,13 +186,25 @@ def count_roots_right(f, sigma: float, *, omega_scale: float, step_cap: float | 
     step = sc / 8.0 if step_cap is None else min(sc / 8.0, float(step_cap))
     nuni = int(min(20000, math.ceil(omega_end / step))) + 1
     w = np.unique(np.concatenate([np.linspace(0.0, omega_end, nuni), np.geomspace(1e-9 * sc, omega_end, 40)]))
+    def rate(ww, vv):
+        # local |f'/f| by a forward difference: refines where a cluster of roots near the line
+        # could otherwise hide two phase turns of π inside one interval
+        d = 1e-7 * np.maximum(1.0, np.abs(sigma + 1j * ww))
+        with np.errstate(all="ignore"):
+            fd = f(sigma + 1j * (ww + d))
+        return np.abs(fd - vv) / (d * np.abs(vv))
+
     with np.errstate(all="ignore"):
         vals = f(sigma + 1j * w)
+    rates = rate(w, vals)
     for _ in range(max_levels):
         if not np.all(np.isfinite(vals)) or np.any(vals == 0):
             return math.nan, "the characteristic function is zero or not finite on the counting line"
         dph = np.angle(vals[1:] / vals[:-1])
-        bad = np.flatnonzero(np.abs(dph) > np.pi / 4)
+        with np.errstate(all="ignore"):
+            dmod = np.abs(np.log(np.abs(vals[1:] / vals[:-1])))
+        hloc = np.diff(w) * np.maximum(rates[1:], rates[:-1])
+        bad = np.flatnonzero((np.abs(dph) > np.pi / 4) | (dmod > 1.0) | (hloc > np.pi / 4))
         if bad.size == 0:
             break
         mid = 0.5 * (w[bad] + w[bad + 1])
@@ -201,6 +214,7 @@ def count_roots_right(f, sigma: float, *, omega_scale: float, step_cap: float | 
             vm = f(sigma + 1j * mid)
         w = np.insert(w, bad + 1, mid)
         vals = np.insert(vals, bad + 1, vm)
+        rates = np.insert(rates, bad + 1, rate(mid, vm))
     else:
         return math.nan, "phase refinement did not converge (a root very close to the counting line)"
     total = float(np.sum(np.angle(vals[1:] / vals[:-1])))
