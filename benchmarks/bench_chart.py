@@ -6,8 +6,8 @@
   Everything but the kernel: axis values, per-cell parameters (understeer-index scaling),
   chunking, result assembly. Per-cell overhead = wall / cells.
 * ``driver/local-dask``: the same on a local cluster (2 workers), cluster start included.
-* ``kernel/serial``: the real :func:`singletrack.spectrum.chart_cell` on a sample of cells,
-  per-cell time (skipped while the kernel does not exist).
+* ``kernel/serial``: the real :func:`singletrack.spectrum.chart_cell` on the chart's v_x grid
+  (every v_x, 10 or 50 understeer indices), CPU time per cell (skipped while the kernel does not exist).
 * ``command``: wall time of the whole ``singletrack chart --x vx:0.2:60:N --y
   understeer_index:0.4:1.6:N --out DIR`` in a fresh process (N = 200: the 40,000-cell target
   of ≤ 15 s), default execution (auto: serial first chunk, then a local cluster).
@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -65,25 +66,29 @@ def run(quick: bool = False) -> list[dict]:
         rows.append({"case": "kernel/serial", "cells": 0, "wall_s": float("nan"), "us_per_cell": float("nan"),
                      "note": "singletrack.spectrum.chart_cell missing"})
     else:
-        m = 10 if quick else 20
-        t0 = time.perf_counter()
-        r = stability_chart(paper(), f"vx:0.2:60:{m}", f"understeer_index:0.4:1.6:{m}", cell=kernel,
-                            scheduler="serial", progress=False)
-        t = time.perf_counter() - t0
-        rows.append({"case": "kernel/serial", "cells": m * m, "wall_s": t, "us_per_cell": 1e6 * t / (m * m),
-                     "note": r.message})
-
-    if kernel is not None:
+        kernel(paper())  # load the compiled kernel (numba cache) before timing
+        m = 10 if quick else 50
+        r = stability_chart(paper(), x, f"understeer_index:0.4:1.6:{m}", scheduler="serial", progress=False)
+        t = r.extra["timing"]
+        cells_k = r.max_real.size
+        rows.append({"case": "kernel/serial", "cells": cells_k, "wall_s": t["run"],
+                     "us_per_cell": 1e6 * t["chunk_cpu_seconds"] / cells_k,
+                     "note": f"CPU per cell, v_x grid of the chart; {r.message}"})
         exe = Path(sys.executable).parent / "singletrack"
         out = Path(tempfile.mkdtemp(prefix="bench_chart_"))
         try:
-            env = dict(os.environ)
             t0 = time.perf_counter()
             p = subprocess.run([str(exe), "chart", "--preset", "paper", "--x", x, "--y", y, "--out", str(out),
-                                "--no-progress", "--no-resume"], env=env, capture_output=True, text=True)
+                                "--no-progress", "--no-resume", "--json"], capture_output=True, text=True)
             t = time.perf_counter() - t0
-            note = (p.stdout.strip().splitlines() or [""])[0] if p.returncode == 0 else f"rc {p.returncode}: " \
-                + p.stderr.strip()[-200:]
+            if p.returncode == 0:
+                d = json.loads(p.stdout)
+                tm = d["timing"]
+                note = (f"{d['execution']}; in stability_chart {d['wall_time']:.3g} s (cluster start "
+                        f"{tm.get('cluster_start', 0):.2g} s, chunk CPU {tm['chunk_cpu_seconds']:.3g} s, "
+                        f"save {tm['save']:.2g} s); load avg {os.getloadavg()[0]:.2g}")
+            else:
+                note = f"rc {p.returncode}: " + p.stderr.strip()[-200:]
             rows.append({"case": "command", "cells": cells, "wall_s": t, "us_per_cell": 1e6 * t / cells,
                          "note": note})
         finally:
