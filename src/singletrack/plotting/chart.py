@@ -129,7 +129,8 @@ def _setting_text(ds) -> str:
     else:
         d = "δ_U on an axis" if "controller.delay" in axes_keys else f"δ_U = {float(ds.attrs.get('delay', 0.0)):g} s"
         loop = f"closed loop, F = {gain}, {d}"
-    return f"{loop}, zero equilibrium, N = {n} per tire"
+    tol = float(ds.attrs.get("tolerance", float("nan")))
+    return f"{loop}, zero equilibrium; kernel n = {n}, marginal band {tol:g} 1/s"
 
 
 def plot_chart(ds):
