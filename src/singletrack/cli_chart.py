@@ -42,10 +42,10 @@ def _load_cell(ref: str):
 
 @main.command("chart")
 @common_options
-@click.option("--x", "x_axis", default=None, metavar="KEY:LO:HI:N",
+@click.option("--x", "x_axis", default=None, metavar="KEY:LO:HI:N[:log]",
               help="x axis (default chart.x, vx:0.2:60:200). KEY is any numeric config key, e.g. "
-                   "tire.rear.sigma0, or understeer_index.")
-@click.option("--y", "y_axis", default=None, metavar="KEY:LO:HI:N",
+                   "tire.rear.sigma0, or understeer_index; ':log' spaces the values geometrically.")
+@click.option("--y", "y_axis", default=None, metavar="KEY:LO:HI:N[:log]",
               help="y axis (default chart.y, understeer_index:0.4:1.6:200).")
 @click.option("--out", type=click.Path(file_okay=False), default="chart", show_default=True,
               help="Output folder: chart.nc, chart.png, chart.log and checkpoints/.")
@@ -73,9 +73,12 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
 
     Each cell holds the rightmost eigenvalue of the linearization at the zero equilibrium, the
     full and reduced verdicts and τ_z/τ_X. Writes OUT/chart.nc and OUT/chart.png; an interrupted
-    chart resumes from OUT/checkpoints. Example:
+    chart resumes from OUT/checkpoints. Examples:
 
+    \b
         singletrack chart --preset paper --x vx:0.2:60:200 --y understeer_index:0.4:1.6:200 --out chart
+        singletrack chart --x vx:0.2:60:200:log --out chart-log    # resolves the low-speed islands
+        singletrack chart --x vx:1:60:60 --y tire.rear.sigma0:150:350:40 --scheduler tcp://127.0.0.1:8786
     """
     from .charts import stability_chart
     from .errors import ConfigError
