@@ -60,6 +60,7 @@ def run(quick: bool = False) -> list[dict]:
     eu = _err(up, ref)
     cases = [("characteristics", "default (rtol=1e-5)", {}),
              ("characteristics", "rtol=1e-4", {"rtol": 1e-4}),
+             ("characteristics", "dt=1/3 ms", {"dt": 1e-3 / 3}),
              ("characteristics", "dt=5e-4", {"dt": 5e-4})]
     for name, label, kw in cases:
         simulate(None, t_end=T, scheme=name, **kw)  # warm-up (JIT cache)
@@ -79,11 +80,11 @@ def run(quick: bool = False) -> list[dict]:
     upwind_numpy(model, x0=(0.03, -0.25), z0=(0.027, 0.033), gain=[[2.038, -0.458], [0.0, 0.0]], delay=0.02,
                  t_end=Tn)
     t_np = (time.perf_counter() - t0) / Tn
-    t_def = rows[-4]["s_per_sim_s"] if not quick else rows[-4]["s_per_sim_s"]
+    t_def = next(r["s_per_sim_s"] for r in rows if r["settings"] == "rtol=1e-4")
     rows.append({"scheme": "upwind (plain numpy)", "settings": f"timed on {Tn:g} s, scaled", "dt": 1e-6,
                  "cells": "(50, 50)", "s_per_sim_s": t_np, "err_beta": eu[0], "err_r": eu[1],
                  "speedup_vs_upwind": t_up / T / t_np,
-                 "note": f"default scheme is {t_np / t_def:,.0f}x faster"})
+                 "note": f"characteristics at rtol=1e-4 is {t_np / t_def:,.0f}x faster"})
     # memory flat in t_end (z decimated)
     for te in (1.0, 4.0):
         simulate(None, t_end=te)
@@ -91,10 +92,12 @@ def run(quick: bool = False) -> list[dict]:
         r = simulate(None, t_end=te)
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
+        outb = sum(a.nbytes for a in (r.t, r.X, r.U, r.Fy, r.alpha, r.norm, r.z1, r.t_z, r.z, r.z_delta))
         rows.append({"scheme": "memory (default)", "settings": f"t_end={te:g} s", "dt": r.grid["dt"],
                      "cells": str(r.grid["cells"]), "s_per_sim_s": None, "err_beta": None, "err_r": None,
                      "speedup_vs_upwind": None,
-                     "note": f"tracemalloc peak {peak / 2**20:.2f} MiB; {r.t.size} samples, {r.t_z.size} profiles"})
+                     "note": f"tracemalloc peak {peak / 2**20:.2f} MiB, of which results {outb / 2**20:.2f} MiB "
+                             f"({r.t.size} samples, {r.t_z.size} profiles); working {(peak - outb) / 2**20:.2f} MiB"})
     for r in rows:
         r["reference"] = ref_name
     return rows

@@ -154,13 +154,37 @@ class Problem:
     def h_physics(self, rtol) -> float:
         """Step bound from the vehicle and input time scales at the requested accuracy."""
         rt = 1e-5 if rtol is None else rtol
-        fac = 0.05 * (rt / 1e-5) ** 0.25
+        fac = 0.02 * (rt / 1e-5) ** 0.25
         tau = self.time_scales.get("vehicle", math.inf)
         f = self.time_scales.get("input_frequency", 0.0)
         h = fac * tau
         if f > 0:
             h = min(h, fac / f)
         return h
+
+    def a_estimate(self) -> float:
+        """A priori largest relaxation coefficient a = σ̄0|α|_ε/μ_min: slips at t = 0, when the
+        delayed feedback switches on (with X0), and with the input amplitude added."""
+        x0 = np.asarray(self.x0, dtype=float)
+        U0 = self.profile.value(0.0)
+        cands = [U0]
+        amp = np.abs(U0)
+        if not isinstance(self.profile, Constant):
+            for t in np.linspace(0.0, self.t_end, 101):
+                amp = np.maximum(amp, np.abs(self.profile.value(float(t))))
+        if self.feedback is not None:
+            cands.append(U0 + self.feedback.gain @ (x0 - self.feedback.x_star))
+        sat = self.ctrl[11] if self.ctrl is not None and self.ctrl.size > 11 else 0.0
+        best = 0.0
+        for U in cands:
+            if sat > 0:
+                U = np.clip(U, -sat, sat)
+            al = np.abs(self.model.alpha(x0, U))
+            al = np.maximum(al, np.abs(self.model.alpha(x0, np.zeros(2))) + amp * np.array([1.0, self.model.params.vehicle.chi]))
+            for i, ax in enumerate(self.model.axles):
+                mu_min = min(float(ax.g.lower_bound), float(ax.mu.lower_bound))
+                best = max(best, ax.sb0 * math.sqrt(al[i] ** 2 + ax.eps) / mu_min)
+        return best
 
     def align(self, h_target: float, exact: bool = False) -> float:
         """Lattice step ≤ h_target that divides the delay and, when possible, the sampling interval."""
@@ -241,11 +265,25 @@ def _sections(model_or_config):
     return obj, copy.deepcopy(_DEFAULTS), params_to_dict(obj.params), None
 
 
+_C0_CACHE: dict = {}
+
+
 def _vehicle_time_scale(model, F) -> float:
     """1/|λ|max of the reduced (closed-loop) linearization at α = 0."""
     from .steady import cornering_stiffness
 
-    C = np.array([cornering_stiffness(ax, 0.0) for ax in model.axles])
+    try:
+        C = _C0_CACHE.get(model.params)
+    except TypeError:  # unhashable user callables
+        C = None
+    if C is None:
+        C = np.array([cornering_stiffness(ax, 0.0) for ax in model.axles])
+        try:
+            if len(_C0_CACHE) > 64:
+                _C0_CACHE.clear()
+            _C0_CACHE[model.params] = C
+        except TypeError:
+            pass
     A = model.A1 + model.G1 @ np.diag(C) @ model.A2
     G = model.G1 @ np.diag(C) @ model.G2
     lam = np.abs(np.linalg.eigvals(A))
@@ -403,10 +441,11 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
                        bounds=bounds, profile=profile, feedback=controller)
         prob.time_scales = {"vehicle": _vehicle_time_scale(model, F),
                             "input_frequency": getattr(profile, "frequency", 0.0) if profile.kind == "sine" else 0.0}
+        prob.ctrl = control_spec(controller, sat, x0, 0.0)
+        prob.ctrl[5:7] = xs
         grid = sch.grid(prob, dt_v, nxi_v, rtol_v)
         h = grid.dt
-        prob.ctrl = control_spec(controller, sat, x0, 1e-9 * h)
-        prob.ctrl[5:7] = xs
+        prob.ctrl[14] = 1e-9 * h
         # U(0+) for the steady initial profile
         U0 = profile.value(0.0).copy()
         if controller is not None and (controller.delay == 0 or controller.delay_initial == "hold"):

@@ -345,6 +345,12 @@ def _compact(tau, Z, brk, ring, i):
 def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
     """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
     control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
+    _phys(ph, X, fun, U, al, terms, Xd)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _phys(ph, X, fun, U, al, terms, Xd):
+    """α, (a, γ, F, k) per axle and Ẋ for a given steering U."""
     slip_angles(ph, X, U, al)
     for i in range(2):
         axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms)
@@ -580,7 +586,10 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 else:
                     _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
                 _fun_from(d, rho[3, i], sig[3, i], fun, i)
-            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k3)
+            if ctrl[0] == 0.0 or ctrl[9] > 0.0:
+                _phys(ph, Xs, fun, U, al, terms, k3)  # U(t_mid) is independent of the stage state
+            else:
+                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k3)
             for i in range(2):
                 c = ph[AX * i]
                 da = terms[i, 0] - a1[i]
@@ -683,18 +692,23 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
 # ------------------------------------------------------------------------------------------
 
 #: rtol -> cells per patch on the faster axle: N = ceil(_K_RTOL * rtol**(-1/4)) (docs/schemes.md)
-_K_RTOL = 0.55
+_K_RTOL = 0.65
 _N_MIN = 6
 
 
-def cells_for_rtol(rtol: float) -> int:
+#: relaxation coefficient a = σ̄0|α|/μ of the calibration case (paper, front axle at t = δ_U)
+_A_REF = 4.0
+
+
+def cells_for_rtol(rtol: float, a_est: float = _A_REF) -> int:
     """Cells per contact patch (on the axle with the largest c = v_x/L) for a relative accuracy.
 
-    The scheme is 4th order in Δt with Δξ = cΔt, so the error of β, r scales as N⁻⁴; the
-    constant was calibrated on the paper's closed-loop case and validated on other speeds,
-    pressures and friction laws (``docs/schemes.md``, "rtol mapping").
+    The scheme is 4th order in Δt with Δξ = cΔt; the error of β, r scales as (a Δξ)⁴, where
+    a = σ̄0|α|/μ sets the boundary layer e^{-aξ} of the bristle profile. The constant was
+    calibrated on the paper's closed-loop case (a ≈ 4) and validated on other speeds,
+    pressures, friction laws and inputs (``docs/schemes.md``, "rtol").
     """
-    return max(_N_MIN, int(math.ceil(_K_RTOL * rtol ** (-0.25))))
+    return max(_N_MIN, int(math.ceil(_K_RTOL * max(1.0, a_est / _A_REF) * rtol ** (-0.25))))
 
 
 def stability_step(problem) -> float:
@@ -836,7 +850,7 @@ class Characteristics(Scheme):
                 N = int(nxi)
                 how = "nxi"
             else:
-                N = cells_for_rtol(rtol if rtol is not None else 1e-5)
+                N = cells_for_rtol(rtol if rtol is not None else 1e-5, problem.a_estimate())
                 how = "rtol"
             h_target = min(1.0 / (cmax * N), 0.5 * hstab, problem.h_physics(rtol))
             h = problem.align(h_target)
