@@ -516,3 +516,27 @@ def test_cli_spectrum_gain_delay_margin(tmp_path):
 def test_cli_spectrum_bad_input(args, what):
     r = _cli("spectrum", "--preset", "paper", *args, code=2)
     assert what in r.output and "Traceback" not in r.output
+
+
+def test_certificate_with_roots_clustered_near_the_line():
+    """Two lightly damped modes 1.7 rad/s apart, both within 0.05 of the counting line (v_x = 0.7):
+    a sweep that only checks endpoint phases can alias their two π turns into none."""
+    p = _cell_params(0.7, 1.4)
+    sp = spectrum(p, count=4)
+    assert sp.status == 0 and sp.certified
+    top, second = sp.eigenvalues[0], sp.eigenvalues[2]
+    assert abs(top.imag - second.imag) < 2.5 and abs(top.real - second.real) < 0.05
+    lin = linearize(p)
+    f = lambda s: characteristic_entire(lin, s)  # noqa: E731
+    assert count_roots_right(f, top.real + 1e-4, omega_scale=100.0, step_cap=2.5)[0] == 0
+    assert count_roots_right(f, second.real - 1e-3, omega_scale=100.0, step_cap=2.5)[0] == 4
+    assert chart_cell(p)["max_real"] == pytest.approx(top.real, rel=1e-10)
+
+
+def test_chart_cell_bad_arguments():
+    with pytest.raises(ConfigError, match="gain"):
+        chart_cell(paper(), gain=[[1.0, 2.0]])
+    with pytest.raises(ConfigError, match="delay"):
+        chart_cell(paper(), gain=PAPER_GAIN, delay=-0.1)
+    with pytest.raises(ConfigError, match="params"):
+        chart_cell({"vx": 10.0})

@@ -530,13 +530,13 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
     r_prev2 = np.inf
     r_prev = np.inf
     w_prev = 0.0
-    # local rate |χ'/χ| at the current point: the next step turns log χ by at most ~π/8, so a
+    # local rate |χ'/χ| at the current point: the next step turns log χ by at most ~π/4, so a
     # cluster of roots near the line cannot hide inside one step (endpoint checks alone could
     # alias two phase turns of π into none)
     dlt = 1e-7 * max(1.0, abs(sigma))
     fd = nb_chi(complex(sigma, dlt), co, A1, G1, Kx, Kd, delay)
     nev += 1
-    hloc = (np.pi / 8.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
+    hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
     while w < wend:
         hh = min(h, hcap, hloc, wend - w)
         fn = nb_chi(complex(sigma, w + hh), co, A1, G1, Kx, Kd, delay)
@@ -563,7 +563,7 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
         dlt = 1e-7 * max(1.0, abs(complex(sigma, w)))
         fd = nb_chi(complex(sigma, w + dlt), co, A1, G1, Kx, Kd, delay)
         nev += 1
-        hloc = (np.pi / 8.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
+        hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
         if abs(dph) < np.pi / 16:
             h = hh * 2.0
         else:
