@@ -409,8 +409,11 @@ def _py_input(idx, t, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def open_loop(inp, tt, tu, t, side, out):
-    """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only)."""
+def open_loop(inp, tt, tu, t, side, out, tol=0.0):
+    """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only).
+
+    ``tol`` [s] absorbs the rounding of lattice times n·Δt against the step time t0.
+    """
     code = inp[0]
     d1 = inp[1]
     d2 = inp[2]
@@ -419,7 +422,7 @@ def open_loop(inp, tt, tu, t, side, out):
         out[0] = d1
         out[1] = d2
     elif code == 1.0:
-        on = (t > t0) if side == 1 else (t >= t0)
+        on = (t > t0 + tol) if side == 1 else (t >= t0 - tol)
         out[0] = d1 if on else 0.0
         out[1] = d2 if on else 0.0
     elif code == 2.0:
@@ -502,7 +505,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
 @njit(cache=True, error_model="numpy", inline="always")
 def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
     """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
-    open_loop(inp, tt, tu, t, side, out)
+    open_loop(inp, tt, tu, t, side, out, ctrl[14])
     if ctrl[0] != 0.0:
         d = ctrl[9]
         tol = ctrl[14]
