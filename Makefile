@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/singletrack analyze --preset paper
+	$(BIN)/singletrack reproduce --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
