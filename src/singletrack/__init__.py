@@ -8,6 +8,8 @@ first use so that ``import singletrack`` and the CLI stay fast.
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
 
@@ -57,3 +59,22 @@ def __getattr__(name):
 
 def __dir__():
     return sorted(__all__)
+
+
+class _Package(types.ModuleType):
+    """Keep ``singletrack.simulate`` / ``singletrack.spectrum`` the *functions* (SPEC §5).
+
+    Importing a submodule makes the import system set the parent's attribute of the same name
+    to the submodule, which would shadow the function of that name depending on import order.
+    This module class ignores that one assignment; the submodules stay reachable as usual
+    through ``import singletrack.simulate`` / ``from singletrack.simulate import ...``.
+    """
+
+    def __setattr__(self, name, value):
+        if name in _SHADOWED and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+_SHADOWED = {"simulate", "spectrum"}
+sys.modules[__name__].__class__ = _Package

@@ -158,15 +158,20 @@ def _dt(v, p):
 
 
 def _axis(v, p):
-    if not isinstance(v, str) or v.count(":") != 3:
-        raise ConfigError(p, v, 'an axis "KEY:LO:HI:N", e.g. "vx:0.2:60:200"')
-    key, lo, hi, n = v.split(":")
+    bad = 'an axis "KEY:LO:HI:N" or "KEY:LO:HI:N:log" with numbers LO < HI and an integer N ≥ 2'
+    if not isinstance(v, str) or v.count(":") not in (3, 4):
+        raise ConfigError(p, v, 'an axis "KEY:LO:HI:N[:log]", e.g. "vx:0.2:60:200"')
+    key, lo, hi, n, *spacing = v.split(":")
     try:
         lo_f, hi_f, n_i = float(lo), float(hi), int(n)
     except ValueError:
-        raise ConfigError(p, v, 'an axis "KEY:LO:HI:N" with numbers LO < HI and an integer N ≥ 2') from None
+        raise ConfigError(p, v, bad) from None
     if not (math.isfinite(lo_f) and math.isfinite(hi_f) and lo_f < hi_f and n_i >= 2):
-        raise ConfigError(p, v, 'an axis "KEY:LO:HI:N" with numbers LO < HI and an integer N ≥ 2')
+        raise ConfigError(p, v, bad)
+    if spacing and spacing[0] not in ("log", "lin"):
+        raise ConfigError(p, v, bad, "The optional fifth field is 'log' or 'lin'.")
+    if spacing and spacing[0] == "log" and lo_f <= 0:
+        raise ConfigError(p, v, "LO > 0 for a log axis")
     return v
 
 
@@ -253,7 +258,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "bound_z": Field("bound_z", "divergence bound |z| [-]", _num(0, lo_open=True), (0.0,)),
     },
     "chart": {
-        "x": Field("x", 'x axis "KEY:LO:HI:N"', _axis, ("vx:1:2", "vx:2:1:10")),
+        "x": Field("x", 'x axis "KEY:LO:HI:N[:log]"', _axis, ("vx:1:2", "vx:2:1:10", "vx:1:2:10:cubic", "vx:0:2:10:log")),
         "y": Field("y", 'y axis "KEY:LO:HI:N"', _axis, ("understeer_index",)),
         "n": Field("n", "Chebyshev points per tire for the spectrum", _num(4, integer=True), (2, 4.5)),
         "chunk": Field("chunk", "cells per checkpointed chunk", _num(1, integer=True), (0,)),
