@@ -7,7 +7,7 @@ from click.testing import CliRunner
 from singletrack.cli import main
 
 FIGURES = ["typical_force", "spectra", "open_loop", "closed_loop", "pde_closed_loop", "initial_conditions",
-           "speeds", "vx1", "stability_chart"]
+           "speeds", "vx1", "stability_chart", "stability_chart_logvx"]
 
 
 def test_reproduce_quick(tmp_path):
@@ -28,4 +28,5 @@ def test_reproduce_quick(tmp_path):
     d2 = json.loads(r2.stdout)
     assert all(s["info"]["cached"] or s["name"] == "stability chart" for s in d2["stages"])
     chart = [s for s in d2["stages"] if s["name"] == "stability chart"][0]
-    assert chart["info"]["chunks_computed"] == 0 and chart["info"]["chunks_resumed"] > 0
+    assert chart["info"]["linear_chunks_computed"] == 0 and chart["info"]["linear_chunks_resumed"] > 0
+    assert chart["info"]["log_chunks_computed"] == 0

@@ -425,39 +425,47 @@ def stage_chart(ctx) -> StageOutput:
     from .plotting.chart import plot_chart
 
     nx, ny = (40, 30) if ctx.quick else (ctx.chart_n, ctx.chart_n)
-    x, y = f"vx:0.2:60:{nx}", f"understeer_index:0.4:1.6:{ny}"
-    folder = ctx.out / "chart"
-    res = stability_chart(ctx.base, x, y, out=folder, progress=ctx.progress, resume=not ctx.cache.force)
-    ds = res.to_xarray()
-    _save(plot_chart(ds), ctx.out, "stability_chart")
-    v = np.asarray(ds["verdict"])
-    rv = np.asarray(ds["reduced_verdict"])
-    full_unstable = v == 2
-    missed = int(np.sum(full_unstable & (rv == 0)))
-    false_alarm = int(np.sum((v == 0) & (rv == 2)))
-    vxs = np.asarray(ds["vx"])
-    ui = np.asarray(ds["understeer_index"])
-    under = ui[:, None] < 1.0 if ui.ndim == 1 else ui < 1.0
-    isl = full_unstable & np.broadcast_to(under, v.shape)
-    vmax_island = float(np.max(np.broadcast_to(vxs, v.shape)[isl])) if np.any(isl) else float("nan")
-    rows = [
-        _row("chart: cells where the full model is unstable but the reduced one is stable", None, missed, "cells",
-             (f"micro-shimmy: unstable islands of understeer vehicles up to v_x ≈ {vmax_island:.3g} m/s"
-              if math.isfinite(vmax_island) else "no unstable island of an understeer vehicle at this grid "
-              "resolution (the islands lie below ~2 m/s)"), "{:d}"),
-        _row("chart: cells where the reduced model is unstable but the full one is stable", None, false_alarm,
-             "cells", "on the oversteer divergence boundary the verdicts agree: a real root crosses at s = 0, "
-             "which only C̃(0) sees", "{:d}"),
-        _row("chart: unresolved cells", None, int(np.sum(v == 3)), "cells",
-             "cells whose rightmost eigenvalue did not converge (never a silent NaN)", "{:d}"),
-    ]
-    info = {"grid": f"{nx} × {ny}", "kernel": ds.attrs.get("kernel", ""), "wall_s": res.wall_time,
-            "chunks_computed": res.chunks_computed, "chunks_resumed": res.chunks_resumed,
-            "execution": res.execution}
-    return StageOutput("stability chart", [("stability_chart", "Local stability chart of the full ODE-PDE at the "
-                                            "zero equilibrium over v_x and the understeer index (rear σ0 scaled), "
-                                            "left; right, where the reduced model's verdict differs "
-                                            "(figureForcePostdocrg).")], rows, info)
+    charts = {}
+    for key, spacing in (("linear", ""), ("log", ":log")):
+        x, y = f"vx:0.2:60:{nx}{spacing}", f"understeer_index:0.4:1.6:{ny}"
+        res = stability_chart(ctx.base, x, y, out=ctx.out / f"chart_{key}", progress=ctx.progress,
+                              resume=not ctx.cache.force)
+        charts[key] = (res, res.to_xarray())
+    _save(plot_chart(charts["linear"][1]), ctx.out, "stability_chart")
+    _save(plot_chart(charts["log"][1]), ctx.out, "stability_chart_logvx")
+    rows, info = [], {}
+    for key, (res, ds) in charts.items():
+        v = np.asarray(ds["verdict"])
+        rv = np.asarray(ds["reduced_verdict"])
+        missed = int(np.sum((v == 2) & (rv == 0)))
+        false_alarm = int(np.sum((v == 0) & (rv == 2)))
+        vx = np.broadcast_to(np.asarray(ds["vx"])[None, :], v.shape)
+        ui = np.broadcast_to(np.asarray(ds["understeer_index"])[:, None], v.shape)
+        isl = (v == 2) & (ui < 1.0)
+        vmax = float(np.max(vx[isl])) if np.any(isl) else float("nan")
+        lab = "linear v_x axis" if key == "linear" else "log v_x axis"
+        rows += [
+            _row(f"chart ({lab}): full unstable, reduced stable", None, missed, "cells",
+                 (f"micro-shimmy islands of understeer vehicles up to v_x ≈ {vmax:.3g} m/s, missed by the reduced "
+                  "model" if math.isfinite(vmax) else "no unstable island of an understeer vehicle at this grid "
+                  "resolution (the islands lie below ~1.3 m/s)"), "{:d}"),
+            _row(f"chart ({lab}): reduced unstable, full stable", None, false_alarm, "cells",
+                 "the oversteer divergence boundary is the reduced critical speed: a real root crosses at s = 0, "
+                 "which only C̃(0) sees", "{:d}"),
+            _row(f"chart ({lab}): unresolved cells", None, int(np.sum(v == 3)), "cells",
+                 "cells whose rightmost eigenvalue is not certified (never a silent NaN)", "{:d}"),
+        ]
+        info[f"{key}_grid"] = f"{nx} × {ny}"
+        info[f"{key}_wall_s"] = res.wall_time
+        info[f"{key}_chunks_computed"] = res.chunks_computed
+        info[f"{key}_chunks_resumed"] = res.chunks_resumed
+    info["kernel"] = charts["linear"][1].attrs.get("kernel", "")
+    figs = [("stability_chart", "Local stability chart of the full ODE-PDE at the zero equilibrium over v_x and the "
+             "understeer index (rear σ0 scaled): (a) full-model verdict, unstable white; (b) where the reduced "
+             "model's verdict differs (figureForcePostdocrg)."),
+            ("stability_chart_logvx", "The same chart on a logarithmic v_x axis, which resolves the low-speed "
+             "micro-shimmy islands.")]
+    return StageOutput("stability chart", figs, rows, info)
 
 
 def _eigs(ev) -> str:
