@@ -435,13 +435,13 @@ def stage_chart(ctx) -> StageOutput:
     _save(plot_chart(charts["log"][1]), ctx.out, "stability_chart_logvx")
     rows, info = [], {}
     for key, (res, ds) in charts.items():
-        v = np.asarray(ds["verdict"])
-        rv = np.asarray(ds["reduced_verdict"])
-        missed = int(np.sum((v == 2) & (rv == 0)))
-        false_alarm = int(np.sum((v == 0) & (rv == 2)))
+        v = np.asarray(ds["verdict"]).astype(str)
+        rv = np.asarray(ds["reduced_verdict"]).astype(str)
+        missed = int(np.sum((v == "unstable") & (rv == "stable")))
+        false_alarm = int(np.sum((v == "stable") & (rv == "unstable")))
         vx = np.broadcast_to(np.asarray(ds["vx"])[None, :], v.shape)
         ui = np.broadcast_to(np.asarray(ds["understeer_index"])[:, None], v.shape)
-        isl = (v == 2) & (ui < 1.0)
+        isl = (v == "unstable") & (ui < 1.0)
         vmax = float(np.max(vx[isl])) if np.any(isl) else float("nan")
         lab = "linear v_x axis" if key == "linear" else "log v_x axis"
         rows += [
@@ -452,7 +452,7 @@ def stage_chart(ctx) -> StageOutput:
             _row(f"chart ({lab}): reduced unstable, full stable", None, false_alarm, "cells",
                  "the oversteer divergence boundary is the reduced critical speed: a real root crosses at s = 0, "
                  "which only C̃(0) sees", "{:d}"),
-            _row(f"chart ({lab}): unresolved cells", None, int(np.sum(v == 3)), "cells",
+            _row(f"chart ({lab}): unresolved cells", None, int(np.sum(v == "unresolved")), "cells",
                  "cells whose rightmost eigenvalue is not certified (never a silent NaN)", "{:d}"),
         ]
         info[f"{key}_grid"] = f"{nx} × {ny}"
