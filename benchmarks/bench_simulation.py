@@ -86,14 +86,14 @@ def run(quick: bool = False) -> list[dict]:
                  "speedup_vs_upwind": t_up / T / t_np,
                  "note": f"characteristics at rtol=1e-4 is {t_np / t_def:,.0f}x faster"})
     # memory flat in t_end (z decimated)
-    for te in (1.0, 4.0):
-        simulate(None, t_end=te)
+    for te, odt in ((1.0, 1e-3), (4.0, 1e-3), (4.0, 4e-3)):
+        simulate(None, t_end=te, output_dt=odt)
         tracemalloc.start()
-        r = simulate(None, t_end=te)
+        r = simulate(None, t_end=te, output_dt=odt)
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         outb = sum(a.nbytes for a in (r.t, r.X, r.U, r.Fy, r.alpha, r.norm, r.z1, r.t_z, r.z, r.z_delta))
-        rows.append({"scheme": "memory (default)", "settings": f"t_end={te:g} s", "dt": r.grid["dt"],
+        rows.append({"scheme": "memory (default)", "settings": f"t_end={te:g} s, output_dt={odt:g}", "dt": r.grid["dt"],
                      "cells": str(r.grid["cells"]), "s_per_sim_s": None, "err_beta": None, "err_r": None,
                      "speedup_vs_upwind": None,
                      "note": f"tracemalloc peak {peak / 2**20:.2f} MiB, of which results {outb / 2**20:.2f} MiB "

@@ -436,8 +436,25 @@ def open_loop(inp, tt, tu, t, side, out, tol=0.0):
         out[0] = d1 * s
         out[1] = d2 * s
     elif code == 4.0:
-        out[0] = np.interp(t, tt, tu[:, 0])
-        out[1] = np.interp(t, tt, tu[:, 1])
+        n = tt.shape[0]
+        if t <= tt[0]:
+            out[0] = tu[0, 0]
+            out[1] = tu[0, 1]
+        elif t >= tt[n - 1]:
+            out[0] = tu[n - 1, 0]
+            out[1] = tu[n - 1, 1]
+        else:
+            lo = 0
+            hi = n - 1
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if tt[mid] <= t:
+                    lo = mid
+                else:
+                    hi = mid
+            w = (t - tt[lo]) / (tt[hi] - tt[lo])
+            out[0] = tu[lo, 0] + w * (tu[hi, 0] - tu[lo, 0])
+            out[1] = tu[lo, 1] + w * (tu[hi, 1] - tu[lo, 1])
     else:
         _py_input(int(inp[6]), t, out)
 

@@ -594,8 +594,8 @@ def _message(buf, t_end, n_rec_t):
 def _result(model, prob, sch, grid, buf, status, resolved, secs, wall, x0, z0, sat, controller, profile,
             dt_v, nxi_v, rtol_v, output_dt, z_output_dt, bounds):
     n = int(buf.oinfo[0])
-    t = buf.out_t[:n].copy()
-    v = buf.out_v[:n].copy()
+    t = buf.out_t[:n]
+    v = buf.out_v[:n]
     code, msg = _message(buf, prob.t_end, t[-1] if n else None)
     # never report success with non-finite output
     if code >= 0 and not np.all(np.isfinite(v)):
@@ -624,7 +624,7 @@ def _result(model, prob, sch, grid, buf, status, resolved, secs, wall, x0, z0, s
     stats = {"steps": int(buf.status[2]), "irregular_steps": int(buf.status[3]), "wall_time_s": wall}
     return SimulationResult(
         t=t, X=v[:, 0:2], U=v[:, 2:4], Fy=v[:, 4:6], alpha=v[:, 6:8], norm=v[:, 8], z1=v[:, 9:11],
-        t_z=buf.zt[:m].copy(), xi=buf.xi_out.copy(), z=buf.zz[:m].copy(), z_delta=buf.zd[:m].copy(),
+        t_z=buf.zt[:m], xi=buf.xi_out, z=buf.zz[:m], z_delta=buf.zd[:m],
         status=code, message=msg, t_end=prob.t_end, scheme=sch.name, grid=gridd, x_star=np.asarray(prob.ctrl[5:7]).copy(),
         version=__version__, config=resolved, stats=stats)
 

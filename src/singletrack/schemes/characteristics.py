@@ -63,17 +63,17 @@ def _gauss(q):
 
 
 @njit(cache=True, error_model="numpy")
-def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w):
+def _lagrange_quad(x, j0, n, a, b, q, glx, glw, w, scr):
     """Accumulate into w[j0:j0+n] the weights of ∫_a^b of the piecewise local interpolant.
 
     Cell [x_j, x_{j+1}] uses the q-point stencil centred on it (clipped to the segment); the
     interpolant of degree q-1 is integrated exactly by the Gauss-Legendre rule (glx, glw).
     """
     qq = q if q < n else n
-    inv = np.empty(8)
-    dif = np.empty(8)
-    pre = np.empty(9)
-    suf = np.empty(9)
+    inv = scr[0]
+    dif = scr[1]
+    pre = scr[2]
+    suf = scr[3]
     last_s = -1
     for j in range(j0, j0 + n - 1):
         lo = x[j] if x[j] > a else a
@@ -186,7 +186,7 @@ def _nodes(tau, tail, head, c, t, xs):
 
 
 @njit(cache=True, error_model="numpy")
-def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb, side):
+def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, wd, pb, side, scr):
     """Irregular weights at time t, ascending order: geometric wg, z(1) wz, p-weighted wp, p'-weighted wd.
 
     z(1, t) is the trace from inside the patch. When a tracked jump sits exactly at ξ = 1, the
@@ -208,7 +208,7 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
             break
         b = xs[j1] if xs[j1] < 1.0 else 1.0
         if j1 > j0 and b > a:
-            _lagrange_quad(xs, j0, j1 - j0 + 1, a, b, q, glx, glw, wg)
+            _lagrange_quad(xs, j0, j1 - j0 + 1, a, b, q, glx, glw, wg, scr)
         if side == 1:
             take = xs[j0] <= 1.0 + 1e-12 and xs[j1] > 1.0 + 1e-12
         else:
@@ -296,7 +296,7 @@ def _norm_part(ph, i, Z, head, off, nn, xs, wg, k, a):
 
 
 @njit(cache=True, error_model="numpy")
-def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, k, a):
+def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, k, a, tmp):
     """z and z − ẑ at the output points xo (ascending), segment-aware interpolation."""
     c = ph[AX * i]
     off, nn = _nodes(tau, tail, head, c, t, xs)
@@ -305,7 +305,6 @@ def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, 
     for j in range(off, nn):
         vals[j] = Z[head - (j - off)]
     ns = _segments(brk, tail, head, off, nn, segs)
-    tmp = np.zeros(nn)
     ks = 0
     for m in range(xo.shape[0]):
         x = xo[m]
@@ -365,7 +364,7 @@ def _fun_from(d, rho, sig, fun, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur):
+def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur, zh):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
     nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
     for i in range(2):
@@ -373,7 +372,6 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
         if regular[i]:
             nw = Nw[i]
             base = ring[i, 1] - nw + 1
-            zh = np.empty(nw)
             _zhat_uniform(kamp[i], a1[i], c * (tau[i, ring[i, 1]] - tau[i, ring[i, 1] - 1]), nw, zh)
             acc = 0.0
             for m in range(nw):
@@ -385,49 +383,15 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
     return nrm
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
-            X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f,
+            X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f, work,
             Wreg, Sreg, Preg, Nw, q, glx, glw, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
             status, fstat):
     """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
     cap = tau.shape[1]
-    xs = np.zeros((3, 2, cap + 2))
-    wg = np.zeros((3, 2, cap + 2))
-    wz = np.zeros((3, 2, cap + 2))
-    wp = np.zeros((3, 2, cap + 2))
-    wd = np.zeros((3, 2, cap + 2))
-    pb = np.zeros(cap + 2)
-    segs = np.zeros((cap + 2, 2), dtype=np.int64)
-    vals = np.zeros(cap + 2)
-    offs = np.zeros((3, 2), dtype=np.int64)
-    nns = np.zeros((3, 2), dtype=np.int64)
-    regular = np.zeros(2, dtype=np.bool_)
-    d = np.zeros(6)
-    fun = np.zeros((2, 3))
-    U = np.zeros(2)
-    Ul = np.zeros(2)
-    al = np.zeros(2)
-    terms = np.zeros((2, 4))
-    termsl = np.zeros((2, 4))
-    k1 = np.zeros(2)
-    k2 = np.zeros(2)
-    k3 = np.zeros(2)
-    k4 = np.zeros(2)
-    kl = np.zeros(2)
-    Xs = np.zeros(2)
-    a1 = np.zeros(2)
-    Eh = np.zeros(2)
-    Ef = np.zeros(2)
-    rho = np.zeros((5, 2))
-    sig = np.zeros((5, 2))
-    nu = np.zeros((5, 2))
-    mu = np.zeros((5, 2))
-    R = np.zeros(2)
-    S = np.zeros(2)
-    Xn = np.zeros(2)
-    rec = np.zeros(NREC)
-    kamp = np.zeros(2)
+    (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
+     Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
     tol = 1e-9 * h
     nev = ev_t.shape[0]
     ie = 0
@@ -477,7 +441,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                     for s in range(nst):
                         o, nn_, okz = _weights(ph, i, tau[i], brk[i], ring[i, 0], ring[i, 1], times[s], q, glx, glw,
                                                xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i], wd[s, i], pb,
-                                               1 if s == 2 else 0)
+                                               1 if s == 2 else 0, lqs)
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
@@ -520,7 +484,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             # --- outputs at cur
             if fl & (EV_OUTPUT | EV_ZOUT) or final:
                 rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
-                                             kamp, a1, cur))
+                                             kamp, a1, cur, zh))
                 if (fl & EV_OUTPUT or final) and oinfo[0] < out_t.shape[0] and cur > last_rec:
                     r = oinfo[0]
                     out_t[r] = cur
@@ -532,7 +496,6 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                     r = zinfo[0]
                     zt[r] = cur
                     nxo = xi_out.shape[0]
-                    zh = np.empty(nxo)
                     for i in range(2):
                         if regular[i]:
                             base = ring[i, 1] - Nw[i] + 1
@@ -545,7 +508,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                                 zd[r, i, mo] = acc - zh[mo]
                         else:
                             _profile(ph, i, tau[i], Z[i], brk[i], ring[i, 0], ring[i, 1], cur, q, xs[2, i], segs,
-                                     vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i])
+                                     vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i], pb)
                     zinfo[0] = r + 1
             if final:
                 return
@@ -652,7 +615,7 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 # keep the last good point in the time series
                 if oinfo[0] < out_t.shape[0] and cur > last_rec:
                     rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
-                                                 kamp, a1, cur))
+                                                 kamp, a1, cur, zh))
                     r = oinfo[0]
                     out_t[r] = cur
                     for j in range(NREC):
@@ -731,6 +694,16 @@ def stability_step(problem) -> float:
     return 2.78 / (lam + math.sqrt(w2))
 
 
+def _work_arrays(cap, nz):
+    """Scratch arrays of :func:`moc_run` (allocated here: the kernel runs without NRT refcounting)."""
+    z = np.zeros
+    return (z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)),
+            z(cap + 2), z((cap + 2, 2), dtype=np.int64), z(cap + 2), z((3, 2), dtype=np.int64),
+            z((3, 2), dtype=np.int64), z(2, dtype=np.bool_), z(6), z((2, 3)), z(2), z(2), z(2), z((2, 4)),
+            z((2, 4)), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z((5, 2)), z((5, 2)), z((5, 2)),
+            z((5, 2)), z(2), z(2), z(2), z(NREC), z(2), z(nz), z((4, 9)))
+
+
 #: lattice weights by (physics, Δt, stencil, output grid): repeated runs skip their setup
 _LATTICE_CACHE: dict = {}
 
@@ -776,6 +749,7 @@ class _MOCStepper(Stepper):
         self.X = np.asarray(problem.x0, dtype=float).copy()
         self.h = h
         self.grid = grid
+        self.work = _work_arrays(cap, max(int(self.Nw.max()), buf.xi_out.size) + cap)
 
     def _lattice_weights(self, i, h):
         Nw = int(self.Nw[i])
@@ -789,7 +763,7 @@ class _MOCStepper(Stepper):
             segs = np.zeros((cap + 2, 2), dtype=np.int64)
             wg, wz, wp, wd, pb = (np.zeros(cap + 2) for _ in range(5))
             off, nn, ok = _weights(self.p.phys, i, tau, brk, 0, Nw - 1, t, self.q, glx, glw, xs, segs, wg, wz, wp,
-                                   wd, pb, 0)
+                                   wd, pb, 0, np.zeros((4, 9)))
             if not ok:  # pragma: no cover - the lattice window always covers ξ = 1
                 raise SchemeError("internal: lattice window does not reach ξ = 1")
             for m in range(Nw):
@@ -805,7 +779,7 @@ class _MOCStepper(Stepper):
     def advance(self, n0, n1, ev_t, ev_f):
         p, b = self.p, self.b
         moc_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo,
-                self.X, self.tau, self.Z, self.brk, self.ring, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f,
+                self.X, self.tau, self.Z, self.brk, self.ring, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f, self.work,
                 self.Wreg, self.Sreg, self.Preg, self.Nw, self.q, self.glx, self.glw, p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz,
                 b.zd, b.zinfo, b.status, b.fstat)
 

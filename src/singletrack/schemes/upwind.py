@@ -58,6 +58,19 @@ CFL_MAX = _rk4_cfl()
 
 
 @njit(cache=True, error_model="numpy")
+def _interp_uniform(x, N, Z, i):
+    """Linear interpolation of the node values Z[i, 0..N] (uniform grid on [0, 1]) at x."""
+    s = x * N
+    j = int(s)
+    if j >= N:
+        return Z[i, N]
+    if j < 0:
+        return Z[i, 0]
+    w = s - j
+    return (1.0 - w) * Z[i, j] + w * Z[i, j + 1]
+
+
+@njit(cache=True, error_model="numpy")
 def _functionals(Zi, wp, wd, N, fun, i):
     s0 = 0.0
     s1 = 0.0
@@ -88,32 +101,12 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, w
             K[i, j] = -inv * (Zs[i, j] - Zs[i, j - 1]) + c * (g - a * Zs[i, j])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg, xg, N, dxi,
-               h, n0, n1, nfinal, t_end, ev_t, ev_f, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
+               h, n0, n1, nfinal, t_end, ev_t, ev_f, work, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
                status, fstat):
     """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
-    fun = np.zeros((2, 3))
-    U = np.zeros(2)
-    Ul = np.zeros(2)
-    al = np.zeros(2)
-    terms = np.zeros((2, 4))
-    termsl = np.zeros((2, 4))
-    K1 = np.zeros((2, N + 1))
-    K2 = np.zeros((2, N + 1))
-    K3 = np.zeros((2, N + 1))
-    K4 = np.zeros((2, N + 1))
-    Kl = np.zeros((2, N + 1))
-    Zs = np.zeros((2, N + 1))
-    Zn = np.zeros((2, N + 1))
-    k1 = np.zeros(2)
-    k2 = np.zeros(2)
-    k3 = np.zeros(2)
-    k4 = np.zeros(2)
-    kl = np.zeros(2)
-    Xs = np.zeros(2)
-    Xn = np.zeros(2)
-    rec = np.zeros(NREC)
+    (fun, U, Ul, al, terms, termsl, K1, K2, K3, K4, Kl, Zs, Zn, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
     nev = ev_t.shape[0]
     ie = 0
@@ -178,7 +171,7 @@ def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg,
                     zt[r] = cur
                     for i in range(2):
                         for m in range(xi_out.shape[0]):
-                            v = np.interp(xi_out[m], xg, Z[i])
+                            v = _interp_uniform(xi_out[m], N, Z, i)
                             zz[r, i, m] = v
                             zd[r, i, m] = v - steady_z(terms[i, 3], terms[i, 0], xi_out[m])
                     zinfo[0] = r + 1
@@ -294,11 +287,16 @@ class _UpwindStepper(Stepper):
             self.Z[i, 1:] = problem.z0_values(i, self.xg[1:])
         self.X = np.asarray(problem.x0, dtype=float).copy()
         self.h = grid.dt
+        z = np.zeros
+        M = (2, N + 1)
+        # scratch of upwind_run (allocated here: the kernel runs without NRT refcounting)
+        self.work = (z((2, 3)), z(2), z(2), z(2), z((2, 4)), z((2, 4)), z(M), z(M), z(M), z(M), z(M), z(M), z(M),
+                     z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(NREC))
 
     def advance(self, n0, n1, ev_t, ev_f):
         p, b = self.p, self.b
         upwind_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo, self.X, self.Z, self.wp,
-                   self.wd, self.wg, self.xg, self.N, self.dxi, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f,
+                   self.wd, self.wg, self.xg, self.N, self.dxi, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f, self.work,
                    p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz, b.zd, b.zinfo, b.status, b.fstat)
 
 
