@@ -20,6 +20,7 @@ the optimum is ν = 1, :math:`\omega = 1/(2e\bar L_i)`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -47,6 +48,7 @@ class AssumptionCheck:
         return {"holds": bool(self.holds), **self.witness, "reason": self.reason}
 
 
+@functools.lru_cache(maxsize=8)
 def _nodes(n):
     x, w = np.polynomial.legendre.leggauss(n)
     return 0.5 * (x + 1.0), 0.5 * w
@@ -100,12 +102,15 @@ def _check_dissipativity(model: SingleTrack):
         def neg(nu, ax=ax, Lbi=Lbi):
             return -_omega_axle(ax, nu, Lbi, n=64)
 
-        grid = np.linspace(0.05, 8.0, 40)
+        grid = np.array([1.0]) if ax.psi == 0.0 else np.linspace(0.05, 8.0, 40)
         vals = [-neg(g) for g in grid]
         j = int(np.argmax(vals))
-        lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
-        res = optimize.minimize_scalar(neg, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8})
-        nu = float(res.x)
+        if ax.psi == 0.0:
+            nu = 1.0  # ω(ν) = ν e^{-ν}/(2 L̄_i) is maximal at ν = 1 (module docstring)
+        else:
+            lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
+            res = optimize.minimize_scalar(neg, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8})
+            nu = float(res.x)
         om = _omega_axle(ax, nu, Lbi, n=160)
         om2 = _omega_axle(ax, nu, Lbi, n=320)
         nus.append(nu)
