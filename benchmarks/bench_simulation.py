@@ -55,7 +55,7 @@ def run(quick: bool = False) -> list[dict]:
 
     # the paper's scheme, compiled
     simulate(None, t_end=0.01, scheme="upwind")
-    t_up, _ = median_time(lambda: simulate(None, t_end=T, scheme="upwind"), repeats=1 if quick else 3, warmup=0)
+    t_up, _ = median_time(lambda: simulate(None, t_end=T, scheme="upwind"), repeats=1 if quick else 5, warmup=0)
     up = simulate(None, t_end=T, scheme="upwind")
     eu = _err(up, ref)
     cases = [("characteristics", "default (rtol=1e-5)", {}),

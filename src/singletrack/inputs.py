@@ -408,7 +408,7 @@ def _py_input(idx, t, out):
     out[1] = r[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def open_loop(inp, tt, tu, t, side, out, tol=0.0):
     """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only).
 
@@ -459,7 +459,7 @@ def open_loop(inp, tt, tu, t, side, out, tol=0.0):
         _py_input(int(inp[6]), t, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -485,7 +485,7 @@ def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
     hdr[idx, 1] = dr[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     """X(td) by cubic Hermite interpolation of the history (4th order, dense output)."""
     start, count, cap = hinfo[0], hinfo[1], hinfo[2]
@@ -519,7 +519,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     return x0, x1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
     """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
     open_loop(inp, tt, tu, t, side, out, ctrl[14])

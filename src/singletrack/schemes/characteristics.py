@@ -340,14 +340,14 @@ def _compact(tau, Z, brk, ring, i):
     ring[i, 2] = ring[i, 2] - tail
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
     """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
     control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
     _phys(ph, X, fun, U, al, terms, Xd)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _phys(ph, X, fun, U, al, terms, Xd):
     """α, (a, γ, F, k) per axle and Ẋ for a given steering U."""
     slip_angles(ph, X, U, al)
