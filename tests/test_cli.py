@@ -127,3 +127,14 @@ def test_json_has_no_nan():
     out = run("analyze", "--set", "tire.rear.sigma0=400", "--json").stdout
     assert "NaN" not in out and "Infinity" not in out
     assert math.isfinite(json.loads(out)["tau_z"])
+
+
+@pytest.mark.parametrize("args,words", [
+    (["analyze", "--delta1", "nan"], "finite"),
+    (["design", "--poles", "-10", "10"], "negative real part"),
+    (["design", "--poles", "-10", "-15", "--lateral-acceleration", "30"], "not an equilibrium"),
+])
+def test_cli_option_errors(args, words):
+    r = run(*args, ok=False)
+    assert r.exit_code == 2, r.output
+    assert words in r.stderr and "Traceback" not in r.stderr

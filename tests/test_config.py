@@ -153,7 +153,13 @@ def test_every_schema_field_has_a_bad_value():
 
 def test_gain_and_poles_together_rejected():
     with pytest.raises(ConfigError, match="either"):
-        load_config(data={"preset": "paper", "controller": {"poles": [-1.0, -2.0]}})
+        load_config(data={"preset": "paper", "controller": {"poles": [-1.0, -2.0], "gain": [[1.0, 0.0], [0.0, 0.0]]}})
+
+
+def test_user_poles_replace_the_preset_gain():
+    cfg = load_config(data={"preset": "paper", "controller": {"poles": [-5.0, -7.5]}})
+    assert "gain" not in cfg["controller"] and cfg["controller"]["poles"] == [-5.0, -7.5]
+    assert cfg["controller"]["delay"] == 0.02
 
 
 def test_bad_override_syntax():

@@ -49,9 +49,35 @@ def test_target_beyond_friction_limit_fails_with_status(paper_model):
 
 def test_bad_arguments():
     m = SingleTrack(paper())
-    with pytest.raises(ValueError, match="only one"):
+    with pytest.raises(ValueError, match="only one"):  # ParameterError is a ValueError
         equilibrium(m, U=[0, 0], yaw_rate=0.1)
     with pytest.raises(ValueError, match="two finite"):
         equilibrium(m, U=[np.nan, 0])
     with pytest.raises(ValueError, match="chi"):
         equilibrium(m, yaw_rate=0.1, steer="rear")
+
+
+def test_all_equilibria_near_a_fold(paper_model):
+    """Near a fold of the oversteer vehicle three equilibria coexist; all are found and verified."""
+    eq = equilibrium(paper_model, U=[2.65e-4, 0.0])
+    rs = [eq.X[1], *eq.extra["other_yaw_rates"]]
+    assert len(rs) == 3
+    for r in rs:
+        e = equilibrium(paper_model, yaw_rate=r)
+        assert e.success and e.U[0] == pytest.approx(2.65e-4, rel=1e-7)
+
+
+def test_equilibria_with_a_non_monotone_stribeck_force():
+    import dataclasses
+
+    from singletrack.tire.friction import Stribeck
+
+    p = paper()
+    kw = dict(carcass="rigid", phi=1.0, mu=Stribeck(mu_c=0.6, mu_s=1.0, v_s=3.0, delta=2.0))
+    p = dataclasses.replace(p.with_vx(20.0), front=dataclasses.replace(p.front, **kw),
+                            rear=dataclasses.replace(p.rear, **kw))
+    m = SingleTrack(p)
+    eq = equilibrium(m, U=[0.01, 0.0])
+    assert eq.success and eq.residual < 1e-9
+    back = equilibrium(m, yaw_rate=eq.X[1])
+    assert back.U[0] == pytest.approx(0.01, rel=1e-8)

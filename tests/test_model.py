@@ -8,7 +8,7 @@ import pytest
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.tire.friction import Constant, Stribeck
-from singletrack.tire.pressure import Exponential, Parabolic, Uniform, gauss_legendre_panels
+from singletrack.tire.pressure import Exponential, Parabolic, gauss_legendre_panels
 
 CASES = {
     "flexible-uniform": dict(carcass="flexible"),
@@ -134,4 +134,20 @@ def test_vehicle_matrices():
     assert np.allclose(m.vehicle_rhs(X, F), [beta_dot, r_dot])
     al = m.alpha(X, [0.02, 0.05])
     assert np.allclose(al, [X[0] + 1.4 * X[1] / 50 - 0.02, X[0] - 1.0 * X[1] / 50])  # χ = 0
-    Uniform()
+
+
+def test_sigma_and_h2_match_the_printed_parametrizations():
+    """Σ and h2 against eq:MatricesOOO / eq:MatricesOOO2 typed from the paper (not from AxleModel)."""
+    Lb = 0.1
+    al = np.array([0.03, -0.02])
+    m = _model("rigid-lugre")
+    gf = m.general_form()
+    for i, (t, Lbi) in enumerate(((m.params.front, 0.11 / Lb), (m.params.rear, 0.09 / Lb))):
+        mu = g = 1.0
+        assert gf.Sigma(al)[i, i] == pytest.approx(-(t.sigma0 * t.L) * abs(al[i]) / (Lbi * g), rel=1e-14)
+        assert gf.h2(al)[i] == pytest.approx(2 * mu / (Lbi * g) * al[i], rel=1e-14)
+    m = _model("flexible-uniform")
+    gf = m.general_form()
+    for i, (t, Lbi) in enumerate(((m.params.front, 0.11 / Lb), (m.params.rear, 0.09 / Lb))):
+        assert gf.Sigma(al)[i, i] == pytest.approx(-(t.sigma0 * t.L) * abs(al[i]) / (Lbi * 1.0), rel=1e-14)
+        assert gf.h2(al)[i] == pytest.approx(2 * 0.92 / Lbi * al[i], rel=1e-14)

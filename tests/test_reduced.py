@@ -140,3 +140,25 @@ def test_uncontrollable_pair_raises():
         design(reduce(SingleTrack(paper())), method="closed_form", rho=1.0)
     with pytest.raises(DesignError, match="conjugate"):
         design(reduce(SingleTrack(paper())), (-1 + 1j, -2))
+
+
+def test_critical_speed_with_speed_dependent_stiffness():
+    """LuGre σ1, σ2 make C̃(0) grow with v_x: the critical speed solves det Ã1(v; C̃(v)) = 0."""
+    p = paper()
+    kw = dict(carcass="rigid", sigma1=0.01, sigma2=0.005)
+    p = dataclasses.replace(p, front=dataclasses.replace(p.front, **kw), rear=dataclasses.replace(p.rear, **kw))
+    vcr = reduce(SingleTrack(p)).critical_speed
+    A = reduce(SingleTrack(p.with_vx(vcr))).A
+    assert abs(np.linalg.det(A)) < 1e-9 * np.linalg.norm(A) ** 2
+    C = reduce(SingleTrack(p)).C
+    assert vcr > critical_speed(C[0], C[1], 1300.0, 1.4, 1.0)  # the fixed-C̃ formula is off
+    assert math.isnan(critical_speed(1.0, -1.0, 1000.0, 1.0, 1.0))
+
+
+def test_design_refuses_failed_equilibrium_and_unstable_poles():
+    m = SingleTrack(paper())
+    bad = equilibrium(m, lateral_acceleration=30.0)
+    with pytest.raises(DesignError, match="not an equilibrium"):
+        design(reduce(m, bad), (-10, -15))
+    with pytest.raises(DesignError, match="negative real part"):
+        design(reduce(m), (-10, 10))

@@ -160,3 +160,50 @@ def test_rigid_sigma_terms_add_linear_stiffness():
 def test_tire_params_default_g_is_mu():
     t = TireParams()
     assert t.gfun is t.mu
+
+
+def _laplace(pr, a):
+    """∫p e^{−aξ} in closed form (uniform, exponential, parabolic)."""
+    if pr.name == "uniform":
+        return -math.expm1(-a) / a
+    if pr.name == "exponential":
+        lam = pr.decay
+        return lam / (-math.expm1(-lam)) * (-math.expm1(-(lam + a))) / (lam + a)
+    e = math.exp(-a)
+    return 6 * ((1 - e * (1 + a)) / a**2 - (2 - e * (a * a + 2 * a + 2)) / a**3)
+
+
+@pytest.mark.parametrize("pressure", PRESSURES, ids=lambda p: p.describe())
+@pytest.mark.parametrize("carcass", ["flexible", "rigid"])
+def test_dahl_force_oracle_every_pressure(pressure, carcass):
+    """For Dahl laws F̂ = 2 F_z μ (1 − ∫p e^{−aξ}) sign α, with closed-form Laplace transforms."""
+    m = _model(pressure=pressure, carcass=carcass, phi=0.9 if carcass == "flexible" else 1.0, mu=Constant(0.8))
+    for ax in m.axles:
+        for alpha in (-0.4, -0.05, 0.02, 0.3, 1.5):
+            a = ax.sb0 * abs(alpha) / 0.8
+            F = 2 * ax.Fz * 0.8 * (1 - _laplace(pressure, a)) * math.copysign(1, alpha)
+            assert steady_force(ax, alpha) == pytest.approx(F, rel=1e-10)
+
+
+def test_large_a_accuracy():
+    """σ0 = 2000 /m, L = 0.3 m, μ = 0.2, α = π/2: a ≈ 4700, still exact."""
+    t = dataclasses.replace(paper().front, sigma0=2000.0, L=0.3, mu=Constant(0.2))
+    m = SingleTrack(dataclasses.replace(paper(), front=t))
+    ax = m.axles[0]
+    a = 2000 * 0.3 * (math.pi / 2) / 0.2
+    assert steady_force(ax, math.pi / 2) == pytest.approx(2 * t.Fz * 0.2 * (1 - (-math.expm1(-a)) / a), rel=1e-13)
+
+
+def test_invalid_laws_and_pressures_rejected():
+    from singletrack.errors import ParameterError
+
+    with pytest.raises(ParameterError):
+        Exponential(decay=0.0)
+    with pytest.raises(ParameterError):
+        Stribeck(delta=0.5)
+    with pytest.raises(ParameterError):
+        Constant(float("nan"))
+    xi = np.linspace(0, 1, 11)
+    bad = Custom.from_table(xi, 2 * np.ones_like(xi))
+    with pytest.raises(ParameterError, match="normalized"):
+        dataclasses.replace(paper().front, pressure=bad).validate("tire.front")

@@ -2,8 +2,9 @@ r"""Numerical checks of the paper's assumptions ``ass:ODEf``, ``ass:ODEf2``, ``a
 ``ass:stabilizability``, each with a verdict and its witnesses.
 
 Strict dissipativity (``ass:ODEf``) is searched in the family
-:math:`\mathscr Q(\xi) = \operatorname{diag}(e^{-\nu_i\xi})` (a multiple of the kernel
-:math:`K_1` for uniform pressure, as the paper suggests). For one axle, with
+:math:`\mathscr Q(\xi) = \operatorname{diag}(e^{-\nu_i\xi})`, normalized to sup q = 1 (ω scales
+with 𝒬). The paper suggests multiples of :math:`K_1`; for uniform pressure those are constant and
+give ω = 0 only, hence the exponential weight. For one axle, with
 :math:`(\mathscr A\zeta) = \bar L_i^{-1}[-\zeta' + \psi(\bar p(1)\zeta(1) - \int\bar p'\zeta)]` and
 :math:`q = e^{-\nu\xi}`, integration by parts and maximization over the free trace
 :math:`b = \zeta(1)` give
@@ -102,7 +103,7 @@ def _check_dissipativity(model: SingleTrack):
         def neg(nu, ax=ax, Lbi=Lbi):
             return -_omega_axle(ax, nu, Lbi, n=64)
 
-        grid = np.array([1.0]) if ax.psi == 0.0 else np.linspace(0.05, 8.0, 40)
+        grid = np.array([1.0]) if ax.psi == 0.0 else np.geomspace(0.05, 64.0, 48)
         vals = [-neg(g) for g in grid]
         j = int(np.argmax(vals))
         if ax.psi == 0.0:
@@ -125,11 +126,13 @@ def _check_dissipativity(model: SingleTrack):
                              f"Re⟨Aζ, Qζ⟩ ≤ −ω‖ζ‖² with ω = {omega:.4g} for Q = diag(e^(−ν_i ξ)).")
     else:
         psis = [ax.psi for ax in model.axles]
+        uniform = all(ax.pressure.name == "uniform" for ax in model.axles)
         ok = AssumptionCheck(
             "ODEf", False, witness,
             f"no Q = diag(e^(−ν_i ξ)) gives ω > 0 (best ω = {omega:.4g}); the carcass coupling ψ = "
-            f"{[round(s, 4) for s in psis]} is too strong for this family (for uniform pressure it needs "
-            "ψ < 0.8048). The semigroup may still be stable, but the paper's Lyapunov argument does not apply.")
+            f"{[round(s, 4) for s in psis]} is too strong for this family"
+            + (" (for uniform pressure it needs ψ < 0.8048)" if uniform else "")
+            + ". The semigroup may still be stable, but the paper's Lyapunov argument does not apply.")
     return ok, nus, forms
 
 

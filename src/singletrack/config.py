@@ -446,7 +446,12 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
         if not isinstance(t, dict):
             raise ConfigError(sec, t, f"a table [{sec}]")
         _check_unknown(t, SCHEMA[sec], sec)
-        merged[sec] = {**_DEFAULT_SECTIONS.get(sec, {}), **base.get(sec, {}), **t}
+        inherited = dict(base.get(sec, {}))
+        if sec == "controller" and ("gain" in t or "poles" in t):
+            # the user's choice of feedback replaces the preset's, instead of clashing with it
+            inherited.pop("gain", None)
+            inherited.pop("poles", None)
+        merged[sec] = {**_DEFAULT_SECTIONS.get(sec, {}), **inherited, **t}
 
     # tires: preset.tire.<axle> <- user.tire (shared keys) <- user.tire.<axle>
     ut = user.get("tire", {})

@@ -103,6 +103,8 @@ def design(reduced: ReducedModel, poles=None, *, method: str | None = None, rho:
         Uncontrollable pair, closed form without rear steering, bad poles.
     """
     A, G, chi = reduced.A, reduced.G, reduced.chi
+    if reduced.status < 0:
+        raise DesignError(f"no gain designed: the operating point is not an equilibrium ({reduced.message})")
     if method is None:
         method = "place" if poles is not None else ("closed_form" if rho is not None else "lqr")
     B = G[:, :1] if chi == 0 else G
@@ -115,6 +117,9 @@ def design(reduced: ReducedModel, poles=None, *, method: str | None = None, rho:
             raise DesignError(f"`poles` = {poles.tolist()} is not allowed: expected two finite numbers")
         if abs(poles[0].imag) > 0 and not np.isclose(poles[0], np.conj(poles[1])):
             raise DesignError(f"`poles` = {poles.tolist()}: complex poles must come as a conjugate pair")
+        if np.any(poles.real >= 0):
+            raise DesignError(f"`poles` = {[complex(p) if p.imag else p.real for p in poles]} is not allowed: "
+                              "expected poles with negative real part [1/s] (a stabilizing design)")
         if rank < 2:
             raise DesignError(
                 f"poles {[(p.real if p.imag == 0 else p) for p in poles]} cannot be placed: the pair "

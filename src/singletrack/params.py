@@ -172,6 +172,7 @@ class TireParams:
                 )
         if not isinstance(self.pressure, Pressure):
             raise ParameterError(f"{prefix}.pressure", self.pressure, "a pressure distribution")
+        self.pressure.check(f"{prefix}.pressure")
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 from .model import SingleTrack
 from .steady import Equilibrium, equilibrium, steady_state
 
-__all__ = ["ReducedModel", "reduce", "reduced_rhs", "tau_X", "critical_speed"]
+__all__ = ["ReducedModel", "reduce", "reduced_rhs", "tau_X", "critical_speed", "critical_speed_of"]
 
 
 def tau_X(eigs) -> float:
@@ -27,12 +27,53 @@ def tau_X(eigs) -> float:
 def critical_speed(C1: float, C2: float, m: float, l1: float, l2: float) -> float:
     r"""Critical speed [m/s] where :math:`\det\tilde A_1 = 0`: :math:`v^2 = C_1C_2(l_1+l_2)^2/(m(C_1l_1-C_2l_2))`.
 
-    Infinite for an understeer or neutral vehicle (:math:`C_1l_1 \le C_2l_2`).
+    Infinite for an understeer or neutral vehicle (:math:`C_1l_1 \le C_2l_2`); NaN when a
+    stiffness is not positive (the formula does not apply). The stiffnesses are taken as fixed:
+    see :func:`critical_speed_of` for stiffnesses that depend on v_x (LuGre σ1, σ2).
     """
+    if not (C1 > 0 and C2 > 0):
+        return math.nan
     d = C1 * l1 - C2 * l2
     if d <= 0:
         return math.inf
     return math.sqrt(C1 * C2 * (l1 + l2) ** 2 / (m * d))
+
+
+def critical_speed_of(params) -> float:
+    r"""Critical speed of the zero equilibrium, with C̃(0) recomputed at each speed.
+
+    :math:`\tilde C(0)` contains :math:`2F_z(\sigma_1+\sigma_2)v_x` for LuGre tires, so the closed
+    form of :func:`critical_speed` is only a first guess; :math:`\det\tilde A_1(v) = 0` is solved
+    by Brent's method on a bracket found by scanning.
+    """
+    from scipy.optimize import brentq
+
+    from .model import SingleTrack
+
+    v = params.vehicle
+
+    def C_at(vx):
+        return steady_state(SingleTrack(params.with_vx(vx)), np.zeros((1, 2))).C[0]
+
+    C = C_at(v.vx)
+    guess = critical_speed(C[0], C[1], v.m, v.l1, v.l2)
+    if not math.isfinite(guess):
+        return guess
+    depends = any(t.sigma1 != 0 or t.sigma2 != 0 for t in params.tires)
+    if not depends:
+        return guess
+
+    def det(vx):
+        m = SingleTrack(params.with_vx(vx))
+        Cv = C_at(vx)
+        return float(np.linalg.det(m.A1 + m.G1 @ np.diag(Cv) @ m.A2))
+
+    grid = np.geomspace(max(1e-3, guess / 50), guess * 50, 120)
+    vals = [det(x) for x in grid]
+    for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
+        if fa > 0 >= fb:
+            return float(brentq(det, a, b, xtol=1e-12, rtol=1e-13))
+    return math.inf
 
 
 def reduced_rhs(model: SingleTrack, X, U) -> np.ndarray:
@@ -119,9 +160,11 @@ def reduce(model: SingleTrack, eq: Equilibrium | None = None) -> ReducedModel:
     eigs = np.linalg.eigvals(A)
     tX = tau_X(eigs)
     ui = (C[0] * v.l1) / (C[1] * v.l2) if C[1] != 0 else math.inf
+    at_zero = bool(np.all(np.asarray(eq.U) == 0) and np.all(np.abs(eq.alpha) == 0))
+    vcr = critical_speed_of(model.params) if at_zero else critical_speed(C[0], C[1], v.m, v.l1, v.l2)
     return ReducedModel(
         A=A, G=G, C=C, eigenvalues=eigs, hurwitz=bool(np.all(eigs.real < 0)), tau_X=tX,
         tau_z=model.tau_z, ratio=model.tau_z / tX if math.isfinite(tX) else 0.0,
-        understeer_index=ui, critical_speed=critical_speed(C[0], C[1], v.m, v.l1, v.l2),
+        understeer_index=ui, critical_speed=vcr,
         equilibrium=eq, vx=v.vx, chi=v.chi,
     )

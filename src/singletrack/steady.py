@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
+from .errors import ParameterError
 from .model import AxleModel, SingleTrack
 
 __all__ = [
@@ -315,7 +316,10 @@ def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_accelerati
     """
     given = [v is not None for v in (U, yaw_rate, lateral_acceleration)]
     if sum(given) > 1:
-        raise ValueError("give only one of `U`, `yaw_rate`, `lateral_acceleration`")
+        raise ParameterError("equilibrium", "several targets", "only one of `U`, `yaw_rate`, `lateral_acceleration`")
+    for name, val in (("yaw_rate", yaw_rate), ("lateral_acceleration", lateral_acceleration)):
+        if val is not None and not (isinstance(val, (int, float)) and math.isfinite(val)):
+            raise ParameterError(name, val, "a finite number")
     v = model.params.vehicle
     if lateral_acceleration is not None:
         yaw_rate = float(lateral_acceleration) / v.vx
@@ -323,7 +327,7 @@ def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_accelerati
         return _equilibrium_for_yaw(model, float(yaw_rate), steer)
     U = np.zeros(2) if U is None else np.asarray(U, dtype=float)
     if U.shape != (2,) or not np.all(np.isfinite(U)):
-        raise ValueError(f"`U` must be two finite steering angles [δ1, δ2] in rad, got {U!r}")
+        raise ParameterError("U", U.tolist(), "two finite steering angles [δ1, δ2] in rad")
 
     if X0 is not None:
         sol = _newton(model, U, np.asarray(X0, dtype=float), tol)
@@ -347,30 +351,28 @@ def _newton(model, U, X0, tol):
 
 
 def _equilibrium_by_yaw_scan(model, U):
-    r"""All equilibria for steering U, by a 1-D root search in the yaw rate r.
+    r"""All equilibria for steering U, by a 1-D root search in the rear slip angle α₂.
 
-    At equilibrium :math:`l_1F_1 = l_2F_2` and :math:`F_1+F_2 = -mv_xr`, so each axle force is a
-    known multiple of r; inverting :math:`\hat F_i` gives :math:`\alpha_i(r)`, and the slip
-    kinematics ``eq:slipAngles`` leave one scalar equation
-    :math:`g(r) = \alpha_2(r) + (l_1+l_2)r/v_x + \chi\delta_2 - \delta_1 - \alpha_1(r) = 0`.
-    The root closest to the linear prediction is returned; the others go in ``extra``.
+    At equilibrium :math:`l_1F_1 = l_2F_2` and :math:`F_1+F_2 = -mv_xr`, so
+    :math:`r = -\hat F_2(\alpha_2)/w_2` with :math:`w_2 = mv_xl_1/(l_1+l_2)`, and the slip kinematics
+    ``eq:slipAngles`` give :math:`\alpha_1 = \alpha_2 + (l_1+l_2)r/v_x + \chi\delta_2 - \delta_1`. One
+    scalar equation remains, :math:`h(\alpha_2) = \hat F_1(\alpha_1) + w_1 r = 0`, single-valued on
+    :math:`|\alpha_2| \le \pi/2` even when F̂ is not monotone (Stribeck). It is scanned on a grid
+    graded towards 0 and every sign change is refined by Brent's method; the root closest to the
+    linear prediction is returned and the others are listed in ``extra``. Two roots closer than
+    the grid spacing (a near-tangent fold) can still be missed.
     """
     v = model.params.vehicle
     l = v.l1 + v.l2
     d1, d2 = float(U[0]), float(U[1])
-    wts = (v.m * v.vx * v.l2 / l, v.m * v.vx * v.l1 / l)
-    inv = [_Inverse(ax) for ax in model.axles]
-    Fmax = [min(float(np.max(iv.Fp)), float(np.max(iv.Fm))) for iv in inv]
-    rmax = min(Fmax[0] / wts[0], Fmax[1] / wts[1])
+    w1, w2 = v.m * v.vx * v.l2 / l, v.m * v.vx * v.l1 / l
+    ax1, ax2 = model.axles
 
-    def alphas(r):
-        a1, s1, _ = inv[0](-wts[0] * r, "front")
-        a2, s2, _ = inv[1](-wts[1] * r, "rear")
-        return a1, a2, min(s1, s2)
-
-    def g(r):
-        a1, a2, _ = alphas(r)
-        return a2 + l * r / v.vx + v.chi * d2 - d1 - a1
+    def parts(a2):
+        F2 = steady_force(ax2, a2)
+        r = -F2 / w2
+        a1 = a2 + l * r / v.vx + v.chi * d2 - d1
+        return r, a1, steady_force(ax1, a1) + w1 * r
 
     C0 = steady_state(model, np.zeros((1, 2))).C[0]
     At = model.A1 + model.G1 @ np.diag(C0) @ model.A2
@@ -379,23 +381,26 @@ def _equilibrium_by_yaw_scan(model, U):
         r_lin = float(np.linalg.solve(At, -Gt @ U)[1])
     except np.linalg.LinAlgError:
         r_lin = 0.0
-    rs = rmax * (1 - 1e-9) * np.concatenate([-np.geomspace(1, 1e-6, 40), [0.0], np.geomspace(1e-6, 1, 40)])
-    gs = np.array([g(r) for r in rs])
-    roots = [float(r) for r, gv in zip(rs, gs) if gv == 0.0]
-    for j in range(len(rs) - 1):
-        if gs[j] * gs[j + 1] < 0:
-            roots.append(optimize.brentq(g, rs[j], rs[j + 1], xtol=1e-16, rtol=1e-15))
+    s_ = np.linspace(-1.0, 1.0, 1201)
+    grid = (math.pi / 2) * np.sinh(9.0 * s_) / math.sinh(9.0)  # spacing ~2e-4 rad near 0
+    hs = np.array([parts(a)[2] for a in grid])
+    scale = max(ax1.Fz, ax2.Fz)
+    roots = [float(a) for a, h in zip(grid, hs) if abs(h) <= 1e-12 * scale]
+    for j in range(len(grid) - 1):
+        if hs[j] * hs[j + 1] < 0:
+            roots.append(optimize.brentq(lambda a: parts(a)[2], grid[j], grid[j + 1], xtol=1e-16, rtol=1e-15))
     if not roots:
-        X = np.array([0.0, 0.0])
-        return _pack(model, X, U, -2, (
-            f"no equilibrium for steering δ = [{d1:.6g}, {d2:.6g}] rad: the axle forces needed exceed "
-            f"the friction limit (|r| < {rmax:.4g} rad/s is reachable); reduce the steering"))
-    roots.sort(key=lambda r: abs(r - r_lin))
-    r = roots[0]
-    a1, a2, st = alphas(r)
-    beta = a2 + v.l2 * r / v.vx + v.chi * d2
+        return _pack(model, np.zeros(2), U, -2, (
+            f"no equilibrium for steering δ = [{d1:.6g}, {d2:.6g}] rad with |α₂| ≤ π/2: the axle forces "
+            "needed exceed the friction limit; reduce the steering"))
+    states = []
+    for a2 in roots:
+        r, a1, _ = parts(a2)
+        states.append((float(r), float(a2 + v.l2 * r / v.vx + v.chi * d2)))
+    states = sorted(set(states), key=lambda rb: abs(rb[0] - r_lin))
+    r, beta = states[0]
     X = np.array([beta, r])
-    others = [float(x) for x in roots[1:]]
+    others = [x[0] for x in states[1:]]
     msg = "converged" if not others else (
         f"converged; {len(others)} other equilibria at r = {[round(x, 6) for x in others]} rad/s")
     return _pack(model, X, U, 0, msg, other_yaw_rates=others)
@@ -404,9 +409,9 @@ def _equilibrium_by_yaw_scan(model, U):
 def _equilibrium_for_yaw(model: SingleTrack, r: float, steer: str) -> Equilibrium:
     v = model.params.vehicle
     if steer not in ("front", "rear"):
-        raise ValueError(f"`steer` must be 'front' or 'rear', got {steer!r}")
+        raise ParameterError("steer", steer, "'front' or 'rear'")
     if steer == "rear" and v.chi != 1:
-        raise ValueError("`steer='rear'` needs all-wheel steering (vehicle.chi = 1)")
+        raise ParameterError("steer", steer, "'front' unless vehicle.chi = 1 (all-wheel steering)")
     l = v.l1 + v.l2
     F1 = -v.m * v.vx * r * v.l2 / l
     F2 = -v.m * v.vx * r * v.l1 / l

@@ -56,6 +56,11 @@ class Constant(FrictionLaw):
     name: ClassVar[str] = "constant"
     code: ClassVar[int] = 0
 
+    def __post_init__(self):
+        if isinstance(self.mu, bool) or not isinstance(self.mu, (int, float)) or not (
+                math.isfinite(self.mu) and self.mu > 0):
+            raise ParameterError("tire.mu", self.mu, "a finite number > 0")
+
     def value(self, alpha, vx):
         return self.mu + 0.0 * np.asarray(alpha, dtype=float)
 
@@ -86,7 +91,7 @@ class Stribeck(FrictionLaw):
     v_s : float
         Stribeck speed :math:`v_S` [m/s], > 0.
     delta : float
-        Stribeck exponent [-], ≥ 1 so that the law is C¹ at α = 0.
+        Stribeck exponent [-], ≥ 1 (at δ = 1 μ has a kink at α = 0, but F̂ ∝ αμ stays C¹).
     """
 
     mu_c: float = 0.8
@@ -95,6 +100,14 @@ class Stribeck(FrictionLaw):
     delta: float = 2.0
     name: ClassVar[str] = "stribeck"
     code: ClassVar[int] = 1
+
+    def __post_init__(self):
+        for k in ("mu_c", "mu_s", "v_s", "delta"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ParameterError(f"tire.mu.{k}", v, "a finite number > 0")
+        if self.delta < 1:
+            raise ParameterError("tire.mu.delta", self.delta, "a number ≥ 1 (the law must be C¹ in α·μ)")
 
     def value(self, alpha, vx):
         x = vx * np.abs(np.asarray(alpha, dtype=float)) / self.v_s
@@ -124,8 +137,8 @@ class Stribeck(FrictionLaw):
 class CallableLaw(FrictionLaw):
     """Any user callable ``f(alpha, vx)``; derivative by central differences unless given."""
 
-    func: Callable = field(default=None, compare=False)  # type: ignore[assignment]
-    dfunc: Callable | None = field(default=None, compare=False)
+    func: Callable = None  # type: ignore[assignment]
+    dfunc: Callable | None = None
     label: str = "callable"
     name: ClassVar[str] = "callable"
 

@@ -115,7 +115,12 @@ class Pressure:
         return float(np.dot(w, f(nodes)))
 
     def check(self, path: str = "tire.pressure", normalize: bool = False) -> "Pressure":
-        """Validate non-negativity, C¹ values and normalization; name ``path`` in errors."""
+        """Validate non-negativity, C¹ values and normalization; name ``path`` in errors.
+
+        A pressure that passed once is remembered as checked (the check is on every Params).
+        """
+        if not normalize and self.__dict__.get("_checked"):
+            return self
         xs = np.linspace(0.0, 1.0, 401)
         vals = np.asarray(self.p(xs), dtype=float)
         dvals = np.asarray(self.dp(xs), dtype=float)
@@ -135,6 +140,7 @@ class Pressure:
                 f"This one integrates to {total:.6g}. Rescale it, or set "
                 f"`pressure_normalize = true` to let singletrack divide by {total:.6g}.",
             )
+        self.__dict__["_checked"] = True
         return self
 
     def describe(self) -> str:
@@ -169,6 +175,11 @@ class Exponential(Pressure):
 
     decay: float = 1.0
     name: ClassVar[str] = "exponential"
+
+    def __post_init__(self):
+        if isinstance(self.decay, bool) or not isinstance(self.decay, (int, float)) or not (
+                math.isfinite(self.decay) and self.decay > 0):
+            raise ParameterError("tire.pressure_decay", self.decay, "a finite number > 0")
 
     def _c(self) -> float:
         return self.decay / (-math.expm1(-self.decay))
@@ -211,8 +222,8 @@ class Custom(Pressure):
     so :math:`\bar p'` exists as the model requires. Build it with :meth:`from_table`.
     """
 
-    func: Callable = field(default=None, compare=False)  # type: ignore[assignment]
-    dfunc: Callable | None = field(default=None, compare=False)
+    func: Callable = None  # type: ignore[assignment]
+    dfunc: Callable | None = None
     label: str = "custom"
     knots: tuple = ()
     name: ClassVar[str] = "custom"
