@@ -249,3 +249,14 @@ def test_numpy_port_of_upwind_matches_compiled():
                         output_dt=1e-3)
     r = simulate(None, t_end=0.002, scheme="upwind")
     assert np.allclose(X, r.X, rtol=1e-12, atol=1e-15)
+
+
+def test_progress_bar_on_stderr_and_schemes_listed(capsys):
+    simulate(None, t_end=0.002, scheme="upwind", progress=True)
+    assert "simulate" in capsys.readouterr().err
+    simulate(None, t_end=0.002, scheme="upwind", progress=False)
+    assert capsys.readouterr().err == ""
+    res = CliRunner().invoke(main, ["schemes"])
+    assert res.exit_code == 0
+    for name in ("characteristics", "upwind", "dde"):
+        assert name in res.output
