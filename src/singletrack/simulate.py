@@ -251,12 +251,12 @@ def _sections(model_or_config):
     if isinstance(obj, (str, Path)):
         obj = load_config(obj)
     if isinstance(obj, Config):
-        secs = {k: copy.deepcopy(obj.sections.get(k, {})) for k in ("initial", "controller", "input", "simulation")}
+        secs = {k: dict(obj.sections.get(k, {})) for k in ("initial", "controller", "input", "simulation")}
         for k, d in _DEFAULTS.items():
             for kk, vv in d.items():
                 secs[k].setdefault(kk, vv)
         base = Path(obj.source).parent if obj.source else None
-        return SingleTrack(obj.params), secs, copy.deepcopy(obj.resolved), base
+        return SingleTrack(obj.params), secs, dict(obj.resolved), base
     if isinstance(obj, Params):
         obj = SingleTrack(obj)
     if not isinstance(obj, SingleTrack):

@@ -37,6 +37,7 @@ constants*, SIAM J. Numer. Anal. 4 (1967) 372-380. Derivation and measured order
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -52,9 +53,13 @@ __all__ = ["Characteristics", "cells_for_rtol", "NREC"]
 #: recorded columns: beta, r, delta1, delta2, Fy1, Fy2, alpha1, alpha2, norm, z1_front, z1_rear
 NREC = 11
 
+@functools.lru_cache(maxsize=8)
 def _gauss(q):
     """Gauss-Legendre rule exact for the degree q-1 interpolants."""
-    return np.polynomial.legendre.leggauss(max(1, (q + 1) // 2))
+    x, w = np.polynomial.legendre.leggauss(max(1, (q + 1) // 2))
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
 
 
 # ------------------------------------------------------------------------------------------
