@@ -25,10 +25,10 @@ from .tire.friction import FRICTION_LAWS, CallableLaw, Constant, Stribeck
 from .tire.pressure import PRESSURES, Custom, Exponential, Parabolic, Uniform
 
 _LAZY = {
-    "simulate": ("singletrack.simulate", "simulate"),
+    "simulate": ("singletrack.simulate", None),
     "SimulationResult": ("singletrack.results", "SimulationResult"),
     "SCHEMES": ("singletrack.schemes", "SCHEMES"),
-    "spectrum": ("singletrack.spectrum", "spectrum"),
+    "spectrum": ("singletrack.spectrum", None),
     "SpectrumResult": ("singletrack.spectrum", "SpectrumResult"),
     "delay_margin": ("singletrack.spectrum", "delay_margin"),
     "linearize": ("singletrack.linearize", "linearize"),
@@ -51,7 +51,8 @@ __all__ = [
 def __getattr__(name):
     if name in _LAZY:
         mod, attr = _LAZY[name]
-        value = getattr(importlib.import_module(mod), attr)
+        module = importlib.import_module(mod)  # binds (and, for _CALLABLE, wraps) the submodule
+        value = module if attr is None else getattr(module, attr)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'singletrack' has no attribute {name!r}")
@@ -61,20 +62,26 @@ def __dir__():
     return sorted(__all__)
 
 
-class _Package(types.ModuleType):
-    """Keep ``singletrack.simulate`` / ``singletrack.spectrum`` the *functions* (SPEC §5).
+class _CallableModule(types.ModuleType):
+    """A submodule that can be called as the function of the same name.
 
-    Importing a submodule makes the import system set the parent's attribute of the same name
-    to the submodule, which would shadow the function of that name depending on import order.
-    This module class ignores that one assignment; the submodules stay reachable as usual
-    through ``import singletrack.simulate`` / ``from singletrack.simulate import ...``.
+    ``singletrack.simulate`` and ``singletrack.spectrum`` are both modules and the functions of
+    SPEC §5: ``st.simulate(model, ...)`` calls ``singletrack.simulate.simulate`` while
+    ``import singletrack.spectrum as S; S.chart_cell`` keeps working, whatever the import order.
     """
 
+    def __call__(self, *args, **kwargs):
+        return getattr(self, self.__name__.rsplit(".", 1)[1])(*args, **kwargs)
+
+
+class _Package(types.ModuleType):
+    """Makes the submodules named in ``_CALLABLE`` callable when the import system binds them."""
+
     def __setattr__(self, name, value):
-        if name in _SHADOWED and isinstance(value, types.ModuleType):
-            return
+        if name in _CALLABLE and isinstance(value, types.ModuleType) and not isinstance(value, _CallableModule):
+            value.__class__ = _CallableModule
         super().__setattr__(name, value)
 
 
-_SHADOWED = {"simulate", "spectrum"}
+_CALLABLE = {"simulate", "spectrum"}
 sys.modules[__name__].__class__ = _Package
