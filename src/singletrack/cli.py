@@ -25,23 +25,31 @@ from .errors import SingletrackError
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "to_jsonable", "fail"]
 
 
-def to_jsonable(obj):
-    """Convert numpy / complex / inf values to JSON-safe Python (inf, nan → None)."""
+def to_jsonable(obj, nonfinite: str = "null"):
+    """Convert numpy / complex / non-finite values to JSON-safe Python.
+
+    ``nonfinite="null"`` maps inf and NaN to None (CLI output, strict JSON); ``"string"`` keeps
+    them as "inf", "-inf", "nan" (caches that must round-trip the value).
+    """
     if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
+        return {str(k): to_jsonable(v, nonfinite) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
+        return [to_jsonable(v, nonfinite) for v in obj]
     if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
+        return to_jsonable(obj.tolist(), nonfinite)
     if isinstance(obj, (complex, np.complexfloating)):
-        return [to_jsonable(float(obj.real)), to_jsonable(float(obj.imag))]
+        return [to_jsonable(float(obj.real), nonfinite), to_jsonable(float(obj.imag), nonfinite)]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
     if isinstance(obj, (np.integer,)):
         return int(obj)
     if isinstance(obj, (float, np.floating)):
         f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
+        if math.isfinite(f):
+            return f
+        if nonfinite == "null":
+            return None
+        return "inf" if f > 0 else "-inf" if f < 0 else "nan"
     return obj
 
 
