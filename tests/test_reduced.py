@@ -162,3 +162,12 @@ def test_design_refuses_failed_equilibrium_and_unstable_poles():
         design(reduce(m, bad), (-10, -15))
     with pytest.raises(DesignError, match="negative real part"):
         design(reduce(m), (-10, 10))
+
+
+def test_results_to_xarray(paper_model, tmp_path):
+    red = reduce(paper_model)
+    d = design(red, (-10, -15))
+    for ds in (red.to_xarray(), d.to_xarray(), red.equilibrium.to_xarray()):
+        ds.to_netcdf(tmp_path / "x.nc")
+    assert float(red.to_xarray().attrs["tau_X"]) == pytest.approx(red.tau_X)
+    assert d.to_xarray()["F"].sel(input="delta1", state="r") == pytest.approx(d.F[0, 1])

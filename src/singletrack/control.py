@@ -59,6 +59,19 @@ class Design:
     def success(self) -> bool:
         return self.status >= 0
 
+    def to_xarray(self):
+        """The gain and the reduced closed-loop eigenvalues as an :class:`xarray.Dataset`."""
+        import xarray as xr
+
+        ev = np.asarray(sorted(self.closed_loop_eigenvalues, key=lambda e: -e.real))
+        return xr.Dataset(
+            {"F": (("input", "state"), self.F), "eigenvalue_real": ("mode", ev.real, {"units": "1/s"}),
+             "eigenvalue_imag": ("mode", ev.imag, {"units": "1/s"})},
+            coords={"input": ["delta1", "delta2"], "state": ["beta", "r"], "mode": [0, 1]},
+            attrs={"method": self.method, "tau_X_closed": self.tau_X_closed, "ratio_tau_z_tau_X_closed":
+                   self.ratio_closed, "status": self.status, "message": self.message},
+        )
+
     def to_dict(self) -> dict:
         return {
             "F": self.F.tolist(),

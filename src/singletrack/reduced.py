@@ -134,6 +134,23 @@ class ReducedModel:
                           states=["beta", "r"], inputs=["delta1", "delta2"], outputs=["beta", "r"],
                           name="singletrack_reduced")
 
+    def to_xarray(self):
+        """Ã1, G̃1, C̃ and the eigenvalues as an :class:`xarray.Dataset`."""
+        import xarray as xr
+
+        ev = np.asarray(sorted(self.eigenvalues, key=lambda e: -e.real))
+        return xr.Dataset(
+            {"A": (("state", "state_in"), self.A), "G": (("state", "input"), self.G),
+             "C": ("axle", self.C, {"units": "N/rad"}),
+             "eigenvalue_real": ("mode", ev.real, {"units": "1/s"}),
+             "eigenvalue_imag": ("mode", ev.imag, {"units": "1/s"})},
+            coords={"state": ["beta", "r"], "state_in": ["beta", "r"], "input": ["delta1", "delta2"],
+                    "axle": ["front", "rear"], "mode": [0, 1]},
+            attrs={"vx": self.vx, "tau_X": self.tau_X, "tau_z": self.tau_z, "ratio_tau_z_tau_X": self.ratio,
+                   "understeer_index": self.understeer_index, "critical_speed": self.critical_speed,
+                   "hurwitz": int(self.hurwitz), "status": self.status, "message": self.message},
+        )
+
     def to_dict(self) -> dict:
         return {
             "A": self.A.tolist(),

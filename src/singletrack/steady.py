@@ -234,6 +234,18 @@ class Equilibrium:
     def success(self) -> bool:
         return self.status >= 0
 
+    def to_xarray(self):
+        """The equilibrium as an :class:`xarray.Dataset` (variables over ``axle``)."""
+        import xarray as xr
+
+        return xr.Dataset(
+            {"U": ("axle", self.U, {"units": "rad"}), "alpha": ("axle", self.alpha, {"units": "rad"}),
+             "Fy": ("axle", self.Fy, {"units": "N"}), "C": ("axle", self.C, {"units": "N/rad"})},
+            coords={"axle": ["front", "rear"]},
+            attrs={"beta": float(self.X[0]), "r": float(self.X[1]), "status": self.status,
+                   "message": self.message, "residual": self.residual},
+        )
+
     def to_dict(self) -> dict:
         return {
             "status": self.status,
