@@ -98,22 +98,20 @@ def plot_pde(d: dict):
     tz, xi = np.asarray(d["t_z"]), np.asarray(d["xi"])
     zd = np.asarray(d["z_delta"])
     fig = plt.figure(figsize=(12, 9))
-    T, Xi = np.meshgrid(tz * 1e3, xi, indexing="ij")
     picks = [0.0, 0.5e-3, 1e-3, 2e-3, 5e-3, 0.0199, 0.0205, 0.021, 0.022, 0.03, tz[-1]]
     idx = sorted({int(np.argmin(np.abs(tz - p))) for p in picks})
     cmap = mpl.colormaps["viridis"]
     for i, name in enumerate(("front", "rear")):
-        ax = fig.add_subplot(2, 2, i + 1, projection="3d")
-        ax.plot_surface(Xi, T, zd[:, i, :], cmap="viridis", linewidth=0, antialiased=True, alpha=0.8,
-                        rcount=120, ccount=51)
-        ax.plot(xi, np.zeros_like(xi), zd[0, i, :], color="C0", lw=2.5, label="initial condition")
-        ax.plot(np.zeros_like(tz), tz * 1e3, zd[:, i, 0], color="C1", lw=2.5, label="boundary ξ = 0")
-        ax.set_xlabel("ξ [-]")
-        ax.set_ylabel("t [ms]")
-        ax.set_zlabel(r"$z_{\delta}$ [-]")
+        ax = fig.add_subplot(2, 2, i + 1)
+        lim = float(np.max(np.abs(zd[:, i, :]))) or 1.0
+        pc = ax.pcolormesh(tz * 1e3, xi, zd[:, i, :].T, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
+        fig.colorbar(pc, ax=ax, label=r"$z_{\delta}$ [-]")
+        ax.axvline(0.0, color="C0", lw=4, label="initial condition (t = 0)")
+        ax.axhline(0.0, color="C1", lw=4, label="boundary ξ = 0 (z = 0)")
+        ax.set_xlabel("t [ms]")
+        ax.set_ylabel("ξ [-]")
         ax.set_title(f"{name} axle: $z_{{\\delta{i + 1}}}(\\xi, t)$")
-        ax.legend(loc="upper right", fontsize=9)
-        ax.view_init(elev=28, azim=-55)
+        ax.legend(loc="upper right", fontsize=8)
         b = fig.add_subplot(2, 2, i + 3)
         for j in idx:
             b.plot(xi, zd[j, i, :], color=cmap(j / max(1, len(tz) - 1)), label=f"t = {tz[j] * 1e3:.1f} ms")
