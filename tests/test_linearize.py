@@ -1,6 +1,5 @@
 """Linearization of the full ODE-PDE: coefficients against the model's own functions, input checks."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -11,25 +10,8 @@ from singletrack.linearize import da_dalpha, db_dalpha, linearize, linearize_axl
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.steady import cornering_stiffness, equilibrium, steady_profile
-from singletrack.tire.friction import Constant, Stribeck
-from singletrack.tire.pressure import Exponential, Parabolic
 
-CASES = {
-    "flexible-uniform": dict(carcass="flexible"),
-    "flexible-exponential": dict(carcass="flexible", pressure=Exponential(decay=1.3)),
-    "flexible-parabolic-eps": dict(carcass="flexible", pressure=Parabolic(), eps=1e-3),
-    "rigid-dahl": dict(carcass="rigid", phi=1.0),
-    "rigid-lugre": dict(carcass="rigid", sigma1=0.004, sigma2=0.002, pressure=Parabolic()),
-    "rigid-frbd-stribeck": dict(carcass="rigid", sigma1=0.001, mu=Constant(1.05),
-                                g=Stribeck(mu_c=0.7, mu_s=1.0, v_s=2.0, delta=2.0),
-                                pressure=Exponential(decay=0.7)),
-}
-
-
-def case_params(case, vx=30.0):
-    p = paper().with_vx(vx)
-    kw = CASES[case]
-    return dataclasses.replace(p, front=dataclasses.replace(p.front, **kw), rear=dataclasses.replace(p.rear, **kw))
+from .cases import CASES, case_params
 
 
 def _fd(f, x, h):

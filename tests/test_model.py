@@ -1,32 +1,17 @@
 """The general state-space form eq:originalSystems against the physical per-axle equations."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
 from singletrack.model import SingleTrack
 from singletrack.params import paper
-from singletrack.tire.friction import Constant, Stribeck
-from singletrack.tire.pressure import Exponential, Parabolic, gauss_legendre_panels
+from singletrack.tire.pressure import gauss_legendre_panels
 
-CASES = {
-    "flexible-uniform": dict(carcass="flexible"),
-    "flexible-exponential": dict(carcass="flexible", pressure=Exponential(decay=1.3)),
-    "flexible-parabolic-eps": dict(carcass="flexible", pressure=Parabolic(), eps=1e-3),
-    "rigid-dahl": dict(carcass="rigid", phi=1.0),
-    "rigid-lugre": dict(carcass="rigid", sigma1=0.004, sigma2=0.002, pressure=Parabolic()),
-    "rigid-frbd-stribeck": dict(carcass="rigid", sigma1=0.001, mu=Constant(1.05),
-                                g=Stribeck(mu_c=0.7, mu_s=1.0, v_s=2.0, delta=2.0),
-                                pressure=Exponential(decay=0.7)),
-}
-
+from .cases import CASES, case_params
 
 def _model(case, vx=50.0):
-    p = paper().with_vx(vx)
-    kw = CASES[case]
-    return SingleTrack(dataclasses.replace(p, front=dataclasses.replace(p.front, **kw),
-                                           rear=dataclasses.replace(p.rear, **kw)))
+    return SingleTrack(case_params(case, vx))
 
 
 def _random_state(rng):
