@@ -6,7 +6,7 @@
   Everything but the kernel: axis values, per-cell parameters (understeer-index scaling),
   chunking, result assembly. Per-cell overhead = wall / cells.
 * ``driver/local-dask``: the same on a local cluster (2 workers), cluster start included.
-* ``kernel/serial``: the real :func:`singletrack.spectrum.chart_cell` on the chart's v_x grid
+* ``kernel/serial``: the real :func:`singletrack.spectra.roots.chart_cell` on the chart's v_x grid
   (every v_x, 10 or 50 understeer indices), CPU time per cell (skipped while the kernel does not exist).
 * ``command``: wall time of the whole ``singletrack chart --x vx:0.2:60:N --y
   understeer_index:0.4:1.6:N --out DIR`` in a fresh process (N = 200: the 40,000-cell target
@@ -35,14 +35,14 @@ def trivial_cell(params, *, gain=None, delay=0.0, n=24, tol=1e-6):
 
 def _kernel():
     try:
-        from singletrack.spectrum import chart_cell
+        from singletrack.spectra.roots import chart_cell
     except ImportError:
         return None
     return chart_cell
 
 
 def run(quick: bool = False) -> list[dict]:
-    from singletrack.charts import stability_chart
+    from singletrack.charts.sweep import stability_chart
     from singletrack.params import paper
 
     rows = []
@@ -64,7 +64,7 @@ def run(quick: bool = False) -> list[dict]:
     kernel = _kernel()
     if kernel is None:
         rows.append({"case": "kernel/serial", "cells": 0, "wall_s": float("nan"), "us_per_cell": float("nan"),
-                     "note": "singletrack.spectrum.chart_cell missing"})
+                     "note": "singletrack.spectra.roots.chart_cell missing"})
     else:
         kernel(paper())  # load the compiled kernel (numba cache) before timing
         m = 10 if quick else 50

@@ -34,7 +34,7 @@ def run(quick: bool = False) -> list[dict]:
     from singletrack.model import SingleTrack
     from singletrack.params import paper
     from singletrack.schemes.upwind import upwind_numpy
-    from singletrack.simulate import simulate
+    from singletrack.simulation import simulate
 
     T = 1.0
     reps = 3 if quick else 7

@@ -2,7 +2,7 @@
 
 The infrastructure tests map cheap deterministic cell functions defined here (a legitimate
 stand-in: they test the driver, not the physics). The tests at the end use the real kernel
-:func:`singletrack.spectrum.chart_cell` and are skipped only while it does not exist.
+:func:`singletrack.spectra.roots.chart_cell` and are skipped only while it does not exist.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 import tomllib
 
-from singletrack.charts import (
+from singletrack.charts.sweep import (
     CELL_RAISED,
     CELL_UNREACHABLE,
     ChartError,
@@ -177,7 +177,7 @@ def test_axis_values_are_validated_through_the_config():
 
 def _spec(cfg, x, y):
     """A ChartSpec built the way the driver builds it (through a 1-cell chart's internals)."""
-    from singletrack import charts
+    from singletrack.charts import sweep as charts
 
     x, y = parse_axis(x), parse_axis(y)
     kinds = (charts._validate_axis(cfg, x, charts._setter_kind(x.key), "--x"),
@@ -324,7 +324,7 @@ def test_resume_after_sigkill(tmp_path, reference):
     mod = __name__
     code = (f"import sys; sys.path[:0] = [{str(ROOT)!r}, {str(HERE)!r}]\n"
             f"from {mod} import slow_cell, X, Y\n"
-            "from singletrack.charts import stability_chart\n"
+            "from singletrack.charts.sweep import stability_chart\n"
             "from singletrack.params import paper\n"
             f"stability_chart(paper(), X, Y, cell=slow_cell, scheduler='serial', chunk=20, out={str(out)!r}, "
             "progress=False)\n")
@@ -674,14 +674,14 @@ def test_log_axis_chart_and_figure():
 
 
 # ------------------------------------------------------------------------------------------
-# the real kernel (skipped only until singletrack.spectrum.chart_cell exists)
+# the real kernel (skipped only until singletrack.spectra.roots.chart_cell exists)
 # ------------------------------------------------------------------------------------------
 
 
 def _real_cell():
-    spectrum = pytest.importorskip("singletrack.spectrum")
+    spectrum = pytest.importorskip("singletrack.spectra.roots")
     if not hasattr(spectrum, "chart_cell"):
-        pytest.skip("singletrack.spectrum.chart_cell does not exist yet")
+        pytest.skip("singletrack.spectra.roots.chart_cell does not exist yet")
     return spectrum.chart_cell
 
 
@@ -724,7 +724,7 @@ def test_real_kernel_finds_low_speed_islands_for_understeer_vehicles():
     _real_cell()
     res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", scheduler="serial",
                           progress=False, n=12)  # the default cell
-    assert res.kernel == "singletrack.spectrum.chart_cell"
+    assert res.kernel == "singletrack.spectra.roots.chart_cell"
     assert res.success, res.message
     missed = (res.verdict == "unstable") & (res.reduced_verdict == "stable")
     assert missed.any(), res.counts()
@@ -740,5 +740,5 @@ def test_real_kernel_is_the_cli_default(tmp_path):
               "--json", "--no-plot"])
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
-    assert d["kernel"] == "singletrack.spectrum.chart_cell" and d["status"] == 0
+    assert d["kernel"] == "singletrack.spectra.roots.chart_cell" and d["status"] == 0
     assert d["counts"]["unstable"] > 0 and d["counts"]["stable"] > 0

@@ -1,4 +1,4 @@
-"""The command line: JSON contracts of SPEC §5 and clean errors for bad input."""
+"""The command line: JSON contracts of docs/interfaces.md and clean errors for bad input."""
 
 import json
 import math

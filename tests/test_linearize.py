@@ -4,11 +4,11 @@
 import numpy as np
 import pytest
 
-from singletrack.chebyshev import ChebyshevGrid, cheb_grid
 from singletrack.errors import ConfigError
-from singletrack.linearize import da_dalpha, db_dalpha, linearize, linearize_axle, zero_equilibrium
+from singletrack.linearization import da_dalpha, db_dalpha, linearize, linearize_axle, zero_equilibrium
 from singletrack.model import SingleTrack
 from singletrack.params import paper
+from singletrack.spectra.chebyshev import ChebyshevGrid, cheb_grid
 from singletrack.steady import cornering_stiffness, equilibrium, steady_profile
 
 from .cases import CASES, case_params
@@ -113,7 +113,7 @@ def test_abs_derivative_at_zero_is_irrelevant():
 @pytest.mark.parametrize("case", ["flexible-uniform", "rigid-lugre", "flexible-parabolic-eps"])
 def test_linearized_pde_matches_nonlinear_rhs(case, rng):
     """J·v of the collocated linear operator equals the directional derivative of the model's pde_rhs."""
-    from singletrack.spectrum import chebyshev_matrix
+    from singletrack.spectra.roots import chebyshev_matrix
 
     m = SingleTrack(case_params(case, 20.0))
     eq = equilibrium(m, yaw_rate=0.25)

@@ -10,6 +10,7 @@ from singletrack.tire.pressure import gauss_legendre_panels
 
 from .cases import CASES, case_params
 
+
 def _model(case, vx=50.0):
     return SingleTrack(case_params(case, vx))
 
@@ -75,7 +76,7 @@ def test_physical_force_uses_total_derivative(rng):
 
 
 def test_paper_literal_K2_h1_miss_one_over_tau_z(rng):
-    """SPEC §1: eq:MatricesOOO drops 1/τ_z on the σ̄1 terms; restoring it gives our form."""
+    """docs/discrepancies.md: eq:MatricesOOO drops 1/τ_z on the σ̄1 terms; restoring it gives our form."""
     m = _model("rigid-lugre")
     tz = m.tau_z
     lit = m.general_form(paper_literal=True)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from singletrack.control import design
+from singletrack.control.synthesis import design
 from singletrack.errors import DesignError
 from singletrack.model import SingleTrack
 from singletrack.params import paper

@@ -14,12 +14,12 @@ import math
 import numpy as np
 import pytest
 
+from singletrack.control.laws import Sine
 from singletrack.errors import SchemeError
-from singletrack.inputs import Sine
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.schemes import SCHEMES, Characteristics, DelayReduction, Scheme, Upwind, get_scheme
-from singletrack.simulate import simulate
+from singletrack.simulation import simulate
 from singletrack.steady import steady_force
 from singletrack.tire.pressure import Exponential
 

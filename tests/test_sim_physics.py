@@ -7,8 +7,15 @@ import pytest
 
 from singletrack.model import SingleTrack
 from singletrack.params import paper
-from singletrack.schemes._physics import axle_terms, pack_physics, pressure_eval, release_callables, slip_angles
-from singletrack.schemes._physics import steady_z, vehicle_rhs
+from singletrack.schemes._physics import (
+    axle_terms,
+    pack_physics,
+    pressure_eval,
+    release_callables,
+    slip_angles,
+    steady_z,
+    vehicle_rhs,
+)
 from singletrack.steady import steady_profile
 from singletrack.tire.friction import CallableLaw, Constant, Stribeck
 from singletrack.tire.pressure import Custom, Exponential, Parabolic

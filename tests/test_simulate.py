@@ -9,12 +9,12 @@ import pytest
 from click.testing import CliRunner
 
 from singletrack.cli import main
+from singletrack.control.laws import CallableProfile, Constant, Ramp, Sine, Step, Table
 from singletrack.errors import ConfigError, SchemeError
-from singletrack.inputs import CallableProfile, Constant, Ramp, Sine, StateFeedback, Step, Table
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.results import CSV_COLUMNS, SimulationResult
-from singletrack.simulate import SimulationError, simulate
+from singletrack.simulation import SimulationError, simulate
 from singletrack.tire.friction import CallableLaw
 
 F_PAPER = [[2.038, -0.458], [0.0, 0.0]]
@@ -31,7 +31,7 @@ def test_paper_closed_loop_case(paper_run):
     assert isinstance(r, SimulationResult)
     assert r.t[0] == 0.0 and r.t[-1] == pytest.approx(1.0) and r.t.size == 1001
     assert np.all(np.isfinite(r.X)) and np.all(np.isfinite(r.norm))
-    # the equations give ≈ 10.4° (SPEC §4; the paper says < 4°)
+    # the equations give ≈ 10.4° (docs/discrepancies.md; the paper says < 4°)
     d1 = math.degrees(np.max(np.abs(r.U[:, 0])))
     assert 10.2 < d1 < 10.6
     assert np.all(r.U[:, 1] == 0.0)

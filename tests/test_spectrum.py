@@ -9,11 +9,21 @@ import pytest
 from scipy.special import lambertw
 
 from singletrack.errors import ConfigError, SingletrackError
-from singletrack.linearize import linearize
+from singletrack.linearization import linearize
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.reduced import reduce
-from singletrack.spectrum import (
+from singletrack.special import phik, phik_divdiff
+from singletrack.spectra.characteristic import (
+    axle_terms,
+    characteristic_entire,
+    characteristic_function,
+    delay_polynomial,
+    newton_root,
+    polish_roots,
+    transfer_function,
+)
+from singletrack.spectra.roots import (
     SpectrumResult,
     chart_cell,
     chebyshev_matrix,
@@ -21,17 +31,6 @@ from singletrack.spectrum import (
     delay_margin,
     discrete_eigenvalues,
     spectrum,
-)
-from singletrack.spectrum_exact import (
-    axle_terms,
-    characteristic_entire,
-    characteristic_function,
-    delay_polynomial,
-    newton_root,
-    phik,
-    phik_divdiff,
-    polish_roots,
-    transfer_function,
 )
 from singletrack.steady import cornering_stiffness, equilibrium
 
@@ -85,7 +84,7 @@ def test_phik_divided_differences(k):
 
 
 def test_spec_uniform_flexible_transfer_function():
-    """SPEC §2: H = C·2φ·(c/s)(1 − E)/(1 − ψE), E = (c/s)(1 − e^{−s/c}), H(0) = C."""
+    """Closed-form tire transfer function (docs/spectrum.md): H = C·2φ·(c/s)(1 − E)/(1 − ψE), E = (c/s)(1 − e^{−s/c}), H(0) = C."""
     lin = linearize(paper())
     # |s/c| not tiny: the printed formula cancels for s → 0 (ours uses the series of φ_k there)
     s = np.array([30.0, 10.0 + 20.0j, 300 - 50j, 5000j, -200 + 10j])
@@ -168,7 +167,7 @@ def test_pure_transport_with_relaxation_has_no_eigenvalues(a_eps):
     relaxation shifts them all by exactly −c·a, and the discrete resolvent converges to the
     exact one, (s − 𝒜)⁻¹(c·1) = ξ φ1(qξ), q = s/c + a.
     """
-    from singletrack.spectrum import _match
+    from singletrack.spectra.roots import _match
 
     p = case_params("rigid-dahl", 10.0)
     p = dataclasses.replace(p, front=dataclasses.replace(p.front, eps=a_eps))
@@ -191,7 +190,7 @@ def test_pure_transport_with_relaxation_has_no_eigenvalues(a_eps):
     assert np.allclose(dA, -ax.c * ax.a * np.eye(24), rtol=0, atol=1e-9 * ax.c * max(ax.a, 1.0))
     n = 32
     A = chebyshev_matrix(lin, n)[2:2 + n, 2:2 + n]
-    from singletrack.chebyshev import cheb_grid
+    from singletrack.spectra.chebyshev import cheb_grid
 
     xi = cheb_grid(n).nodes[1:]
     for s in (3.0, -20 + 50j, 400j):
@@ -241,7 +240,7 @@ def test_routes_agree_to_eight_digits(name, make):
     m = SingleTrack(p)
     eq = None if yaw is None else equilibrium(m, yaw_rate=yaw)
     lin = linearize(m, eq, gain=F, delay=d)
-    from singletrack.spectrum import _auto_m, _auto_n, _match
+    from singletrack.spectra.roots import _auto_m, _auto_n, _match
 
     # route 1 alone: eigenvalues converged between two resolutions (spurious ones move with n).
     # Not too fine a grid: round-off grows like eps·c·n² and would pollute the slow modes.
@@ -446,7 +445,7 @@ def test_chart_cell_closed_loop_and_general_path():
 
 
 def test_chart_cell_never_raises_for_numerics(monkeypatch):
-    import singletrack.spectrum as S
+    import singletrack.spectra.roots as S
 
     def boom(*a, **k):
         raise FloatingPointError("overflow")

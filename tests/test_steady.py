@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 
 from singletrack.model import SingleTrack
 from singletrack.params import TireParams, paper
-from singletrack.steady import cornering_stiffness, dphi_fun, phi_fun, steady_force, steady_profile, steady_state
+from singletrack.special import dphi1 as dphi_fun
+from singletrack.special import phi1 as phi_fun
+from singletrack.steady import cornering_stiffness, steady_force, steady_profile, steady_state
 from singletrack.tire.friction import Constant, Stribeck
 from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform
 
@@ -45,7 +47,7 @@ def test_phi_series_matches_direct():
 
 @pytest.mark.parametrize("carcass", ["flexible", "rigid"])
 def test_uniform_closed_form(carcass):
-    """SPEC §2: F̂ = 2 Fz μ [1 − (1 − e^{−a})/a] sign(α), a = σ̄0|α|/μ; ẑ = 2α(1 − e^{−aξ})/a."""
+    """Uniform-pressure oracle: F̂ = 2 Fz μ [1 − (1 − e^{−a})/a] sign(α), a = σ̄0|α|/μ; ẑ = 2α(1 − e^{−aξ})/a."""
     m = _model(carcass=carcass, phi=0.92 if carcass == "flexible" else 1.0, mu=Constant(0.9))
     xi = np.linspace(0, 1, 11)
     for ax in m.axles:

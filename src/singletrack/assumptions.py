@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from .control import controllability_rank
+from .control.synthesis import controllability_rank
 from .model import SingleTrack
 from .reduced import ReducedModel, reduce
-from .steady import dphi_fun, phi_fun
+from .special import dphi1, phi1
 
 __all__ = ["AssumptionCheck", "check_assumptions"]
 
@@ -167,8 +167,8 @@ def _check_differ(model: SingleTrack):
             dae = np.where(ae > 0, al / np.where(ae > 0, ae, 1.0), 0.0)
         da = ax.sb0 * (dae / g - ae * dg / g**2)
         X = a[:, None] * xi[None, :]
-        dz = dk[:, None] * xi * phi_fun(X.ravel()).reshape(X.shape) + \
-            (k * da)[:, None] * xi**2 * dphi_fun(X.ravel()).reshape(X.shape)
+        dz = dk[:, None] * xi * phi1(X.ravel()).reshape(X.shape) + \
+            (k * da)[:, None] * xi**2 * dphi1(X.ravel()).reshape(X.shape)
         Mz = max(Mz, float(np.max(np.abs(dz))))
     finite = math.isfinite(Mz)
     return AssumptionCheck("differ", finite, {"M_z": Mz, "alpha_range": [-math.pi / 2, math.pi / 2]},

@@ -1,4 +1,4 @@
-r"""TOML configs ↔ parameter objects (SPEC §5).
+r"""TOML configs ↔ parameter objects (docs/interfaces.md).
 
 * ``preset = "paper"`` inherits Table ``tab:parameters2`` (and the paper's simulation case);
   the keys given override it.
@@ -17,53 +17,25 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+import tomllib
+
+from .checks import check_gain, check_number, check_poles
 from .errors import ConfigError
 from .params import PRESETS, Params, TireParams, VehicleParams
 from .tire.friction import friction_from_config
 from .tire.pressure import Custom, pressure_from_name
 
-__all__ = ["Config", "load_config", "commented_config", "SCHEMA", "check_number", "params_to_dict",
+__all__ = ["Config", "load_config", "commented_config", "SCHEMA", "params_to_dict",
            "TIRE_KEYS", "VEHICLE_KEYS"]
 
 
 # ------------------------------------------------------------------------------------------
 # value checks
 # ------------------------------------------------------------------------------------------
-
-
-def check_number(v, path: str, lo: float | None = None, hi: float | None = None, lo_open=False,
-                 hi_open=False, unit: str = "", integer: bool = False) -> float:
-    """A finite real number in the given range, else :class:`ConfigError` naming ``path``."""
-    rng = _range_text(lo, hi, lo_open, hi_open, unit, integer)
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(path, v, rng)
-    if not math.isfinite(v):
-        raise ConfigError(path, v, rng, "NaN and infinity are not allowed.")
-    if integer and int(v) != v:
-        raise ConfigError(path, v, rng)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ConfigError(path, v, rng)
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise ConfigError(path, v, rng)
-    return int(v) if integer else float(v)
-
-
-def _range_text(lo, hi, lo_open, hi_open, unit, integer) -> str:
-    what = "an integer" if integer else "a finite number"
-    if lo is not None and hi is not None:
-        r = f"{what} in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    elif lo is not None:
-        r = f"{what} {'>' if lo_open else '≥'} {lo:g}"
-    elif hi is not None:
-        r = f"{what} {'<' if hi_open else '≤'} {hi:g}"
-    else:
-        r = what
-    return r + (f" [{unit}]" if unit else "")
 
 
 @dataclass(frozen=True)
@@ -128,15 +100,11 @@ def _z0(v, p):
 
 
 def _gain(v, p):
-    if not (isinstance(v, list) and len(v) == 2 and all(isinstance(r, list) and len(r) == 2 for r in v)):
-        raise ConfigError(p, v, "a 2×2 list [[F11, F12], [F21, F22]] (rad/rad, rad·s/rad)")
-    return [[check_number(x, f"{p}[{i}][{j}]") for j, x in enumerate(r)] for i, r in enumerate(v)]
+    return check_gain(v, p).tolist()
 
 
 def _poles(v, p):
-    if not (isinstance(v, list) and len(v) == 2):
-        raise ConfigError(p, v, "a list of two closed-loop poles [p1, p2] in 1/s")
-    return [check_number(x, f"{p}[{i}]", hi=0.0, hi_open=True, unit="1/s") for i, x in enumerate(v)]
+    return check_poles(v, p)
 
 
 def _saturation(v, p):
@@ -583,7 +551,7 @@ def commented_config(preset: str = "paper", cfg: Config | None = None) -> str:
     cfg = cfg if cfg is not None else load_config(preset=preset)
     r = cfg.resolved
     lines = [
-        "# singletrack configuration (SPEC §5). Units are SI; angles in rad.",
+        "# singletrack configuration (docs/interfaces.md). Units are SI; angles in rad.",
         f"# Generated from preset {preset!r}. Every key is listed; delete what you do not change",
         '# and keep `preset = "..."` to inherit the rest.',
         f"preset = {_toml_value(preset)}",

@@ -1,6 +1,6 @@
 r"""The ODE-PDE single-track model: physical per-axle form and the general state-space form.
 
-Per axle i (SPEC §1), with the transport rate :math:`c_i = v_x/L_i`, the bristle PDE of
+Per axle i (docs/model.md), with the transport rate :math:`c_i = v_x/L_i`, the bristle PDE of
 both carcasses reads
 
 .. math::
@@ -29,7 +29,7 @@ vehicle only through three functionals, :math:`P_z = \int \bar p z`, :math:`z(1)
 
 This is the form every scheme discretizes. :meth:`SingleTrack.general_form` builds the
 paper's abstract interconnection ``eq:originalSystems`` from the same parameters, with the
-1/τ_z factor on the σ̄1 terms restored (SPEC §1, "Known issue in the paper").
+1/τ_z factor on the σ̄1 terms restored (docs/discrepancies.md, "The σ̄1 factor").
 """
 
 from __future__ import annotations
@@ -182,7 +182,7 @@ class SingleTrack:
         paper_literal : bool
             If True, build K_2 and h_1 exactly as printed in ``eq:MatricesOOO`` (without the
             1/τ_z factor on the σ̄1 terms). The default restores the factor, which is what
-            the physical force ``eq:Fi`` gives (SPEC §1).
+            the physical force ``eq:Fi`` gives (docs/model.md).
         """
         return GeneralForm.from_model(self, paper_literal=paper_literal)
 

@@ -1,6 +1,6 @@
 """Simulation results: a frozen dataclass with status, provenance and standard-format writers.
 
-:class:`SimulationResult` holds the time series of SPEC §3 (t, β, r, δ₁, δ₂, F_y1, F_y2, α₁,
+:class:`SimulationResult` holds the time series of docs/interfaces.md (t, β, r, δ₁, δ₂, F_y1, F_y2, α₁,
 α₂, ‖(X − X*, z_δ)‖_𝒳), the decimated bristle profiles z(ξ, t) and z_δ = z − ẑ(ξ, α(t)),
 ``status``/``message``/``success``, the package version and the resolved config. Writers:
 :meth:`~SimulationResult.to_csv` (``timeseries.csv``), :meth:`~SimulationResult.to_netcdf`
@@ -56,7 +56,7 @@ def _toml_clean(obj):
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Outcome of :func:`singletrack.simulate` (never None; check ``success``).
+    """Outcome of :func:`singletrack.simulation` (never None; check ``success``).
 
     Attributes
     ----------

@@ -28,10 +28,9 @@ from scipy import optimize
 
 from .errors import ParameterError
 from .model import AxleModel, SingleTrack
+from .special import dphi1, phi1
 
 __all__ = [
-    "phi_fun",
-    "dphi_fun",
     "steady_profile",
     "steady_force",
     "cornering_stiffness",
@@ -41,43 +40,6 @@ __all__ = [
     "Equilibrium",
 ]
 
-_SERIES_N = 18
-
-
-def phi_fun(x):
-    r""":math:`\varphi(x) = (1 - e^{-x})/x`, stable at x → 0."""
-    x = np.asarray(x, dtype=float)
-    out = np.empty_like(x)
-    small = np.abs(x) < 0.5
-    xs = x[small]
-    # series Σ (-x)^k/(k+1)!
-    acc = np.zeros_like(xs)
-    term = np.ones_like(xs)
-    for k in range(_SERIES_N):
-        acc += term
-        term = term * (-xs) / (k + 2)
-    out[small] = acc
-    xl = x[~small]
-    out[~small] = -np.expm1(-xl) / xl
-    return out
-
-
-def dphi_fun(x):
-    r""":math:`\varphi'(x) = (e^{-x}(1+x) - 1)/x^2`, stable at x → 0."""
-    x = np.asarray(x, dtype=float)
-    out = np.empty_like(x)
-    small = np.abs(x) < 0.5
-    xs = x[small]
-    # d/dx Σ (-1)^k x^k/(k+1)! = Σ_{k≥1} (-1)^k k x^{k-1}/(k+1)!
-    acc = np.zeros_like(xs)
-    fact = 2.0  # (k+1)! for k=1
-    for k in range(1, _SERIES_N):
-        acc += (-1) ** k * k * xs ** (k - 1) / fact
-        fact *= k + 2
-    out[small] = acc
-    xl = x[~small]
-    out[~small] = (np.exp(-xl) * (1.0 + xl) - 1.0) / (xl * xl)
-    return out
 
 
 def _integrals(ax: AxleModel, a: float):
@@ -85,8 +47,8 @@ def _integrals(ax: AxleModel, a: float):
     nodes, w = ax.pressure.quadrature(scale=a)
     x = a * nodes
     e = np.exp(-x)
-    I0 = float(np.dot(w, nodes * phi_fun(x)))
-    dI0 = float(np.dot(w, nodes * nodes * dphi_fun(x)))
+    I0 = float(np.dot(w, nodes * phi1(x)))
+    dI0 = float(np.dot(w, nodes * nodes * dphi1(x)))
     I1 = float(np.dot(w, e))
     dI1 = float(-np.dot(w, nodes * e))
     return I0, dI0, I1, dI1
@@ -96,7 +58,7 @@ def steady_profile(ax: AxleModel, alpha: float, xi) -> np.ndarray:
     r"""Steady bristle profile :math:`\hat z(\xi, \alpha)` of one axle (Lemma ``prop:pass``)."""
     a = float(ax.a(alpha))
     xi = np.asarray(xi, dtype=float)
-    return float(ax.k(alpha)) * xi * phi_fun(a * xi)
+    return float(ax.k(alpha)) * xi * phi1(a * xi)
 
 
 def _force_and_stiffness(ax: AxleModel, alpha: float) -> tuple[float, float]:

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit, objmode
 
+from ..special import nb_phi1
+
 __all__ = ["pack_physics", "NPHYS", "VEH", "register_callable", "release_callables"]
 
 #: slots per axle, vehicle block offset, total length
@@ -157,7 +159,7 @@ def pressure_eval(ph, i, x, out, which):
         for j in range(n):
             out[j] = fac if which == 0 else 0.0
     elif code == 1.0:
-        cst = fac * lam / (-math.expm1(-lam))
+        cst = fac / nb_phi1(lam)
         for j in range(n):
             v = cst * math.exp(-lam * x[j])
             out[j] = v if which == 0 else -lam * v
@@ -219,14 +221,6 @@ def vehicle_rhs(ph, X, F1, F2, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def phi_fun(x):
-    r""":math:`\varphi(x) = (1-e^{-x})/x`, stable at 0."""
-    if abs(x) < 1e-5:
-        return 1.0 - 0.5 * x + x * x / 6.0
-    return -math.expm1(-x) / x
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def steady_z(k, a, xi):
     r"""Steady profile :math:`\hat z(\xi) = k\,\xi\,\varphi(a\xi)` (Lemma ``prop:pass``)."""
-    return k * xi * phi_fun(a * xi)
+    return k * xi * nb_phi1(a * xi)

@@ -1,6 +1,6 @@
 """Abstract scheme interface: a scheme turns each tire PDE into a semi-discrete system.
 
-The driver (:func:`singletrack.simulate.simulate`) owns the time lattice, the inputs, the
+The driver (:func:`singletrack.simulation.simulate`) owns the time lattice, the inputs, the
 delay history, the events (outputs, input discontinuities) and the saved results. A scheme
 
 * declares what it is: ``name``, ``order`` (None for spectral), ``reference``;

@@ -55,7 +55,7 @@ def _pressure_kind(pr):
 
 class _DDEStepper(Stepper):
     def __init__(self, scheme, problem, grid, buf):
-        from ..inputs import StateFeedback  # noqa: F401 - documents the type used
+        from ..control.laws import StateFeedback  # noqa: F401 - documents the type used
 
         self.p, self.b, self.s = problem, buf, scheme
         m = problem.model

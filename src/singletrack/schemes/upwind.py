@@ -27,8 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..control.laws import control_input, hist_push
 from ..errors import SchemeError
-from ..inputs import control_input, hist_push
 from ._physics import AX, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import EV_JUMP, EV_OUTPUT, EV_ZOUT, Grid, Scheme, Stepper
 

@@ -1,7 +1,7 @@
 r"""Friction laws :math:`\bar\mu(\alpha)` and friction functions :math:`\bar g(\alpha)`.
 
 A law is a function of the apparent slip angle α [rad] and of the longitudinal speed
-v_x [m/s] (the sliding speed is :math:`v_s = v_x|\alpha|`, SPEC §1). Each law also gives its
+v_x [m/s] (the sliding speed is :math:`v_s = v_x|\alpha|`, docs/model.md). Each law also gives its
 derivative, which the exact cornering stiffness :math:`\tilde C = d\hat F/d\alpha`
 (``eq:matrixCorn``) needs.
 
@@ -11,11 +11,12 @@ The registry :data:`FRICTION_LAWS` is read by the config loader.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, ClassVar
 
 import numpy as np
 
+from ..checks import check_number
 from ..errors import ParameterError
 
 __all__ = ["FrictionLaw", "Constant", "Stribeck", "CallableLaw", "FRICTION_LAWS", "friction_from_config"]
@@ -170,7 +171,6 @@ _STRIBECK_KEYS = {"mu_c": "a number > 0", "mu_s": "a number > 0", "v_s": "a numb
 
 def friction_from_config(value, path: str) -> FrictionLaw:
     """A number → :class:`Constant`; a table ``{law = "stribeck", ...}`` → :class:`Stribeck`."""
-    from ..config import check_number  # local import: config imports this module
 
     if isinstance(value, FrictionLaw):
         return value

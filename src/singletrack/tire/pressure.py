@@ -21,6 +21,7 @@ from typing import Callable, ClassVar
 import numpy as np
 
 from ..errors import ParameterError
+from ..special import phi1
 
 __all__ = [
     "Pressure",
@@ -182,7 +183,7 @@ class Exponential(Pressure):
             raise ParameterError("tire.pressure_decay", self.decay, "a finite number > 0")
 
     def _c(self) -> float:
-        return self.decay / (-math.expm1(-self.decay))
+        return 1.0 / float(phi1(self.decay))
 
     def p(self, xi):
         return self._c() * np.exp(-self.decay * np.asarray(xi, dtype=float))

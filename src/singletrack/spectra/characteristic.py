@@ -1,6 +1,6 @@
 r"""Route 2: the exact characteristic function of the linearized ODE-PDE (``docs/spectrum.md``).
 
-Laplace-transforming the linearized tire PDE (:mod:`singletrack.linearize`) with zero
+Laplace-transforming the linearized tire PDE (:mod:`singletrack.linearization`) with zero
 initial data gives, per axle, the nonlocal ODE in ξ
 
 .. math::
@@ -51,80 +51,12 @@ import math
 
 import numpy as np
 
-from .linearize import AxleLinearization, LinearizedSystem
-from .tire.pressure import gauss_legendre_panels
+from ..linearization import AxleLinearization, LinearizedSystem
+from ..special import nb_phi12, phik, phik_divdiff
+from ..tire.pressure import gauss_legendre_panels
 
-__all__ = ["phik", "phik_divdiff", "axle_terms", "transfer_function", "characteristic_entire",
+__all__ = ["axle_terms", "transfer_function", "characteristic_entire",
            "characteristic_function", "newton_root", "polish_roots", "delay_polynomial"]
-
-_SERIES_R = 2.0
-_SERIES_TERMS = 34
-_GL24 = np.polynomial.legendre.leggauss(24)
-
-
-def _series(x, k):
-    """Σ_j (-x)^j/(j+k)! (converges fast for |x| < 2)."""
-    acc = np.zeros_like(x)
-    term = np.full_like(x, 1.0 / math.factorial(k))
-    for j in range(_SERIES_TERMS):
-        acc = acc + term
-        term = term * (-x) / (j + k + 1)
-    return acc
-
-
-def phik(x, k: int):
-    r""":math:`\varphi_k(x) = \sum_{j\ge0}(-x)^j/(j+k)!` for complex x, k = 0…4, stable everywhere.
-
-    :math:`\varphi_0 = e^{-x}`, :math:`\varphi_1 = (1-e^{-x})/x`, :math:`\varphi_2 = (x-1+e^{-x})/x^2`;
-    :math:`\varphi_{k+1} = (1/k! - \varphi_k)/x`. The series is used for |x| < 2, the recurrence
-    (from ``expm1``) beyond; derivatives follow from :math:`\varphi_k' = k\varphi_{k+1} - \varphi_k`.
-    """
-    x = np.asarray(x, dtype=complex)
-    if k == 0:
-        return np.exp(-x)
-    out = np.empty_like(x)
-    small = np.abs(x) < _SERIES_R
-    if np.any(small):
-        out[small] = _series(x[small], k)
-    big = ~small
-    if np.any(big):
-        xb = x[big]
-        v = -np.expm1(-xb) / xb
-        for j in range(1, k):
-            v = (1.0 / math.factorial(j) - v) / xb
-        out[big] = v
-    return out
-
-
-def _dphik(x, k):
-    return k * phik(x, k + 1) - phik(x, k)
-
-
-def phik_divdiff(x0, x1, k: int):
-    r"""Divided difference :math:`\varphi_k[x_0, x_1] = (\varphi_k(x_1) - \varphi_k(x_0))/(x_1 - x_0)`.
-
-    Evaluated without cancellation: when :math:`|x_1 - x_0| \le \max(1, |x_0|/2)` by the
-    mean-value integral :math:`\int_0^1\varphi_k'(x_0 + t(x_1 - x_0))\,dt` (24-point
-    Gauss–Legendre, exact to round-off on that range), otherwise directly; the limit
-    :math:`x_1 = x_0` gives :math:`\varphi_k'(x_0)`.
-    """
-    x0, x1 = np.broadcast_arrays(np.asarray(x0, dtype=complex), np.asarray(x1, dtype=complex))
-    x0 = x0.copy()
-    x1 = x1.copy()
-    h = x1 - x0
-    out = np.empty(x0.shape, dtype=complex)
-    near = np.abs(h) <= np.maximum(1.0, 0.5 * np.abs(x0))
-    if np.any(near):
-        t, w = _GL24
-        t = 0.5 * (t + 1.0)
-        w = 0.5 * w
-        pts = x0[near][..., None] + t * h[near][..., None]
-        out[near] = np.sum(w * _dphik(pts, k), axis=-1)
-    far = ~near
-    if np.any(far):
-        out[far] = (phik(x1[far], k) - phik(x0[far], k)) / h[far]
-    return out
-
 
 # ------------------------------------------------------------------------------------------
 # per-axle transfer function
@@ -365,37 +297,10 @@ import numba  # noqa: E402
 _NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
-_INV_FACT = np.array([1.0 / math.factorial(j) for j in range(40)])
-
-
-@numba.njit(**_NB)
-def _nb_phi12(x):
-    """(φ1(x), φ2(x)) for complex x: Horner on the series for |x| < 1, closed form beyond."""
-    ax = abs(x)
-    if ax < 1.0:
-        # terms needed: |x|^K/(K+1)! < 1e-17
-        K = 2
-        t = ax * ax / 6.0
-        while t > 1e-17 * 0.5 and K < 30:
-            K += 1
-            t = t * ax / (K + 1)
-        mx = -x
-        a1 = _INV_FACT[K + 1] + 0j
-        a2 = _INV_FACT[K + 2] + 0j
-        for j in range(K - 1, -1, -1):
-            a1 = a1 * mx + _INV_FACT[j + 1]
-            a2 = a2 * mx + _INV_FACT[j + 2]
-        return a1, a2
-    e = cmath.exp(-x)
-    p1 = (1.0 - e) / x
-    p2 = (1.0 - p1) / x
-    return p1, p2
-
-
 @numba.njit(**_NB)
 def _nb_axle(s, co, i):
     q = s / co[i, 0] + co[i, 1]
-    p1, p2 = _nb_phi12(q)
+    p1, p2 = nb_phi12(q)
     D = 1.0 - co[i, 2] * p2 - co[i, 3] * p1
     hG = co[i, 5] * p2 + co[i, 6] * p1
     H = co[i, 7] * D + hG * co[i, 4]

@@ -3,7 +3,7 @@ r"""Reproduction of the paper end to end: figures, a paper-vs-computed report (i
 :func:`reproduce` runs a list of *stages*. Each stage computes its data once (cached under
 ``OUT/cache`` by the SHA-256 of its inputs and the package version; ``force=True``
 recomputes), then draws its figure from the data as PNG and PDF. The report
-(``OUT/report.md`` and ``OUT/report.html``) puts every number SPEC §4 lists beside the paper's,
+(``OUT/report.md`` and ``OUT/report.html``) puts every number the paper states beside ours,
 with the relative difference and a one-line explanation, and records the scheme, grid,
 tolerance and wall time behind each figure, the package version and the resolved configs.
 
@@ -24,12 +24,12 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__
-from .config import load_config
-from .control import design
-from .model import SingleTrack
-from .params import paper
-from .reduced import reduce
+from .. import __version__
+from ..config import load_config
+from ..control.synthesis import design
+from ..model import SingleTrack
+from ..params import paper
+from ..reduced import reduce
 
 __all__ = ["reproduce", "Reproduction", "PAPER_VALUES", "STAGES"]
 
@@ -120,7 +120,7 @@ class Cache:
 
 
 def _jsonable(obj):
-    from .cli import to_jsonable
+    from ..cli.app import to_jsonable
 
     return to_jsonable(obj, nonfinite="string")
 
@@ -151,8 +151,8 @@ def stage_force(ctx) -> StageOutput:
     """F̂_y(α) for uniform and exponential pressure, both axles (``figure:typicalForce``)."""
     import dataclasses
 
-    from .steady import steady_state
-    from .tire.pressure import Exponential
+    from ..steady import steady_state
+    from ..tire.pressure import Exponential
 
     decay = 3.0
     inputs = {"decay": decay, "params": ctx.base.resolved}
@@ -170,11 +170,11 @@ def stage_force(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("force", inputs, compute)
-    from .plotting.paper import plot_typical_force
+    from ..plotting.paper import plot_typical_force
 
     _save(plot_typical_force(d, decay), ctx.out, "typical_force")
     rows = [
-        _row("C̃₁(0), uniform", None, d["uniform"]["C0"][0], "N/rad", "= F_z1 σ0_1 L_1 exactly (SPEC §2)", "{:.6g}"),
+        _row("C̃₁(0), uniform", None, d["uniform"]["C0"][0], "N/rad", "= F_z1 σ0_1 L_1 exactly (uniform pressure)", "{:.6g}"),
         _row("C̃₂(0), uniform", None, d["uniform"]["C0"][1], "N/rad", "= F_z2 σ0_2 L_2 exactly", "{:.6g}"),
         _row("C̃₁(0), exponential λ = 3", None, d["exponential"]["C0"][0], "N/rad",
              "front-loaded pressure shortens the lever ∫p ξ: lower stiffness", "{:.6g}"),
@@ -186,7 +186,7 @@ def stage_force(ctx) -> StageOutput:
 
 
 def stage_numbers(ctx) -> StageOutput:
-    """Time scales and gains of SPEC §4 from the reduced model (``eq:tau_xOpen``, ``Fnum``)."""
+    """The paper's time scales and gains from the reduced model (``eq:tau_xOpen``, ``Fnum``)."""
     inputs = {"params": ctx.base.resolved}
 
     def compute():
@@ -220,7 +220,7 @@ def stage_numbers(ctx) -> StageOutput:
         m50 = SingleTrack(ctx.params)
         A = m50.A1 + m50.G1 @ np.diag(Cg) @ m50.A2
         b = (m50.G1 @ np.diag(Cg) @ m50.G2)[:, 0]
-        from .control import _place_single
+        from ..control.synthesis import _place_single
 
         out["g98"] = {"Fz": Fz, "tau_X": tX(50.0, Cg), "F": _place_single(A, b, (-10.0, -15.0))}
         return out
@@ -232,7 +232,7 @@ def stage_numbers(ctx) -> StageOutput:
         _row("τ_z at 50 m/s", P["tau_z_50"], a["tau_z"], "s", "L̄/v_x with L̄ = (L₁ + L₂)/2 = 0.1 m: agrees"),
         _row("τ_X(0) at 50 m/s", P["tau_X0_50"], a["tau_X"], "s",
              f"exact C̃(0) = F_zσ0L gives eigenvalues {_eigs(a['eig'])}. The printed value needs C̃ × "
-             f"{d['scale_for_tauX_50']:.3f} (not the ≈ 18 % lower C̃ SPEC suggests, which gives a longer τ_X here); "
+             f"{d['scale_for_tauX_50']:.3f} (a higher stiffness: the ≈ 17 % lower C̃ that would explain the 1 m/s ratio below gives a longer τ_X here, so no single stiffness explains both); "
              f"loads m g l/(2L) with g = 9.8 give {d['g98']['tau_X']:.3f} s. Cause not identified"),
         _row("τ_z/τ_X(0) at 50 m/s", P["ratio_50"], a["ratio"], "-", "follows τ_X(0)"),
         _row("F₁₁ for poles −10, −15", P["F11"], a["F"][0][0], "rad/rad",
@@ -244,7 +244,7 @@ def stage_numbers(ctx) -> StageOutput:
              "τ_X* = 1/10 s by construction: agrees"),
         _row("τ_z/τ_X(0) at 1 m/s", P["ratio_1"], b["ratio"], "-",
              f"reduced eigenvalues {_eigs(b['eig'])}; the printed value needs C̃ × {d['scale_for_ratio_1']:.3f}, "
-             "i.e. a ≈ 17 % lower stiffness, as a secant slope of F̂ over ~0.02–0.03 rad would give (SPEC §4)"),
+             "i.e. a ≈ 17 % lower stiffness, as a secant slope of F̂ over ~0.02–0.03 rad would give"),
         _row("τ_z/τ_X* closed loop at 1 m/s (poles −5, −7.5)", P["ratio_closed_1"], b["ratio_closed"], "-",
              "τ_X* = 1/5 s by construction: agrees"),
         _row("critical speed", None, a["vcr"], "m/s", "oversteer: det Ã₁ = 0 (reduced model)"),
@@ -255,7 +255,7 @@ def stage_numbers(ctx) -> StageOutput:
 
 def stage_spectra(ctx) -> StageOutput:
     """Full versus reduced spectra at 50 and 1 m/s, open and closed loop, and the delay margin."""
-    from .spectrum import delay_margin, spectrum
+    from ..spectra.roots import delay_margin, spectrum
 
     gain50 = ctx.base["controller"]["gain"]
     delay50 = ctx.base["controller"]["delay"]
@@ -273,7 +273,7 @@ def stage_spectra(ctx) -> StageOutput:
         return {"cases": cases, "delay_margin": dm.to_dict(), "gain_1": F1}
 
     d = ctx.cache.get("spectra", inputs, compute)
-    from .plotting.paper import plot_spectra
+    from ..plotting.paper import plot_spectra
 
     _save(plot_spectra(d), ctx.out, "spectra")
     c = d["cases"]
@@ -326,7 +326,7 @@ def _sim_record(r, zfull: bool = False) -> dict:
 
 def stage_simulations(ctx) -> StageOutput:
     """Time histories: open and closed loop at 50 m/s, z_δ(ξ, t), initial conditions, speeds, 1 m/s."""
-    from .simulate import simulate
+    from ..simulation import simulate
 
     c = ctx.base
     X0 = np.array([c["initial"]["beta"], c["initial"]["r"]])
@@ -360,7 +360,7 @@ def stage_simulations(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("simulations", inputs, compute)
-    from .plotting.paper import plot_ics, plot_pde, plot_speeds, plot_states, plot_vx1
+    from ..plotting.paper import plot_ics, plot_pde, plot_speeds, plot_states, plot_vx1
 
     _save(plot_states(d["open"], "Open loop at 50 m/s (F = 0) from X₀ = (0.03, −0.25), z₀ = (0.027, 0.033)"),
           ctx.out, "open_loop")
@@ -408,8 +408,8 @@ def stage_chart(ctx) -> StageOutput:
     The chart driver checkpoints its chunks under ``OUT/chart`` keyed by the resolved config,
     so an unchanged chart is read back, not recomputed (``--force`` recomputes it).
     """
-    from .charts import stability_chart
-    from .plotting.chart import plot_chart
+    from ..charts.sweep import stability_chart
+    from ..plotting.chart import plot_chart
 
     nx, ny = (40, 30) if ctx.quick else (ctx.chart_n, ctx.chart_n)
     charts = {}

@@ -8,7 +8,7 @@ angles ``eq:slipAngles``, one bristle PDE per axle ``Eq:PDEz``/``Eq:PDEzFlex``, 
 * the **scheme** (:mod:`singletrack.schemes`) turns each tire PDE into a semi-discrete
   system, validates its step (CFL) and advances the state in compiled code;
 * this **driver** owns the time lattice (step chosen from ``dt``/``nxi``/``rtol`` and aligned
-  with the input delay and the sampling), the inputs (:mod:`singletrack.inputs`), the
+  with the input delay and the sampling), the inputs (:mod:`singletrack.control.laws`), the
   delay history, the events (samples, input discontinuities), progress, the failure status
   and the result.
 
@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .errors import ConfigError, SchemeError, SingletrackError
-from .inputs import (Constant, StateFeedback, SteeringProfile, as_profile, control_spec, profile_from_config)
+from .control.laws import Constant, StateFeedback, SteeringProfile, as_profile, control_spec, profile_from_config
+from .errors import ConfigError, SingletrackError
 from .model import SingleTrack
 from .results import SimulationResult
 from .schemes import get_scheme
@@ -235,7 +235,7 @@ class _Buffers:
 
 
 def _num(v, path, lo=None, lo_open=False, unit=""):
-    from .config import check_number
+    from .checks import check_number
 
     return check_number(v, path, lo=lo, lo_open=lo_open, unit=unit)
 
@@ -318,7 +318,7 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         Open-loop steering U_ol(t) [rad]; with a constant profile it is U*.
     controller : StateFeedback, optional
         Or give ``gain`` (2×2) or ``poles`` (two reduced closed-loop poles [1/s], designed
-        with :func:`singletrack.control.design`) with ``delay`` [s] and ``delay_initial``.
+        with :func:`singletrack.control.synthesis.design`) with ``delay`` [s] and ``delay_initial``.
     saturation : float, optional
         Steering limit |δ_i| ≤ saturation [rad].
     x_star : (beta*, r*), optional
@@ -413,7 +413,7 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         xs = np.zeros(2)  # F̂ is odd: X* = 0 is the equilibrium of U* = 0
     if controller is None and (gain is not None or poles is not None):
         if poles is not None:
-            from .control import design
+            from .control.synthesis import design
             from .reduced import reduce
             from .steady import equilibrium
 
@@ -421,7 +421,7 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
             gain = design(reduce(model, eq), poles).F
         controller = StateFeedback(gain=np.asarray(gain, dtype=float), delay=delay_v, x_star=xs, delay_initial=dinit)
     elif controller is not None and not isinstance(controller, StateFeedback):
-        raise ConfigError("controller", controller, "a singletrack.inputs.StateFeedback")
+        raise ConfigError("controller", controller, "a singletrack.control.laws.StateFeedback")
     if controller is not None:
         delay_v = controller.delay
         xs = controller.x_star

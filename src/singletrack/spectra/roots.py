@@ -3,14 +3,14 @@ r"""Spectrum of the full linearized ODE-PDE, verdicts, delay margin and the char
 Two independent routes (``docs/spectrum.md``):
 
 1. **Discretized** (:func:`chebyshev_matrix`): Chebyshev collocation of each tire PDE
-   (``Eq:PDEz``/``Eq:PDEzFlex`` linearized by :mod:`singletrack.linearize`) on the
+   (``Eq:PDEz``/``Eq:PDEzFlex`` linearized by :mod:`singletrack.linearization`) on the
    Gauss–Lobatto nodes without ξ = 0 (boundary condition :math:`z(0) = 0`), Clenshaw–Curtis
    weights for :math:`\int\bar p z` and :math:`\int\bar p'z`, :math:`z(1)` from the last node;
    the input delay of ``eq:controlLwX`` is a Chebyshev *delay line*
    :math:`w_t + w_\theta/\delta_U = 0`, :math:`w(0, t) = X(t)`, delayed state :math:`w(1, t)`.
    The eigenvalues of the matrix are computed at two resolutions and only those that agree
    are kept; the result says how many were dropped.
-2. **Exact** (:mod:`singletrack.spectrum_exact`): the entire characteristic function
+2. **Exact** (:mod:`singletrack.spectra.characteristic`): the entire characteristic function
    :math:`\chi(s) = D_1D_2\Delta(s)`; the kept eigenvalues are polished by Newton on χ, and the
    rightmost one is certified by the argument principle (no root of χ to its right).
 
@@ -30,34 +30,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
+from ..checks import check_delay, check_gain
+from ..errors import ConfigError, SingletrackError
+from ..linearization import LinearizedSystem, linearize
+from ..model import SingleTrack
+from ..params import Params
+from ..steady import Equilibrium
 from .chebyshev import cheb_grid
-from .errors import ConfigError, SingletrackError
-from .linearize import LinearizedSystem, check_delay, check_gain, linearize
-from .model import SingleTrack
-from .params import Params
-from .steady import Equilibrium
+from .verdicts import VERDICTS, verdict_of
 
 __all__ = ["SpectrumResult", "DelayMargin", "spectrum", "chebyshev_matrix", "discrete_eigenvalues",
            "count_roots_right", "delay_margin", "chart_cell", "chart_cells", "VERDICTS", "verdict_of"]
 
-#: Verdicts, with their integer codes in charts.
-VERDICTS = {"stable": 0, "marginal": 1, "unstable": 2, "unresolved": 3}
-
 _N_MIN, _N_MAX = 8, 128
 _M_MIN, _M_MAX = 8, 96
 _OMEGA_EST = 60.0  # rad/s: frequency scale of the micro-shimmy modes used to pick a resolution
-
-
-def verdict_of(max_real: float, tol: float) -> str:
-    """``stable`` if max Re λ < −tol, ``unstable`` if > tol, else ``marginal``; NaN → ``unresolved``."""
-    if not math.isfinite(max_real):
-        return "unresolved"
-    if max_real < -tol:
-        return "stable"
-    if max_real > tol:
-        return "unstable"
-    return "marginal"
 
 
 # ------------------------------------------------------------------------------------------
@@ -450,7 +438,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
     method = "chebyshev"
     scale = _omega_scale(lin, report)
     if polish:
-        from .spectrum_exact import polish_roots
+        from .characteristic import polish_roots
 
         with np.errstate(all="ignore"):
             roots, ok = polish_roots(lin, report, scale=1.0, max_move=max(1e3 * rtol, 1e-4))
@@ -462,7 +450,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         report, discrete, polished = combined[order], discrete[order], ok[order]
     certified = False
     if certify and polish:
-        from .spectrum_exact import characteristic_entire
+        from .characteristic import characteristic_entire
 
         top = report[0]
         eta = max(tol, 1e-6 * max(1.0, abs(top)))
@@ -627,7 +615,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     r"""Smallest input delay δ* that destabilizes the closed loop ``eq:controlLwX`` (root crossing).
 
     χ is quadratic in :math:`z = e^{-s\delta}`: :math:`\chi(s; z) = c_0(s) + c_1(s)z + c_2(s)z^2`
-    (:func:`singletrack.spectrum_exact.delay_polynomial`). A root crosses the imaginary axis at
+    (:func:`singletrack.spectra.characteristic.delay_polynomial`). A root crosses the imaginary axis at
     :math:`s = i\omega` for some delay exactly when a root :math:`z(\omega)` has :math:`|z| = 1`;
     the delays are then :math:`\delta = (-\arg z \bmod 2\pi + 2\pi k)/\omega`. The crossing
     frequencies are found as sign changes of :math:`\log|z(\omega)|` on a frequency grid (fine
@@ -645,7 +633,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         holds on a geometric grid to 64× that frequency (``H(iω) → 0``, so no crossing beyond).
     """
 
-    from .spectrum_exact import characteristic_entire, delay_polynomial, newton_root
+    from .characteristic import characteristic_entire, delay_polynomial, newton_root
 
     F = check_gain(gain)
     if F is None:
@@ -799,14 +787,12 @@ def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None =
         (0: no matrix was needed). Never raises for numerical trouble; bad arguments raise
         :class:`ConfigError`.
     """
-    F = check_gain(gain)
-    d = check_delay(delay)
     if not isinstance(params, Params):
         raise ConfigError("params", type(params).__name__, "a singletrack.Params")
+    F = check_gain(gain, chi=params.vehicle.chi)
+    d = check_delay(delay)
     if not (_is_uniform(params.front) and _is_uniform(params.rear)):
         return _chart_cell_general(SingleTrack(params), F, d, n, tol)
-    if F is not None and params.vehicle.chi == 0 and (F[1, 0] != 0 or F[1, 1] != 0):
-        raise ConfigError("gain", F.tolist(), "a zero second row [F21, F22] = [0, 0] when vehicle.chi = 0")
     try:
         return _chart_cell_fast(params, F, d, n, tol)
     except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as e:
@@ -815,21 +801,21 @@ def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None =
 
 
 def _is_uniform(tire) -> bool:
-    from .tire.pressure import Uniform
+    from ..tire.pressure import Uniform
 
     return isinstance(tire.pressure, Uniform)
 
 
 def _cacheable(tire) -> bool:
     """Tires whose equality is their physics (no user callables compared by label only)."""
-    from .tire.friction import Constant, Stribeck
+    from ..tire.friction import Constant, Stribeck
 
     return all(law is None or type(law) in (Constant, Stribeck) for law in (tire.mu, tire.g))
 
 
 def _axle_row_uncached(tire, vx: float) -> tuple:
-    from .linearize import linearize_axle
-    from .model import AxleModel
+    from ..linearization import linearize_axle
+    from ..model import AxleModel
 
     a = linearize_axle(AxleModel(tire, vx), 0.0, stiffness=False)
     return (a.c, a.a, a.gP, a.g1, a.galpha, a.FP, a.F1, a.Falpha)
@@ -847,7 +833,7 @@ def _axle_row(tire, vx: float) -> tuple:
 
 @functools.lru_cache(maxsize=4096)
 def _vehicle_matrices(vehicle) -> tuple:
-    from .params import Params as _P
+    from ..params import Params as _P
 
     m = SingleTrack(_P(vehicle=vehicle))
     return m.A1, m.G1, m.A2, m.G2
@@ -870,7 +856,7 @@ _ZERO2 = np.zeros((2, 2))
 
 
 def _chart_cell_fast(params, F, d, n, tol):
-    from .spectrum_exact import nb_chart_core, nb_cheb_matrix, nb_rightmost
+    from .characteristic import nb_chart_core, nb_cheb_matrix, nb_rightmost
 
     vx = params.vehicle.vx
     co = np.array([_axle_row(params.front, vx), _axle_row(params.rear, vx)])
@@ -932,8 +918,8 @@ def warmup() -> float:
     Call it once per process before timing or mapping :func:`chart_cell` (a fresh checkout
     compiles for ≈ 15 s; later processes load the cache in well under a second).
     """
-    from .params import paper
-    from .spectrum_exact import nb_cheb_matrix, nb_count_right, nb_rightmost
+    from ..params import paper
+    from .characteristic import nb_cheb_matrix, nb_count_right, nb_rightmost
 
     t0 = time.perf_counter()
     p = paper()

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DesignError
-from .reduced import ReducedModel, tau_X
+from ..errors import DesignError
+from ..reduced import ReducedModel, tau_X
 
 __all__ = ["Design", "design", "controllability_rank"]
 

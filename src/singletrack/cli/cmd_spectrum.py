@@ -14,16 +14,16 @@ import sys
 import click
 import numpy as np
 
-from .cli import common_options, emit_json, load_from_cli, main, op_options
-from .errors import ConfigError
+from ..errors import ConfigError
+from .app import common_options, emit_json, load_from_cli, main, op_options
 
 __all__ = ["spectrum_cmd", "spectrum_dict"]
 
 
 def _loop(cfg, model, eq, open_loop, gain, poles, delay):
-    from .control import design
-    from .linearize import check_delay, check_gain
-    from .reduced import reduce
+    from ..checks import check_delay, check_gain, check_poles
+    from ..control.synthesis import design
+    from ..reduced import reduce
 
     given = [open_loop, gain is not None, poles is not None]
     if sum(given) > 1:
@@ -33,16 +33,10 @@ def _loop(cfg, model, eq, open_loop, gain, poles, delay):
     source = "open loop"
     F = None
     if gain is not None:
-        F = check_gain(list(gain), "--gain")
-        if model.params.vehicle.chi == 0 and np.any(F[1] != 0):
-            raise ConfigError("--gain", list(gain), "F21 = F22 = 0 when vehicle.chi = 0 (front steering only)",
-                              "Set --set vehicle.chi=1 for all-wheel steering, or zero the second row.")
+        F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi)
         source = "--gain"
     elif poles is not None:
-        for i, p in enumerate(poles):
-            if not (math.isfinite(p) and p < 0):
-                raise ConfigError(f"--poles[{i}]", p, "a finite number < 0 [1/s] (a stable reduced pole)")
-        F = design(reduce(model, eq), poles).F
+        F = design(reduce(model, eq), check_poles(list(poles), "--poles")).F
         source = "--poles"
     elif not open_loop and "gain" in ctl:
         F = check_gain(ctl["gain"], "controller.gain")
@@ -63,9 +57,9 @@ def _loop(cfg, model, eq, open_loop, gain, poles, delay):
 def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay=None, count=6, n=None,
                   tol=None, want_margin=False):
     """The ``spectrum`` JSON for a config (see module docstring for the loop)."""
-    from .linearize import zero_equilibrium
-    from .model import SingleTrack
-    from .spectrum import delay_margin, spectrum
+    from ..linearization import zero_equilibrium
+    from ..model import SingleTrack
+    from ..spectra.roots import delay_margin, spectrum
 
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError("--count", count, "an integer ≥ 1 (how many eigenvalues to report)")
@@ -119,8 +113,8 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
 
     Example: singletrack spectrum --preset paper --open-loop --json
     """
-    from .model import SingleTrack
-    from .steady import equilibrium
+    from ..model import SingleTrack
+    from ..steady import equilibrium
 
     cfg = load_from_cli(config, preset, sets)
     model = SingleTrack(cfg.params)
@@ -137,8 +131,8 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
     if out is not None:
         from pathlib import Path
 
-        from .plotting.spectrum import plot_spectrum
-        from .spectrum import spectrum
+        from ..plotting.spectrum import plot_spectrum
+        from ..spectra.roots import spectrum
 
         wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
                         throw=False)

@@ -1,4 +1,4 @@
-"""``singletrack chart``: stability chart over two parameters (SPEC §5).
+"""``singletrack chart``: stability chart over two parameters (docs/charts.md).
 
 Registered on :data:`singletrack.cli.main` when :mod:`singletrack.cli` imports this module.
 """
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from .cli import common_options, emit_json, load_from_cli, main
+from .app import common_options, emit_json, load_from_cli, main
 
 __all__ = ["chart_cmd"]
 
@@ -24,7 +24,7 @@ def _load_cell(ref: str):
     """
     import os
 
-    from .errors import ConfigError
+    from ..errors import ConfigError
 
     if ref.count(":") != 1:
         raise ConfigError("--cell", ref, "MODULE:FUNCTION, e.g. mypkg.kernels:my_cell")
@@ -64,7 +64,7 @@ def _load_cell(ref: str):
                    "as in figureForcePostdocrg).")
 @click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop; overrides the config).")
 @click.option("--cell", "cell_ref", default=None, metavar="MODULE:FUNCTION",
-              help="Cell function to map instead of singletrack.spectrum.chart_cell.")
+              help="Cell function to map instead of singletrack.spectra.roots.chart_cell.")
 @click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
 @click.option("--no-plot", is_flag=True, help="Write chart.nc only.")
 def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, scheduler_file, workers, serial, local,
@@ -80,8 +80,8 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
         singletrack chart --x vx:0.2:60:200:log --out chart-log    # resolves the low-speed islands
         singletrack chart --x vx:1:60:60 --y tire.rear.sigma0:150:350:40 --scheduler tcp://127.0.0.1:8786
     """
-    from .charts import stability_chart
-    from .errors import ConfigError
+    from ..charts.sweep import stability_chart
+    from ..errors import ConfigError
 
     chosen = [n for n, v in (("--serial", serial), ("--local", local), ("--scheduler", scheduler),
                              ("--scheduler-file", scheduler_file)) if v]
@@ -113,7 +113,7 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
         sys.exit(130)
     files = {"chart.nc": str(folder / "chart.nc")}
     if not no_plot:
-        from .plotting.chart import plot_chart
+        from ..plotting.chart import plot_chart
 
         fig = plot_chart(res.to_xarray())
         fig.savefig(folder / "chart.png", dpi=150)

@@ -1,4 +1,4 @@
-r"""Steering inputs: open-loop profiles and the delayed state-feedback law (SPEC §3).
+r"""Steering inputs: open-loop profiles and the delayed state-feedback law (``eq:controlLwX``).
 
 The steering applied to the vehicle is
 
@@ -31,7 +31,8 @@ from typing import Callable
 import numpy as np
 from numba import njit, objmode
 
-from .errors import ConfigError
+from ..checks import check_delay, check_gain, check_number
+from ..errors import ConfigError
 
 __all__ = ["SteeringProfile", "Constant", "Step", "Sine", "Ramp", "Table", "CallableProfile",
            "StateFeedback", "profile_from_config", "as_profile", "NCTRL", "NINP"]
@@ -51,9 +52,7 @@ def _call_input(idx, t):
 
 
 def _finite(v, path, unit="rad"):
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
-        raise ConfigError(path, v, f"a finite number [{unit}]")
-    return float(v)
+    return check_number(v, path, unit=unit)
 
 
 class SteeringProfile:
@@ -361,13 +360,8 @@ class StateFeedback:
     delay_initial: str = "zero"
 
     def __post_init__(self):
-        F = np.asarray(self.gain, dtype=float)
-        if F.shape != (2, 2) or not np.all(np.isfinite(F)):
-            raise ConfigError("controller.gain", np.asarray(self.gain).tolist(),
-                              "a finite 2×2 gain [[F11, F12], [F21, F22]] (rad/rad, rad·s/rad)")
-        object.__setattr__(self, "gain", F)
-        if not (math.isfinite(self.delay) and self.delay >= 0):
-            raise ConfigError("controller.delay", self.delay, "a finite number ≥ 0 [s]")
+        object.__setattr__(self, "gain", check_gain(self.gain, "controller.gain"))
+        object.__setattr__(self, "delay", check_delay(self.delay, "controller.delay"))
         xs = np.asarray(self.x_star, dtype=float)
         if xs.shape != (2,) or not np.all(np.isfinite(xs)):
             raise ConfigError("controller.x_star", xs.tolist(), "two finite numbers [beta*, r*]")

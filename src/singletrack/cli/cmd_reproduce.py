@@ -1,4 +1,4 @@
-"""``singletrack reproduce``: every figure and number of the paper (module :mod:`singletrack.paper`)."""
+"""``singletrack reproduce``: every figure and number of the paper (module :mod:`singletrack.reproduce.stages`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from .cli import _guard, emit_json, main
+from .app import _guard, emit_json, main
 
 
 @main.command("reproduce")
@@ -20,7 +20,7 @@ from .cli import _guard, emit_json, main
 @_guard
 def reproduce_cmd(out, force, quick, stages, quiet, as_json):
     """Reproduce the paper end to end from the embedded `paper` preset."""
-    from .paper import reproduce
+    from ..reproduce.stages import reproduce
 
     rep = reproduce(out, force=force, progress=not quiet and sys.stderr.isatty(), quick=quick,
                     stages=list(stages) or None)

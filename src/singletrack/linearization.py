@@ -51,13 +51,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .checks import check_delay, check_gain
 from .errors import ConfigError
 from .model import AxleModel, SingleTrack
 from .params import Params
 from .steady import Equilibrium, cornering_stiffness, steady_profile
 
-__all__ = ["AxleLinearization", "LinearizedSystem", "linearize", "zero_equilibrium", "check_gain",
-           "check_delay"]
+__all__ = ["AxleLinearization", "LinearizedSystem", "linearize", "zero_equilibrium"]
 
 
 @dataclass(frozen=True)
@@ -194,40 +194,6 @@ def linearize_axle(ax: AxleModel, alpha: float, stiffness: bool = True) -> AxleL
                              FP=FP, F1=F1, FD=FD, Falpha=Falpha, C=C, axle=ax)
 
 
-# ------------------------------------------------------------------------------------------
-# input checks shared with the spectrum and the CLI
-# ------------------------------------------------------------------------------------------
-
-
-def check_gain(gain, path: str = "gain", chi: int | None = None) -> np.ndarray | None:
-    """A finite 2×2 gain (row-major rows δ1, δ2), or None; else :class:`ConfigError` naming ``path``."""
-    if gain is None:
-        return None
-    try:
-        F = np.asarray(gain, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(path, gain, "a 2×2 gain [[F11, F12], [F21, F22]] of numbers "
-                          "(rad/rad, rad·s/rad)") from None
-    if F.size == 4 and F.ndim == 1:
-        F = F.reshape(2, 2)
-    if F.shape != (2, 2):
-        raise ConfigError(path, np.asarray(gain).tolist() if hasattr(gain, "__len__") else gain,
-                          "a 2×2 gain [[F11, F12], [F21, F22]] (or four numbers F11 F12 F21 F22, row-major)")
-    if not np.all(np.isfinite(F)):
-        raise ConfigError(path, F.tolist(), "finite numbers", "NaN and infinity are not allowed.")
-    return F
-
-
-def check_delay(delay, path: str = "delay") -> float:
-    """An input delay δ_U ≥ 0 [s]; else :class:`ConfigError` naming ``path``."""
-    if isinstance(delay, bool) or not isinstance(delay, (int, float, np.floating, np.integer)):
-        raise ConfigError(path, delay, "a finite number ≥ 0 [s]")
-    d = float(delay)
-    if not math.isfinite(d) or d < 0:
-        raise ConfigError(path, delay, "a finite number ≥ 0 [s]", "The input delay δ_U cannot be negative.")
-    return d
-
-
 def zero_equilibrium(model: SingleTrack) -> Equilibrium:
     r"""The equilibrium at :math:`U^* = 0`: :math:`X^* = 0`, :math:`\alpha^* = 0`, :math:`z^* = 0`.
 
@@ -338,11 +304,8 @@ def linearize(model: SingleTrack | Params, equilibrium: Equilibrium | None = Non
     """
     if isinstance(model, Params):
         model = SingleTrack(model)
-    F = check_gain(gain)
+    F = check_gain(gain, chi=model.params.vehicle.chi)
     d = check_delay(delay)
-    if F is not None and model.params.vehicle.chi == 0 and np.any(F[1] != 0):
-        raise ConfigError("gain", F.tolist(), "a zero second row [F21, F22] = [0, 0] when vehicle.chi = 0",
-                          "Without rear steering δ2 does not act; set vehicle.chi = 1 or zero the second row.")
     eq = zero_equilibrium(model) if equilibrium is None else equilibrium
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium")

@@ -1,17 +1,17 @@
-"""The ``singletrack`` command line (SPEC §5), built on :mod:`click`.
+"""The ``singletrack`` command line (docs/interfaces.md), built on :mod:`click`.
 
 Every command takes ``CONFIG`` or ``--preset NAME``, any number of ``--set key=value``
 overrides and ``--json``. Bad input exits with status 2 and a one-paragraph message that names
 the key path, the value and what is allowed; no traceback (``--debug`` shows one).
 
-Commands of later capabilities live in their own modules (``cli_simulate``,
-``cli_spectrum``, ``cli_reproduce``) and register themselves on :data:`main`.
+Each group of commands lives in a module of its own (``cmd_simulate``, ``cmd_spectrum``,
+``cmd_chart``, ``cmd_reproduce``) and registers itself on :data:`main`; the package
+``__init__`` imports them all.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
 import json
 import math
 import sys
@@ -19,8 +19,8 @@ import sys
 import click
 import numpy as np
 
-from . import __version__
-from .errors import SingletrackError
+from .. import __version__
+from ..errors import SingletrackError
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "to_jsonable", "fail"]
 
@@ -100,7 +100,7 @@ def common_options(f):
 
 
 def load_from_cli(config, preset, sets):
-    from .config import load_config
+    from ..config import load_config
 
     if config is None and preset is None:
         preset = "paper"
@@ -118,7 +118,7 @@ def main(debug):
 @common_options
 def config_cmd(config, preset, sets, as_json):
     """Print a complete, commented config (it loads back to the same parameters)."""
-    from .config import commented_config
+    from ..config import commented_config
 
     cfg = load_from_cli(config, preset, sets)
     if as_json:
@@ -128,7 +128,7 @@ def config_cmd(config, preset, sets, as_json):
 
 
 def _operating_point(model, delta1, delta2, yaw_rate, ay):
-    from .steady import equilibrium
+    from ..steady import equilibrium
 
     if yaw_rate is not None or ay is not None:
         if yaw_rate is not None and ay is not None:
@@ -153,10 +153,10 @@ def op_options(f):
 
 
 def analysis_dict(cfg, eq=None):
-    """The ``analyze`` JSON (SPEC §5) for a config at an equilibrium."""
-    from .assumptions import check_assumptions
-    from .model import SingleTrack
-    from .reduced import reduce
+    """The ``analyze`` JSON (docs/interfaces.md) for a config at an equilibrium."""
+    from ..assumptions import check_assumptions
+    from ..model import SingleTrack
+    from ..reduced import reduce
 
     model = SingleTrack(cfg.params)
     red = reduce(model, eq)
@@ -183,7 +183,7 @@ def analysis_dict(cfg, eq=None):
 @op_options
 def analyze_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay):
     """Equilibrium, cornering stiffness, reduced model, time scales and assumption checks."""
-    from .model import SingleTrack
+    from ..model import SingleTrack
 
     cfg = load_from_cli(config, preset, sets)
     eq = _operating_point(SingleTrack(cfg.params), delta1, delta2, yaw_rate, ay)
@@ -237,9 +237,9 @@ def _print_analysis(d):
 @click.option("--rho", type=float, default=None, help="Decay rate of the all-wheel closed form [1/s].")
 def design_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, poles, method, rho):
     """Design a steering gain F on the reduced model (pole placement, closed form, LQR)."""
-    from .control import design
-    from .model import SingleTrack
-    from .reduced import reduce
+    from ..control.synthesis import design
+    from ..model import SingleTrack
+    from ..reduced import reduce
 
     cfg = load_from_cli(config, preset, sets)
     model = SingleTrack(cfg.params)
@@ -310,8 +310,8 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
     Example: singletrack steady --alpha 0 0.01 0.05 --json. Without --json it plots the tire
     curves to OUT/steady.png.
     """
-    from .model import SingleTrack
-    from .steady import steady_state
+    from ..model import SingleTrack
+    from ..steady import steady_state
 
     cfg = load_from_cli(config, preset, sets)
     model = SingleTrack(cfg.params)
@@ -326,7 +326,7 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
         return
     from pathlib import Path
 
-    from .plotting import plot_steady
+    from ..plotting import plot_steady
 
     fig = plot_steady(model, marks=al)
     folder = Path(out or ".")
@@ -343,21 +343,9 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
 def schemes_cmd():
     """List the registered PDE schemes."""
     try:
-        from .schemes import SCHEMES
+        from ..schemes import SCHEMES
     except ImportError:  # pragma: no cover
         click.echo("no schemes registered")
         return
     for name, cls in SCHEMES.items():
         click.echo(f"{name:16s} order {getattr(cls, 'order', None)!s:6s} {(cls.__doc__ or '').strip().splitlines()[0]}")
-
-
-for _mod in ("cli_simulate", "cli_spectrum", "cli_chart", "cli_reproduce"):
-    try:
-        importlib.import_module(f"singletrack.{_mod}")
-    except ModuleNotFoundError as _e:  # not written yet
-        if _e.name != f"singletrack.{_mod}":
-            raise
-
-
-if __name__ == "__main__":  # pragma: no cover
-    main()

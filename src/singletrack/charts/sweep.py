@@ -1,6 +1,6 @@
 r"""Stability charts over any two parameters: sweep kernels, serial and Dask drivers, checkpoints.
 
-A chart maps a *cell function* over a grid of two named parameters (SPEC §2, "Stability
+A chart maps a *cell function* over a grid of two named parameters (docs/charts.md, "Stability
 charts"; the paper's ``figureForcePostdocrg``). The cell function is a pure function of the
 parameter object and the kernel settings,
 
@@ -10,7 +10,7 @@ parameter object and the kernel settings,
 
 returning at least ``max_real``, ``max_imag``, ``verdict``, ``reduced_verdict``,
 ``ratio_tau_z_tau_X``, ``status`` and ``message``. The default cell is
-:func:`singletrack.spectrum.chart_cell` (the rightmost eigenvalue of the full linearized
+:func:`singletrack.spectra.roots.chart_cell` (the rightmost eigenvalue of the full linearized
 ODE-PDE at the zero equilibrium); any function with that signature can be given instead.
 
 Axes
@@ -91,8 +91,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from . import __version__
-from .errors import ConfigError, SingletrackError
+from .. import __version__
+from ..checks import check_gain, check_number
+from ..errors import ConfigError, SingletrackError
+from ..spectra.verdicts import VERDICT_CODES, VERDICTS
 
 __all__ = [
     "Axis",
@@ -111,8 +113,7 @@ __all__ = [
 ]
 
 #: Verdict names; arrays store their index (int8) until :meth:`ChartResult.to_xarray`.
-VERDICTS = ("stable", "unstable", "marginal", "unresolved")
-_VCODE = {v: i for i, v in enumerate(VERDICTS)}
+_VCODE = VERDICT_CODES
 _UNRESOLVED = _VCODE["unresolved"]
 
 #: Cell status: the cell function raised (a bug, not numerical trouble); the chunk is not checkpointed.
@@ -123,7 +124,7 @@ CELL_UNREACHABLE = -91
 #: Environment that pins BLAS/OpenMP pools to one thread in worker processes.
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
-_log = logging.getLogger("singletrack.charts")
+_log = logging.getLogger("singletrack.charts.sweep")
 
 
 class ChartError(SingletrackError, RuntimeError):
@@ -138,7 +139,7 @@ _VEHICLE_NUM = ("vx", "m", "Iz", "l1", "l2")
 _TIRE_FIELDS = ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps")  # plain dataclass fields
 _TIRE_LAWS = ("mu", "g")  # a number becomes a constant law
 _TIRE_CONFIG_ONLY = ("pressure_decay",)  # built through the config loader per cell
-_NON_SPECTRAL_SECTIONS = ("initial", "input", "simulation")
+_NON_EIGEN_SECTIONS = ("initial", "input", "simulation")
 
 
 def chart_keys() -> list[str]:
@@ -154,7 +155,7 @@ def _field_doc(key: str) -> tuple[str, str]:
     """(label, units) of a canonical key, from the config schema's docs."""
     import re
 
-    from .config import SCHEMA, TIRE_KEYS, VEHICLE_KEYS
+    from ..config import SCHEMA, TIRE_KEYS, VEHICLE_KEYS
 
     if key == "understeer_index":
         return "understeer index C̃₁(0)l₁/(C̃₂(0)l₂)", "1"
@@ -180,7 +181,7 @@ def _canonical_key(key: str, what: str) -> str:
     if key in chart_keys():
         return key
     parts = key.split(".")
-    if parts[0] in (*_NON_SPECTRAL_SECTIONS, "chart", "controller"):
+    if parts[0] in (*_NON_EIGEN_SECTIONS, "chart", "controller"):
         raise ConfigError(what, key, "a parameter that enters the linearized spectrum",
                           f"`{key}` does not change the spectrum of the linearization at the zero "
                           "equilibrium (the gain is a kernel setting: use gain= or --closed-loop). "
@@ -348,14 +349,14 @@ def _apply(params, key: str, kind: str, value: float, resolved: dict):
         name = key.split(".")[1]
         return _replace(params, vehicle=_replace(params.vehicle, **{name: value}))
     if kind in ("tire", "law"):
-        from .tire.friction import Constant
+        from ..tire.friction import Constant
 
         name = key.split(".")[-1]
         v = Constant(value) if kind == "law" else value
         kw = {ax: _replace(getattr(params, ax), **{name: v}) for ax in _axles(key)}
         return _replace(params, **kw)
     if kind == "config":
-        from .config import load_config, params_to_dict
+        from ..config import load_config, params_to_dict
 
         data = {**resolved, **params_to_dict(params)}
         return load_config(data=data, overrides=[f"{key}={value!r}"]).params
@@ -367,8 +368,8 @@ _C0_CACHE_MAX = 200_000
 
 
 def _stiffness_exact(tire, vx: float) -> float:
-    from .model import AxleModel
-    from .steady import cornering_stiffness
+    from ..model import AxleModel
+    from ..steady import cornering_stiffness
 
     return float(cornering_stiffness(AxleModel(tire, vx), 0.0))
 
@@ -566,7 +567,7 @@ def cell_params(spec: ChartSpec, iy: Sequence[int], ix: Sequence[int]):
     list of (Params or None, delay, status, message, critical_speed)
         ``None`` with ``status = CELL_UNREACHABLE`` where the understeer index cannot be set.
     """
-    from .reduced import critical_speed
+    from ..reduced import critical_speed
 
     xs, ys = spec.x.values, spec.y.values
     kx, ky = spec.kinds
@@ -1012,23 +1013,23 @@ def load_chart(path):
 
 
 def _default_cell():
-    """(chart_cell, chart_cells or None) from :mod:`singletrack.spectrum`."""
+    """(chart_cell, chart_cells or None) from :mod:`singletrack.spectra.roots`."""
     import importlib
 
     try:
         # not `from . import spectrum`: the package's lazy attribute `spectrum` is the function
-        spectrum = importlib.import_module("singletrack.spectrum")
+        spectrum = importlib.import_module("singletrack.spectra.roots")
         cell = spectrum.chart_cell
     except (ImportError, AttributeError) as e:
         raise ChartError(
-            "the spectrum kernel `singletrack.spectrum.chart_cell` is not available "
+            "the spectrum kernel `singletrack.spectra.roots.chart_cell` is not available "
             f"({e}); pass `cell=` (a function cell(params, *, gain, delay, n, tol) -> dict)") from None
     return cell, getattr(spectrum, "chart_cells", None)
 
 
 def _config_of(cfg_or_params):
-    from .config import Config, load_config, params_to_dict
-    from .params import Params
+    from ..config import Config, load_config, params_to_dict
+    from ..params import Params
 
     if cfg_or_params is None:
         return load_config(preset="paper")
@@ -1048,7 +1049,7 @@ def _validate_axis(cfg, axis: Axis, kind: str, what: str) -> str:
     The fast setter (:func:`dataclasses.replace` on one field) is compared with the config
     route at LO; where they differ the config route is used for every cell.
     """
-    from .config import check_number, load_config
+    from ..config import load_config
 
     if kind == "understeer_index":
         return kind
@@ -1178,7 +1179,7 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
                     delay: float | None = None, n: int | None = None,
                     tol: float | None = None, retries: int = 3, connect_timeout: float = 10.0,
                     auto_parallel_s: float = 5.0) -> ChartResult:
-    """Stability chart of the full model over two parameters (SPEC §2, ``figureForcePostdocrg``).
+    """Stability chart of the full model over two parameters (``figureForcePostdocrg``, docs/charts.md).
 
     Parameters
     ----------
@@ -1205,10 +1206,10 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
     progress : bool
         Progress bar on stderr.
     cell : callable, optional
-        Cell function; default :func:`singletrack.spectrum.chart_cell`.
+        Cell function; default :func:`singletrack.spectra.roots.chart_cell`.
     batch : callable, optional
         Batched variant of ``cell`` with identical results (default
-        :func:`singletrack.spectrum.chart_cells` with the default cell, else none).
+        :func:`singletrack.spectra.roots.chart_cells` with the default cell, else none).
     gain : array_like (2, 2), optional
         State-feedback gain F for closed-loop charts (rad/rad, rad·s/rad); None is open loop.
     delay : float, optional
@@ -1237,7 +1238,6 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         Unreachable scheduler, missing kernel, or a chunk that failed on every retry.
     """
     t_start = time.perf_counter()
-    from .config import check_number
 
     cfg = _config_of(cfg_or_params)
     csec = cfg.sections["chart"]
@@ -1255,9 +1255,7 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
     tol = float(check_number(tol if tol is not None else csec["tolerance"], "tol", lo=0, lo_open=True))
     delay = float(check_number(0.0 if delay is None else delay, "delay", lo=0.0, unit="s"))
     if gain is not None:
-        g = np.asarray(gain, dtype=float)
-        if g.shape != (2, 2) or not np.all(np.isfinite(g)):
-            raise ConfigError("gain", gain, "a finite 2×2 gain [[F11, F12], [F21, F22]]")
+        g = check_gain(gain, "gain")
         gain = tuple(tuple(float(v) for v in row) for row in g)
     if "controller.delay" in keys and gain is None:
         raise ConfigError("--x" if x.key == "controller.delay" else "--y", "controller.delay",

@@ -1,4 +1,4 @@
-"""``singletrack simulate CONFIG --out DIR``: run a simulation and write its results (SPEC §5).
+"""``singletrack simulate CONFIG --out DIR``: run a simulation and write its results (docs/interfaces.md).
 
 Writes ``DIR/timeseries.csv``, ``DIR/result.nc``, ``DIR/result.mat`` and ``DIR/simulation.png``.
 With ``--json`` prints a summary (``status``, ``message``, ``t_end``, ``max_abs_delta1_deg``, ...).
@@ -13,7 +13,7 @@ import sys
 
 import click
 
-from .cli import common_options, emit_json, load_from_cli, main
+from .app import common_options, emit_json, load_from_cli, main
 
 
 @main.command("simulate")
@@ -24,7 +24,7 @@ from .cli import common_options, emit_json, load_from_cli, main
 @click.option("--no-plot", is_flag=True, help="Skip simulation.png.")
 def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
     """Simulate the ODE-PDE model (schemes: `singletrack schemes`; see [simulation] in the config)."""
-    from .simulate import simulate
+    from ..simulation import simulate
 
     cfg = load_from_cli(config, preset, sets)
     res = simulate(cfg, progress=False if quiet else None)

@@ -1,0 +1,12 @@
+"""The ``singletrack`` command line, built on :mod:`click`: one module per group of commands.
+
+:mod:`.app` holds the root group :data:`main`, the shared options and the error guard; each
+``cmd_*`` module registers its commands on :data:`main` when imported here.
+"""
+
+from __future__ import annotations
+
+from . import cmd_chart, cmd_reproduce, cmd_simulate, cmd_spectrum  # noqa: F401 - they register commands
+from .app import common_options, emit_json, fail, load_from_cli, main, to_jsonable
+
+__all__ = ["main", "common_options", "load_from_cli", "emit_json", "to_jsonable", "fail"]
