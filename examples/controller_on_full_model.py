@@ -10,7 +10,7 @@ Run: python examples/controller_on_full_model.py
 import numpy as np
 
 import singletrack as st
-from singletrack.spectra.roots import delay_margin, spectrum
+from singletrack import delay_margin, spectrum
 
 for vx, poles in ((50.0, (-10.0, -15.0)), (1.0, (-5.0, -7.5))):
     model = st.SingleTrack(st.paper().with_vx(vx))

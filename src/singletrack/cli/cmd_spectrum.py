@@ -59,7 +59,7 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay
     """The ``spectrum`` JSON for a config (see module docstring for the loop)."""
     from ..linearization import zero_equilibrium
     from ..model import SingleTrack
-    from ..spectra.roots import delay_margin, spectrum
+    from ..spectra import delay_margin, spectrum
 
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError("--count", count, "an integer ≥ 1 (how many eigenvalues to report)")
@@ -132,7 +132,7 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
         from pathlib import Path
 
         from ..plotting.spectrum import plot_spectrum
-        from ..spectra.roots import spectrum
+        from ..spectra import spectrum
 
         wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
                         throw=False)

@@ -10,7 +10,7 @@ __all__ = ["plot_spectrum"]
 
 
 def plot_spectrum(result, highlight: int = 6):
-    """Eigenvalues of a :class:`~singletrack.spectra.roots.SpectrumResult` in the complex plane.
+    """Eigenvalues of a :class:`~singletrack.spectra.SpectrumResult` in the complex plane.
 
     Left: every reported eigenvalue of the full ODE-PDE (polished ones filled) and the reduced
     model's eigenvalues (τ_z → 0, ``eq:A1tilde``). Right: a zoom on the slow part of the

@@ -255,7 +255,7 @@ def stage_numbers(ctx) -> StageOutput:
 
 def stage_spectra(ctx) -> StageOutput:
     """Full versus reduced spectra at 50 and 1 m/s, open and closed loop, and the delay margin."""
-    from ..spectra.roots import delay_margin, spectrum
+    from ..spectra import delay_margin, spectrum
 
     gain50 = ctx.base["controller"]["gain"]
     delay50 = ctx.base["controller"]["delay"]
