@@ -113,7 +113,7 @@ def test_abs_derivative_at_zero_is_irrelevant():
 @pytest.mark.parametrize("case", ["flexible-uniform", "rigid-lugre", "flexible-parabolic-eps"])
 def test_linearized_pde_matches_nonlinear_rhs(case, rng):
     """J·v of the collocated linear operator equals the directional derivative of the model's pde_rhs."""
-    from singletrack.spectra.roots import chebyshev_matrix
+    from singletrack.spectra.collocation import chebyshev_matrix
 
     m = SingleTrack(case_params(case, 20.0))
     eq = equilibrium(m, yaw_rate=0.25)

@@ -23,15 +23,8 @@ from singletrack.spectra.characteristic import (
     polish_roots,
     transfer_function,
 )
-from singletrack.spectra.roots import (
-    SpectrumResult,
-    chart_cell,
-    chebyshev_matrix,
-    count_roots_right,
-    delay_margin,
-    discrete_eigenvalues,
-    spectrum,
-)
+from singletrack.spectra.collocation import chebyshev_matrix, discrete_eigenvalues
+from singletrack.spectra.roots import SpectrumResult, chart_cell, count_roots_right, delay_margin, spectrum
 from singletrack.steady import cornering_stiffness, equilibrium
 
 from .test_linearize import CASES, case_params
@@ -240,7 +233,8 @@ def test_routes_agree_to_eight_digits(name, make):
     m = SingleTrack(p)
     eq = None if yaw is None else equilibrium(m, yaw_rate=yaw)
     lin = linearize(m, eq, gain=F, delay=d)
-    from singletrack.spectra.roots import _auto_m, _auto_n, _match
+    from singletrack.spectra.collocation import _auto_m, _auto_n
+    from singletrack.spectra.roots import _match
 
     # route 1 alone: eigenvalues converged between two resolutions (spurious ones move with n).
     # Not too fine a grid: round-off grows like eps·c·n² and would pollute the slow modes.
@@ -539,3 +533,22 @@ def test_chart_cell_bad_arguments():
         chart_cell(paper(), gain=PAPER_GAIN, delay=-0.1)
     with pytest.raises(ConfigError, match="params"):
         chart_cell({"vx": 10.0})
+
+
+def test_chart_rows_equal_the_general_rows_for_uniform_pressure():
+    """The chart kernel's packed rows build the same route-1 matrix as the general linearization."""
+    from singletrack.spectra.chebyshev import cheb_grid
+    from singletrack.spectra.collocation import axle_rows, collocation_matrix, uniform_rows
+    from singletrack.spectra.roots import _axle_row
+
+    p = paper()
+    lin = linearize(SingleTrack(p), gain=PAPER_GAIN, delay=0.02)
+    g = cheb_grid(20)
+    xi, w = g.nodes[1:], g.weights[1:]
+    co = [_axle_row(p.front, p.vehicle.vx), _axle_row(p.rear, p.vehicle.vx)]
+    for ax, c in zip(lin.axles, co):
+        for general, packed in zip(axle_rows(ax, xi, w), uniform_rows(c, w)):
+            assert np.allclose(general, packed, rtol=1e-14, atol=0)
+    M_general = chebyshev_matrix(lin, 20, 12)
+    M_packed = collocation_matrix([uniform_rows(c, w) for c in co], lin.A1, lin.G1, lin.Kx, lin.Kd, 0.02, 20, 12)
+    assert np.array_equal(M_general, M_packed)

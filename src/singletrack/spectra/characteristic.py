@@ -47,13 +47,17 @@ of the issue; χ has no poles, so its zeros are exactly the eigenvalues (also wh
 
 from __future__ import annotations
 
+import cmath
 import math
 
+import numba
 import numpy as np
 
 from ..linearization import AxleLinearization, LinearizedSystem
 from ..special import nb_phi12, phik, phik_divdiff
 from ..tire.pressure import gauss_legendre_panels
+
+_NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 __all__ = ["axle_terms", "transfer_function", "characteristic_entire",
            "characteristic_function", "newton_root", "polish_roots", "delay_polynomial"]
@@ -136,29 +140,41 @@ def transfer_function(ax: AxleLinearization, s, **kw):
     return Hh / D
 
 
-def _vehicle_det(lin: LinearizedSystem, s, terms, z=None):
-    s = np.asarray(s, dtype=complex)
-    (D1, _, H1), (D2, _, H2) = terms
-    A1, G1 = lin.A1, lin.G1
-    Kx, Kd = lin.Kx, lin.Kd
-    if z is None:
-        z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
-    M = Kx[..., :, :] + Kd[..., :, :] * z[..., None, None]
+def vehicle_det(s, D1, H1, D2, H2, z, A1, G1, Kx, Kd):
+    r"""The one formula of :math:`\chi = D_1D_2\det(sI - A_1 - G_1\,\mathrm{diag}(H_i/D_i)\,M)`.
+
+    :math:`M = K_x + K_d z` with the delay factor :math:`z = e^{-s\delta_U}`; ``D_i``, ``H_i``
+    are the per-axle terms (``H_i/D_i`` is the tire transfer function). Written with scalar
+    arithmetic only, so numpy runs it on arrays of ``s`` (:func:`characteristic_entire`) and numba
+    compiles the same source for the kernels (``_nb_vehicle_det``, used by :func:`nb_chi`).
+    """
+    m00 = Kx[0, 0] + Kd[0, 0] * z
+    m01 = Kx[0, 1] + Kd[0, 1] * z
+    m10 = Kx[1, 0] + Kd[1, 0] * z
+    m11 = Kx[1, 1] + Kd[1, 1] * z
     t00 = s - A1[0, 0]
-    t01 = -A1[0, 1] + 0 * s
-    t10 = -A1[1, 0] + 0 * s
+    t01 = -A1[0, 1]
+    t10 = -A1[1, 0]
     t11 = s - A1[1, 1]
-    detT = t00 * t11 - t01 * t10
+    det_t = t00 * t11 - t01 * t10
     # adj(T) G1
     a00 = t11 * G1[0, 0] - t01 * G1[1, 0]
     a01 = t11 * G1[0, 1] - t01 * G1[1, 1]
     a10 = -t10 * G1[0, 0] + t00 * G1[1, 0]
     a11 = -t10 * G1[0, 1] + t00 * G1[1, 1]
-    R00 = M[..., 0, 0] * a00 + M[..., 0, 1] * a10
-    R11 = M[..., 1, 0] * a01 + M[..., 1, 1] * a11
-    detM = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
-    detG = G1[0, 0] * G1[1, 1] - G1[0, 1] * G1[1, 0]
-    return D1 * D2 * detT - H1 * D2 * R00 - H2 * D1 * R11 + H1 * H2 * detG * detM
+    r00 = m00 * a00 + m01 * a10
+    r11 = m10 * a01 + m11 * a11
+    det_m = m00 * m11 - m01 * m10
+    det_g = G1[0, 0] * G1[1, 1] - G1[0, 1] * G1[1, 0]
+    return D1 * D2 * det_t - H1 * D2 * r00 - H2 * D1 * r11 + H1 * H2 * det_g * det_m
+
+
+def _vehicle_det(lin: LinearizedSystem, s, terms, z=None):
+    s = np.asarray(s, dtype=complex)
+    (D1, _, H1), (D2, _, H2) = terms
+    if z is None:
+        z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
+    return vehicle_det(s, D1, H1, D2, H2, z, lin.A1, lin.G1, lin.Kx, lin.Kd)
 
 
 def characteristic_entire(lin: LinearizedSystem, s, **kw):
@@ -290,11 +306,8 @@ def polish_roots(lin: LinearizedSystem, seeds, *, scale: float | None = None, ma
 # Axle coefficients are packed as co[i] = [c, a, gP, g1, galpha, FP, F1, Falpha]; for uniform
 # pressure p' = 0, so g_D and F_D never act. The vehicle enters as A1, G1, Kx, Kd and δ_U.
 
-import cmath  # noqa: E402
-
-import numba  # noqa: E402
-
-_NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+#: the compiled twin of :func:`vehicle_det` (same source)
+_nb_vehicle_det = numba.njit(**_NB)(vehicle_det)
 
 
 @numba.njit(**_NB)
@@ -309,28 +322,11 @@ def _nb_axle(s, co, i):
 
 @numba.njit(**_NB)
 def nb_chi(s, co, A1, G1, Kx, Kd, delay):
-    """χ(s) of the uniform-pressure, unforced case (same formula as :func:`characteristic_entire`)."""
+    """χ(s) of the uniform-pressure, unforced case (the formula of :func:`vehicle_det`)."""
     D1, H1 = _nb_axle(s, co, 0)
     D2, H2 = _nb_axle(s, co, 1)
     z = cmath.exp(-s * delay) if delay > 0.0 else 0j
-    m00 = Kx[0, 0] + Kd[0, 0] * z
-    m01 = Kx[0, 1] + Kd[0, 1] * z
-    m10 = Kx[1, 0] + Kd[1, 0] * z
-    m11 = Kx[1, 1] + Kd[1, 1] * z
-    t00 = s - A1[0, 0]
-    t01 = -A1[0, 1]
-    t10 = -A1[1, 0]
-    t11 = s - A1[1, 1]
-    detT = t00 * t11 - t01 * t10
-    a00 = t11 * G1[0, 0] - t01 * G1[1, 0]
-    a01 = t11 * G1[0, 1] - t01 * G1[1, 1]
-    a10 = -t10 * G1[0, 0] + t00 * G1[1, 0]
-    a11 = -t10 * G1[0, 1] + t00 * G1[1, 1]
-    R00 = m00 * a00 + m01 * a10
-    R11 = m10 * a01 + m11 * a11
-    detM = m00 * m11 - m01 * m10
-    detG = G1[0, 0] * G1[1, 1] - G1[0, 1] * G1[1, 0]
-    return D1 * D2 * detT - H1 * D2 * R00 - H2 * D1 * R11 + H1 * H2 * detG * detM
+    return _nb_vehicle_det(s, D1, H1, D2, H2, z, A1, G1, Kx, Kd)
 
 
 @numba.njit(**_NB)
@@ -576,60 +572,6 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
         if not improved:
             return best.real, abs(best.imag), 2, nev
     return best.real, abs(best.imag), 2, nev
-
-
-@numba.njit(**_NB)
-def nb_cheb_matrix(n, m, co, A1, G1, Kx, Kd, delay, Dn, wn, Dm):
-    """Route-1 matrix of the uniform-pressure, unforced case (same layout as ``chebyshev_matrix``).
-
-    ``Dn``, ``wn``: Chebyshev differentiation matrix and Clenshaw–Curtis weights on [0, 1] with
-    n intervals; ``Dm``: differentiation matrix of the delay line (m intervals, m = 0: none).
-    """
-    size = 2 + 2 * n + 2 * m
-    A = np.zeros((size, size))
-    for r in range(2):
-        for c in range(2):
-            A[r, c] += A1[r, c]
-    for i in range(2):
-        off = 2 + i * n
-        c = co[i, 0]
-        a = co[i, 1]
-        gP = co[i, 2]
-        g1 = co[i, 3]
-        gal = co[i, 4]
-        FP = co[i, 5]
-        F1 = co[i, 6]
-        Fal = co[i, 7]
-        for r in range(n):
-            for k in range(n):
-                ell = gP * wn[k + 1]
-                if k == n - 1:
-                    ell += g1
-                A[off + r, off + k] += -c * Dn[r + 1, k + 1] + c * ell
-            A[off + r, off + r] += -c * a
-            for j in range(2):
-                A[off + r, j] += c * gal * Kx[i, j]
-                if m > 0:
-                    A[off + r, 2 + 2 * n + j * m + m - 1] += c * gal * Kd[i, j]
-        for k in range(n):
-            rowF = FP * wn[k + 1]
-            if k == n - 1:
-                rowF += F1
-            for r in range(2):
-                A[r, off + k] += G1[r, i] * rowF
-        for r in range(2):
-            for j in range(2):
-                A[r, j] += Fal * G1[r, i] * Kx[i, j]
-                if m > 0:
-                    A[r, 2 + 2 * n + j * m + m - 1] += Fal * G1[r, i] * Kd[i, j]
-    if m > 0:
-        for j in range(2):
-            off = 2 + 2 * n + j * m
-            for r in range(m):
-                for k in range(m):
-                    A[off + r, off + k] += -Dm[r + 1, k + 1] / delay
-                A[off + r, j] += -Dm[r + 1, 0] / delay
-    return A
 
 
 @numba.njit(**_NB)

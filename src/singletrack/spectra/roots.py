@@ -38,91 +38,22 @@ from ..model import SingleTrack
 from ..params import Params
 from ..steady import Equilibrium
 from .chebyshev import cheb_grid
+from .collocation import (
+    _OMEGA_EST,
+    _auto_m,
+    _auto_n,
+    chebyshev_matrix,
+    collocation_matrix,
+    discrete_eigenvalues,
+    uniform_rows,
+)
 from .verdicts import VERDICTS, verdict_of
 
-__all__ = ["SpectrumResult", "DelayMargin", "spectrum", "chebyshev_matrix", "discrete_eigenvalues",
+__all__ = ["SpectrumResult", "DelayMargin", "spectrum",
            "count_roots_right", "delay_margin", "chart_cell", "chart_cells", "VERDICTS", "verdict_of"]
 
 _N_MIN, _N_MAX = 8, 128
 _M_MIN, _M_MAX = 8, 96
-_OMEGA_EST = 60.0  # rad/s: frequency scale of the micro-shimmy modes used to pick a resolution
-
-
-# ------------------------------------------------------------------------------------------
-# route 1: Chebyshev collocation
-# ------------------------------------------------------------------------------------------
-
-
-def chebyshev_matrix(lin: LinearizedSystem, n: int, m: int | None = None) -> np.ndarray:
-    r"""Matrix of the Chebyshev semi-discretization of the linearized system.
-
-    State ordering: :math:`[\delta X (2),\ z_1(\xi_1..\xi_n),\ z_2(\xi_1..\xi_n),\ w_\beta(\theta_1..\theta_m),
-    w_r(\theta_1..\theta_m)]` (the delay line only when the delayed state enters).
-
-    Parameters
-    ----------
-    lin : LinearizedSystem
-    n : int
-        Chebyshev intervals per tire (n unknowns per tire: ξ = 0 carries the boundary condition).
-    m : int, optional
-        Chebyshev intervals of the delay line (default n).
-    """
-    delayed = lin.delayed
-    m = (int(m) if m is not None else int(n)) if delayed else 0
-    n = int(n)
-    g = cheb_grid(n)
-    size = 2 + 2 * n + 2 * m
-    A = np.zeros((size, size))
-    Kx, Kd = lin.Kx, lin.Kd
-    iX = slice(0, 2)
-    iw_end = [2 + 2 * n + m - 1, 2 + 2 * n + 2 * m - 1] if delayed else None
-    A[iX, iX] += lin.A1
-    xi = g.nodes[1:]
-    w = g.weights[1:]
-    Dz = g.D[1:, 1:]
-    e1 = np.zeros(n)
-    e1[-1] = 1.0
-    for i, ax in enumerate(lin.axles):
-        sl = slice(2 + i * n, 2 + (i + 1) * n)
-        pr = ax.axle.pressure
-        rP = w * pr.p(xi)
-        rD = w * pr.dp(xi)
-        ell = ax.gP * rP + ax.g1 * e1 + ax.gD * rD  # δγ = ell·z + g_α δα
-        rowF = ax.FP * rP + ax.F1 * e1 + ax.FD * rD  # δF = rowF·z + F_α δα
-        c = ax.c
-        A[sl, sl] += -c * Dz - c * ax.a * np.eye(n) + c * np.outer(np.ones(n), ell)
-        col = c * (ax.forcing(xi) + ax.galpha)  # multiplies δα_i
-        A[sl, iX] += np.outer(col, Kx[i])
-        A[iX, sl] += np.outer(lin.G1[:, i], rowF)
-        A[iX, iX] += ax.Falpha * np.outer(lin.G1[:, i], Kx[i])
-        if delayed:
-            for j in range(2):
-                A[sl, iw_end[j]] += col * Kd[i, j]
-                A[iX, iw_end[j]] += ax.Falpha * lin.G1[:, i] * Kd[i, j]
-    if delayed:
-        gd = cheb_grid(m)
-        Dt = gd.D / lin.delay
-        for j in range(2):
-            sl = slice(2 + 2 * n + j * m, 2 + 2 * n + (j + 1) * m)
-            A[sl, sl] += -Dt[1:, 1:]
-            A[sl, j] += -Dt[1:, 0]
-    return A
-
-
-def discrete_eigenvalues(lin: LinearizedSystem, n: int, m: int | None = None) -> np.ndarray:
-    """Eigenvalues of :func:`chebyshev_matrix`, rightmost first."""
-    ev = np.linalg.eigvals(chebyshev_matrix(lin, n, m))
-    return ev[np.lexsort((-ev.imag, -ev.real))]
-
-
-def _auto_n(lin: LinearizedSystem) -> int:
-    """Resolution per tire: enough nodes for |s|/c up to the micro-shimmy frequency scale."""
-    cmin = min(ax.c for ax in lin.axles)
-    return int(np.clip(math.ceil(16 + 1.5 * _OMEGA_EST / cmin), 16, 96))
-
-
-def _auto_m(lin: LinearizedSystem) -> int:
-    return int(np.clip(math.ceil(12 + 1.5 * _OMEGA_EST * lin.delay), 12, 64)) if lin.delayed else 0
 
 
 def _match(ev1, ev2, rtol):
@@ -856,7 +787,7 @@ _ZERO2 = np.zeros((2, 2))
 
 
 def _chart_cell_fast(params, F, d, n, tol):
-    from .characteristic import nb_chart_core, nb_cheb_matrix, nb_rightmost
+    from .characteristic import nb_chart_core, nb_rightmost
 
     vx = params.vehicle.vx
     co = np.array([_axle_row(params.front, vx), _axle_row(params.rear, vx)])
@@ -884,9 +815,8 @@ def _chart_cell_fast(params, F, d, n, tol):
         hcap = min(hcap, 2.0 * math.pi / dd / 16.0)
     tries = 0
     for _attempt in range(4):
-        g = cheb_grid(nn)
-        Dm = cheb_grid(mm).D if mm else np.zeros((1, 1))
-        M = nb_cheb_matrix(nn, mm, co, A1, G1, Kx, Kd, dd, g.D, g.weights, Dm)
+        w = cheb_grid(nn).weights[1:]
+        M = collocation_matrix([uniform_rows(co[0], w), uniform_rows(co[1], w)], A1, G1, Kx, Kd, dd, nn, mm)
         ev = np.linalg.eigvals(M)
         mr, mi, status, _nev = nb_rightmost(ev.astype(complex), _CHART_NSEED, co, A1, G1, Kx, Kd, dd, hcap,
                                             _CHART_MAXEVAL)
@@ -919,7 +849,7 @@ def warmup() -> float:
     compiles for ≈ 15 s; later processes load the cache in well under a second).
     """
     from ..params import paper
-    from .characteristic import nb_cheb_matrix, nb_count_right, nb_rightmost
+    from .characteristic import nb_count_right, nb_rightmost
 
     t0 = time.perf_counter()
     p = paper()
@@ -927,8 +857,8 @@ def warmup() -> float:
     chart_cell(p, gain=[[2.038, -0.458], [0.0, 0.0]], delay=0.02)
     co = np.array([_axle_row(p.front, p.vehicle.vx), _axle_row(p.rear, p.vehicle.vx)])
     A1, G1, A2, _ = _vehicle_matrices(p.vehicle)
-    g = cheb_grid(8)
-    M = nb_cheb_matrix(8, 0, co, A1, G1, A2, _ZERO2, 0.0, g.D, g.weights, np.zeros((1, 1)))
+    w = cheb_grid(8).weights[1:]
+    M = collocation_matrix([uniform_rows(co[0], w), uniform_rows(co[1], w)], A1, G1, A2, _ZERO2, 0.0, 8, 0)
     ev = np.linalg.eigvals(M).astype(complex)
     nb_rightmost(ev, 2, co, A1, G1, A2, _ZERO2, 0.0, 10.0, 1000)
     nb_count_right(0.0, co, A1, G1, A2, _ZERO2, 0.0, 10.0, 1000)
