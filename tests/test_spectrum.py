@@ -14,6 +14,7 @@ from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.reduced import reduce
 from singletrack.special import phik, phik_divdiff
+from singletrack.spectra import SpectrumResult, chart_cell, count_roots_right, delay_margin, spectrum
 from singletrack.spectra.characteristic import (
     axle_terms,
     characteristic_entire,
@@ -24,7 +25,6 @@ from singletrack.spectra.characteristic import (
     transfer_function,
 )
 from singletrack.spectra.collocation import chebyshev_matrix, discrete_eigenvalues
-from singletrack.spectra.roots import SpectrumResult, chart_cell, count_roots_right, delay_margin, spectrum
 from singletrack.steady import cornering_stiffness, equilibrium
 
 from .test_linearize import CASES, case_params
@@ -76,8 +76,8 @@ def test_phik_divided_differences(k):
 # ------------------------------------------------------------------------------------------
 
 
-def test_spec_uniform_flexible_transfer_function():
-    """Closed-form tire transfer function (docs/spectrum.md): H = C·2φ·(c/s)(1 − E)/(1 − ψE), E = (c/s)(1 − e^{−s/c}), H(0) = C."""
+def test_closed_form_uniform_flexible_transfer_function():
+    """Closed form (docs/spectrum.md): H = C·2φ·(c/s)(1 − E)/(1 − ψE), E = (c/s)(1 − e^{−s/c}), H(0) = C."""
     lin = linearize(paper())
     # |s/c| not tiny: the printed formula cancels for s → 0 (ours uses the series of φ_k there)
     s = np.array([30.0, 10.0 + 20.0j, 300 - 50j, 5000j, -200 + 10j])
