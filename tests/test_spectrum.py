@@ -552,3 +552,21 @@ def test_chart_rows_equal_the_general_rows_for_uniform_pressure():
     M_general = chebyshev_matrix(lin, 20, 12)
     M_packed = collocation_matrix([uniform_rows(c, w) for c in co], lin.A1, lin.G1, lin.Kx, lin.Kd, 0.02, 20, 12)
     assert np.array_equal(M_general, M_packed)
+
+
+@pytest.mark.parametrize("loop", ["open", "closed", "delayed"])
+def test_compiled_chi_equals_numpy_chi(loop):
+    """The chart kernel's χ (compiled) against the numpy route on the same linearization."""
+    from singletrack.spectra.characteristic import characteristic_entire
+    from singletrack.spectra.kernels import nb_chi
+    from singletrack.spectra.roots import _axle_row
+
+    p = paper()
+    gain = None if loop == "open" else PAPER_GAIN
+    delay = 0.02 if loop == "delayed" else 0.0
+    lin = linearize(SingleTrack(p), gain=gain, delay=delay)
+    co = np.array([_axle_row(p.front, p.vehicle.vx), _axle_row(p.rear, p.vehicle.vx)])
+    s = np.array([0.3 + 0.0j, -2.0 + 5.0j, 1.0 + 300.0j, -40.0 - 2000.0j])
+    ref = characteristic_entire(lin, s)
+    got = np.array([nb_chi(x, co, lin.A1, lin.G1, lin.Kx, lin.Kd, lin.delay if lin.delayed else 0.0) for x in s])
+    assert np.allclose(got, ref, rtol=1e-12, atol=0)

@@ -483,7 +483,7 @@ _ZERO2 = np.zeros((2, 2))
 
 
 def _chart_cell_fast(params, F, d, n, tol):
-    from .characteristic import nb_chart_core, nb_rightmost
+    from .kernels import nb_chart_core, nb_rightmost
 
     vx = params.vehicle.vx
     co = np.array([_axle_row(params.front, vx), _axle_row(params.rear, vx)])
@@ -545,7 +545,7 @@ def warmup() -> float:
     compiles for ≈ 15 s; later processes load the cache in well under a second).
     """
     from ..params import paper
-    from .characteristic import nb_count_right, nb_rightmost
+    from .kernels import nb_count_right, nb_rightmost
 
     t0 = time.perf_counter()
     p = paper()

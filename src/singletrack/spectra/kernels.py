@@ -1,0 +1,384 @@
+r"""Compiled twins of route 2 for the stability chart: uniform pressure, no ξ-dependent forcing (α* = 0).
+
+Axle coefficients are packed as ``co[i] = [c, a, gP, g1, galpha, FP, F1, Falpha]``; for uniform
+pressure p' = 0, so g_D and F_D never act. The vehicle enters as A1, G1, Kx, Kd and δ_U. The
+vehicle determinant is :func:`singletrack.spectra.characteristic.vehicle_det` compiled from the
+same source; the φ-functions are :func:`singletrack.special.nb_phi12`. ``tests/test_spectrum.py``
+compares :func:`nb_chi` with the numpy χ and the chart cell with :func:`~singletrack.spectra.spectrum`.
+"""
+
+from __future__ import annotations
+
+import cmath
+
+import numba
+import numpy as np
+
+from ..special import nb_phi12
+from .characteristic import vehicle_det
+
+__all__ = ["nb_chi", "nb_newton", "nb_count_right", "nb_find_rightmost", "nb_rightmost", "nb_chart_core"]
+
+_NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+#: the compiled twin of :func:`vehicle_det` (same source)
+_nb_vehicle_det = numba.njit(**_NB)(vehicle_det)
+
+
+@numba.njit(**_NB)
+def _nb_axle(s, co, i):
+    q = s / co[i, 0] + co[i, 1]
+    p1, p2 = nb_phi12(q)
+    D = 1.0 - co[i, 2] * p2 - co[i, 3] * p1
+    hG = co[i, 5] * p2 + co[i, 6] * p1
+    H = co[i, 7] * D + hG * co[i, 4]
+    return D, H
+
+
+@numba.njit(**_NB)
+def nb_chi(s, co, A1, G1, Kx, Kd, delay):
+    """χ(s) of the uniform-pressure, unforced case (the formula of :func:`vehicle_det`)."""
+    D1, H1 = _nb_axle(s, co, 0)
+    D2, H2 = _nb_axle(s, co, 1)
+    z = cmath.exp(-s * delay) if delay > 0.0 else 0j
+    return _nb_vehicle_det(s, D1, H1, D2, H2, z, A1, G1, Kx, Kd)
+
+
+@numba.njit(**_NB)
+def nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter):
+    """Newton on χ with a 4-point derivative; real seeds stay real. Returns (root, converged, χ evaluations)."""
+    s = s0
+    real = s0.imag == 0.0
+    nev = 0
+    for _ in range(maxiter):
+        h = 1e-4 * max(1.0, abs(s))
+        f = nb_chi(s, co, A1, G1, Kx, Kd, delay)
+        nev += 5
+        if f == 0:
+            return s, True, nev
+        d = (nb_chi(s + h, co, A1, G1, Kx, Kd, delay) - nb_chi(s - h, co, A1, G1, Kx, Kd, delay)
+             - 1j * (nb_chi(s + 1j * h, co, A1, G1, Kx, Kd, delay)
+                     - nb_chi(s - 1j * h, co, A1, G1, Kx, Kd, delay))) / (4.0 * h)
+        if d == 0 or not (np.isfinite(d.real) and np.isfinite(d.imag)):
+            return s, False, nev
+        step = f / d
+        lim = 0.5 * max(1.0, abs(s))
+        if abs(step) > lim:
+            step = step / abs(step) * lim
+        s = s - step
+        if real:
+            s = complex(s.real, 0.0)
+        if not (np.isfinite(s.real) and np.isfinite(s.imag)):
+            return s, False, nev
+        if abs(step) <= 1e-14 * max(1.0, abs(s)):
+            return s, True, nev
+    return s, False, nev
+
+
+@numba.njit(**_NB)
+def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
+    """Newton on χ (:func:`nb_newton_it` without the count). Returns (root, converged)."""
+    s, ok, _ = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter)
+    return s, ok
+
+
+@numba.njit(**_NB)
+def _nb_tail_bound(sigma, w, co, A1, G1, Kx, Kd, delay):
+    """Upper bound of |χ/s² − 1| on s = σ + iω (``docs/spectrum.md``, chart kernel)."""
+    s_abs = (sigma * sigma + w * w) ** 0.5
+    bD = np.zeros(2)
+    bH = np.zeros(2)
+    for i in range(2):
+        c = co[i, 0]
+        E = np.exp(-(sigma / c + co[i, 1]))
+        rho = max(w / c, 1e-300)
+        B1 = (1.0 + E) / rho
+        B2 = (rho + 1.0 + E) / (rho * rho)
+        bD[i] = abs(co[i, 2]) * B2 + abs(co[i, 3]) * B1
+        bH[i] = abs(co[i, 7]) * (1.0 + bD[i]) + abs(co[i, 4]) * (abs(co[i, 5]) * B2 + abs(co[i, 6]) * B1)
+    trA = abs(A1[0, 0] + A1[1, 1])
+    dA = abs(A1[0, 0] * A1[1, 1] - A1[0, 1] * A1[1, 0])
+    nA = np.sqrt(np.sum(A1 * A1))
+    nG = np.sqrt(np.sum(G1 * G1))
+    ez = np.exp(-sigma * delay) if delay > 0.0 else 0.0
+    nM = np.sqrt(np.sum(Kx * Kx)) + np.sqrt(np.sum(Kd * Kd)) * ez
+    dG = abs(G1[0, 0] * G1[1, 1] - G1[0, 1] * G1[1, 0])
+    s2 = s_abs * s_abs
+    dT = (trA * s_abs + dA) / s2
+    nadj = 2.0 ** 0.5 * s_abs + nA
+    R = nM * nadj * nG
+    b = (bD[0] + bD[1] + bD[0] * bD[1]) * (1.0 + dT) + dT
+    b += (bH[0] * (1.0 + bD[1]) + bH[1] * (1.0 + bD[0])) * R / s2
+    b += bH[0] * bH[1] * dG * 0.5 * nM * nM / s2
+    return b
+
+
+@numba.njit(**_NB)
+def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
+    """Argument-principle count of the roots of χ with Re s > σ, and seeds from the sweep.
+
+    The phase of χ(σ + iω) is tracked from ω = 0 with steps that change it by less than π/4
+    and its modulus by less than a factor e (halving otherwise; steps at most ``hcap``); the
+    sweep stops where the bound of :func:`_nb_tail_bound` is below 1/2 and reads the rest of
+    the phase off the s² asymptote: :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
+
+    A simple root r = σ + d + iω_r right of the line (d > 0) turns the phase clockwise by π,
+    at the rate :math:`-d/(d^2 + (\\omega - \\omega_r)^2)`; every local minimum of the phase rate
+    below zero therefore marks a counted root, and :math:`\\sigma + 1/|\\text{rate}| + i\\omega` is a
+    seed for it. The seeds go into ``mins`` (complex).
+
+    Returns (count, evaluations, number of seeds); count is NaN if it cannot be established.
+    """
+    wend = 1.0
+    for _ in range(200):
+        if _nb_tail_bound(sigma, wend, co, A1, G1, Kx, Kd, delay) < 0.5:
+            break
+        wend *= 1.5
+    f0 = nb_chi(complex(sigma, 0.0), co, A1, G1, Kx, Kd, delay)
+    if f0 == 0 or not np.isfinite(f0.real):
+        return np.nan, 1, 0
+    w = 0.0
+    fw = f0
+    total = 0.0
+    h = min(hcap, 1e-3 * max(1.0, abs(sigma)))
+    nev = 1
+    nmin = 0
+    r_prev2 = np.inf
+    r_prev = np.inf
+    w_prev = 0.0
+    # local rate |χ'/χ| at the current point: the next step turns log χ by at most ~π/4, so a
+    # cluster of roots near the line cannot hide inside one step (endpoint checks alone could
+    # alias two phase turns of π into none)
+    dlt = 1e-7 * max(1.0, abs(sigma))
+    fd = nb_chi(complex(sigma, dlt), co, A1, G1, Kx, Kd, delay)
+    nev += 1
+    hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
+    while w < wend:
+        hh = min(h, hcap, hloc, wend - w)
+        fn = nb_chi(complex(sigma, w + hh), co, A1, G1, Kx, Kd, delay)
+        nev += 1
+        if nev > maxeval or not (np.isfinite(fn.real) and np.isfinite(fn.imag)) or fn == 0:
+            return np.nan, nev, nmin
+        r = fn / fw
+        dph = cmath.phase(r)
+        if abs(dph) > np.pi / 4 or abs(np.log(abs(r))) > 1.0:
+            h = hh * 0.5
+            if h < 1e-13 * max(1.0, w):
+                return np.nan, nev, nmin
+            continue
+        total += dph
+        rate = dph / hh
+        if r_prev < 0.0 and r_prev < r_prev2 and r_prev <= rate and nmin < mins.size:
+            mins[nmin] = complex(sigma - 1.0 / r_prev, w_prev)
+            nmin += 1
+        r_prev2 = r_prev
+        r_prev = rate
+        w_prev = w + 0.5 * hh
+        w += hh
+        fw = fn
+        dlt = 1e-7 * max(1.0, abs(complex(sigma, w)))
+        fd = nb_chi(complex(sigma, w + dlt), co, A1, G1, Kx, Kd, delay)
+        nev += 1
+        hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
+        if abs(dph) < np.pi / 16:
+            h = hh * 2.0
+        else:
+            h = hh
+    if r_prev < 0.0 and r_prev < r_prev2 and nmin < mins.size:
+        mins[nmin] = complex(sigma - 1.0 / r_prev, w_prev)
+        nmin += 1
+    s_end = complex(sigma, w)
+    rem = (np.pi - 2.0 * cmath.phase(s_end)) - cmath.phase(fw / (s_end * s_end))
+    cnt = 1.0 - (total + rem) / np.pi
+    k = np.floor(cnt + 0.5)
+    if abs(cnt - k) > 0.1:
+        return np.nan, nev, nmin
+    return k, nev, nmin
+
+
+@numba.njit(**_NB)
+def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
+    """Count of the roots of χ with Re s > σ (:func:`nb_sweep` without the seeds). Returns (count, evaluations)."""
+    mins = np.empty(0, dtype=np.complex128)
+    cnt, nev, _ = nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+    return cnt, nev
+
+
+@numba.njit(**_NB)
+def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_floor):
+    """Rightmost root of χ without a matrix: Newton from ``seeds``, then argument-principle sweeps.
+
+    1. Polish the seeds (the reduced eigenvalues) by Newton; the best is the candidate.
+    2. Sweep the line Re s = max(candidate + η, σ_floor) (σ_floor keeps |e^{-s/c}| moderate).
+       If roots lie right of it, Newton from the minima of |χ| along the line finds them; the
+       rightmost becomes the candidate; repeat.
+    3. Stop when the line through candidate + η holds no root to its right (certified).
+
+    Returns (max_real, max_imag, status, evaluations): status 0 certified, 1 a sweep was
+    inconclusive, 2 roots right of the line that no sweep seed reached, 3 nothing converged.
+    """
+    best = complex(np.nan, np.nan)
+    found = False
+    nev = 0
+    for k in range(seeds.size):
+        r, ok, k1 = nb_newton_it(seeds[k], co, A1, G1, Kx, Kd, delay, 40)
+        nev += k1
+        if ok and ((not found) or r.real > best.real):
+            best = r
+            found = True
+    mins = np.empty(128, dtype=np.complex128)
+    for _it in range(12):
+        target = best.real + 1e-6 * max(1.0, abs(best)) if found else sigma_floor
+        line = max(target, sigma_floor)
+        cnt, k, nmin = nb_sweep(line, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+        nev += k
+        if np.isnan(cnt):
+            return best.real, abs(best.imag), 1, nev
+        if cnt == 0:
+            if found and line == target:
+                return best.real, abs(best.imag), 0, nev
+            if not found:
+                return np.nan, np.nan, 3, nev
+            # nothing right of the floor and the candidate lies left of it: certify on its own line
+            cnt2, k2, nmin = nb_sweep(target, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+            nev += k2
+            if np.isnan(cnt2):
+                return best.real, abs(best.imag), 1, nev
+            if cnt2 == 0:
+                return best.real, abs(best.imag), 0, nev
+            line = target
+        improved = False
+        # seeds from the phase-rate minima (counted roots), nearest first (a sharp phase drop
+        # means a root close to the line); near the real axis also a real seed. Stop once the
+        # distinct roots found right of the line account for the whole count.
+        order = np.argsort(mins[:nmin].real)
+        got = np.empty(nmin * 2 + 1, dtype=np.complex128)
+        ngot = 0
+        counted = 0.0
+        for jj in range(nmin):
+            j = order[jj]
+            for real in (False, True):
+                s0 = mins[j]
+                if real:
+                    if s0.imag > s0.real - line:
+                        continue
+                    s0 = complex(s0.real, 0.0)
+                r, ok, k1 = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, 30)
+                nev += k1
+                if not (ok and r.real > line):
+                    continue
+                r = complex(r.real, abs(r.imag))
+                new = True
+                for q in range(ngot):
+                    if abs(got[q] - r) <= 1e-8 * max(1.0, abs(r)):
+                        new = False
+                        break
+                if not new:
+                    continue
+                got[ngot] = r
+                ngot += 1
+                counted += 1.0 if r.imag == 0.0 else 2.0
+                if (not found) or r.real > best.real:
+                    best = r
+                    found = True
+                    improved = True
+            if counted >= cnt:
+                break
+        if not improved:
+            return best.real, abs(best.imag), 2, nev
+    return best.real, abs(best.imag), 2, nev
+
+
+@numba.njit(**_NB)
+def nb_rightmost(ev, nseed, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
+    """Rightmost root of χ from route-1 seeds, certified by the argument principle.
+
+    Seeds (Im ≥ 0) are polished by Newton in order of decreasing real part until one
+    converges; the count of roots right of it must be zero. If not, up to ``nseed`` seeds are
+    polished, the rightmost polished root is taken and certified again.
+
+    Returns (max_real, max_imag, status, evaluations): status 0 certified, 1 certificate
+    inconclusive, 2 roots missed (the argument principle counts roots right of the best one),
+    3 no seed converged.
+    """
+    order = np.argsort(-ev.real)
+    best = complex(np.nan, np.nan)
+    found = False
+    taken = 0
+    pos = 0
+    nev = 0
+    status = 3
+    for phase in range(2):
+        limit = 1 if phase == 0 else nseed
+        while pos < order.size and taken < nseed:
+            e = ev[order[pos]]
+            pos += 1
+            if e.imag < 0:
+                continue
+            taken += 1
+            r, ok = nb_newton(e, co, A1, G1, Kx, Kd, delay, 40)
+            if ok and ((not found) or r.real > best.real):
+                best = r
+                found = True
+            if phase == 0 and found and taken >= limit:
+                break
+        if not found:
+            return np.nan, np.nan, 3, nev
+        eta = 1e-6 * max(1.0, abs(best))
+        cnt, k = nb_count_right(best.real + eta, co, A1, G1, Kx, Kd, delay, hcap, maxeval)
+        nev += k
+        if np.isnan(cnt):
+            status = 1
+        elif cnt > 0:
+            status = 2
+        else:
+            return best.real, abs(best.imag), 0, nev
+        if pos >= order.size or taken >= nseed:
+            break
+    return best.real, abs(best.imag), status, nev
+
+
+@numba.njit(**_NB)
+def nb_chart_core(co, A1, G1, A2, G2, F, closed, delay):
+    """Reduced model and certified rightmost root of one chart cell (compiled part of ``chart_cell``).
+
+    ``F`` is the gain (ignored unless ``closed``); with ``delay`` > 0 the delayed state enters
+    through :math:`K_d = G_2F`. Returns (max_real, max_imag, status, C1, C2, reduced
+    eigenvalue 1, reduced eigenvalue 2); status as :func:`nb_find_rightmost`.
+    """
+    # C̃_i(0) = H_i(0)
+    D1, H1 = _nb_axle(0j, co, 0)
+    D2, H2 = _nb_axle(0j, co, 1)
+    C1 = (H1 / D1).real
+    C2 = (H2 / D2).real
+    GC = np.empty((2, 2))
+    for r in range(2):
+        GC[r, 0] = G1[r, 0] * C1
+        GC[r, 1] = G1[r, 1] * C2
+    Ared = A1 + GC @ A2
+    Kx = A2.copy()
+    Kd = np.zeros((2, 2))
+    dd = 0.0
+    if closed:
+        GF = G2 @ F
+        Ared = Ared + GC @ GF
+        if delay > 0.0 and np.any(F != 0.0):
+            Kd = GF
+            dd = delay
+        else:
+            Kx = A2 + GF
+    tr = Ared[0, 0] + Ared[1, 1]
+    det = Ared[0, 0] * Ared[1, 1] - Ared[0, 1] * Ared[1, 0]
+    disc = cmath.sqrt(complex(tr * tr / 4.0 - det, 0.0))
+    e1 = tr / 2.0 + disc
+    e2 = tr / 2.0 - disc
+    seeds = np.empty(2, dtype=np.complex128)
+    seeds[0] = e1
+    seeds[1] = e2
+    cmin = min(co[0, 0], co[1, 0])
+    hcap = 2.0 * np.pi * cmin / 16.0
+    if dd > 0.0:
+        hcap = min(hcap, 2.0 * np.pi / dd / 16.0)
+    mr, mi, st, _nev = nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, dd, hcap, 200000, -2.0 * cmin)
+    return mr, mi, st, C1, C2, e1, e2
