@@ -42,7 +42,7 @@ def _kernel():
 
 
 def run(quick: bool = False) -> list[dict]:
-    from singletrack.charts.sweep import stability_chart
+    from singletrack.charts import stability_chart
     from singletrack.params import paper
 
     rows = []

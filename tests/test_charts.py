@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 import tomllib
 
-from singletrack.charts.sweep import (
+from singletrack.charts import (
     CELL_RAISED,
     CELL_UNREACHABLE,
     ChartError,
@@ -177,14 +177,16 @@ def test_axis_values_are_validated_through_the_config():
 
 def _spec(cfg, x, y):
     """A ChartSpec built the way the driver builds it (through a 1-cell chart's internals)."""
-    from singletrack.charts import sweep as charts
+    from singletrack.charts.setters import _setter_kind, _validate_axis
+    from singletrack.charts.tasks import ChartSpec
+    from singletrack.charts.understeer import index_rows
 
     x, y = parse_axis(x), parse_axis(y)
-    kinds = (charts._validate_axis(cfg, x, charts._setter_kind(x.key), "--x"),
-             charts._validate_axis(cfg, y, charts._setter_kind(y.key), "--y"))
-    spec = charts.ChartSpec(params=cfg.params, resolved=cfg.resolved, x=x, y=y, kinds=kinds,
-                            settings={"gain": None, "delay": 0.0, "n": 24, "tol": 1e-6}, cell=toy_cell)
-    return dataclasses.replace(spec, index_rows=charts.index_rows(spec))
+    kinds = (_validate_axis(cfg, x, _setter_kind(x.key), "--x"),
+             _validate_axis(cfg, y, _setter_kind(y.key), "--y"))
+    spec = ChartSpec(params=cfg.params, resolved=cfg.resolved, x=x, y=y, kinds=kinds,
+                     settings={"gain": None, "delay": 0.0, "n": 24, "tol": 1e-6}, cell=toy_cell)
+    return dataclasses.replace(spec, index_rows=index_rows(spec))
 
 
 def _index_of(p):
@@ -324,7 +326,7 @@ def test_resume_after_sigkill(tmp_path, reference):
     mod = __name__
     code = (f"import sys; sys.path[:0] = [{str(ROOT)!r}, {str(HERE)!r}]\n"
             f"from {mod} import slow_cell, X, Y\n"
-            "from singletrack.charts.sweep import stability_chart\n"
+            "from singletrack.charts import stability_chart\n"
             "from singletrack.params import paper\n"
             f"stability_chart(paper(), X, Y, cell=slow_cell, scheduler='serial', chunk=20, out={str(out)!r}, "
             "progress=False)\n")

@@ -1,22 +1,39 @@
-"""Stability charts: a cell function mapped over a grid of two named parameters, serially or on Dask."""
+r"""Stability charts over any two parameters: a cell function mapped over a grid, serially or on Dask.
+
+A chart maps a *cell function* over a grid of two named parameters (docs/charts.md, "Stability
+charts"; the paper's ``figureForcePostdocrg``). The cell function is a pure function of the
+parameter object and the kernel settings,
+
+.. code-block:: python
+
+    cell(params, *, gain=None, delay=0.0, n=24, tol=1e-6) -> dict
+
+returning at least ``max_real``, ``max_imag``, ``verdict``, ``reduced_verdict``,
+``ratio_tau_z_tau_X``, ``status`` and ``message``. The default cell is
+:func:`singletrack.spectra.roots.chart_cell` (the rightmost eigenvalue of the full linearized
+ODE-PDE at the zero equilibrium); any function with that signature can be given instead.
+Verdicts and their integer codes come from :mod:`singletrack.spectra.verdicts`.
+
+Modules
+-------
+* :mod:`.axes` — :class:`Axis`, :func:`parse_axis`, :func:`chart_keys`, dimension names;
+* :mod:`.setters` — how one axis value is set on the parameters, axis validation;
+* :mod:`.understeer` — the rear micro-stiffness that gives an understeer index;
+* :mod:`.tasks` — :class:`ChartSpec`, :func:`cell_params`, :func:`compute_chunk` (the Dask task);
+* :mod:`.checkpoints` — chunk keys, atomic checkpoint files;
+* :mod:`.result` — :class:`ChartResult`, :func:`load_chart` (``chart.nc``);
+* :mod:`.execute` — serial, local-cluster and remote Dask execution;
+* :mod:`.driver` — :func:`stability_chart`.
+"""
 
 from __future__ import annotations
 
-from .sweep import (
-                    CELL_RAISED,
-                    CELL_UNREACHABLE,
-                    VERDICTS,
-                    Axis,
-                    ChartError,
-                    ChartResult,
-                    ChartSpec,
-                    cell_params,
-                    chart_keys,
-                    compute_chunk,
-                    load_chart,
-                    parse_axis,
-                    stability_chart,
-)
+from ..spectra.verdicts import VERDICTS
+from .axes import Axis, chart_keys, parse_axis
+from .driver import stability_chart
+from .execute import ChartError
+from .result import ChartResult, load_chart
+from .tasks import CELL_RAISED, CELL_UNREACHABLE, ChartSpec, cell_params, compute_chunk
 
 __all__ = ["Axis", "ChartError", "ChartResult", "ChartSpec", "VERDICTS", "CELL_RAISED", "CELL_UNREACHABLE",
            "parse_axis", "chart_keys", "stability_chart", "compute_chunk", "cell_params", "load_chart"]

@@ -80,7 +80,7 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
         singletrack chart --x vx:0.2:60:200:log --out chart-log    # resolves the low-speed islands
         singletrack chart --x vx:1:60:60 --y tire.rear.sigma0:150:350:40 --scheduler tcp://127.0.0.1:8786
     """
-    from ..charts.sweep import stability_chart
+    from ..charts import stability_chart
     from ..errors import ConfigError
 
     chosen = [n for n, v in (("--serial", serial), ("--local", local), ("--scheduler", scheduler),

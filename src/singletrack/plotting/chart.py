@@ -1,7 +1,7 @@
 """Stability chart figure (the look of the paper's ``figureForcePostdocrg``).
 
 Plotting only draws: every number comes from the chart dataset written by
-:meth:`singletrack.charts.sweep.ChartResult.to_xarray` (``chart.nc``).
+:meth:`singletrack.charts.result.ChartResult.to_xarray` (``chart.nc``).
 """
 
 from __future__ import annotations
