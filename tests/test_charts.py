@@ -408,6 +408,111 @@ def test_raising_cell_is_recorded_and_not_checkpointed(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------
+# the driver's steps: validate → plan → execute → assemble
+# ------------------------------------------------------------------------------------------
+
+
+def test_validate_chart_gives_the_spec_and_chunk():
+    from singletrack.charts.driver import validate_chart
+
+    spec, chunk = validate_chart(paper(), X, Y, chunk=20, cell=toy_cell, gain=[[1, 2], [0, 0]])
+    assert chunk == 20 and spec.cell is toy_cell and spec.batch is None
+    assert (spec.x.key, spec.y.key, spec.kinds) == ("vehicle.vx", "understeer_index", ("vehicle", "understeer_index"))
+    assert spec.settings == {"gain": ((1.0, 2.0), (0.0, 0.0)), "delay": 0.0, "n": 24, "tol": 1e-6}
+    assert spec.index_rows == ()  # filled in by plan_chart
+    spec, chunk = validate_chart(paper(), X, Y, cell=toy_cell)
+    assert chunk == 400 and spec.settings["gain"] is None  # the config's chart section
+    with pytest.raises(ConfigError, match="Both axes set `vehicle.vx`"):
+        validate_chart(paper(), X, "vx:1:2:3", cell=toy_cell)
+    with pytest.raises(ConfigError, match="chunk"):
+        validate_chart(paper(), X, Y, chunk=0, cell=toy_cell)
+    with pytest.raises(TypeError, match="callable"):
+        validate_chart(paper(), X, Y, cell=toy_cell, batch="no")
+
+
+def test_plan_chart_names_chunks_and_files_and_creates_nothing(tmp_path, reference):
+    from singletrack.charts.driver import plan_chart, validate_chart
+
+    spec, chunk = validate_chart(paper(), X, Y, chunk=20, cell=toy_cell)
+    plan = plan_chart(spec, chunk, out=tmp_path / "c")
+    assert not (tmp_path / "c").exists()
+    assert plan.key == reference.chart_key and len(plan.chunks) == 15
+    assert [(c.index, c.start, c.stop) for c in plan.chunks[:2]] == [(0, 0, 20), (1, 20, 40)]
+    assert plan.chunks[-1].stop == 300 and len({c.key for c in plan.chunks}) == 15
+    assert len(plan.spec.index_rows) == spec.x.n  # one per v_x value
+    assert (plan.checkpoint_dir, plan.log_path) == (tmp_path / "c" / "checkpoints", tmp_path / "c" / "chart.log")
+    assert plan.resolved["chart"]["x"] == spec.x.spec and plan.resolved["chart"]["chunk"] == 20
+    assert spec.resolved["chart"]["x"] != spec.x.spec  # the config itself is not changed
+    other = plan_chart(spec, chunk, checkpoint_dir=tmp_path / "k")
+    assert (other.out, other.checkpoint_dir, other.log_path) == (None, tmp_path / "k", None)
+    assert plan_chart(spec, 7).key != plan.key
+
+
+def test_pipeline_steps_rebuild_the_chart(tmp_path, reference):
+    from singletrack.charts.driver import ChunkCollector, assemble_chart, plan_chart, resume_chunks, validate_chart
+    from singletrack.charts.tasks import compute_chunk
+
+    spec, chunk = validate_chart(paper(), X, Y, chunk=20, cell=toy_cell)
+    plan = plan_chart(spec, chunk, out=tmp_path)
+    assert resume_chunks(plan) == {}  # no checkpoint folder yet
+    plan.checkpoint_dir.mkdir(parents=True)
+    cells = ChunkCollector(plan)
+    for ck in plan.chunks[::-1]:  # the order chunks finish in does not matter
+        cells.finish(ck, compute_chunk(plan.spec, ck.start, ck.stop))
+    res = assemble_chart(plan, cells, ["serial"], resumed=0)
+    _same(reference, res)
+    assert (res.status, res.message, res.chart_key) == (reference.status, reference.message, reference.chart_key)
+    assert res.config_toml == reference.config_toml and res.execution == "serial"
+    assert res.computed_chunks == tuple(range(15)) and cells.computed == list(range(14, -1, -1))
+    assert len(list(plan.checkpoint_dir.glob("chunk-*.npz"))) == 15
+    assert (tmp_path / "chart.log").read_text().count("computed chunk") == 15
+    # the checkpoints read back give the same chart
+    found = resume_chunks(plan)
+    assert sorted(found) == list(range(15))
+    again = ChunkCollector(plan)
+    for ck in plan.chunks:
+        again.store(ck, found[ck.index])
+    back = assemble_chart(plan, again, [], resumed=15)
+    _same(reference, back)
+    assert (back.execution, back.chunks_resumed, back.chunks_computed) == ("checkpoints", 15, 0)
+
+
+def test_chart_status_counts_raised_unresolved_and_failed_cells():
+    from singletrack.charts.driver import _chart_status
+
+    v = np.array([["stable", "unresolved"], ["unstable", "marginal"]], dtype=object)
+    st = np.array([[0, 0], [CELL_RAISED, -2]])
+    msg = np.array([["", ""], ["cell function raised KeyError: 'a'", ""]], dtype=object)
+    assert _chart_status(v, st, msg, raised=1) == (
+        -1, "1 of 4 cells raised in the cell function (not checkpointed); first: cell function raised KeyError: 'a'")
+    failed = np.array([[0, 0], [0, -2]])
+    assert _chart_status(v, failed, msg, raised=0) == (1, "4 cells; 1 unresolved, 1 with status < 0")
+    ok = np.full((2, 2), "stable", dtype=object)
+    assert _chart_status(ok, np.zeros((2, 2)), msg, raised=0) == (0, "4 cells, all resolved")
+
+
+def test_run_chunks_serial_and_the_auto_choice():
+    from types import SimpleNamespace
+
+    from singletrack.charts.driver import plan_chart, validate_chart
+    from singletrack.charts.execute import _auto_mode, run_chunks
+
+    plan = plan_chart(*validate_chart(paper(), X, Y, chunk=20, cell=toy_cell))
+    got = []
+    run = run_chunks(plan.spec, plan.chunks[:3], lambda ck, res: got.append(ck.index), scheduler="serial")
+    assert got == [0, 1, 2] and run.labels == ("serial",) and set(run.timing) == {"run"}
+    got.clear()
+    run = run_chunks(plan.spec, plan.chunks[:3], lambda ck, res: got.append(ck.index), auto_parallel_s=1e9)
+    assert got == [0, 1, 2] and run.labels == ("serial",)  # auto: the first chunk timed, the rest cheap
+    assert run_chunks(plan.spec, [], got.append).labels == ()
+    left = [SimpleNamespace(start=0, stop=100), SimpleNamespace(start=100, stop=200)]
+    assert _auto_mode(0.1, left, 2, 5.0) == "local"  # 20 s of serial work left
+    assert _auto_mode(0.01, left, 2, 5.0) == "serial"  # 2 s
+    assert _auto_mode(0.1, left, 1, 5.0) == "serial"  # one worker
+    assert _auto_mode(1.0, left[:1], 2, 5.0) == "serial"  # one chunk left
+
+
+# ------------------------------------------------------------------------------------------
 # Dask
 # ------------------------------------------------------------------------------------------
 

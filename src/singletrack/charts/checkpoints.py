@@ -82,7 +82,12 @@ def _write_checkpoint(folder: Path, ck: _Chunk, res: dict) -> Path:
     return final
 
 
-def _read_checkpoint(folder: Path, ck: _Chunk) -> dict | None:
+def _read_checkpoint(folder: Path, ck: _Chunk, stacklevel: int = 3) -> dict | None:
+    """A chunk's result read back from its checkpoint; None if there is none or it is damaged.
+
+    A damaged file (wrong key or size, truncated, unreadable) warns with a
+    :class:`RuntimeWarning` (``stacklevel`` as in :func:`warnings.warn`) and gives None.
+    """
     path = _ckpt_path(folder, ck)
     if not path.is_file():
         return None
@@ -95,7 +100,7 @@ def _read_checkpoint(folder: Path, ck: _Chunk) -> dict | None:
             raise ValueError("its key or size does not match")
     except Exception as e:  # noqa: BLE001 - a damaged checkpoint is recomputed, said as such
         warnings.warn(f"checkpoint {path} is unreadable ({e}); recomputing that chunk", RuntimeWarning,
-                      stacklevel=3)
+                      stacklevel=stacklevel)
         return None
     res.update({k: meta[k] for k in ("messages", "pid", "host", "seconds", "omp_num_threads")})
     res["raised"] = 0

@@ -22,20 +22,42 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import threading
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Sequence
 
 from ..errors import SingletrackError
 from .tasks import BLAS_ENV, compute_chunk
 
-__all__ = ["ChartError"]
+__all__ = ["ChartError", "Execution", "run_chunks"]
 
 
 class ChartError(SingletrackError, RuntimeError):
     """A chart cannot run: unreachable scheduler, missing kernel, broken checkpoints."""
 
 
+@dataclass(frozen=True)
+class Execution:
+    """What :func:`run_chunks` did.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        Where chunks ran, in order: ``"serial"``, ``"local dask (K workers)"``,
+        ``"dask ADDRESS"`` (empty when nothing was left to compute).
+    timing : dict
+        Seconds of ``cluster_start`` (a local cluster's boot, when one was started) and ``run``
+        (computing, cluster start included).
+    """
+
+    labels: tuple = ()
+    timing: dict = field(default_factory=dict)
+
 
 def _cpu_count() -> int:
+    """CPUs available to this process."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -43,6 +65,7 @@ def _cpu_count() -> int:
 
 
 def _serial(spec, todo):
+    """Compute the chunks ``todo`` one after the other in this process; yield ``(chunk, result)``."""
     for ck in todo:
         yield ck, compute_chunk(spec, ck.start, ck.stop)
 
@@ -102,6 +125,13 @@ def _close_quietly(cluster) -> None:
 
 
 def _dask(client, spec, todo, retries):
+    """Submit the chunks ``todo`` to ``client``; yield ``(chunk, result)`` as they finish.
+
+    Raises
+    ------
+    ChartError
+        For a chunk that failed on every one of its ``retries``; the others are cancelled.
+    """
     from distributed import as_completed
 
     futs = {}
@@ -120,3 +150,116 @@ def _dask(client, spec, todo, retries):
             yield ck, res
     finally:
         client.cancel([f for f in futs if not f.done()])
+
+
+def _auto_mode(per_cell: float, todo: Sequence, workers: int | None, auto_parallel_s: float) -> str:
+    """``"local"`` or ``"serial"`` for the chunks left after the first (``scheduler=None``).
+
+    A local cluster is started when it has at least two workers, at least two chunks are
+    left and their estimated serial time, ``per_cell`` [s] times the cells left, exceeds
+    ``auto_parallel_s`` [s].
+    """
+    k = workers or _cpu_count()
+    left = sum(c.stop - c.start for c in todo)
+    return "local" if (k >= 2 and len(todo) >= 2 and per_cell * left > auto_parallel_s) else "serial"
+
+
+def _open_client(mode, scheduler_file, workers: int | None, connect_timeout: float):
+    """A Dask client for ``mode`` (``"local"``, an address, or a :class:`distributed.Client`).
+
+    Returns
+    -------
+    client : distributed.Client
+    cluster : distributed.LocalCluster or None
+        The local cluster started for ``mode = "local"``.
+    own_client : bool
+        Whether the client was opened here (and is closed by :func:`_close_client`).
+    label : str
+        ``"local dask (K workers)"`` or ``"dask ADDRESS"``.
+    """
+    if mode == "local":
+        k = workers or _cpu_count()
+        cluster, client = _local_cluster(k)
+        return client, cluster, True, f"local dask ({k} workers)"
+    if scheduler_file is not None or isinstance(mode, str):
+        client = _connect(mode, scheduler_file, connect_timeout)
+        return client, None, True, f"dask {client.scheduler.address}"
+    return mode, None, False, f"dask {mode.scheduler.address}"  # a distributed.Client
+
+
+def _close_client(client, cluster, own_client: bool) -> None:
+    """Close a client opened here; shut a local cluster down in the background.
+
+    A local cluster takes seconds to shut down: that runs while the result is assembled and
+    saved (a non-daemon thread, so the interpreter still waits for it at exit).
+    """
+    if own_client and client is not None:
+        client.close()
+    if cluster is not None:
+        threading.Thread(target=_close_quietly, args=(cluster,), name="singletrack-cluster-close",
+                         daemon=False).start()
+
+
+def run_chunks(spec, todo: Sequence, finish: Callable, *, scheduler=None, scheduler_file=None,
+               workers: int | None = None, retries: int = 3, connect_timeout: float = 10.0,
+               auto_parallel_s: float = 5.0) -> Execution:
+    """Compute the chunks ``todo`` of ``spec`` where ``scheduler`` says (module docstring).
+
+    Parameters
+    ----------
+    spec : ChartSpec
+    todo : sequence of chunks
+        The chunks to compute (``index``, ``start``, ``stop``, ``key``).
+    finish : callable
+        ``finish(chunk, result)``, called in this process for every computed chunk, in the
+        order they finish, with the result of :func:`~singletrack.charts.tasks.compute_chunk`.
+    scheduler, scheduler_file, workers, retries, connect_timeout, auto_parallel_s
+        As in :func:`~singletrack.charts.driver.stability_chart`.
+
+    Returns
+    -------
+    Execution
+
+    Raises
+    ------
+    ChartError
+        Unreachable scheduler, a local cluster that does not start, or a chunk that failed on
+        every retry. A client opened here is closed, and a local cluster shut down, in every case.
+    """
+    todo = list(todo)
+    labels: list[str] = []
+    timing: dict = {}
+    client = cluster = None
+    own_client = False
+    t_run = time.perf_counter()
+    try:
+        mode = scheduler
+        if mode is None and scheduler_file is None and todo:
+            # auto: time the first chunk here; a big grid goes on to a local cluster. (Computing
+            # here while the cluster boots was tried: the boot runs on this process's event-loop
+            # thread and starves for the GIL, so it gained nothing.)
+            ck = todo.pop(0)
+            t0 = time.perf_counter()
+            finish(ck, compute_chunk(spec, ck.start, ck.stop))
+            labels.append("serial")
+            per_cell = (time.perf_counter() - t0) / max(ck.stop - ck.start, 1)
+            mode = _auto_mode(per_cell, todo, workers, auto_parallel_s)
+        if not todo:
+            pass
+        elif mode == "serial":
+            for ck, res in _serial(spec, todo):
+                finish(ck, res)
+            if "serial" not in labels:
+                labels.append("serial")
+        else:
+            t_boot = time.perf_counter()
+            client, cluster, own_client, label = _open_client(mode, scheduler_file, workers, connect_timeout)
+            if cluster is not None:
+                timing["cluster_start"] = time.perf_counter() - t_boot
+            labels.append(label)
+            for ck, res in _dask(client, spec, todo, retries):
+                finish(ck, res)
+    finally:
+        timing["run"] = time.perf_counter() - t_run
+        _close_client(client, cluster, own_client)
+    return Execution(tuple(labels), timing)

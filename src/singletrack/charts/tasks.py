@@ -29,8 +29,8 @@ __all__ = ["ChartSpec", "CELL_RAISED", "CELL_UNREACHABLE", "BLAS_ENV", "cell_par
 _ARRAYS = ("max_real", "max_imag", "ratio_tau_z_tau_X", "critical_speed", "verdict", "reduced_verdict",
            "status", "message")
 
-_VCODE = VERDICT_CODES
-_UNRESOLVED = _VCODE["unresolved"]
+#: Code of the verdict ``unresolved`` (:data:`~singletrack.spectra.verdicts.VERDICT_CODES`).
+_UNRESOLVED = VERDICT_CODES["unresolved"]
 
 #: Cell status: the cell function raised (a bug, not numerical trouble); the chunk is not checkpointed.
 CELL_RAISED = -90
@@ -238,13 +238,13 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
                 d = outs[j] if outs[j] is not None else spec.cell(p, gain=gain, delay=delay, n=n, tol=tol)
                 v = d["verdict"]
                 rv = d["reduced_verdict"]
-                if v not in _VCODE or rv not in _VCODE:
+                if v not in VERDICT_CODES or rv not in VERDICT_CODES:
                     raise ValueError(f"the cell returned verdicts {v!r}, {rv!r}; expected one of {VERDICTS}")
                 res["max_real"][j] = d["max_real"]
                 res["max_imag"][j] = d["max_imag"]
                 res["ratio_tau_z_tau_X"][j] = d["ratio_tau_z_tau_X"]
-                res["verdict"][j] = _VCODE[v]
-                res["reduced_verdict"][j] = _VCODE[rv]
+                res["verdict"][j] = VERDICT_CODES[v]
+                res["reduced_verdict"][j] = VERDICT_CODES[rv]
                 res["status"][j] = int(d["status"])
                 res["message"][j] = msg_id(d.get("message", ""))
             except Exception as e:  # noqa: BLE001 - recorded per cell, see docstring
