@@ -1,22 +1,22 @@
-r"""Reproduction of the paper end to end: figures, a paper-vs-computed report (issue 5).
+r"""Reproduction of the paper end to end: the stages and the driver.
 
-:func:`reproduce` runs a list of *stages*. Each stage computes its data once (cached under
-``OUT/cache`` by the SHA-256 of its inputs and the package version; ``force=True``
-recomputes), then draws its figure from the data as PNG and PDF. The report
-(``OUT/report.md`` and ``OUT/report.html``) puts every number the paper states beside ours,
-with the relative difference and a one-line explanation, and records the scheme, grid,
-tolerance and wall time behind each figure, the package version and the resolved configs.
+:func:`reproduce` runs a list of *stages* (:data:`STAGES`). Each stage computes its data once
+(cached under ``OUT/cache`` by the SHA-256 of its inputs, of its own source code and of the
+package version; ``force=True`` recomputes), then draws its figures from the data as PNG and
+PDF, and hands its numbers to :mod:`singletrack.reproduce.report`, which words the report
+(``OUT/report.md`` and ``OUT/report.html``): every number the paper states beside ours, the
+relative difference, the explanation of each discrepancy, and the scheme, grid, tolerance and
+wall time behind each figure, the package version and the resolved config.
 
-Nothing here is tuned to a paper number: the paper's values appear only in the report's
-"paper" column (:data:`PAPER_VALUES`).
+Nothing here is tuned to a paper number: the paper's values
+(:data:`singletrack.reproduce.report.PAPER_VALUES`) appear only in the report's "paper" column
+and in diagnostics of how far a printed value is from ours.
 """
 
 from __future__ import annotations
 
 import hashlib
-import html
 import json
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,22 +30,10 @@ from ..control.synthesis import design
 from ..model import SingleTrack
 from ..params import paper
 from ..reduced import reduce
+from . import report as R
+from .report import PAPER_VALUES
 
-__all__ = ["reproduce", "Reproduction", "PAPER_VALUES", "STAGES"]
-
-#: What the paper prints (section ``sect:numerical``), used only for the comparison column.
-PAPER_VALUES = {
-    "tau_z_50": 0.002,
-    "tau_X0_50": 2.76,
-    "ratio_50": 7.24e-4,
-    "F11": 2.038,
-    "F12": -0.458,
-    "ratio_closed_50": 0.02,
-    "ratio_1": 9.2,
-    "ratio_closed_1": 0.5,
-    "max_delta1_deg": 4.0,
-}
-
+__all__ = ["reproduce", "Reproduction", "STAGES", "StageOutput"]
 
 @dataclass
 class StageOutput:
@@ -53,8 +41,9 @@ class StageOutput:
 
     name: str
     figures: list = field(default_factory=list)  # (file stem, caption)
-    rows: list = field(default_factory=list)  # report table rows
+    rows: list = field(default_factory=list)  # report table rows (report.row)
     info: dict = field(default_factory=dict)  # scheme, grid, tolerance, wall time
+    notes: list = field(default_factory=list)  # (title, paragraph) for "Discrepancies explained"
     status: int = 0
     message: str = "ok"
 
@@ -133,15 +122,6 @@ def _save(fig, out: Path, stem: str) -> None:
     plt.close(fig)
 
 
-def _row(quantity, paper_value, ours, unit, explanation, fmt="{:.4g}"):
-    if paper_value is None or ours is None or not isinstance(ours, (int, float)) or not math.isfinite(ours):
-        rel = None
-    else:
-        rel = (ours - paper_value) / abs(paper_value) if paper_value != 0 else None
-    return {"quantity": quantity, "paper": paper_value, "ours": ours, "unit": unit, "rel_diff": rel,
-            "explanation": explanation, "fmt": fmt}
-
-
 # ------------------------------------------------------------------------------------------
 # stages
 # ------------------------------------------------------------------------------------------
@@ -173,12 +153,7 @@ def stage_force(ctx) -> StageOutput:
     from ..plotting.paper import plot_typical_force
 
     _save(plot_typical_force(d, decay), ctx.out, "typical_force")
-    rows = [
-        _row("C̃₁(0), uniform", None, d["uniform"]["C0"][0], "N/rad", "= F_z1 σ0_1 L_1 exactly (uniform pressure)", "{:.6g}"),
-        _row("C̃₂(0), uniform", None, d["uniform"]["C0"][1], "N/rad", "= F_z2 σ0_2 L_2 exactly", "{:.6g}"),
-        _row("C̃₁(0), exponential λ = 3", None, d["exponential"]["C0"][0], "N/rad",
-             "front-loaded pressure shortens the lever ∫p ξ: lower stiffness", "{:.6g}"),
-    ]
+    rows = R.force_rows(d)
     return StageOutput("force", [("typical_force", "F̂_y(α) for uniform and exponential (λ = 3) pressure, "
                                   "both axles, with the cornering stiffness C̃(0)α dashed (figure:typicalForce).")],
                        rows, {"method": "exact steady state (graded Gauss-Legendre to round-off)",
@@ -226,31 +201,9 @@ def stage_numbers(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("numbers", inputs, compute)
-    a, b = d["50"], d["1"]
-    P = PAPER_VALUES
-    rows = [
-        _row("τ_z at 50 m/s", P["tau_z_50"], a["tau_z"], "s", "L̄/v_x with L̄ = (L₁ + L₂)/2 = 0.1 m: agrees"),
-        _row("τ_X(0) at 50 m/s", P["tau_X0_50"], a["tau_X"], "s",
-             f"exact C̃(0) = F_zσ0L gives eigenvalues {_eigs(a['eig'])}. The printed value needs C̃ × "
-             f"{d['scale_for_tauX_50']:.3f} (a higher stiffness: the ≈ 17 % lower C̃ that would explain the 1 m/s ratio below gives a longer τ_X here, so no single stiffness explains both); "
-             f"loads m g l/(2L) with g = 9.8 give {d['g98']['tau_X']:.3f} s. Cause not identified"),
-        _row("τ_z/τ_X(0) at 50 m/s", P["ratio_50"], a["ratio"], "-", "follows τ_X(0)"),
-        _row("F₁₁ for poles −10, −15", P["F11"], a["F"][0][0], "rad/rad",
-             "pole placement on exact (Ã₁, G̃₁) with the table's loads; loads m g l/(2L) with g = 9.8 "
-             f"give F₁₁ = {d['g98']['F'][0]:.4f}, F₁₂ = {d['g98']['F'][1]:.4f}: the paper rounded its loads",
-             "{:.4f}"),
-        _row("F₁₂ for poles −10, −15", P["F12"], a["F"][0][1], "rad s/rad", "same cause as F₁₁", "{:.4f}"),
-        _row("τ_z/τ_X* closed loop at 50 m/s", P["ratio_closed_50"], a["ratio_closed"], "-",
-             "τ_X* = 1/10 s by construction: agrees"),
-        _row("τ_z/τ_X(0) at 1 m/s", P["ratio_1"], b["ratio"], "-",
-             f"reduced eigenvalues {_eigs(b['eig'])}; the printed value needs C̃ × {d['scale_for_ratio_1']:.3f}, "
-             "i.e. a ≈ 17 % lower stiffness, as a secant slope of F̂ over ~0.02–0.03 rad would give"),
-        _row("τ_z/τ_X* closed loop at 1 m/s (poles −5, −7.5)", P["ratio_closed_1"], b["ratio_closed"], "-",
-             "τ_X* = 1/5 s by construction: agrees"),
-        _row("critical speed", None, a["vcr"], "m/s", "oversteer: det Ã₁ = 0 (reduced model)"),
-        _row("understeer index C̃₁l₁/(C̃₂l₂)", None, a["ui"], "-", "> 1: oversteer, as the paper says"),
-    ]
-    return StageOutput("numbers", [], rows, {"method": "reduced model, exact C̃(0)", "wall_s": d["_wall_s"]})
+    rows = R.numbers_rows(d)
+    return StageOutput("numbers", [], rows, {"method": "reduced model, exact C̃(0)", "wall_s": d["_wall_s"]},
+                       notes=R.numbers_notes(d))
 
 
 def stage_spectra(ctx) -> StageOutput:
@@ -276,34 +229,8 @@ def stage_spectra(ctx) -> StageOutput:
     from ..plotting.paper import plot_spectra
 
     _save(plot_spectra(d), ctx.out, "spectra")
+    rows = R.spectra_rows(d)
     c = d["cases"]
-
-    def ev(key, k=0):
-        e = c[key]["eigenvalues"][k]
-        return complex(e[0], e[1])
-
-    dm = d["delay_margin"]
-    rows = [
-        _row("full spectrum, 50 m/s open loop: rightmost", None, f"{ev('50_open', 0).real:.10g}", "1/s",
-             f"real; reduced model: {_eigs(c['50_open']['reduced_eigenvalues'])} — tire modes are far left"),
-        _row("full spectrum, 50 m/s open loop: second", None, f"{ev('50_open', 1).real:.10g}", "1/s",
-             "real, next to the reduced −4.4075"),
-        _row("full spectrum, 1 m/s open loop: rightmost", None,
-             f"{ev('1_open').real:.10g} ± {abs(ev('1_open').imag):.10g}i", "1/s",
-             f"a complex tire mode; the reduced model predicts {_eigs(c['1_open']['reduced_eigenvalues'])}"),
-        _row("full spectrum, 50 m/s closed loop (paper gain, no delay)", None, f"{ev('50_closed').real:.8g}"
-             + (f" ± {abs(ev('50_closed').imag):.6g}i" if ev('50_closed').imag else ""), "1/s",
-             f"reduced closed loop: {_eigs(c['50_closed']['reduced_eigenvalues'])}"),
-        _row("full spectrum, 50 m/s closed loop, 0.02 s delay", None, f"{ev('50_closed_delay').real:.8g}"
-             + (f" ± {abs(ev('50_closed_delay').imag):.6g}i" if ev('50_closed_delay').imag else ""), "1/s",
-             f"verdict {c['50_closed_delay']['verdict']}; the delay is a Chebyshev delay line, polished on χ(s)"),
-        _row("delay margin of the paper's gain at 50 m/s", None, dm["delay_margin"], "s",
-             f"root crossing at ω = {dm['crossing_frequency']:.5g} rad/s; verified by route 1 just below/above: "
-             f"{dm['verified']}", "{:.6g}"),
-        _row("full spectrum, 1 m/s closed loop (poles −5, −7.5)", None, _eigs(c["1_closed"]["eigenvalues"][:4]),
-             "1/s", f"the reduced poles {_eigs(c['1_closed']['reduced_eigenvalues'])} do not predict these: "
-             "no time-scale separation at 1 m/s (paper, figure:vx5)"),
-    ]
     res = c["50_open"]["resolution"]
     return StageOutput("spectra", [("spectra", "Rightmost eigenvalues of the full linearized ODE-PDE (dots) and of "
                                     "the reduced model (crosses), at 50 and 1 m/s, open and closed loop.")],
@@ -370,21 +297,10 @@ def stage_simulations(ctx) -> StageOutput:
     _save(plot_ics(d["ics"]), ctx.out, "initial_conditions")
     _save(plot_speeds(d["speeds"]), ctx.out, "speeds")
     _save(plot_vx1(d["vx1_open"], d["vx1_closed"]), ctx.out, "vx1")
-    op, cl = d["open"], d["closed"]
-    beta_end = op["X"][-1][0]
-    rows = [
-        _row("max |δ₁| in closed loop at 50 m/s", PAPER_VALUES["max_delta1_deg"], cl["max_abs_delta1_deg"], "deg",
-             f"F(0)·X₀ alone is {np.degrees(abs(gain[0] @ X0)):.1f}° when the {delay:g} s delay ends; "
-             "the paper's '< 4°' is not what its equations give", "{:.2f}"),
-        _row("open loop at 50 m/s", "unstable", f"β({op['t'][-1]:.3g} s) = {beta_end:.3f} rad, growing", "",
-             "the reduced linearization at 0 is stable (v_cr = 58.3 m/s); X₀ lies beyond the saddle equilibria "
-             "of the saturating tires, so the state diverges (physics, not a numerical failure)"),
-        _row("closed loop at 50 m/s: norm at t_end", None, cl["norm"][-1], "-",
-             f"‖(X − X*, z_δ)‖ from {cl['norm'][0]:.3g} at t = 0", "{:.3g}"),
-        _row("v_x = 1 m/s: norm at t_end, open / closed", None,
-             f"{d['vx1_open']['norm'][-1]:.3g} / {d['vx1_closed']['norm'][-1]:.3g}", "-",
-             "both decay; the closed loop (reduced poles −5, −7.5) is governed by the full spectrum (stage spectra)"),
-    ]
+    vcr = reduce(SingleTrack(ctx.params)).critical_speed
+    rows = R.simulation_rows(d, gain, X0, delay, vcr)
+    notes = R.simulation_notes(d, gain, X0, delay, vcr)
+    cl = d["closed"]
     g = cl["grid"]
     figs = [
         ("open_loop", "Open loop at 50 m/s (figure:StatesOpen): (a) β, r; (b) F_y1, F_y2; (c) δ₁, δ₂."),
@@ -399,7 +315,7 @@ def stage_simulations(ctx) -> StageOutput:
     ]
     info = {"scheme": cl["scheme"], "dt": g.get("dt"), "cells": g.get("cells"), "rtol": g.get("rtol"),
             "wall_s": d["_wall_s"]}
-    return StageOutput("simulations", figs, rows, info)
+    return StageOutput("simulations", figs, rows, info, notes=notes)
 
 
 def stage_chart(ctx) -> StageOutput:
@@ -408,7 +324,7 @@ def stage_chart(ctx) -> StageOutput:
     The chart driver checkpoints its chunks under ``OUT/chart`` keyed by the resolved config,
     so an unchanged chart is read back, not recomputed (``--force`` recomputes it).
     """
-    from ..charts.sweep import stability_chart
+    from ..charts import stability_chart
     from ..plotting.chart import plot_chart
 
     nx, ny = (40, 30) if ctx.quick else (ctx.chart_n, ctx.chart_n)
@@ -431,17 +347,7 @@ def stage_chart(ctx) -> StageOutput:
         isl = (v == "unstable") & (ui < 1.0)
         vmax = float(np.max(vx[isl])) if np.any(isl) else float("nan")
         lab = "linear v_x axis" if key == "linear" else "log v_x axis"
-        rows += [
-            _row(f"chart ({lab}): full unstable, reduced stable", None, missed, "cells",
-                 (f"micro-shimmy islands of understeer vehicles up to v_x ≈ {vmax:.3g} m/s, missed by the reduced "
-                  "model" if math.isfinite(vmax) else "no unstable island of an understeer vehicle at this grid "
-                  "resolution (the islands lie below ~1.3 m/s)"), "{:d}"),
-            _row(f"chart ({lab}): reduced unstable, full stable", None, false_alarm, "cells",
-                 "the oversteer divergence boundary is the reduced critical speed: a real root crosses at s = 0, "
-                 "which only C̃(0) sees", "{:d}"),
-            _row(f"chart ({lab}): unresolved cells", None, int(np.sum(v == "unresolved")), "cells",
-                 "cells whose rightmost eigenvalue is not certified (never a silent NaN)", "{:d}"),
-        ]
+        rows += R.chart_rows(lab, missed, false_alarm, int(np.sum(v == "unresolved")), vmax)
         info[f"{key}_grid"] = f"{nx} × {ny}"
         info[f"{key}_wall_s"] = res.wall_time
         info[f"{key}_chunks_computed"] = res.chunks_computed
@@ -455,17 +361,6 @@ def stage_chart(ctx) -> StageOutput:
     return StageOutput("stability chart", figs, rows, info)
 
 
-def _eigs(ev) -> str:
-    vals = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in ev]
-    vals = sorted(vals, key=lambda z: (-z.real, -z.imag))
-    out = []
-    for v in vals:
-        if v.imag < 0 and any(abs(w - v.conjugate()) < 1e-9 * (1 + abs(v)) for w in vals):
-            continue  # shown with its conjugate
-        out.append(f"{v.real:.4g}" + (f" ± {abs(v.imag):.4g}i" if v.imag else ""))
-    return ", ".join(out)
-
-
 STAGES: list[tuple[str, Callable]] = [
     ("tire curves", stage_force),
     ("time scales and gains", stage_numbers),
@@ -476,7 +371,7 @@ STAGES: list[tuple[str, Callable]] = [
 
 
 # ------------------------------------------------------------------------------------------
-# driver and report
+# driver
 # ------------------------------------------------------------------------------------------
 
 
@@ -537,66 +432,8 @@ def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: b
     msg = "all stages succeeded" if not failed else "failed stages: " + "; ".join(
         f"{s.name} ({s.message})" for s in failed)
     rep = Reproduction(out, tuple(results), status, msg)
-    write_report(rep, base)
+    R.write_report(rep, base)
     return rep
-
-
-def _fmt(v, fmt):
-    if v is None:
-        return "—"
-    if isinstance(v, str):
-        return v
-    try:
-        return fmt.format(v)
-    except (ValueError, TypeError):
-        return str(v)
-
-
-def write_report(rep: Reproduction, cfg) -> None:
-    """``report.md`` and ``report.html`` (figures inline) in ``rep.out``."""
-    rows = [r for s in rep.stages for r in s.rows]
-    md = [f"# Reproduction report (singletrack {__version__})", "",
-          f"Status: **{rep.message}**.", "",
-          "Every number below is computed from the paper's equations with Table `tab:parameters2`; "
-          "no parameter is tuned to a printed value. Where ours differ, the last column says why "
-          "(see also `docs/discrepancies.md`).", "",
-          "| quantity | paper | ours | unit | rel. diff. | explanation |", "|---|---|---|---|---|---|"]
-    for r in rows:
-        rd = "—" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.1f} %"
-        md.append(f"| {r['quantity']} | {_fmt(r['paper'], r['fmt'])} | {_fmt(r['ours'], r['fmt'])} | {r['unit']} "
-                  f"| {rd} | {r['explanation']} |")
-    md += ["", "## Figures", ""]
-    for s in rep.stages:
-        for stem, cap in s.figures:
-            md += [f"### {stem}", "", f"![{stem}]({stem}.png)", "", cap, ""]
-        if s.figures or s.info:
-            info = ", ".join(f"{k} = {_fmt(v, '{:.3g}')}" for k, v in s.info.items())
-            md += [f"*{s.name}*: {info}. Status: {s.message}.", ""]
-    md += ["## Provenance", "", f"singletrack {__version__}. Resolved base config:", "", "```toml",
-           cfg.to_toml().strip(), "```", ""]
-    (rep.out / "report.md").write_text("\n".join(md))
-
-    h = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>singletrack reproduction</title>",
-         "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}"
-         "td,th{border:1px solid #999;padding:4px 8px}img{max-width:100%}</style></head><body>",
-         f"<h1>Reproduction report (singletrack {html.escape(__version__)})</h1>",
-         f"<p>Status: <b>{html.escape(rep.message)}</b></p>",
-         "<table><tr><th>quantity</th><th>paper</th><th>ours</th><th>unit</th><th>rel. diff.</th>"
-         "<th>explanation</th></tr>"]
-    for r in rows:
-        rd = "—" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.1f} %"
-        h.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in (
-            r["quantity"], _fmt(r["paper"], r["fmt"]), _fmt(r["ours"], r["fmt"]), r["unit"], rd,
-            r["explanation"])) + "</tr>")
-    h.append("</table><h2>Figures</h2>")
-    for s in rep.stages:
-        for stem, cap in s.figures:
-            h.append(f"<h3>{html.escape(stem)}</h3><img src='{html.escape(stem)}.png'><p>{html.escape(cap)}</p>")
-        if s.info:
-            info = ", ".join(f"{k} = {_fmt(v, '{:.3g}')}" for k, v in s.info.items())
-            h.append(f"<p><i>{html.escape(s.name)}</i>: {html.escape(info)}. Status: {html.escape(s.message)}.</p>")
-    h.append(f"<h2>Provenance</h2><pre>{html.escape(cfg.to_toml())}</pre></body></html>")
-    (rep.out / "report.html").write_text("\n".join(h))
 
 
 def _paper_params():  # pragma: no cover - convenience for interactive use

@@ -1,0 +1,334 @@
+r"""The reproduction report: what the paper prints, what we compute, and why they differ.
+
+:mod:`singletrack.reproduce.stages` computes; this module holds the wording. Each ``*_rows``
+function turns a stage's cached data into report rows (quantity, paper value, ours, unit,
+explanation), each ``*_notes`` function into paragraphs of the report's "Discrepancies
+explained" section, and :func:`write_report` writes ``report.md`` and ``report.html``.
+
+The paper's values (:data:`PAPER_VALUES`) appear only in the report's "paper" column and in
+the diagnostics that measure how far a printed value is from ours; nothing is tuned to them.
+The same explanations, written for readers of the documentation, are in
+``docs/discrepancies.md``.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .. import __version__
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .stages import Reproduction
+
+__all__ = ["PAPER_VALUES", "row", "format_eigenvalues", "force_rows", "numbers_rows", "numbers_notes",
+           "spectra_rows", "simulation_rows", "simulation_notes", "chart_rows", "SIGMA1_NOTE", "write_report"]
+
+#: What the paper prints (section ``sect:numerical``), used only for the comparison column.
+PAPER_VALUES = {
+    "tau_z_50": 0.002,
+    "tau_X0_50": 2.76,
+    "ratio_50": 7.24e-4,
+    "F11": 2.038,
+    "F12": -0.458,
+    "ratio_closed_50": 0.02,
+    "ratio_1": 9.2,
+    "ratio_closed_1": 0.5,
+    "max_delta1_deg": 4.0,
+}
+
+#: The σ̄1 factor of Parametrization 1, which no number of the paper depends on.
+SIGMA1_NOTE = (
+    "The σ̄1 factor",
+    "The force `eq:Fi` damps with σ̄1 times the total derivative dz/dt, and the PDE makes dz/dt = "
+    "(1/τ_z)[Σ(α) z + h₂(α)]. The paper's Parametrization 1 (`eq:MatricesOOO`) writes K₂ = F_z σ̄1 p and "
+    "the σ̄1 part of h₁ without this 1/τ_z, so its damping term has the unit N·s instead of N. We implement "
+    "the physical force with the total derivative, and build the general form with the factor restored. "
+    "The paper's simulations use σ1 = 0, so none of the numbers above depend on it.",
+)
+
+
+def row(quantity, paper_value, ours, unit, explanation, fmt="{:.4g}") -> dict:
+    """One report row; the relative difference is computed where both values are numbers."""
+    if paper_value is None or ours is None or not isinstance(paper_value, (int, float)) \
+            or not isinstance(ours, (int, float)) or not math.isfinite(ours):
+        rel = None
+    else:
+        rel = (ours - paper_value) / abs(paper_value) if paper_value != 0 else None
+    return {"quantity": quantity, "paper": paper_value, "ours": ours, "unit": unit, "rel_diff": rel,
+            "explanation": explanation, "fmt": fmt}
+
+
+def format_eigenvalues(ev) -> str:
+    """Eigenvalues (complex, or ``[re, im]`` pairs) rightmost first, a conjugate pair once as ``a ± bi``."""
+    vals = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in ev]
+    vals = sorted(vals, key=lambda z: (-z.real, -z.imag))
+    out = []
+    for v in vals:
+        if v.imag < 0 and any(abs(w - v.conjugate()) < 1e-9 * (1 + abs(v)) for w in vals):
+            continue  # shown with its conjugate
+        out.append(f"{v.real:.4g}" + (f" ± {abs(v.imag):.4g}i" if v.imag else ""))
+    return ", ".join(out)
+
+
+# ------------------------------------------------------------------------------------------
+# rows and notes per stage
+# ------------------------------------------------------------------------------------------
+
+
+def force_rows(d: dict) -> list[dict]:
+    """Rows of the tire-curve stage (``figure:typicalForce``)."""
+    return [
+        row("C̃₁(0), uniform", None, d["uniform"]["C0"][0], "N/rad", "= F_z1 σ0_1 L_1 exactly (uniform pressure)",
+            "{:.6g}"),
+        row("C̃₂(0), uniform", None, d["uniform"]["C0"][1], "N/rad", "= F_z2 σ0_2 L_2 exactly", "{:.6g}"),
+        row("C̃₁(0), exponential λ = 3", None, d["exponential"]["C0"][0], "N/rad",
+            "front-loaded pressure shortens the lever ∫p ξ: lower stiffness", "{:.6g}"),
+    ]
+
+
+def numbers_rows(d: dict) -> list[dict]:
+    """Rows of the time-scale and gain stage (``eq:tau_xOpen``, ``Fnum``)."""
+    a, b, P = d["50"], d["1"], PAPER_VALUES
+    g98 = d["g98"]
+    return [
+        row("τ_z at 50 m/s", P["tau_z_50"], a["tau_z"], "s", "L̄/v_x with L̄ = (L₁ + L₂)/2 = 0.1 m: agrees"),
+        row("τ_X(0) at 50 m/s", P["tau_X0_50"], a["tau_X"], "s",
+            f"the exact C̃(0) = F_zσ0L gives the reduced eigenvalues {format_eigenvalues(a['eig'])}. "
+            f"Cause not identified: the printed value needs C̃ × {d['scale_for_tauX_50']:.3f} (a higher "
+            f"stiffness), the 1 m/s ratio below needs C̃ × {d['scale_for_ratio_1']:.3f} (a lower one), so no "
+            f"single stiffness explains both; the unrounded loads m g l/(2(l₁ + l₂)) with g = 9.8 give "
+            f"{g98['tau_X']:.3f} s"),
+        row("τ_z/τ_X(0) at 50 m/s", P["ratio_50"], a["ratio"], "-", "follows τ_X(0)"),
+        row("F₁₁ for poles −10, −15", P["F11"], a["F"][0][0], "rad/rad",
+            "pole placement on the exact (Ã₁, G̃₁) with the table's loads; the loads m g l/(2(l₁ + l₂)) with g = 9.8, "
+            f"before rounding to the table, give F₁₁ = {g98['F'][0]:.4f}, F₁₂ = {g98['F'][1]:.4f}, the printed gain "
+            "to its digits",
+            "{:.4f}"),
+        row("F₁₂ for poles −10, −15", P["F12"], a["F"][0][1], "rad s/rad", "same cause as F₁₁", "{:.4f}"),
+        row("τ_z/τ_X* closed loop at 50 m/s", P["ratio_closed_50"], a["ratio_closed"], "-",
+            "τ_X* = 1/10 s by construction: agrees"),
+        row("τ_z/τ_X(0) at 1 m/s", P["ratio_1"], b["ratio"], "-",
+            f"reduced eigenvalues {format_eigenvalues(b['eig'])}; the printed value needs C̃ × "
+            f"{d['scale_for_ratio_1']:.3f}, a ≈ {100 * (1 - d['scale_for_ratio_1']):.0f} % lower stiffness, "
+            "which would lengthen τ_X at 50 m/s instead of shortening it (see τ_X(0))"),
+        row("τ_z/τ_X* closed loop at 1 m/s (poles −5, −7.5)", P["ratio_closed_1"], b["ratio_closed"], "-",
+            "τ_X* = 1/5 s by construction: agrees"),
+        row("critical speed", None, a["vcr"], "m/s", "oversteer vehicle: det Ã₁ = 0 (reduced model)"),
+        row("understeer index C̃₁l₁/(C̃₂l₂)", None, a["ui"], "-", "> 1: oversteer, as the paper says"),
+    ]
+
+
+def numbers_notes(d: dict) -> list[tuple[str, str]]:
+    """Paragraphs on τ_X(0) and on the gain F(0), with the live diagnostics."""
+    a, b, P, g98 = d["50"], d["1"], PAPER_VALUES, d["g98"]
+    s50, s1 = d["scale_for_tauX_50"], d["scale_for_ratio_1"]
+    tau = (
+        "The open-loop time scale τ_X(0)",
+        f"With the exact cornering stiffnesses C̃_i(0) = F_zi σ0_i L_i = ({a['C'][0]:.6g}, {a['C'][1]:.6g}) N/rad, "
+        f"the reduced matrix Ã₁ has the eigenvalues {format_eigenvalues(a['eig'])} 1/s at 50 m/s, so "
+        f"τ_X(0) = {a['tau_X']:.3g} s against the printed {P['tau_X0_50']:g} s; at 1 m/s the eigenvalues are "
+        f"{format_eigenvalues(b['eig'])} 1/s and τ_z/τ_X(0) = {b['ratio']:.3g} against ≈ {P['ratio_1']:g}. "
+        "We have not identified the cause. Scaling both stiffnesses by one factor, the printed τ_X(0) needs "
+        f"{s50:.3f} (≈ {100 * abs(s50 - 1):.0f} % higher), the printed 1 m/s ratio needs {s1:.3f} "
+        f"(≈ {100 * abs(1 - s1):.0f} % lower), and a lower stiffness lengthens τ_X at 50 m/s: no single "
+        "stiffness explains both numbers. The unrounded loads m g l/(2(l₁ + l₂)) with g = 9.8, which explain the "
+        "printed gain, give "
+        f"τ_X(0) = {g98['tau_X']:.3g} s: closer, but not the printed value.",
+    )
+    gain = (
+        "The gain F(0)",
+        f"Pole placement at −10, −15 on the exact (Ã₁, G̃₁) gives F₁ = [{a['F'][0][0]:.4f}, {a['F'][0][1]:.4f}] "
+        f"against the printed [{P['F11']:g}, {P['F12']:g}]. With the loads computed from the geometry, "
+        "F_z1 = m g l₂/(2(l₁ + l₂)), F_z2 = m g l₁/(2(l₁ + l₂)), g = 9.8 m/s² "
+        f"(= {g98['Fz'][0]:.1f} N, {g98['Fz'][1]:.1f} N, which round to the table's values), the same placement "
+        f"gives [{g98['F'][0]:.4f}, {g98['F'][1]:.4f}]: the printed gain is consistent with these unrounded "
+        "loads. We keep the table's loads; the simulations use the printed gain.",
+    )
+    return [tau, gain]
+
+
+def spectra_rows(d: dict) -> list[dict]:
+    """Rows of the spectrum stage: full versus reduced spectra and the delay margin."""
+    c = d["cases"]
+    dm = d["delay_margin"]
+
+    def ev(key, k=0):
+        e = c[key]["eigenvalues"][k]
+        return complex(e[0], e[1])
+
+    def pair(z, digits):
+        return f"{z.real:.{digits}g}" + (f" ± {abs(z.imag):.6g}i" if z.imag else "")
+
+    return [
+        row("full spectrum, 50 m/s open loop: rightmost", None, f"{ev('50_open', 0).real:.10g}", "1/s",
+            f"real; reduced model: {format_eigenvalues(c['50_open']['reduced_eigenvalues'])}; the tire modes lie "
+            "far to the left"),
+        row("full spectrum, 50 m/s open loop: second", None, f"{ev('50_open', 1).real:.10g}", "1/s",
+            "real, next to the reduced −4.4075"),
+        row("full spectrum, 1 m/s open loop: rightmost", None,
+            f"{ev('1_open').real:.10g} ± {abs(ev('1_open').imag):.10g}i", "1/s",
+            "a complex tire mode; the reduced model predicts "
+            f"{format_eigenvalues(c['1_open']['reduced_eigenvalues'])}"),
+        row("full spectrum, 50 m/s closed loop (paper gain, no delay)", None, pair(ev("50_closed"), 8), "1/s",
+            f"reduced closed loop: {format_eigenvalues(c['50_closed']['reduced_eigenvalues'])}"),
+        row("full spectrum, 50 m/s closed loop, 0.02 s delay", None, pair(ev("50_closed_delay"), 8), "1/s",
+            f"verdict {c['50_closed_delay']['verdict']}; the delay is a Chebyshev delay line, polished on the "
+            "exact characteristic function"),
+        row("delay margin of the paper's gain at 50 m/s", None, dm["delay_margin"], "s",
+            f"root crossing at ω = {dm['crossing_frequency']:.5g} rad/s; checked by collocation just below and "
+            f"above: {dm['verified']}", "{:.6g}"),
+        row("full spectrum, 1 m/s closed loop (poles −5, −7.5)", None,
+            format_eigenvalues(c["1_closed"]["eigenvalues"][:4]), "1/s",
+            f"the reduced poles {format_eigenvalues(c['1_closed']['reduced_eigenvalues'])} do not predict these: "
+            "no time-scale separation at 1 m/s (paper, figure:vx5)"),
+    ]
+
+
+def _speed(v: float | None) -> str:
+    return f"{v:.3g} m/s" if v is not None and math.isfinite(v) else "unknown"
+
+
+def simulation_rows(d: dict, gain, X0, delay: float, critical_speed: float | None = None) -> list[dict]:
+    """Rows of the simulation stage: the steering peak, the open-loop divergence, the norms."""
+    op, cl = d["open"], d["closed"]
+    peak0 = float(np.degrees(abs(np.asarray(gain)[0] @ np.asarray(X0))))
+    return [
+        row("max |δ₁| in closed loop at 50 m/s", PAPER_VALUES["max_delta1_deg"], cl["max_abs_delta1_deg"], "deg",
+            f"the paper says < 4°; F(0)·X₀ alone is {peak0:.1f}° when the {delay:g} s delay ends, and the state "
+            "has hardly moved by then", "{:.2f}"),
+        row("open loop at 50 m/s", "unstable", f"β({op['t'][-1]:.3g} s) = {op['X'][-1][0]:.3f} rad, growing", "",
+            f"diverges, though the zero equilibrium is linearly stable (critical speed {_speed(critical_speed)}): "
+            "the rear tire saturates at this initial condition"),
+        row("closed loop at 50 m/s: norm at t_end", None, cl["norm"][-1], "-",
+            f"‖(X − X*, z_δ)‖ from {cl['norm'][0]:.3g} at t = 0", "{:.3g}"),
+        row("v_x = 1 m/s: norm at t_end, open / closed", None,
+            f"{d['vx1_open']['norm'][-1]:.3g} / {d['vx1_closed']['norm'][-1]:.3g}", "-",
+            "both decay; the closed loop (reduced poles −5, −7.5) is governed by the full spectrum (stage spectra)"),
+    ]
+
+
+def simulation_notes(d: dict, gain, X0, delay: float, critical_speed: float | None = None) -> list[tuple[str, str]]:
+    """Paragraphs on the steering peak and on the open-loop divergence."""
+    op, cl = d["open"], d["closed"]
+    F1 = np.asarray(gain)[0]
+    peak0 = float(np.degrees(abs(F1 @ np.asarray(X0))))
+    vcr = _speed(critical_speed)
+    alpha0 = op["alpha"][0]
+    peak = (
+        "The steering peak",
+        f"In closed loop at 50 m/s with the printed gain and a {delay:g} s input delay, max |δ₁| = "
+        f"{cl['max_abs_delta1_deg']:.2f}°, while the paper says it stays below {PAPER_VALUES['max_delta1_deg']:g}°. "
+        f"The peak follows from the gain and the initial condition alone: when the delay ends, δ₁ ≈ F₁·X₀ = "
+        f"{F1[0]:g}·{X0[0]:g} + ({F1[1]:g})·({X0[1]:g}) = {np.radians(peak0):.3f} rad = {peak0:.1f}°, and the "
+        "state has hardly moved in that time. A peak below 4° is not what these equations give for this gain "
+        "and initial condition.",
+    )
+    diverge = (
+        "The open loop at 50 m/s",
+        f"The open loop diverges (β = {op['X'][-1][0]:.3f} rad at t = {op['t'][-1]:.3g} s), as in the paper, but "
+        f"not because the zero equilibrium is unstable: the reduced linearization at 0 is Hurwitz and the "
+        f"vehicle, an oversteer one, reaches its critical speed only at {vcr}. The divergence is nonlinear. At "
+        f"X₀ the slip angles are α = ({alpha0[0]:.3f}, {alpha0[1]:.3f}) rad, where the rear force curve has bent "
+        "further below its tangent than the front one: the rear tire saturates, the effective understeer index "
+        "grows, and the vehicle spins. The saturating tires also create two saddle equilibria besides zero, and "
+        "X₀ lies outside the basin of attraction of the zero equilibrium. Every scheme agrees: this is physics, "
+        "not a numerical failure.",
+    )
+    return [peak, diverge]
+
+
+def chart_rows(label: str, missed: int, false_alarm: int, unresolved: int, vmax: float) -> list[dict]:
+    """Rows of one stability chart: where the reduced and the full model disagree."""
+    island = (f"micro-shimmy islands of understeer vehicles up to v_x ≈ {vmax:.3g} m/s, missed by the reduced model"
+              if math.isfinite(vmax) else
+              "no unstable island of an understeer vehicle at this grid resolution (the islands lie below ~1.3 m/s)")
+    return [
+        row(f"chart ({label}): full unstable, reduced stable", None, missed, "cells", island, "{:d}"),
+        row(f"chart ({label}): reduced unstable, full stable", None, false_alarm, "cells",
+            "the oversteer divergence boundary is the reduced critical speed: a real root crosses at s = 0, "
+            "which only C̃(0) sees", "{:d}"),
+        row(f"chart ({label}): unresolved cells", None, unresolved, "cells",
+            "cells whose rightmost eigenvalue is not certified (never a silent NaN)", "{:d}"),
+    ]
+
+
+# ------------------------------------------------------------------------------------------
+# writing
+# ------------------------------------------------------------------------------------------
+
+
+def _fmt(v, fmt):
+    if v is None:
+        return "—"
+    if isinstance(v, str):
+        return v
+    try:
+        return fmt.format(v)
+    except (ValueError, TypeError):
+        return str(v)
+
+
+def _rel(r) -> str:
+    return "—" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.1f} %"
+
+
+def _notes(rep: "Reproduction") -> list[tuple[str, str]]:
+    notes = [n for s in rep.stages for n in getattr(s, "notes", [])]
+    return notes + [SIGMA1_NOTE]
+
+
+def write_report(rep: "Reproduction", cfg) -> None:
+    """Write ``report.md`` and ``report.html`` (figures inline) in ``rep.out``."""
+    rows = [r for s in rep.stages for r in s.rows]
+    notes = _notes(rep)
+    md = [f"# Reproduction report (singletrack {__version__})", "",
+          f"Status: **{rep.message}**.", "",
+          "Every number below is computed from the paper's equations with Table `tab:parameters2`; "
+          "no parameter is tuned to a printed value. Where ours differ, the last column says why, and the "
+          "section *Discrepancies explained* below gives the reasoning.", "",
+          "| quantity | paper | ours | unit | rel. diff. | explanation |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        md.append(f"| {r['quantity']} | {_fmt(r['paper'], r['fmt'])} | {_fmt(r['ours'], r['fmt'])} | {r['unit']} "
+                  f"| {_rel(r)} | {r['explanation']} |")
+    md += ["", "## Discrepancies explained", ""]
+    for title, text in notes:
+        md += [f"### {title}", "", text, ""]
+    md += ["## Figures", ""]
+    for s in rep.stages:
+        for stem, cap in s.figures:
+            md += [f"### {stem}", "", f"![{stem}]({stem}.png)", "", cap, ""]
+        if s.figures or s.info:
+            info = ", ".join(f"{k} = {_fmt(v, '{:.3g}')}" for k, v in s.info.items())
+            md += [f"*{s.name}*: {info}. Status: {s.message}.", ""]
+    md += ["## Provenance", "", f"singletrack {__version__}. Resolved base config:", "", "```toml",
+           cfg.to_toml().strip(), "```", ""]
+    (rep.out / "report.md").write_text("\n".join(md))
+
+    e = html.escape
+    h = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>singletrack reproduction</title>",
+         "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}"
+         "td,th{border:1px solid #999;padding:4px 8px}img{max-width:100%}</style></head><body>",
+         f"<h1>Reproduction report (singletrack {e(__version__)})</h1>",
+         f"<p>Status: <b>{e(rep.message)}</b></p>",
+         "<table><tr><th>quantity</th><th>paper</th><th>ours</th><th>unit</th><th>rel. diff.</th>"
+         "<th>explanation</th></tr>"]
+    for r in rows:
+        h.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in (
+            r["quantity"], _fmt(r["paper"], r["fmt"]), _fmt(r["ours"], r["fmt"]), r["unit"], _rel(r),
+            r["explanation"])) + "</tr>")
+    h.append("</table><h2>Discrepancies explained</h2>")
+    for title, text in notes:
+        h.append(f"<h3>{e(title)}</h3><p>{e(text)}</p>")
+    h.append("<h2>Figures</h2>")
+    for s in rep.stages:
+        for stem, cap in s.figures:
+            h.append(f"<h3>{e(stem)}</h3><img src='{e(stem)}.png'><p>{e(cap)}</p>")
+        if s.info:
+            info = ", ".join(f"{k} = {_fmt(v, '{:.3g}')}" for k, v in s.info.items())
+            h.append(f"<p><i>{e(s.name)}</i>: {e(info)}. Status: {e(s.message)}.</p>")
+    h.append(f"<h2>Provenance</h2><pre>{e(cfg.to_toml())}</pre></body></html>")
+    (rep.out / "report.html").write_text("\n".join(h))
