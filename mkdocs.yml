@@ -1,13 +1,62 @@
 site_name: singletrack
+site_description: Single-track vehicle models with distributed tire friction dynamics
 docs_dir: docs
 strict: true
+validation:
+  links:
+    anchors: warn
 nav:
   - Home: index.md
   - User guide: guide.md
+  - Conventions and model: conventions.md
+  - Interfaces (API, config, CLI): interfaces.md
   - Model and steady state: model.md
   - Simulation schemes: schemes.md
   - Spectrum and characteristic function: spectrum.md
   - Stability charts: charts.md
   - Reproducing the paper: reproduce.md
-  - Symbols: symbols.md
   - Discrepancies with the paper: discrepancies.md
+  - Architecture: architecture.md
+  - Benchmarks: benchmarks.md
+  - Symbols: symbols.md
+  - API reference:
+      - api/index.md
+      - singletrack: api/singletrack.md
+      - Foundations: api/foundations.md
+      - Parameters and config: api/params.md
+      - Tire laws: api/tire.md
+      - Model: api/model.md
+      - Analysis: api/analysis.md
+      - Control: api/control.md
+      - Schemes: api/schemes.md
+      - Simulation and results: api/simulation.md
+      - Spectra: api/spectra.md
+      - Charts: api/charts.md
+      - Plotting: api/plotting.md
+      - Reproduction: api/reproduce.md
+      - Command line: api/cli.md
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            # the members of each module's __all__ (or, without __all__, the names without "_")
+            filters: public
+            show_submodules: false
+            members_order: source
+            show_root_heading: true
+            show_root_full_path: true
+            show_source: false
+            show_signature_annotations: false
+            separate_signature: true
+            heading_level: 2
+            merge_init_into_class: true
+            docstring_section_style: table
+markdown_extensions:
+  - attr_list
+  - toc:
+      permalink: true
