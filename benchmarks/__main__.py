@@ -12,7 +12,9 @@ from .harness import print_table
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks")
+    ap = argparse.ArgumentParser(prog="python -m benchmarks",
+                                 epilog="To compare with an older commit in the same run: "
+                                        "python -m benchmarks.compare --base REV [NAME ...] (docs/benchmarks.md).")
     ap.add_argument("names", nargs="*", help="benchmark modules to run (default: all), e.g. simulation")
     ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller cases")
     args = ap.parse_args(argv)
