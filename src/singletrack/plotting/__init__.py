@@ -1,4 +1,4 @@
-"""Figures from results. Plotting only draws; it computes nothing of its own (STYLE.md).
+"""Figures from results. Plotting only draws; it computes nothing of its own (docs/architecture.md).
 
 Every function returns a :class:`matplotlib.figure.Figure`; the caller saves it. One module
 per kind of result: ``steady``, ``simulation``, ``spectrum``, ``chart``.

@@ -10,8 +10,8 @@ ascending from :math:`\xi_0 = 0` (the leading edge, where the tire PDE has its b
 condition :math:`z(0, t) = 0`, ``eq:BCz``) to :math:`\xi_n = 1` (the trailing edge, where
 :math:`z(1)` is read). The differentiation matrix is Trefethen's ``cheb`` (*Spectral Methods
 in MATLAB*, ch. 6) mapped from [-1, 1] to [0, 1]; the weights are Clenshaw–Curtis
-(Trefethen, ``clencurt``), halved for the unit interval. Both are checked when built, as
-STYLE.md asks of scheme data: the rows of ``D`` sum to 0, ``D`` is exact on polynomials of
+(Trefethen, ``clencurt``), halved for the unit interval. Both are checked when built, like all
+scheme data: the rows of ``D`` sum to 0, ``D`` is exact on polynomials of
 degree ≤ n, and the weights integrate 1 and ξ exactly.
 
 The same grid, read as :math:`\theta \in [0, 1]`, discretizes the delay line of the input
