@@ -15,14 +15,10 @@ from __future__ import annotations
 
 import html
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import __version__
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .stages import Reproduction
 
 __all__ = ["PAPER_VALUES", "row", "format_eigenvalues", "force_rows", "numbers_rows", "numbers_notes",
            "spectra_rows", "simulation_rows", "simulation_notes", "chart_rows", "SIGMA1_NOTE", "write_report"]
@@ -276,13 +272,21 @@ def _rel(r) -> str:
     return "—" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.1f} %"
 
 
-def _notes(rep: "Reproduction") -> list[tuple[str, str]]:
+def _notes(rep) -> list[tuple[str, str]]:
     notes = [n for s in rep.stages for n in getattr(s, "notes", [])]
     return notes + [SIGMA1_NOTE]
 
 
-def write_report(rep: "Reproduction", cfg) -> None:
-    """Write ``report.md`` and ``report.html`` (figures inline) in ``rep.out``."""
+def write_report(rep, cfg) -> None:
+    """Write ``report.md`` and ``report.html`` (figures inline) in ``rep.out``.
+
+    Parameters
+    ----------
+    rep : singletrack.reproduce.Reproduction
+        The stages' outputs: their rows, notes, figures and provenance.
+    cfg : singletrack.config.Config
+        The resolved base config, printed as the report's provenance.
+    """
     rows = [r for s in rep.stages for r in s.rows]
     notes = _notes(rep)
     md = [f"# Reproduction report (singletrack {__version__})", "",
