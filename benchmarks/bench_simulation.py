@@ -5,9 +5,9 @@ F = [[2.038, −0.458], [0, 0]], δ_U = 0.02 s) on [0, 1] s. The converged refer
 independent ``dde`` scheme (exact delay reduction, DOP853, rtol 1e-10); its difference to the
 finest characteristics run is reported too. Timings are medians after a JIT warm-up, on one
 core; the ratio is against the numba ``upwind`` paper scheme run in the same process. The
-plain-numpy port of upwind is timed on a short horizon and scaled. Memory: tracemalloc peak
-of the default scheme for t_end = 1 s and 4 s (z decimated) — flat in t_end means the
-per-step state does not grow; only the saved samples do.
+plain-numpy port of upwind (:mod:`benchmarks.upwind_numpy`) is timed on a short horizon and
+scaled. Memory: tracemalloc peak of the default scheme for t_end = 1 s and 4 s (z decimated) —
+flat in t_end means the per-step state does not grow; only the saved samples do.
 
 Run: ``python -m benchmarks simulation [--quick]``.
 """
@@ -33,8 +33,9 @@ def _err(res, ref):
 def run(quick: bool = False) -> list[dict]:
     from singletrack.model import SingleTrack
     from singletrack.params import paper
-    from singletrack.schemes.upwind import upwind_numpy
     from singletrack.simulation import simulate
+
+    from .upwind_numpy import upwind_numpy
 
     T = 1.0
     reps = 3 if quick else 7

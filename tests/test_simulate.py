@@ -242,7 +242,7 @@ def test_cli_bad_input_is_one_paragraph(tmp_path):
 
 
 def test_numpy_port_of_upwind_matches_compiled():
-    from singletrack.schemes.upwind import upwind_numpy
+    from benchmarks.upwind_numpy import upwind_numpy
 
     model = SingleTrack(paper())
     t, X = upwind_numpy(model, x0=(0.03, -0.25), z0=(0.027, 0.033), gain=F_PAPER, delay=0.02, t_end=0.002,
