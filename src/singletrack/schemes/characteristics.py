@@ -45,6 +45,7 @@ from numba import njit
 
 from ..control.laws import control_input, hist_push
 from ..errors import SchemeError
+from ._jit import run_kernel
 from ._physics import AX, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT, Grid, Scheme, Stepper
 
@@ -388,7 +389,7 @@ def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, k
     return nrm
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@run_kernel
 def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f, work,
             Wreg, Sreg, Preg, Nw, q, glx, glw, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,

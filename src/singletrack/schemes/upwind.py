@@ -29,6 +29,7 @@ from numba import njit
 
 from ..control.laws import control_input, hist_push
 from ..errors import SchemeError
+from ._jit import run_kernel
 from ._physics import AX, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import EV_JUMP, EV_OUTPUT, EV_ZOUT, Grid, Scheme, Stepper
 
@@ -101,7 +102,7 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, w
             K[i, j] = -inv * (Zs[i, j] - Zs[i, j - 1]) + c * (g - a * Zs[i, j])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@run_kernel
 def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg, xg, N, dxi,
                h, n0, n1, nfinal, t_end, ev_t, ev_f, work, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
                status, fstat):
