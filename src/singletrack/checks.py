@@ -1,20 +1,31 @@
-"""Value checks shared by every layer: numbers, gains, delays, poles.
+"""Value checks shared by every layer: numbers, gains, delays, poles, and the physical ranges.
 
 A leaf module: it imports only :mod:`singletrack.errors`, so the parameter objects, the
 config loader, the tire registries, the control laws, the spectrum and the CLI can all use
 it without an import cycle. Every check raises :class:`~singletrack.errors.ConfigError`
-naming the key path (or argument), the value given and what is allowed.
+(or the subclass given) naming the key path (or argument), the value given and what is
+allowed.
+
+:data:`RANGES` is the one table of the physical range of every number of the model and of
+its config: the config loader, the parameter objects (:mod:`singletrack.params`), the friction
+laws and pressures (:mod:`singletrack.tire`) and the CLI all check a number through it with
+:func:`check_key`. Each range is generous (it admits everything from a toy car to a mining
+truck) but finite, so that no derived quantity overflows, and its reason is printed with the
+error.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["check_number", "range_text", "check_gain", "check_delay", "check_poles", "is_number"]
+__all__ = ["check_number", "range_text", "check_gain", "check_delay", "check_poles", "is_number",
+           "Range", "RANGES", "range_of", "check_key", "check_samples", "MAX_SAMPLES", "T_MAX"]
 
 #: Text of the gain's shape and units, used by every message about a gain.
 GAIN_TEXT = "a 2×2 gain [[F11, F12], [F21, F22]] (rad/rad, rad·s/rad)"
@@ -40,23 +51,239 @@ def range_text(lo=None, hi=None, lo_open=False, hi_open=False, unit: str = "", i
 
 
 def check_number(v, path: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
-                 hi_open: bool = False, unit: str = "", integer: bool = False) -> float:
-    """A finite real number in the given range, else :class:`ConfigError` naming ``path``.
+                 hi_open: bool = False, unit: str = "", integer: bool = False, hint: str = "",
+                 error: type[ConfigError] = ConfigError) -> float:
+    """A finite real number in the given range, else ``error`` (a :class:`ConfigError`) naming ``path``.
 
-    Returns ``int`` when ``integer`` is set, else ``float``.
+    Parameters
+    ----------
+    v : object
+        The value to check.
+    path : str
+        Key path or argument named in the message.
+    lo, hi : float, optional
+        Bounds of the interval; ``lo_open``/``hi_open`` exclude them.
+    unit : str
+        Unit shown after the interval.
+    integer : bool
+        Require an integral value (returned as ``int``).
+    hint : str
+        Sentence appended to the message of an out-of-range value (the reason of the range).
+    error : type
+        :class:`ConfigError` or a subclass (:class:`~singletrack.errors.ParameterError`).
+
+    Returns
+    -------
+    int or float
+        ``int`` when ``integer`` is set, else ``float``.
     """
     rng = range_text(lo, hi, lo_open, hi_open, unit, integer)
     if not is_number(v):
-        raise ConfigError(path, v, rng)
+        raise error(path, v, rng)
     if not math.isfinite(v):
-        raise ConfigError(path, v, rng, "NaN and infinity are not allowed.")
+        raise error(path, v, rng, "NaN and infinity are not allowed." + (f" {hint}" if hint else ""))
     if integer and int(v) != v:
-        raise ConfigError(path, v, rng)
+        raise error(path, v, rng)
     if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ConfigError(path, v, rng)
+        raise error(path, v, rng, hint)
     if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise ConfigError(path, v, rng)
+        raise error(path, v, rng, hint)
     return int(v) if integer else float(v)
+
+
+# ------------------------------------------------------------------------------------------
+# the physical ranges
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Range:
+    """The allowed interval of one number, its unit and the reason for its bounds.
+
+    Parameters
+    ----------
+    lo, hi : float or None
+        Bounds (None: unbounded on that side).
+    lo_open, hi_open : bool
+        Exclude the bound.
+    unit : str
+        SI unit, shown in messages.
+    integer : bool
+        Integral values only.
+    why : str
+        Why these bounds: printed with every out-of-range error.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    unit: str = ""
+    integer: bool = False
+    why: str = ""
+
+    def text(self) -> str:
+        """The interval in words (``"a finite number in [0.01, 1000] [m/s]"``)."""
+        return range_text(self.lo, self.hi, self.lo_open, self.hi_open, self.unit, self.integer)
+
+    def check(self, v, path: str, error: type[ConfigError] = ConfigError):
+        """``v`` as a number in this range, else ``error`` naming ``path``, the range and its reason."""
+        return check_number(v, path, self.lo, self.hi, self.lo_open, self.hi_open, self.unit, self.integer,
+                            hint=self.why, error=error)
+
+    def __contains__(self, v) -> bool:
+        try:
+            self.check(v, "value")
+        except ConfigError:
+            return False
+        return True
+
+
+#: Longest simulated time [s]: more than a day of driving; bounds t_end, t0 and output_dt.
+T_MAX = 1e5
+#: Most time samples of one simulation (t_end / output_dt): ~1 GB of time series (11 float64 a sample).
+MAX_SAMPLES = 10_000_000
+
+_ANGLE = "the model describes forward motion: beyond ±π/2 rad (±90°) the vehicle turns around"
+_FRICTION = ("> 0, from 1e-3 (a fiftieth of wet ice, μ ≈ 0.05) to 10 (five times racing slicks, μ ≈ 2), "
+             "so that the slip a = σ̄0|α|/μ stays finite")
+_BOUND = "A divergence bound > 0; beyond 1e6{} it cannot stop a run before the state overflows."
+
+#: Physical range of every number of the model and of its config, by key. ``tire.K`` applies
+#: to both axles (``tire.front.K``, ``tire.rear.K``); the friction-law keys ``tire.mu.*``
+#: apply to the friction function ``g`` too. See :func:`range_of` for the lookup.
+RANGES: dict[str, Range] = {
+    # vehicle
+    "vehicle.vx": Range(0.1, 1000.0, unit="m/s", why=(
+        "v_x > 0: the slip angles grow as 1/v_x and the model is singular at standstill, so from "
+        "0.1 m/s (a tenth of walking pace) to 1000 m/s (three times the land speed record).")),
+    "vehicle.m": Range(0.01, 1e7, unit="kg", why="m > 0: from a 10 g toy car to a 10 000 t vehicle."),
+    "vehicle.Iz": Range(1e-5, 1e10, unit="kg m^2", why=(
+        "I_z = m k² > 0: from a 10 g toy car (k = 3 cm) to a 10 000 t vehicle with k = 30 m.")),
+    "vehicle.l1": Range(1e-3, 100.0, unit="m", why="l_1 > 0: from 1 mm (a toy car) to 100 m (a road train)."),
+    "vehicle.l2": Range(1e-3, 100.0, unit="m", why="l_2 > 0: from 1 mm (a toy car) to 100 m (a road train)."),
+    # tire (each axle)
+    "tire.Fz": Range(1e-3, 1e8, unit="N", why=(
+        "F_z > 0: from 1 mN to the weight of a 10 000 t vehicle (1e8 N) on one axle.")),
+    "tire.L": Range(1e-4, 10.0, unit="m", why=(
+        "L > 0: from 0.1 mm to 10 m (a car tire has L ≈ 0.1 m, a mining-truck tire ≈ 1 m).")),
+    "tire.sigma0": Range(1e-3, 1e6, unit="1/m", why=(
+        "σ0 > 0: a bristle relaxation length 1/σ0 from 1 km down to 1 µm (a car tire has σ0 ≈ 250 1/m).")),
+    "tire.sigma1": Range(0.0, 10.0, unit="s/m", why=(
+        "σ1 ≥ 0: measured LuGre micro-damping is ~1e-3 s/m; 10 s/m damps a bristle ten times its "
+        "stiffness at 1 m/s.")),
+    "tire.sigma2": Range(0.0, 10.0, unit="s/m", why=(
+        "σ2 ≥ 0: measured viscous coefficients are ~1e-3 s/m; 10 s/m is 10⁴ times that.")),
+    "tire.phi": Range(0.0, 1.0, lo_open=True, why="φ ∈ (0, 1]: ψ = 1 − φ ∈ [0, 1) is the carcass compliance."),
+    "tire.eps": Range(0.0, 1.0, unit="rad^2", why=(
+        "ε ≥ 0 in |α|_ε = sqrt(α² + ε): ε = 1 rad² already smooths away every slip |α| ≤ 1 rad "
+        "(typical ε ≤ 1e-4 rad²).")),
+    "tire.mu": Range(1e-3, 10.0, why=f"μ {_FRICTION}."),
+    "tire.mu.mu": Range(1e-3, 10.0, why=f"μ {_FRICTION}."),
+    "tire.mu.mu_c": Range(1e-3, 10.0, why=f"μ_c {_FRICTION}."),
+    "tire.mu.mu_s": Range(1e-3, 10.0, why=f"μ_s {_FRICTION}."),
+    "tire.mu.v_s": Range(1e-3, 1000.0, unit="m/s", why=(
+        "v_S > 0: a Stribeck speed from 1 mm/s to 1000 m/s (the range of v_x).")),
+    "tire.mu.delta": Range(1.0, 10.0, why=(
+        "δ ≥ 1 keeps α·μ(α) C¹; measured exponents are 0.5 to 2, and at δ = 10 the Stribeck curve is "
+        "already a step.")),
+    "tire.pressure_decay": Range(0.0, 100.0, lo_open=True, why=(
+        "λ > 0: at λ = 100 the pressure puts 99 % of the load on the first 5 % of the patch.")),
+    "tire.pressure_xi": Range(0.0, 1.0, why="ξ = x/L runs over the contact patch, from 0 to 1."),
+    "tire.pressure_p": Range(0.0, 1e9, why=(
+        "p ≥ 0, in any unit up to 1e9 (1 GPa given in Pa) with pressure_normalize = true.")),
+    # initial state
+    "initial.beta": Range(-math.pi / 2, math.pi / 2, unit="rad", why=f"β: {_ANGLE}."),
+    "initial.r": Range(-100.0, 100.0, unit="rad/s", why=(
+        "|r| ≤ 100 rad/s (16 turns a second); a spinning car reaches ~10 rad/s.")),
+    "initial.z": Range(-100.0, 100.0, why=(
+        "The steady bristle deflection is |ẑ| ≤ 2μ|α|/g ≤ πμ/g; 100 is far beyond any state of the tire.")),
+    # controller
+    "controller.delay": Range(0.0, 10.0, unit="s", why=(
+        "δ_U ≥ 0: a driver reacts in ~0.2 s, an actuator in ~0.02 s; 10 s bounds the delayed-state "
+        "history the simulation keeps.")),
+    "controller.saturation": Range(0.0, math.pi / 2, lo_open=True, unit="rad", why=(
+        f'A steering limit > 0: {_ANGLE} (use "none" for no limit).')),
+    "controller.poles": Range(-1e6, 0.0, hi_open=True, unit="1/s", why=(
+        "Poles < 0 (stable), down to −1e6 1/s: a loop faster than 1 µs acts on no physical actuator.")),
+    # open-loop input
+    "input.delta1": Range(-math.pi / 2, math.pi / 2, unit="rad", why=f"δ1: {_ANGLE}."),
+    "input.delta2": Range(-math.pi / 2, math.pi / 2, unit="rad", why=f"δ2: {_ANGLE}."),
+    "input.t0": Range(0.0, T_MAX, unit="s", why=f"t0 ≥ 0, within the longest simulation, t_end ≤ {T_MAX:g} s."),
+    "input.frequency": Range(0.0, 1000.0, lo_open=True, unit="Hz", why=(
+        "f > 0: hands and actuators steer below ~10 Hz; 1 kHz bounds the step Δt ≤ 0.02/f.")),
+    "input.rate": Range(-1000.0, 1000.0, unit="rad/s", why=(
+        "Road-wheel steering rates are below ~10 rad/s; at 1000 rad/s the wheel reaches π/2 in 1.6 ms.")),
+    # simulation
+    "simulation.t_end": Range(1e-6, T_MAX, unit="s", why=f"From 1 µs to {T_MAX:g} s (more than a day of driving)."),
+    "simulation.nxi": Range(0, 100_000, integer=True, why=(
+        "0 = the scheme's default; 1e5 cells per tire resolve a boundary layer of 1e-5 patch lengths "
+        "and keep the state and the step count t_end·(v_x/L)·nxi of a run within reach.")),
+    "simulation.dt": Range(1e-9, 1.0, unit="s", why=(
+        "From 1 ns to 1 s: steps above 1 s resolve no vehicle motion, and 1 ns is 100 times below the "
+        "shortest transport time L/v_x of a tire.")),
+    "simulation.rtol": Range(1e-12, 1.0, hi_open=True, why=(
+        "0 < rtol < 1; below 1e-12 the requested accuracy of β, r is beyond the round-off of the schemes.")),
+    "simulation.output_dt": Range(1e-9, T_MAX, unit="s", why=(
+        f"From 1 ns to {T_MAX:g} s, with at most {MAX_SAMPLES:g} samples t_end/output_dt.")),
+    "simulation.bound_beta": Range(0.0, 1e6, lo_open=True, unit="rad", why=_BOUND.format(" rad")),
+    "simulation.bound_r": Range(0.0, 1e6, lo_open=True, unit="rad/s", why=_BOUND.format(" rad/s")),
+    "simulation.bound_z": Range(0.0, 1e6, lo_open=True, why=_BOUND.format("")),
+    # charts
+    "chart.n": Range(4, 128, integer=True, why="Chebyshev intervals per tire of the spectrum: 4 to 128."),
+    "chart.chunk": Range(1, 1_000_000, integer=True, why="Cells per checkpointed chunk: 1 to 1e6."),
+    "chart.tolerance": Range(0.0, 1.0, lo_open=True, unit="1/s", why=(
+        "A marginal band |max Re λ| < tolerance wider than 1 1/s would call clearly damped or growing "
+        "vehicle modes marginal.")),
+}
+
+_INDEX = re.compile(r"\[\d+\]")
+
+
+def range_of(path: str) -> Range | None:
+    """The range of a key path, or None for a key without a numeric range.
+
+    ``tire.front.K`` and ``tire.rear.K`` read ``tire.K``; the friction function ``g`` reads the
+    ranges of ``mu``; list indices are dropped (``initial.z[0][3]`` reads ``initial.z``).
+    """
+    parts = _INDEX.sub("", path).split(".")
+    if parts[0] == "tire" and len(parts) > 2 and parts[1] in ("front", "rear"):
+        parts = [parts[0], *parts[2:]]
+    if parts[0] == "tire" and len(parts) > 1 and parts[1] == "g":
+        parts[1] = "mu"
+    return RANGES.get(".".join(parts))
+
+
+def check_key(v, key: str, path: str | None = None, error: type[ConfigError] = ConfigError):
+    """``v`` checked against ``RANGES`` for ``key`` (see :func:`range_of`), naming ``path`` (default ``key``).
+
+    Raises
+    ------
+    ConfigError
+        (or ``error``) naming the path, the value, the range with its unit, and its reason.
+    KeyError
+        If ``key`` has no range (a bug of the caller).
+    """
+    rng = range_of(key)
+    if rng is None:
+        raise KeyError(f"no range for {key!r}")
+    return rng.check(v, key if path is None else path, error)
+
+
+def check_samples(t_end: float, output_dt: float, path: str = "simulation.output_dt",
+                  error: type[ConfigError] = ConfigError) -> int:
+    """The number of time samples t_end/output_dt, ≤ :data:`MAX_SAMPLES`, else ``error`` naming ``path``."""
+    n = math.floor(t_end / output_dt + 1e-9) + 1
+    if n > MAX_SAMPLES:
+        raise error(path, output_dt, f"output_dt ≥ t_end/{MAX_SAMPLES:g} = {t_end / MAX_SAMPLES:g} s",
+                    f"t_end = {t_end:g} s sampled every {output_dt:g} s gives {n:.3g} samples; at most "
+                    f"{MAX_SAMPLES:g} (~1 GB) are kept. Raise simulation.output_dt or shorten t_end.")
+    return int(n)
+
+
+# ------------------------------------------------------------------------------------------
+# gains, delays, poles
+# ------------------------------------------------------------------------------------------
 
 
 def check_gain(gain, path: str = "gain", chi: int | None = None) -> np.ndarray | None:
@@ -94,7 +321,11 @@ def check_gain(gain, path: str = "gain", chi: int | None = None) -> np.ndarray |
 
 
 def check_delay(delay, path: str = "delay") -> float:
-    """An input delay δ_U ≥ 0 [s]; else :class:`ConfigError` naming ``path``."""
+    """An input delay δ_U ≥ 0 [s]; else :class:`ConfigError` naming ``path``.
+
+    No upper bound: the spectrum and the delay margin use any finite delay. A delay the
+    simulation has to store a history for is checked against ``RANGES["controller.delay"]``.
+    """
     if not is_number(delay) or not math.isfinite(delay) or delay < 0:
         raise ConfigError(path, delay, "a finite number ≥ 0 [s]", "The input delay δ_U cannot be negative.")
     return float(delay)
@@ -104,4 +335,4 @@ def check_poles(poles, path: str = "poles") -> list[float]:
     """Two stable reduced closed-loop poles (real, < 0) [1/s]."""
     if not (isinstance(poles, (list, tuple, np.ndarray)) and len(poles) == 2):
         raise ConfigError(path, poles, "a list of two closed-loop poles [p1, p2] in 1/s")
-    return [check_number(p, f"{path}[{i}]", hi=0.0, hi_open=True, unit="1/s") for i, p in enumerate(poles)]
+    return [RANGES["controller.poles"].check(p, f"{path}[{i}]") for i, p in enumerate(poles)]

@@ -16,7 +16,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
-from ..checks import check_number
+from ..checks import check_key
 from ..errors import ParameterError
 
 __all__ = ["FrictionLaw", "Constant", "Stribeck", "CallableLaw", "FRICTION_LAWS", "friction_from_config"]
@@ -51,16 +51,14 @@ class FrictionLaw:
 
 @dataclass(frozen=True)
 class Constant(FrictionLaw):
-    """Constant coefficient ``mu`` [-]."""
+    """Constant coefficient ``mu`` [-], in the range ``RANGES["tire.mu"]`` ([1e-3, 10])."""
 
     mu: float = 1.0
     name: ClassVar[str] = "constant"
     code: ClassVar[int] = 0
 
     def __post_init__(self):
-        if isinstance(self.mu, bool) or not isinstance(self.mu, (int, float)) or not (
-                math.isfinite(self.mu) and self.mu > 0):
-            raise ParameterError("tire.mu", self.mu, "a finite number > 0")
+        check_key(self.mu, "tire.mu", error=ParameterError)
 
     def value(self, alpha, vx):
         return self.mu + 0.0 * np.asarray(alpha, dtype=float)
@@ -79,6 +77,10 @@ class Constant(FrictionLaw):
         return self.mu
 
 
+#: the parameters of a Stribeck table (config ``mu = {law = "stribeck", ...}``)
+_STRIBECK_KEYS = ("mu_c", "mu_s", "v_s", "delta")
+
+
 @dataclass(frozen=True)
 class Stribeck(FrictionLaw):
     r"""Stribeck law :math:`\mu = \mu_c + (\mu_s-\mu_c)\exp(-(v_s/v_S)^\delta)`, :math:`v_s = v_x|\alpha|`.
@@ -86,13 +88,17 @@ class Stribeck(FrictionLaw):
     Parameters
     ----------
     mu_c : float
-        Coulomb (kinetic) coefficient [-], > 0.
+        Coulomb (kinetic) coefficient [-], in [1e-3, 10].
     mu_s : float
-        Static coefficient [-], > 0.
+        Static coefficient [-], in [1e-3, 10].
     v_s : float
-        Stribeck speed :math:`v_S` [m/s], > 0.
+        Stribeck speed :math:`v_S` [m/s], in [1e-3, 1000].
     delta : float
-        Stribeck exponent [-], ≥ 1 (at δ = 1 μ has a kink at α = 0, but F̂ ∝ αμ stays C¹).
+        Stribeck exponent [-], in [1, 10] (at δ = 1 μ has a kink at α = 0, but F̂ ∝ αμ stays C¹).
+
+    Notes
+    -----
+    The ranges are ``RANGES["tire.mu.<key>"]`` of :mod:`singletrack.checks`.
     """
 
     mu_c: float = 0.8
@@ -103,12 +109,8 @@ class Stribeck(FrictionLaw):
     code: ClassVar[int] = 1
 
     def __post_init__(self):
-        for k in ("mu_c", "mu_s", "v_s", "delta"):
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ParameterError(f"tire.mu.{k}", v, "a finite number > 0")
-        if self.delta < 1:
-            raise ParameterError("tire.mu.delta", self.delta, "a number ≥ 1 (the law must be C¹ in α·μ)")
+        for k in _STRIBECK_KEYS:
+            check_key(getattr(self, k), f"tire.mu.{k}", error=ParameterError)
 
     def value(self, alpha, vx):
         x = vx * np.abs(np.asarray(alpha, dtype=float)) / self.v_s
@@ -165,8 +167,6 @@ class CallableLaw(FrictionLaw):
 #: Registry of friction laws (config ``mu = {law = "stribeck", ...}``).
 FRICTION_LAWS: dict[str, type[FrictionLaw]] = {"constant": Constant, "stribeck": Stribeck}
 
-_STRIBECK_KEYS = {"mu_c": "a number > 0", "mu_s": "a number > 0", "v_s": "a number > 0 [m/s]",
-                  "delta": "a number ≥ 1"}
 
 
 def friction_from_config(value, path: str) -> FrictionLaw:
@@ -177,15 +177,15 @@ def friction_from_config(value, path: str) -> FrictionLaw:
     if callable(value):
         return CallableLaw(func=value)
     if isinstance(value, dict):
-        law = value.get("law", "constant")
-        if law == "constant":
+        law = value.get("law", Constant.name)
+        if not isinstance(law, str) or law not in FRICTION_LAWS:
+            raise ParameterError(f"{path}.law", law, "one of " + ", ".join(repr(k) for k in FRICTION_LAWS))
+        if FRICTION_LAWS[law] is Constant:
             unknown = set(value) - {"law", "mu"}
             if unknown:
                 raise ParameterError(f"{path}.{sorted(unknown)[0]}", value[sorted(unknown)[0]],
                                      "one of the keys 'law', 'mu'")
-            return Constant(check_number(value.get("mu"), f"{path}.mu", lo=0.0, lo_open=True))
-        if law != "stribeck":
-            raise ParameterError(f"{path}.law", law, "one of " + ", ".join(repr(k) for k in FRICTION_LAWS))
+            return Constant(check_key(value.get("mu"), "tire.mu.mu", f"{path}.mu", error=ParameterError))
         unknown = set(value) - {"law", *_STRIBECK_KEYS}
         if unknown:
             k = sorted(unknown)[0]
@@ -195,9 +195,6 @@ def friction_from_config(value, path: str) -> FrictionLaw:
         defaults = Stribeck()
         for k in _STRIBECK_KEYS:
             v = value.get(k, getattr(defaults, k))
-            if k == "delta":
-                kw[k] = check_number(v, f"{path}.{k}", lo=1.0)
-            else:
-                kw[k] = check_number(v, f"{path}.{k}", lo=0.0, lo_open=True)
+            kw[k] = check_key(v, f"tire.mu.{k}", f"{path}.{k}", error=ParameterError)
         return Stribeck(**kw)
-    return Constant(check_number(value, path, lo=0.0, lo_open=True))
+    return Constant(check_key(value, "tire.mu", path, error=ParameterError))

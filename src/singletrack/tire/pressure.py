@@ -20,6 +20,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
+from ..checks import check_key
 from ..errors import ParameterError
 from ..special import phi1
 
@@ -171,16 +172,14 @@ class Exponential(Pressure):
     Parameters
     ----------
     decay : float
-        :math:`\lambda > 0` [-], key ``pressure_decay``.
+        :math:`\lambda \in (0, 100]` [-], key ``pressure_decay`` (``RANGES["tire.pressure_decay"]``).
     """
 
     decay: float = 1.0
     name: ClassVar[str] = "exponential"
 
     def __post_init__(self):
-        if isinstance(self.decay, bool) or not isinstance(self.decay, (int, float)) or not (
-                math.isfinite(self.decay) and self.decay > 0):
-            raise ParameterError("tire.pressure_decay", self.decay, "a finite number > 0")
+        check_key(self.decay, "tire.pressure_decay", error=ParameterError)
 
     def _c(self) -> float:
         return 1.0 / float(phi1(self.decay))
