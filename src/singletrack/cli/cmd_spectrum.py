@@ -21,37 +21,28 @@ __all__ = ["spectrum_cmd", "spectrum_dict"]
 
 
 def _loop(cfg, model, eq, open_loop, gain, poles, delay):
+    """(F, δ_U, source) of the command's options and the config's ``[controller]``.
+
+    The options are checked under their own names here (``--gain`` with the rule of
+    :func:`singletrack.checks.check_gain` for ``vehicle.chi = 0``); the precedence is
+    :func:`singletrack.control.resolve.resolve_loop`'s.
+    """
     from ..checks import check_delay, check_gain, check_poles
-    from ..control.synthesis import design
-    from ..reduced import reduce
+    from ..control.resolve import resolve_loop
 
     given = [open_loop, gain is not None, poles is not None]
     if sum(given) > 1:
         raise ConfigError("--gain/--poles/--open-loop", {"open_loop": open_loop, "gain": gain, "poles": poles},
                           "at most one of --open-loop, --gain F11 F12 F21 F22, --poles P1 P2")
-    ctl = cfg["controller"]
-    source = "open loop"
-    F = None
-    if gain is not None:
-        F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi)
-        source = "--gain"
-    elif poles is not None:
-        F = design(reduce(model, eq), check_poles(list(poles), "--poles")).F
-        source = "--poles"
-    elif not open_loop and "gain" in ctl:
-        F = check_gain(ctl["gain"], "controller.gain")
-        source = "controller.gain"
-    elif not open_loop and "poles" in ctl:
-        F = design(reduce(model, eq), ctl["poles"]).F
-        source = "controller.poles"
-    if delay is not None:
-        d = check_delay(delay, "--delay")
-        if F is None and d > 0:
-            raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
-                              "Give --gain or --poles (or a [controller] gain in the config).")
-    else:
-        d = float(ctl.get("delay", 0.0)) if F is not None else 0.0
-    return F, d, source
+    F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi) if gain is not None else None
+    P = check_poles(list(poles), "--poles") if poles is not None else None
+    d = check_delay(delay, "--delay") if delay is not None else None
+    loop = resolve_loop(cfg["controller"], model, open_loop=open_loop, gain=F, poles=P, delay=d, equilibrium=eq)
+    if d is not None and not loop.closed and d > 0:
+        raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
+                          "Give --gain or --poles (or a [controller] gain in the config).")
+    source = {"gain": "--gain", "poles": "--poles"}.get(loop.source, loop.source)
+    return loop.gain, loop.delay, source
 
 
 def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay=None, count=6, n=None,
