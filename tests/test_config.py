@@ -183,3 +183,272 @@ def test_hash_changes_with_content():
     a = load_config(preset="paper").hash()
     b = load_config(preset="paper", overrides=["vehicle.vx=20"]).hash()
     assert a != b and a == load_config(preset="paper").hash()
+
+
+# ------------------------------------------------------------------------------------------
+# one home for the defaults
+# ------------------------------------------------------------------------------------------
+
+
+def test_default_sections_are_the_schema_defaults_and_the_simulation_reads_them():
+    from singletrack.config import SECTIONS, default_sections
+    from singletrack.model import SingleTrack
+    from singletrack.simulation import _sections
+
+    d = default_sections()
+    assert set(d) == set(SECTIONS)
+    for sec in SECTIONS:
+        for k, f in SCHEMA[sec].items():
+            if f.has_default:
+                assert d[sec][k] == f.check(f.default, f"{sec}.{k}")
+            else:
+                assert k not in d[sec]
+    assert d["controller"]["saturation"] is None and d["simulation"]["dt"] == "auto"
+    # a config without the sections loads to the defaults
+    cfg = load_config(data={"preset": "paper", "controller": {"delay": 0.0}})
+    for sec in ("initial", "input", "simulation", "chart"):
+        assert cfg[sec] == d[sec]
+    # the simulation driver's defaults for a bare model are the same
+    _, secs, _, _ = _sections(SingleTrack(paper()))
+    assert secs == default_sections(("initial", "controller", "input", "simulation"))
+
+
+def test_missing_tire_keys_default_like_tire_params():
+    """A config that leaves out the optional tire keys and TireParams() agree: rigid, φ = 1."""
+    from singletrack.params import TireParams, VehicleParams
+    from singletrack.tire.friction import Constant
+
+    data = {"vehicle": {"vx": 20.0, "m": 1000.0, "Iz": 1500.0, "l1": 1.2, "l2": 1.3},
+            "tire": {"Fz": 3000.0, "L": 0.1, "sigma0": 250.0, "mu": 0.9}}
+    p = load_config(data=data).params
+    for t in p.tires:
+        assert t == TireParams(Fz=3000.0, L=0.1, sigma0=250.0, mu=Constant(0.9))
+        assert t.carcass == "rigid" and t.phi == 1.0 and t.psi == 0.0
+    assert p.vehicle == VehicleParams(vx=20.0, m=1000.0, Iz=1500.0, l1=1.2, l2=1.3)
+    assert p.Lbar == "mean"
+    assert TireParams().carcass == "rigid" and TireParams().phi == 1.0
+    for axle in ("front", "rear"):
+        assert TIRE_KEYS["carcass"].default == "rigid" and TIRE_KEYS["phi"].default == 1.0
+        assert getattr(paper(), axle).carcass == "flexible" and getattr(paper(), axle).phi == 0.92
+
+
+def test_flexible_carcass_with_phi_one_is_the_rigid_one():
+    """The default φ = 1 (ψ = 0) switches the carcass compliance off: same model either way."""
+    from singletrack.model import SingleTrack
+    from singletrack.steady import steady_force
+
+    base = {"vehicle": {"vx": 20.0, "m": 1000.0, "Iz": 1500.0, "l1": 1.2, "l2": 1.3},
+            "tire": {"Fz": 3000.0, "L": 0.1, "sigma0": 250.0, "mu": 0.9}}
+    rigid = SingleTrack(load_config(data=base).params)
+    flex = SingleTrack(load_config(data={**base, "tire": {**base["tire"], "carcass": "flexible"}}).params)
+    for a, b in zip(rigid.axles, flex.axles):
+        for alpha in (-0.2, 0.01, 0.3):
+            assert steady_force(a, alpha) == pytest.approx(steady_force(b, alpha), rel=1e-13)
+
+
+def test_preset_values_live_in_the_preset():
+    from singletrack.params import PAPER_TIRES, PAPER_VEHICLE, PRESET_SECTIONS
+
+    p = paper()
+    assert p.vehicle.vx == PAPER_VEHICLE["vx"] and p.rear.sigma0 == PAPER_TIRES["rear"]["sigma0"]
+    cfg = load_config(preset="paper")
+    for sec, table in PRESET_SECTIONS["paper"].items():
+        for k, v in table.items():
+            assert cfg.resolved[sec][k] == v
+
+
+# ------------------------------------------------------------------------------------------
+# allowed values from the registries
+# ------------------------------------------------------------------------------------------
+
+
+def _error(**data):
+    with pytest.raises(ConfigError) as e:
+        load_config(data={"preset": "paper", **data})
+    return e.value
+
+
+def test_allowed_names_are_read_from_the_registries():
+    from singletrack.control import laws
+    from singletrack.schemes import SCHEMES
+    from singletrack.tire.carcass import CARCASSES
+    from singletrack.tire.pressure import PRESSURES
+
+    msg = str(_error(tire={"pressure": "triangular"}))
+    assert all(repr(k) in msg for k in [*PRESSURES, "table"])
+    msg = str(_error(tire={"carcass": "stiff"}))
+    assert all(repr(k) in msg for k in CARCASSES)
+    msg = str(_error(simulation={"scheme": "magic"}))
+    assert all(repr(k) in msg for k in SCHEMES) and "Registered schemes" in msg
+    msg = str(_error(input={"kind": "square"}))
+    kinds = getattr(laws, "INPUT_KINDS", None) or [c.kind for c in (laws.Constant, laws.Step, laws.Sine,
+                                                                    laws.Ramp, laws.Table)]
+    assert all(repr(k) in msg for k in kinds)
+
+
+def test_a_registered_pressure_and_scheme_are_accepted(monkeypatch):
+    from singletrack.schemes import SCHEMES, Characteristics
+    from singletrack.tire.pressure import PRESSURES, Uniform
+
+    monkeypatch.setitem(PRESSURES, "flat", Uniform)
+    monkeypatch.setitem(SCHEMES, "moc-copy", Characteristics)
+    cfg = load_config(data={"preset": "paper", "tire": {"pressure": "flat"}, "simulation": {"scheme": "moc-copy"}})
+    assert cfg.params.front.pressure == Uniform() and cfg["simulation"]["scheme"] == "moc-copy"
+
+
+def test_carcass_registry_is_re_exported_by_params():
+    from singletrack import params, tire
+    from singletrack.tire.carcass import CARCASSES
+
+    assert params.CARCASSES is CARCASSES is tire.CARCASSES
+    assert list(CARCASSES) == ["rigid", "flexible"]
+
+
+# ------------------------------------------------------------------------------------------
+# physical ranges
+# ------------------------------------------------------------------------------------------
+
+_HUGE_KEYS = ["vehicle.vx", "vehicle.m", "vehicle.l1", "vehicle.l2", "tire.front.Fz", "tire.rear.L",
+              "tire.front.sigma0", "tire.rear.mu", "initial.beta", "initial.r", "controller.delay",
+              "input.delta1", "simulation.t_end", "simulation.nxi"]
+
+
+@pytest.mark.parametrize("key", _HUGE_KEYS)
+@pytest.mark.parametrize("value", [1e308, -1e308])
+def test_huge_values_name_the_key_the_range_and_its_reason(key, value):
+    from singletrack.checks import range_of
+
+    data: dict = {}
+    cur = data
+    parts = key.split(".")
+    for p in parts[:-1]:
+        cur = cur.setdefault(p, {})
+    cur[parts[-1]] = value
+    e = _error(**data)
+    rng = range_of(key)
+    assert e.path == key and e.value == value
+    msg = str(e)
+    assert f"`{key}`" in msg and rng.text() in msg and rng.why in msg
+    if rng.unit:
+        assert f"[{rng.unit}]" in msg
+
+
+def test_every_number_of_the_schema_has_a_range_with_a_reason():
+    from singletrack.checks import RANGES, range_of
+
+    for key, rng in RANGES.items():
+        assert rng.why and rng.why[-1] == ".", key
+        assert rng.lo is not None and rng.hi is not None, key
+    numeric = sorted(set(_numeric_fields()))
+    assert len(numeric) >= 30
+    for key in numeric:
+        assert range_of(key) is not None, key
+    for k in ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps", "mu", "pressure_decay"):
+        assert range_of(f"tire.front.{k}") is range_of(f"tire.{k}") is not None
+    assert range_of("tire.rear.g.mu_c") is range_of("tire.mu.mu_c") is not None
+    assert range_of("initial.z[1][3]") is range_of("initial.z") is not None
+
+
+#: a value each numeric field accepts (to tell the numeric fields from the others)
+_PROBES = {"chi": 0, "nxi": 0, "n": 24, "chunk": 400, "beta": 0.0, "r": 0.0, "delay": 0.0, "delta1": 0.0,
+           "delta2": 0.0, "t0": 0.0, "rate": 0.0, "tolerance": 1e-6, "rtol": 1e-5, "output_dt": 1e-3}
+
+
+def _numeric_fields():
+    for sec, fields in SCHEMA.items():
+        for k, f in fields.items():
+            try:
+                ok = isinstance(f.check(_PROBES.get(k, 1.0), "probe"), (int, float)) and k != "chi"
+            except ConfigError:
+                ok = False
+            if ok:
+                yield f"{sec}.{k}" if sec != "tire" else f"tire.{k}"
+    for k, f in TIRE_KEYS.items():
+        if k in ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps", "pressure_decay"):
+            yield f"tire.{k}"
+
+
+#: what a key needs to be read at all (and a sampling that keeps t_end/output_dt small)
+_EDGE_CONTEXT = {"tire.sigma1": {"carcass": "rigid"}, "tire.sigma2": {"carcass": "rigid"},
+                 "tire.pressure_decay": {"pressure": "exponential", "pressure_decay": 1.0}}
+_EDGE_SIM = {"simulation.t_end": {"output_dt": 1.0}, "simulation.output_dt": {"t_end": 1e-3}}
+
+
+@pytest.mark.parametrize("key", sorted(set(_numeric_fields())))
+def test_range_edges_load_and_values_beyond_are_rejected(key):
+    """Each range is the loader's: its closed ends load, a value just outside names the key."""
+    from singletrack.checks import range_of
+
+    rng = range_of(key)
+    sec, name = key.split(".")
+
+    def data(v):
+        if sec == "tire":
+            return {"tire": {**_EDGE_CONTEXT.get(key, {}), "rear": {name: v}}}
+        table = {name: v, **({} if sec != "simulation" else _EDGE_SIM.get(key, {}))}
+        return {sec: table}
+
+    path = f"tire.rear.{name}" if sec == "tire" else key
+    for end, is_open, outward in ((rng.lo, rng.lo_open, -1), (rng.hi, rng.hi_open, 1)):
+        beyond = end + outward * max(abs(end) * 1e-6, 1 if rng.integer else 1e-12)
+        if rng.integer:
+            beyond = int(round(beyond))
+        if not is_open:
+            load_config(data={"preset": "paper", **data(end)})
+        e = _error(**data(beyond if not is_open else end))
+        assert e.path == path, (e.path, path)
+
+
+def test_parameter_objects_check_the_same_ranges():
+    import dataclasses
+
+    from singletrack.checks import range_of
+    from singletrack.errors import ParameterError
+    from singletrack.tire.friction import Constant
+
+    p = paper()
+    with pytest.raises(ParameterError) as e:
+        dataclasses.replace(p, vehicle=dataclasses.replace(p.vehicle, m=1e8))
+    assert e.value.path == "vehicle.m" and range_of("vehicle.m").why in str(e.value)
+    with pytest.raises(ParameterError) as e:
+        dataclasses.replace(p, rear=dataclasses.replace(p.rear, L=20.0))
+    assert e.value.path == "tire.rear.L"
+    with pytest.raises(ParameterError):
+        Constant(100.0)
+    with pytest.raises(ParameterError):
+        Exponential(decay=1e3)
+
+
+def test_with_vx_continues_the_model_beyond_the_input_range():
+    """Critical-speed brackets evaluate the model at any v_x > 0, not only at inputs."""
+    from singletrack.errors import ParameterError
+
+    assert paper().with_vx(5000.0).vehicle.vx == 5000.0
+    assert paper().with_vx(5000.0).with_vx(50.0) == paper()
+    for bad in (0.0, -1.0, math.nan, "fast"):
+        with pytest.raises(ParameterError):
+            paper().with_vx(bad)
+
+
+def test_time_series_must_fit_in_memory():
+    from singletrack.checks import MAX_SAMPLES
+
+    e = _error(simulation={"t_end": 1e5, "output_dt": 1e-3})
+    assert e.path == "simulation.output_dt" and f"{MAX_SAMPLES:g}" in str(e)
+    # output_dt above t_end samples at t_end (as the driver does)
+    load_config(data={"preset": "paper", "simulation": {"t_end": 1e-3, "output_dt": 10.0}})
+
+
+def test_pressure_table_lengths_name_the_right_key():
+    xi = [0.0, 0.25, 0.5, 0.75, 1.0]
+    e = _error(tire={"pressure": "table", "pressure_xi": xi, "pressure_p": [1.0, 1.0]})
+    assert e.path == "tire.front.pressure_p"
+    e = _error(tire={"pressure": "table", "pressure_xi": [0.0, 1.0], "pressure_p": [1.0, 1.0]})
+    assert e.path == "tire.front.pressure_xi"
+
+
+@pytest.mark.parametrize("preset", [[1, 2], 3, True, {"a": 1}])
+def test_preset_must_be_a_name(preset):
+    with pytest.raises(ConfigError) as e:
+        load_config(data={"preset": preset})
+    assert e.value.path == "preset" and "'paper'" in str(e.value)

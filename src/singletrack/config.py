@@ -10,7 +10,20 @@ r"""TOML configs ↔ parameter objects (docs/interfaces.md).
   parameters.
 
 The schema :data:`SCHEMA` is the single source for validation, the commented file and the
-test that enumerates every field with a bad value.
+test that enumerates every field with a bad value. It is also the one home of the defaults:
+
+* every key of ``[initial]``, ``[controller]``, ``[input]``, ``[simulation]`` and ``[chart]``
+  has its :attr:`Field.default` (:func:`default_sections`; the simulation driver reads them
+  too);
+* the optional keys of ``[vehicle]``, ``[model]`` and ``[tire]`` take their defaults from the
+  parameter dataclasses (:class:`~singletrack.params.TireParams` and friends), so a config
+  that leaves a key out and ``TireParams()`` agree;
+* the physical values of a preset live in the preset (:data:`singletrack.params.PRESETS`,
+  :data:`singletrack.params.PRESET_SECTIONS`).
+
+Numbers are checked against their physical ranges, :data:`singletrack.checks.RANGES`, the
+table the parameter objects use too; the allowed names of pressures, carcasses, input kinds
+and schemes are read from their registries.
 """
 
 from __future__ import annotations
@@ -23,41 +36,104 @@ from typing import Any, Callable
 
 import tomllib
 
-from .checks import check_gain, check_number, check_poles
+from .checks import check_gain, check_key, check_poles, check_samples, range_of
 from .errors import ConfigError
-from .params import PRESETS, Params, TireParams, VehicleParams
+from .params import LBARS, PRESET_SECTIONS, PRESETS, Params, TireParams, VehicleParams
+from .tire.carcass import CARCASSES
 from .tire.friction import friction_from_config
-from .tire.pressure import Custom, pressure_from_name
+from .tire.pressure import PRESSURES, Custom, pressure_from_name
 
-__all__ = ["Config", "load_config", "commented_config", "SCHEMA", "params_to_dict",
-           "TIRE_KEYS", "VEHICLE_KEYS"]
+__all__ = ["Config", "load_config", "commented_config", "SCHEMA", "params_to_dict", "default_sections",
+           "TIRE_KEYS", "VEHICLE_KEYS", "Field", "REQUIRED", "UNSET"]
 
 
 # ------------------------------------------------------------------------------------------
-# value checks
+# fields
 # ------------------------------------------------------------------------------------------
+
+
+class _Marker:
+    """A default that is no value: :data:`REQUIRED` or :data:`UNSET`."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return self.name
+
+
+#: Default of a key that must be given (or inherited from a preset).
+REQUIRED = _Marker("REQUIRED")
+#: Default of an optional key that is absent unless given (``controller.gain``, ``input.file``, ...).
+UNSET = _Marker("UNSET")
 
 
 @dataclass(frozen=True)
 class Field:
-    """One config key: its check, its default comment and a bad value for tests."""
+    """One config key: its check, its default, its comment and bad values for tests.
+
+    Parameters
+    ----------
+    name : str
+        The key.
+    doc : str
+        What the key is, with its unit (the comment of the commented config).
+    check : callable
+        ``check(value, path)`` → the validated value, or :class:`ConfigError` naming ``path``.
+    bad : tuple
+        Values the check must reject (the schema test enumerates them).
+    default : object
+        The value of a key left out: a TOML value, :data:`REQUIRED` or :data:`UNSET`.
+    allowed : callable, optional
+        ``allowed()`` → the allowed values in words, for the comment (registries, ranges).
+    """
 
     name: str
     doc: str
     check: Callable[[Any, str], Any]
     bad: tuple = ()
-    optional: bool = False
+    default: Any = UNSET
+    allowed: Callable[[], str] | None = None
+
+    @property
+    def optional(self) -> bool:
+        """An optional key without a default (absent unless given)."""
+        return self.default is UNSET
+
+    @property
+    def required(self) -> bool:
+        """A key without a default that must be given or inherited from a preset."""
+        return self.default is REQUIRED
+
+    @property
+    def has_default(self) -> bool:
+        return not (self.default is UNSET or self.default is REQUIRED)
 
 
-def _num(lo=None, hi=None, lo_open=False, hi_open=False, unit="", integer=False):
-    return lambda v, p: check_number(v, p, lo, hi, lo_open, hi_open, unit, integer)
+def _words(opts) -> str:
+    return "one of " + ", ".join(repr(o) for o in opts)
 
 
-def _choice(*opts):
+def _num(key: str) -> Callable[[Any, str], Any]:
+    """A number in the physical range of ``key`` (:data:`singletrack.checks.RANGES`)."""
+    if range_of(key) is None:  # pragma: no cover - a schema bug
+        raise KeyError(f"no range for {key!r}")
+    return lambda v, p: check_key(v, key, p)
+
+
+def _range_words(key: str) -> Callable[[], str]:
+    return lambda: range_of(key).text()
+
+
+def _choice(options: Callable[[], tuple], hint: str = "") -> Callable[[Any, str], Any]:
+    """One of ``options()`` (read when checking, so registries extended at run time count)."""
+
     def f(v, p):
-        if v not in opts or isinstance(v, bool):
-            raise ConfigError(p, v, "one of " + ", ".join(repr(o) for o in opts))
+        opts = options()
+        if isinstance(v, bool) or not isinstance(v, (str, int)) or v not in opts:
+            raise ConfigError(p, v, _words(opts), hint)
         return v
+
     return f
 
 
@@ -67,11 +143,12 @@ def _bool(v, p):
     return v
 
 
-def _list_of_numbers(n=None, lo=None, unit=""):
+def _list_of_numbers(key: str):
     def f(v, p):
-        if not isinstance(v, list) or (n is not None and len(v) != n):
-            raise ConfigError(p, v, f"a list of {n if n else 'some'} numbers" + (f" [{unit}]" if unit else ""))
-        return [check_number(x, f"{p}[{i}]", lo=lo, unit=unit) for i, x in enumerate(v)]
+        if not isinstance(v, list):
+            rng = range_of(key)
+            raise ConfigError(p, v, f"a list of numbers, each {rng.text()}")
+        return [check_key(x, key, f"{p}[{i}]") for i, x in enumerate(v)]
     return f
 
 
@@ -92,9 +169,9 @@ def _z0(v, p):
         out = []
         for i, x in enumerate(v):
             if isinstance(x, list):
-                out.append([check_number(y, f"{p}[{i}][{j}]") for j, y in enumerate(x)])
+                out.append([check_key(y, "initial.z", f"{p}[{i}][{j}]") for j, y in enumerate(x)])
             else:
-                out.append(check_number(x, f"{p}[{i}]"))
+                out.append(check_key(x, "initial.z", f"{p}[{i}]"))
         return out
     raise ConfigError(p, v, '"steady" or [z1, z2] (a number or a list of samples per axle)')
 
@@ -110,7 +187,7 @@ def _poles(v, p):
 def _saturation(v, p):
     if v is False or v == "none":
         return None
-    return check_number(v, p, lo=0.0, lo_open=True, unit="rad")
+    return check_key(v, "controller.saturation", p)
 
 
 def _str(v, p):
@@ -122,7 +199,7 @@ def _str(v, p):
 def _dt(v, p):
     if v == "auto":
         return v
-    return check_number(v, p, lo=0.0, lo_open=True, unit="s")
+    return check_key(v, "simulation.dt", p)
 
 
 def _axis(v, p):
@@ -143,117 +220,42 @@ def _axis(v, p):
     return v
 
 
-VEHICLE_KEYS = {
-    "vx": Field("vx", "longitudinal speed v_x [m/s]", _num(0, lo_open=True, unit="m/s"), (0.0, -5.0, "fast")),
-    "m": Field("m", "vehicle mass m [kg]", _num(0, lo_open=True, unit="kg"), (0.0, -1.0, float("nan"))),
-    "Iz": Field("Iz", "yaw moment of inertia I_z [kg m^2]", _num(0, lo_open=True, unit="kg m^2"), (0.0, -2.0)),
-    "l1": Field("l1", "CG to front axle l_1 [m]", _num(0, lo_open=True, unit="m"), (0.0, "1.4")),
-    "l2": Field("l2", "CG to rear axle l_2 [m]", _num(0, lo_open=True, unit="m"), (-1.0,)),
-    "chi": Field("chi", "rear steering actuation χ: 0 front only, 1 all-wheel [-]", _choice(0, 1), (2, 0.5)),
-}
-
-TIRE_KEYS = {
-    "Fz": Field("Fz", "vertical load F_z [N]", _num(0, lo_open=True, unit="N"), (0.0, -100.0)),
-    "L": Field("L", "contact-patch length L [m]", _num(0, lo_open=True, unit="m"), (0.0, -0.1, float("nan"))),
-    "sigma0": Field("sigma0", "normalized micro-stiffness σ0 [1/m]", _num(0, lo_open=True, unit="1/m"), (0.0, -3.0)),
-    "sigma1": Field("sigma1", "normalized micro-damping σ1 [s/m] (rigid carcass only)",
-                    _num(0, unit="s/m"), (-1.0,)),
-    "sigma2": Field("sigma2", "viscous coefficient σ2 [s/m] (rigid carcass only)", _num(0, unit="s/m"), (-1.0,)),
-    "phi": Field("phi", "carcass structural parameter φ in (0, 1], ψ = 1 − φ (flexible carcass)",
-                 _num(0, 1, lo_open=True), (0.0, 1.5, -0.2)),
-    "mu": Field("mu", 'friction coefficient μ: a number, or {law = "stribeck", mu_c, mu_s, v_s, delta}',
-                _friction, (0.0, -1.0, "high", {"law": "magic"})),
-    "g": Field("g", 'friction function g: "mu" (g = μ, Dahl), a number or a Stribeck table', _g, (0.0, "nu")),
-    "eps": Field("eps", "regularization ε ≥ 0 in |α|_ε = sqrt(α² + ε)", _num(0), (-1e-3,)),
-    "pressure": Field("pressure", 'pressure distribution: "uniform", "exponential", "parabolic" or "table"',
-                      _choice("uniform", "exponential", "parabolic", "table"), ("triangular", 3)),
-    "pressure_decay": Field("pressure_decay", "decay λ > 0 of the exponential pressure [-]",
-                            _num(0, lo_open=True), (0.0, -1.0), optional=True),
-    "pressure_xi": Field("pressure_xi", "table pressure: ξ samples from 0 to 1", _list_of_numbers(lo=0.0),
-                         ("x",), optional=True),
-    "pressure_p": Field("pressure_p", "table pressure: p(ξ) samples (∫p = 1)", _list_of_numbers(lo=0.0),
-                        ("x",), optional=True),
-    "pressure_normalize": Field("pressure_normalize", "rescale a table pressure to ∫p = 1", _bool, ("yes",),
-                                optional=True),
-    "carcass": Field("carcass", 'tire carcass: "rigid" (Parametrization 1) or "flexible" (Parametrization 2)',
-                     _choice("rigid", "flexible"), ("stiff",)),
-}
-
-SCHEMA: dict[str, dict[str, Field]] = {
-    "vehicle": VEHICLE_KEYS,
-    "model": {"Lbar": Field("Lbar", 'characteristic length L̄: "mean" = (L1+L2)/2 or "max"',
-                            _choice("mean", "max"), ("min",))},
-    "initial": {
-        "beta": Field("beta", "initial sideslip angle β0 [rad]", _num(unit="rad"), ("a", float("inf"))),
-        "r": Field("r", "initial yaw rate r0 [rad/s]", _num(unit="rad/s"), (float("nan"),)),
-        "z": Field("z", 'initial bristle deflection: [z1, z2] (uniform) or "steady" (ẑ(ξ, α(X0)))', _z0,
-                   ("flat", [1.0])),
-    },
-    "controller": {
-        "gain": Field("gain", "state-feedback gain F, U = U* + F (X(t−δ_U) − X*)", _gain,
-                      ([[1.0, 2.0]], "big"), optional=True),
-        "poles": Field("poles", "or: reduced closed-loop poles [p1, p2] [1/s] for pole placement", _poles,
-                       ([-1.0], [1.0, -2.0]), optional=True),
-        "delay": Field("delay", "input delay δ_U [s]", _num(0, unit="s"), (-0.01,)),
-        "saturation": Field("saturation", 'steering saturation |δ| ≤ value [rad], or "none"', _saturation,
-                            (0.0, -1.0)),
-        "delay_initial": Field("delay_initial", 'feedback before t = δ_U: "zero" (Simulink Transport Delay) or "hold"',
-                               _choice("zero", "hold"), ("keep",)),
-    },
-    "input": {
-        "kind": Field("kind", 'open-loop steering profile: "constant", "step", "sine", "ramp" or "csv"',
-                      _choice("constant", "step", "sine", "ramp", "csv"), ("square",)),
-        "delta1": Field("delta1", "front steering amplitude or value [rad]", _num(unit="rad"), ("x",)),
-        "delta2": Field("delta2", "rear steering amplitude or value [rad] (χ = 1)", _num(unit="rad"), ("x",)),
-        "t0": Field("t0", "start time of step / sine / ramp [s]", _num(0, unit="s"), (-1.0,)),
-        "frequency": Field("frequency", "sine frequency [Hz]", _num(0, lo_open=True, unit="Hz"), (0.0,)),
-        "rate": Field("rate", "ramp rate [rad/s]", _num(unit="rad/s"), ("x",)),
-        "file": Field("file", "CSV file with columns t, delta1[, delta2] (kind = \"csv\")", _str, (3,),
-                      optional=True),
-    },
-    "simulation": {
-        "t_end": Field("t_end", "final time [s]", _num(0, lo_open=True, unit="s"), (0.0, -1.0)),
-        "scheme": Field("scheme", "PDE scheme (see `singletrack schemes`)", _str, (3,)),
-        "nxi": Field("nxi", "grid cells / collocation points per tire (0 = scheme default)",
-                     _num(0, integer=True), (-3, 2.5)),
-        "dt": Field("dt", 'time step [s] or "auto"', _dt, (0.0, -1e-6)),
-        "rtol": Field("rtol", "requested relative accuracy of β, r (sets grid and step)",
-                      _num(0, 1, lo_open=True, hi_open=True), (0.0, 2.0)),
-        "output_dt": Field("output_dt", "sampling interval of the saved results [s]",
-                           _num(0, lo_open=True, unit="s"), (0.0,)),
-        "bound_beta": Field("bound_beta", "divergence bound |β| [rad]", _num(0, lo_open=True, unit="rad"), (0.0,)),
-        "bound_r": Field("bound_r", "divergence bound |r| [rad/s]", _num(0, lo_open=True, unit="rad/s"), (0.0,)),
-        "bound_z": Field("bound_z", "divergence bound |z| [-]", _num(0, lo_open=True), (0.0,)),
-    },
-    "chart": {
-        "x": Field("x", 'x axis "KEY:LO:HI:N[:log]"', _axis, ("vx:1:2", "vx:2:1:10", "vx:1:2:10:cubic", "vx:0:2:10:log")),
-        "y": Field("y", 'y axis "KEY:LO:HI:N"', _axis, ("understeer_index",)),
-        "n": Field("n", "Chebyshev points per tire for the spectrum", _num(4, integer=True), (2, 4.5)),
-        "chunk": Field("chunk", "cells per checkpointed chunk", _num(1, integer=True), (0,)),
-        "tolerance": Field("tolerance", "marginal band |max Re λ| < tolerance [1/s]", _num(0, lo_open=True),
-                           (0.0,)),
-    },
-}
-
-_DEFAULT_SECTIONS = {
-    "initial": {"beta": 0.03, "r": -0.25, "z": [0.027, 0.033]},
-    "controller": {"delay": 0.0, "saturation": "none", "delay_initial": "zero"},
-    "input": {"kind": "constant", "delta1": 0.0, "delta2": 0.0, "t0": 0.0, "frequency": 1.0, "rate": 0.0},
-    "simulation": {"t_end": 1.0, "scheme": "default", "nxi": 0, "dt": "auto", "rtol": 1e-5,
-                   "output_dt": 1e-3, "bound_beta": 1.5, "bound_r": 20.0, "bound_z": 50.0},
-    "chart": {"x": "vx:0.2:60:200", "y": "understeer_index:0.4:1.6:200", "n": 24, "chunk": 400,
-              "tolerance": 1e-6},
-}
-
-_PAPER_CASE = {
-    "initial": {"beta": 0.03, "r": -0.25, "z": [0.027, 0.033]},
-    "controller": {"gain": [[2.038, -0.458], [0.0, 0.0]], "delay": 0.02},
-}
+# registries read when a value is checked (lazily: the control laws and the schemes are
+# compiled code that importing the config must not load)
 
 
-# ------------------------------------------------------------------------------------------
-# parameters <-> dict
-# ------------------------------------------------------------------------------------------
+def _pressures() -> tuple:
+    return (*PRESSURES, "table")
+
+
+def _carcasses() -> tuple:
+    return tuple(CARCASSES)
+
+
+def _input_kinds() -> tuple:
+    from .control import laws
+
+    registry = getattr(laws, "INPUT_KINDS", None)
+    if registry is None:
+        # no registry object in control.laws yet: the kinds of its config-built profiles
+        registry = {c.kind: c for c in (laws.Constant, laws.Step, laws.Sine, laws.Ramp, laws.Table)}
+    return tuple(registry)
+
+
+def _schemes() -> tuple:
+    from .schemes import SCHEMES
+
+    return (*SCHEMES, "default")
+
+
+def _choice_words(options: Callable[[], tuple]) -> Callable[[], str]:
+    return lambda: _words(options())
+
+
+def _param_defaults() -> tuple[dict, dict]:
+    """Config form of the parameter dataclasses' defaults: (vehicle and model, tire)."""
+    v = VehicleParams()
+    return {"chi": v.chi, "Lbar": Params.__dataclass_fields__["Lbar"].default}, _tire_to_dict(TireParams())
 
 
 def _tire_to_dict(t: TireParams) -> dict:
@@ -262,6 +264,153 @@ def _tire_to_dict(t: TireParams) -> dict:
          "carcass": t.carcass}
     d.update(t.pressure.to_config())
     return d
+
+
+_VEHICLE_DEFAULT, _TIRE_DEFAULT = _param_defaults()
+
+
+def _vnum(name: str, doc: str, bad: tuple) -> Field:
+    key = f"vehicle.{name}"
+    return Field(name, doc, _num(key), bad, REQUIRED, _range_words(key))
+
+
+def _tnum(name: str, doc: str, bad: tuple, default=REQUIRED) -> Field:
+    key = f"tire.{name}"
+    return Field(name, doc, _num(key), bad, default, _range_words(key))
+
+
+def _snum(sec: str, name: str, doc: str, bad: tuple, default) -> Field:
+    key = f"{sec}.{name}"
+    return Field(name, doc, _num(key), bad, default, _range_words(key))
+
+
+VEHICLE_KEYS = {
+    "vx": _vnum("vx", "longitudinal speed v_x [m/s]", (0.0, -5.0, "fast")),
+    "m": _vnum("m", "vehicle mass m [kg]", (0.0, -1.0, float("nan"))),
+    "Iz": _vnum("Iz", "yaw moment of inertia I_z [kg m^2]", (0.0, -2.0)),
+    "l1": _vnum("l1", "CG to front axle l_1 [m]", (0.0, "1.4")),
+    "l2": _vnum("l2", "CG to rear axle l_2 [m]", (-1.0,)),
+    "chi": Field("chi", "rear steering actuation χ: 0 front only, 1 all-wheel [-]", _choice(lambda: (0, 1)),
+                 (2, 0.5), _VEHICLE_DEFAULT["chi"], lambda: "0 or 1"),
+}
+
+TIRE_KEYS = {
+    "Fz": _tnum("Fz", "vertical load F_z [N]", (0.0, -100.0)),
+    "L": _tnum("L", "contact-patch length L [m]", (0.0, -0.1, float("nan"))),
+    "sigma0": _tnum("sigma0", "normalized micro-stiffness σ0 [1/m]", (0.0, -3.0)),
+    "sigma1": _tnum("sigma1", "normalized micro-damping σ1 [s/m] (rigid carcass only)", (-1.0,),
+                    _TIRE_DEFAULT["sigma1"]),
+    "sigma2": _tnum("sigma2", "viscous coefficient σ2 [s/m] (rigid carcass only)", (-1.0,), _TIRE_DEFAULT["sigma2"]),
+    "phi": _tnum("phi", "carcass structural parameter φ, ψ = 1 − φ (flexible carcass)", (0.0, 1.5, -0.2),
+                 _TIRE_DEFAULT["phi"]),
+    "mu": Field("mu", 'friction coefficient μ: a number, or {law = "stribeck", mu_c, mu_s, v_s, delta}',
+                _friction, (0.0, -1.0, "high", {"law": "magic"}), REQUIRED, _range_words("tire.mu")),
+    "g": Field("g", 'friction function g: "mu" (g = μ, Dahl), a number or a Stribeck table', _g, (0.0, "nu"),
+               _TIRE_DEFAULT["g"]),
+    "eps": _tnum("eps", "regularization ε [rad²] in |α|_ε = sqrt(α² + ε)", (-1e-3,), _TIRE_DEFAULT["eps"]),
+    "pressure": Field("pressure", "pressure distribution", _choice(_pressures), ("triangular", 3),
+                      _TIRE_DEFAULT["pressure"], _choice_words(_pressures)),
+    "pressure_decay": Field("pressure_decay", "decay λ of the exponential pressure [-]",
+                            _num("tire.pressure_decay"), (0.0, -1.0), UNSET, _range_words("tire.pressure_decay")),
+    "pressure_xi": Field("pressure_xi", "table pressure: ξ samples from 0 to 1", _list_of_numbers("tire.pressure_xi"),
+                         ("x",), UNSET),
+    "pressure_p": Field("pressure_p", "table pressure: p(ξ) samples (∫p = 1)", _list_of_numbers("tire.pressure_p"),
+                        ("x",), UNSET),
+    "pressure_normalize": Field("pressure_normalize", "rescale a table pressure to ∫p = 1", _bool, ("yes",),
+                                False, lambda: "true or false"),
+    "carcass": Field("carcass", 'tire carcass: "rigid" (Parametrization 1) or "flexible" (Parametrization 2)',
+                     _choice(_carcasses), ("stiff",), _TIRE_DEFAULT["carcass"], _choice_words(_carcasses)),
+}
+
+SCHEMA: dict[str, dict[str, Field]] = {
+    "vehicle": VEHICLE_KEYS,
+    "model": {"Lbar": Field("Lbar", 'characteristic length L̄: "mean" = (L1+L2)/2 or "max"',
+                            _choice(lambda: LBARS), ("min",), _VEHICLE_DEFAULT["Lbar"], _choice_words(lambda: LBARS))},
+    "initial": {
+        "beta": _snum("initial", "beta", "initial sideslip angle β0 [rad] (default: the paper's case)",
+                      ("a", float("inf")), 0.03),
+        "r": _snum("initial", "r", "initial yaw rate r0 [rad/s] (default: the paper's case)", (float("nan"),), -0.25),
+        "z": Field("z", 'initial bristle deflection: [z1, z2] (uniform) or "steady" (ẑ(ξ, α(X0)))', _z0,
+                   ("flat", [1.0]), [0.027, 0.033], _range_words("initial.z")),
+    },
+    "controller": {
+        "gain": Field("gain", "state-feedback gain F, U = U* + F (X(t−δ_U) − X*)", _gain,
+                      ([[1.0, 2.0]], "big"), UNSET),
+        "poles": Field("poles", "or: reduced closed-loop poles [p1, p2] [1/s] for pole placement", _poles,
+                       ([-1.0], [1.0, -2.0]), UNSET, _range_words("controller.poles")),
+        "delay": _snum("controller", "delay", "input delay δ_U [s]", (-0.01,), 0.0),
+        "saturation": Field("saturation", 'steering saturation |δ| ≤ value [rad], or "none"', _saturation,
+                            (0.0, -1.0), "none", _range_words("controller.saturation")),
+        "delay_initial": Field("delay_initial", 'feedback before t = δ_U: "zero" (Simulink Transport Delay) or "hold"',
+                               _choice(lambda: ("zero", "hold")), ("keep",), "zero"),
+    },
+    "input": {
+        "kind": Field("kind", "open-loop steering profile", _choice(_input_kinds), ("square",), "constant",
+                      _choice_words(_input_kinds)),
+        "delta1": _snum("input", "delta1", "front steering amplitude or value [rad]", ("x",), 0.0),
+        "delta2": _snum("input", "delta2", "rear steering amplitude or value [rad] (χ = 1)", ("x",), 0.0),
+        "t0": _snum("input", "t0", "start time of step / sine / ramp [s]", (-1.0,), 0.0),
+        "frequency": _snum("input", "frequency", "sine frequency [Hz]", (0.0,), 1.0),
+        "rate": _snum("input", "rate", "ramp rate [rad/s]", ("x",), 0.0),
+        "file": Field("file", "CSV file with columns t, delta1[, delta2] (kind = \"csv\")", _str, (3,), UNSET),
+    },
+    "simulation": {
+        "t_end": _snum("simulation", "t_end", "final time [s]", (0.0, -1.0), 1.0),
+        "scheme": Field("scheme", "PDE scheme (see `singletrack schemes`)",
+                        _choice(_schemes, "Registered schemes are listed by `singletrack schemes`."), (3,),
+                        "default", _choice_words(_schemes)),
+        "nxi": _snum("simulation", "nxi", "grid cells / collocation points per tire (0 = scheme default)",
+                     (-3, 2.5), 0),
+        "dt": Field("dt", 'time step [s] or "auto"', _dt, (0.0, -1e-6), "auto", _range_words("simulation.dt")),
+        "rtol": _snum("simulation", "rtol", "requested relative accuracy of β, r (sets grid and step)", (0.0, 2.0),
+                      1e-5),
+        "output_dt": _snum("simulation", "output_dt", "sampling interval of the saved results [s]", (0.0,), 1e-3),
+        "bound_beta": _snum("simulation", "bound_beta", "divergence bound |β| [rad]", (0.0,), 1.5),
+        "bound_r": _snum("simulation", "bound_r", "divergence bound |r| [rad/s]", (0.0,), 20.0),
+        "bound_z": _snum("simulation", "bound_z", "divergence bound |z| [-]", (0.0,), 50.0),
+    },
+    "chart": {
+        "x": Field("x", 'x axis "KEY:LO:HI:N[:log]"', _axis, ("vx:1:2", "vx:2:1:10", "vx:1:2:10:cubic", "vx:0:2:10:log"),
+                   "vx:0.2:60:200"),
+        "y": Field("y", 'y axis "KEY:LO:HI:N"', _axis, ("understeer_index",), "understeer_index:0.4:1.6:200"),
+        "n": _snum("chart", "n", "Chebyshev points per tire for the spectrum", (2, 4.5), 24),
+        "chunk": _snum("chart", "chunk", "cells per checkpointed chunk", (0,), 400),
+        "tolerance": _snum("chart", "tolerance", "marginal band |max Re λ| < tolerance [1/s]", (0.0,), 1e-6),
+    },
+}
+
+#: The sections of run settings (not parameters), in the order of the resolved config.
+SECTIONS = ("initial", "controller", "input", "simulation", "chart")
+
+
+def _default_tables() -> dict[str, dict]:
+    """The defaults of the run-settings sections as TOML values (``saturation = "none"``)."""
+    return {sec: {k: copy.deepcopy(f.default) for k, f in SCHEMA[sec].items() if f.has_default}
+            for sec in SECTIONS}
+
+
+def default_sections(sections=SECTIONS) -> dict[str, dict]:
+    """The validated defaults of the run-settings sections (what a config without them loads to).
+
+    Parameters
+    ----------
+    sections : sequence of str
+        Which of ``initial``, ``controller``, ``input``, ``simulation``, ``chart``.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: value}}``, each value as :attr:`Field.check` returns it
+        (``controller.saturation`` is None for ``"none"``); optional keys without a default
+        (``controller.gain``, ``input.file``) are absent.
+    """
+    raw = _default_tables()
+    return {sec: {k: SCHEMA[sec][k].check(v, f"{sec}.{k}") for k, v in raw[sec].items()} for sec in sections}
+
+
+# ------------------------------------------------------------------------------------------
+# parameters <-> dict
+# ------------------------------------------------------------------------------------------
 
 
 def params_to_dict(p: Params) -> dict:
@@ -274,13 +423,12 @@ def params_to_dict(p: Params) -> dict:
     }
 
 
-def _preset_dict(name: str, path: str = "preset") -> dict:
-    if name not in PRESETS:
-        raise ConfigError(path, name, "one of " + ", ".join(repr(k) for k in PRESETS))
+def _preset_dict(name, path: str = "preset") -> dict:
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ConfigError(path, name, _words(PRESETS))
     d = params_to_dict(PRESETS[name]())
-    if name == "paper":
-        for k, v in _PAPER_CASE.items():
-            d[k] = copy.deepcopy(v)
+    for k, v in PRESET_SECTIONS.get(name, {}).items():
+        d[k] = copy.deepcopy(v)
     return d
 
 
@@ -409,6 +557,7 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
     base = _preset_dict(name) if name is not None else {}
 
     merged: dict = {}
+    defaults = _default_tables()
     for sec in SCHEMA:
         t = user.get(sec, {})
         if not isinstance(t, dict):
@@ -419,7 +568,7 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
             # the user's choice of feedback replaces the preset's, instead of clashing with it
             inherited.pop("gain", None)
             inherited.pop("poles", None)
-        merged[sec] = {**_DEFAULT_SECTIONS.get(sec, {}), **inherited, **t}
+        merged[sec] = {**defaults.get(sec, {}), **inherited, **t}
 
     # tires: preset.tire.<axle> <- user.tire (shared keys) <- user.tire.<axle>
     ut = user.get("tire", {})
@@ -445,7 +594,7 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
 
     params = _build_params(merged, tires)
     sections = {}
-    for sec in ("initial", "controller", "input", "simulation", "chart"):
+    for sec in SECTIONS:
         sections[sec] = {k: SCHEMA[sec][k].check(v, f"{sec}.{k}") for k, v in merged[sec].items()}
     c = sections["controller"]
     if "gain" in c and "poles" in c:
@@ -453,57 +602,59 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
                           "either `gain` or `poles`, not both", "Remove one of the two keys.")
     if sections["input"]["kind"] == "csv" and "file" not in sections["input"]:
         raise ConfigError("input.file", None, 'a CSV file path when input.kind = "csv"')
+    s = sections["simulation"]
+    # the driver samples at min(output_dt, t_end): the time series must fit in memory
+    check_samples(s["t_end"], min(s["output_dt"], s["t_end"]))
 
     resolved = {"preset": name} if name else {}
     resolved.update(params_to_dict(params))
-    for sec in ("initial", "controller", "input", "simulation", "chart"):
+    for sec in SECTIONS:
         resolved[sec] = copy.deepcopy(merged[sec])
     if resolved.get("preset") is None:
         resolved.pop("preset", None)
     return Config(params=params, sections=sections, resolved=resolved, source=source)
 
 
-def _require(t: dict, key: str, path: str, doc: str):
-    if key not in t:
-        raise ConfigError(path, None, doc, 'The key is missing: add it, or start from `preset = "paper"`.')
-    return t[key]
+def _value(t: dict, f: Field, path: str):
+    """The checked value of key ``f.name`` of table ``t``, else its default (:attr:`Field.default`).
+
+    Raises
+    ------
+    ConfigError
+        For a bad value, or a missing key without a default (:data:`REQUIRED`).
+    """
+    if f.name in t:
+        return f.check(t[f.name], path)
+    if f.required:
+        raise ConfigError(path, None, f.doc, 'The key is missing: add it, or start from `preset = "paper"`.')
+    return f.check(copy.deepcopy(f.default), path)
 
 
 def _build_tire(t: dict, prefix: str) -> TireParams:
     vals = {}
     for k in ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps", "carcass", "mu", "g", "pressure"):
-        f = TIRE_KEYS[k]
-        if k in ("sigma1", "sigma2", "eps") and k not in t:
-            vals[k] = 0.0
-            continue
-        if k == "phi" and k not in t:
-            vals[k] = 1.0
-            continue
-        if k == "g" and k not in t:
-            vals[k] = "mu"
-            continue
-        if k == "pressure" and k not in t:
-            vals[k] = "uniform"
-            continue
-        if k == "carcass" and k not in t:
-            vals[k] = "rigid"
-            continue
-        vals[k] = f.check(_require(t, k, f"{prefix}.{k}", f.doc), f"{prefix}.{k}")
+        vals[k] = _value(t, TIRE_KEYS[k], f"{prefix}.{k}")
     for k in ("pressure_decay", "pressure_xi", "pressure_p", "pressure_normalize"):
         if k in t:
             vals[k] = TIRE_KEYS[k].check(t[k], f"{prefix}.{k}")
     kind = vals["pressure"]
-    normalize = vals.get("pressure_normalize", False)
+    normalize = vals.get("pressure_normalize", TIRE_KEYS["pressure_normalize"].default)
     if kind == "exponential":
         lam = vals.get("pressure_decay")
         if lam is None:
-            raise ConfigError(f"{prefix}.pressure_decay", None, "a number > 0 when pressure = \"exponential\"")
+            raise ConfigError(f"{prefix}.pressure_decay", None,
+                              f'{range_of("tire.pressure_decay").text()} when pressure = "exponential"')
         pr = pressure_from_name("exponential", f"{prefix}.pressure", decay=lam)
     elif kind == "table":
         if "pressure_xi" not in vals or "pressure_p" not in vals:
             raise ConfigError(f"{prefix}.pressure_xi", vals.get("pressure_xi"),
                               'two lists `pressure_xi` and `pressure_p` when pressure = "table"')
-        pr = Custom.from_table(vals["pressure_xi"], vals["pressure_p"], f"{prefix}.pressure_xi")
+        xi, pv = vals["pressure_xi"], vals["pressure_p"]
+        if len(xi) < 4:
+            raise ConfigError(f"{prefix}.pressure_xi", xi, "a list of ≥ 4 samples ξ from 0 to 1")
+        if len(pv) != len(xi):
+            raise ConfigError(f"{prefix}.pressure_p", pv, f"a list of {len(xi)} samples p(ξ), one per pressure_xi")
+        pr = Custom.from_table(xi, pv, f"{prefix}.pressure_xi")
     else:
         for k in ("pressure_decay", "pressure_xi", "pressure_p"):
             if k in vals:
@@ -519,16 +670,10 @@ def _build_tire(t: dict, prefix: str) -> TireParams:
 
 def _build_params(merged: dict, tires: dict) -> Params:
     v = merged["vehicle"]
-    vals = {}
-    for k, f in VEHICLE_KEYS.items():
-        if k == "chi" and k not in v:
-            vals[k] = 0
-            continue
-        vals[k] = f.check(_require(v, k, f"vehicle.{k}", f.doc), f"vehicle.{k}")
-    veh = VehicleParams(**vals)
+    veh = VehicleParams(**{k: _value(v, f, f"vehicle.{k}") for k, f in VEHICLE_KEYS.items()})
     front = _build_tire(tires["front"], "tire.front")
     rear = _build_tire(tires["rear"], "tire.rear")
-    Lbar = SCHEMA["model"]["Lbar"].check(merged["model"].get("Lbar", "mean"), "model.Lbar")
+    Lbar = _value(merged["model"], SCHEMA["model"]["Lbar"], "model.Lbar")
     return Params(vehicle=veh, front=front, rear=rear, Lbar=Lbar)
 
 
@@ -561,11 +706,14 @@ def commented_config(preset: str = "paper", cfg: Config | None = None) -> str:
     def section(title, table, fields):
         lines.append(f"[{title}]")
         for k, f in fields.items():
+            doc = f.doc + (f"; allowed: {f.allowed()}" if f.allowed is not None else "")
             if k in table:
-                lines.append(f"# {f.doc}")
+                lines.append(f"# {doc}")
                 lines.append(f"{k} = {_toml_value(table[k])}")
             elif f.optional:
-                lines.append(f"# {f.doc}  (optional, unset)")
+                lines.append(f"# {doc}  (optional, unset)")
+            elif f.has_default:
+                lines.append(f"# {doc}  (optional, default {_toml_value(f.default)})")
         lines.append("")
 
     section("vehicle", r["vehicle"], VEHICLE_KEYS)
@@ -573,6 +721,6 @@ def commented_config(preset: str = "paper", cfg: Config | None = None) -> str:
     lines.append("# [tire] would apply to both axles; [tire.front] / [tire.rear] to one.")
     for axle in ("front", "rear"):
         section(f"tire.{axle}", r["tire"][axle], TIRE_KEYS)
-    for sec in ("initial", "controller", "input", "simulation", "chart"):
+    for sec in SECTIONS:
         section(sec, r[sec], SCHEMA[sec])
     return "\n".join(lines)
