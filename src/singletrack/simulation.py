@@ -45,13 +45,9 @@ from .schemes.base import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
 
 __all__ = ["simulate", "SimulationError", "Problem"]
 
-_DEFAULTS = {
-    "initial": {"beta": 0.03, "r": -0.25, "z": [0.027, 0.033]},
-    "controller": {"delay": 0.0, "saturation": None, "delay_initial": "zero"},
-    "input": {"kind": "constant", "delta1": 0.0, "delta2": 0.0, "t0": 0.0, "frequency": 1.0, "rate": 0.0},
-    "simulation": {"t_end": 1.0, "scheme": "default", "nxi": 0, "dt": "auto", "rtol": 1e-5, "output_dt": 1e-3,
-                   "bound_beta": 1.5, "bound_r": 20.0, "bound_z": 50.0},
-}
+#: the config sections the driver reads; their defaults are the config schema's
+#: (:func:`singletrack.config.default_sections`), the one home of every default
+_RUN_SECTIONS = ("initial", "controller", "input", "simulation")
 
 _QTY = {1: ("beta", "the sideslip angle β [rad]", "simulation.bound_beta"),
         2: ("r", "the yaw rate r [rad/s]", "simulation.bound_r"),
@@ -242,7 +238,7 @@ def _num(v, path, lo=None, lo_open=False, unit=""):
 
 def _sections(model_or_config):
     """(model, sections, resolved base, base dir) from a model, Params, Config, path or None."""
-    from .config import Config, load_config, params_to_dict
+    from .config import Config, default_sections, load_config, params_to_dict
     from .params import Params
 
     obj = model_or_config
@@ -250,11 +246,9 @@ def _sections(model_or_config):
         obj = load_config(preset="paper")
     if isinstance(obj, (str, Path)):
         obj = load_config(obj)
+    defaults = default_sections(_RUN_SECTIONS)  # fresh copies: the caller may change them
     if isinstance(obj, Config):
-        secs = {k: dict(obj.sections.get(k, {})) for k in ("initial", "controller", "input", "simulation")}
-        for k, d in _DEFAULTS.items():
-            for kk, vv in d.items():
-                secs[k].setdefault(kk, vv)
+        secs = {k: {**defaults[k], **obj.sections.get(k, {})} for k in _RUN_SECTIONS}
         base = Path(obj.source).parent if obj.source else None
         return SingleTrack(obj.params), secs, dict(obj.resolved), base
     if isinstance(obj, Params):
@@ -262,7 +256,7 @@ def _sections(model_or_config):
     if not isinstance(obj, SingleTrack):
         raise ConfigError("model_or_config", type(obj).__name__,
                           "a SingleTrack model, Params, a Config, a TOML path, or None (paper preset)")
-    return obj, copy.deepcopy(_DEFAULTS), params_to_dict(obj.params), None
+    return obj, defaults, params_to_dict(obj.params), None
 
 
 _C0_CACHE: dict = {}
