@@ -16,18 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .schemes.layout import REC_COLUMNS, STATUS_MESSAGES
+
 __all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS"]
 
-#: status codes (scipy style: success = status >= 0)
-STATUS_MESSAGES = {
-    0: "completed",
-    -1: "stopped: non-finite value",
-    -2: "stopped: state beyond the configured bounds",
-    -3: "stopped: internal discretization error",
-    -4: "interrupted by the user",
-}
-
-CSV_COLUMNS = ["t", "beta", "r", "delta1", "delta2", "Fy1", "Fy2", "alpha1", "alpha2", "norm", "z1_front", "z1_rear"]
+#: ``timeseries.csv`` header: t, then the record columns in slot order (``REC_*``)
+CSV_COLUMNS = ["t", *REC_COLUMNS]
 
 _UNITS = {"t": "s", "beta": "rad", "r": "rad/s", "delta1": "rad", "delta2": "rad", "Fy1": "N", "Fy2": "N",
           "alpha1": "rad", "alpha2": "rad", "norm": "-", "z1_front": "-", "z1_rear": "-"}
@@ -79,7 +73,8 @@ class SimulationResult:
     z, z_delta : ndarray (m, 2, k)
         z_i(ξ, t) and z_δ = z − ẑ(ξ, α(X(t), U(t))).
     status : int
-        0 completed; < 0 stopped (see :data:`STATUS_MESSAGES`); ``message`` says when and why.
+        0 completed; < 0 stopped (see :data:`STATUS_MESSAGES`, the summaries of
+        :data:`singletrack.schemes.layout.STATUS`); ``message`` says when and why.
     """
 
     t: np.ndarray

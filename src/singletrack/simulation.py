@@ -25,35 +25,66 @@ and :math:`\alpha(t)` built from the applied (delayed, saturated) steering.
 
 from __future__ import annotations
 
-import copy
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
-from .control.laws import Constant, StateFeedback, SteeringProfile, as_profile, control_spec, profile_from_config
+from .control.laws import Constant, SteeringProfile, as_profile, control_spec, profile_from_config
+from .control.resolve import Loop, resolve_loop
 from .errors import ConfigError, SingletrackError
 from .model import SingleTrack
 from .results import SimulationResult
 from .schemes import get_scheme
 from .schemes._physics import pack_physics, release_callables
-from .schemes.base import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
+from .schemes.base import Buffers, Grid, History, KernelInputs, Problem, Records, Scheme, lattice_steps
+from .schemes.layout import (
+    BOUND_BETA,
+    BOUND_R,
+    BOUND_Z,
+    EV_BREAK,
+    EV_JUMP,
+    EV_OUTPUT,
+    EV_SPLIT,
+    EV_ZOUT,
+    FAULT_TIME,
+    FAULT_VALUE,
+    HIST_CAP,
+    NFAULT,
+    NHIST,
+    NOUT,
+    NREC,
+    NSTATUS,
+    NZOUT,
+    OUT_COUNT,
+    QTY_UNKNOWN,
+    QUANTITIES,
+    REC_ALPHA,
+    REC_FY,
+    REC_NORM,
+    REC_U,
+    REC_X,
+    REC_Z1,
+    ST_CODE,
+    ST_IRREGULAR,
+    ST_STEPS,
+    ST_WHAT,
+    STATUS,
+    STATUS_COMPLETED,
+    STATUS_INTERRUPTED,
+    STATUS_NONFINITE,
+    ZOUT_COUNT,
+)
 
 __all__ = ["simulate", "SimulationError", "Problem"]
 
 #: the config sections the driver reads; their defaults are the config schema's
 #: (:func:`singletrack.config.default_sections`), the one home of every default
 _RUN_SECTIONS = ("initial", "controller", "input", "simulation")
-
-_QTY = {1: ("beta", "the sideslip angle β [rad]", "simulation.bound_beta"),
-        2: ("r", "the yaw rate r [rad/s]", "simulation.bound_r"),
-        3: ("z1", "the front bristle deflection z1", "simulation.bound_z"),
-        4: ("z2", "the rear bristle deflection z2", "simulation.bound_z"),
-        5: ("force", "the axle forces / state derivative", None)}
 
 #: lattice steps per compiled call (progress-bar granularity)
 CHUNK_STEPS = 50_000
@@ -119,115 +150,6 @@ def _short(v):
     except Exception:  # noqa: BLE001 - just for the message
         pass
     return v
-
-
-@dataclass
-class Problem:
-    """What the driver hands to a scheme: model, packed inputs, initial state, events."""
-
-    model: SingleTrack
-    phys: np.ndarray
-    inp: np.ndarray
-    tt: np.ndarray
-    tu: np.ndarray
-    ctrl: np.ndarray
-    x0: np.ndarray
-    initial: _Initial
-    t_end: float
-    delay: float
-    output_dt: float
-    z_output_dt: float
-    breaks: list
-    bounds: np.ndarray
-    profile: SteeringProfile
-    feedback: StateFeedback | None
-    nsteps: int = 0
-    time_scales: dict = field(default_factory=dict)
-
-    def z0_values(self, i, xi):
-        return self.initial.values(i, xi)
-
-    def h_physics(self, rtol) -> float:
-        """Step bound from the vehicle and input time scales at the requested accuracy."""
-        rt = 1e-5 if rtol is None else rtol
-        fac = 0.02 * (rt / 1e-5) ** 0.25
-        tau = self.time_scales.get("vehicle", math.inf)
-        f = self.time_scales.get("input_frequency", 0.0)
-        h = fac * tau
-        if f > 0:
-            h = min(h, fac / f)
-        return h
-
-    def a_estimate(self) -> float:
-        """A priori largest relaxation coefficient a = σ̄0|α|_ε/μ_min: slips at t = 0, when the
-        delayed feedback switches on (with X0), and with the input amplitude added."""
-        x0 = np.asarray(self.x0, dtype=float)
-        U0 = self.profile.value(0.0)
-        cands = [U0]
-        amp = np.abs(U0)
-        if not isinstance(self.profile, Constant):
-            for t in np.linspace(0.0, self.t_end, 101):
-                amp = np.maximum(amp, np.abs(self.profile.value(float(t))))
-        if self.feedback is not None:
-            cands.append(U0 + self.feedback.gain @ (x0 - self.feedback.x_star))
-        sat = self.ctrl[11] if self.ctrl is not None and self.ctrl.size > 11 else 0.0
-        best = 0.0
-        for U in cands:
-            if sat > 0:
-                U = np.clip(U, -sat, sat)
-            al = np.abs(self.model.alpha(x0, U))
-            al = np.maximum(al, np.abs(self.model.alpha(x0, np.zeros(2))) + amp * np.array([1.0, self.model.params.vehicle.chi]))
-            for i, ax in enumerate(self.model.axles):
-                mu_min = min(float(ax.g.lower_bound), float(ax.mu.lower_bound))
-                best = max(best, ax.sb0 * math.sqrt(al[i] ** 2 + ax.eps) / mu_min)
-        return best
-
-    def align(self, h_target: float, exact: bool = False) -> float:
-        """Lattice step ≤ h_target that divides the delay and, when possible, the sampling interval."""
-        if exact:
-            return float(h_target)
-        quanta = []
-        if self.feedback is not None and self.delay > 0:
-            quanta.append(self.delay)
-        quanta.append(self.output_dt)
-        g = _float_gcd(quanta)
-        if g is None or g < h_target / 8:
-            g = quanta[0] if quanta[0] >= h_target / 8 else None
-        if g is None:
-            return float(h_target)
-        return g / math.ceil(g / h_target * (1 - 1e-12))
-
-
-def _float_gcd(vals):
-    ints = []
-    for v in vals:
-        k = v * 1e9
-        if abs(k - round(k)) > 1e-6 * max(1.0, k) or round(k) <= 0:
-            return None
-        ints.append(int(round(k)))
-    g = ints[0]
-    for k in ints[1:]:
-        g = math.gcd(g, k)
-    return g * 1e-9
-
-
-@dataclass
-class _Buffers:
-    ht: np.ndarray
-    hX: np.ndarray
-    hdl: np.ndarray
-    hdr: np.ndarray
-    hinfo: np.ndarray
-    out_t: np.ndarray
-    out_v: np.ndarray
-    oinfo: np.ndarray
-    xi_out: np.ndarray
-    zt: np.ndarray
-    zz: np.ndarray
-    zd: np.ndarray
-    zinfo: np.ndarray
-    status: np.ndarray
-    fstat: np.ndarray
 
 
 def _num(v, path, lo=None, lo_open=False, unit=""):
@@ -312,7 +234,8 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         Open-loop steering U_ol(t) [rad]; with a constant profile it is U*.
     controller : StateFeedback, optional
         Or give ``gain`` (2×2) or ``poles`` (two reduced closed-loop poles [1/s], designed
-        with :func:`singletrack.control.synthesis.design`) with ``delay`` [s] and ``delay_initial``.
+        with :func:`singletrack.control.synthesis.design`) with ``delay`` [s] and ``delay_initial``
+        (``eq:controlLwX``; resolved by :func:`singletrack.control.resolve.resolve_loop`).
     saturation : float, optional
         Steering limit |δ_i| ≤ saturation [rad].
     x_star : (beta*, r*), optional
@@ -337,9 +260,66 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
     SimulationResult
         Never None; ``status < 0`` (and ``success`` False) if the run stopped early, with
         everything up to the last good step.
+
+    Notes
+    -----
+    The steps: resolve the arguments against the config tables (:func:`_resolve`), build the
+    complete, frozen :class:`~singletrack.schemes.base.Problem` (:func:`_build_problem`), let
+    the scheme choose the grid (:func:`_choose_grid`), run the stepper over the lattice
+    (:func:`_execute`), and assemble the result (:func:`_result`).
     """
     wall0 = time.perf_counter()
     model, secs, resolved, base_dir = _sections(model_or_config)
+    req = _resolve(model, secs, base_dir, t_end=t_end, scheme=scheme, x0=x0, z0=z0, inputs=inputs,
+                   controller=controller, gain=gain, poles=poles, delay=delay, delay_initial=delay_initial,
+                   saturation=saturation, x_star=x_star, dt=dt, nxi=nxi, rtol=rtol, output_dt=output_dt,
+                   z_output_dt=z_output_dt, nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle)
+    ids: list[int] = []
+    try:
+        prob = _build_problem(model, req, ids)
+        grid = _choose_grid(req, prob)
+        buf = _execute(req, prob, grid, progress)
+    finally:
+        release_callables(ids)
+        req.profile.release()
+    res = _result(req, prob, grid, buf, resolved, secs, time.perf_counter() - wall0)
+    if throw and not res.success:
+        raise SimulationError(res)
+    return res
+
+
+# ------------------------------------------------------------------------------------------
+# step 1: resolve the arguments against the config tables
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Request:
+    """The validated arguments of one :func:`simulate` call."""
+
+    t_end: float
+    output_dt: float
+    z_output_dt: float
+    dt: float | None
+    nxi: int
+    rtol: float
+    bounds: np.ndarray
+    scheme: Scheme
+    x0: np.ndarray
+    z0: object
+    profile: SteeringProfile
+    loop: Loop
+    x_star: np.ndarray
+    frozen_vehicle: bool
+    nxi_out: int
+
+
+def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller, gain, poles, delay, delay_initial,
+             saturation, x_star, dt, nxi, rtol, output_dt, z_output_dt, nxi_out, bounds, frozen_vehicle) -> _Request:
+    """Explicit arguments over the ``[initial]``, ``[controller]``, ``[input]``, ``[simulation]`` tables.
+
+    The tables come from :func:`_sections` with every default filled in; nothing is defaulted here.
+    """
     si, sc, sp, ss = secs["initial"], secs["controller"], secs["input"], secs["simulation"]
 
     # --- time settings
@@ -351,48 +331,33 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         k = max(1, math.ceil(t_end / output_dt / 400 - 1e-9))
         z_output_dt = k * output_dt
     z_output_dt = _num(z_output_dt, "z_output_dt", 0.0, True, "s")
-    dt_v = ss.get("dt", "auto") if dt is None else dt
+    dt_v = ss["dt"] if dt is None else dt
     dt_v = None if dt_v in ("auto", None) else _num(dt_v, "simulation.dt", 0.0, True, "s")
-    nxi_v = int(ss.get("nxi", 0) if nxi is None else nxi)
+    nxi_v = int(ss["nxi"] if nxi is None else nxi)
     if nxi_v < 0:
         raise ConfigError("simulation.nxi", nxi_v, "an integer ≥ 0 (0 = scheme default)")
-    rtol_v = ss.get("rtol", 1e-5) if rtol is None else rtol
+    rtol_v = ss["rtol"] if rtol is None else rtol
     rtol_v = _num(rtol_v, "simulation.rtol", 0.0, True)
     if not rtol_v < 1:
         raise ConfigError("simulation.rtol", rtol_v, "a number in (0, 1)")
     if bounds is None:
-        bounds = (ss.get("bound_beta", 1.5), ss.get("bound_r", 20.0), ss.get("bound_z", 50.0))
-    bounds = np.array([_num(b, f"simulation.bound_{n}", 0.0, True) for b, n in zip(bounds, ("beta", "r", "z"))])
-    sch = get_scheme(ss.get("scheme", "default") if scheme is None else scheme)
+        bounds = (ss["bound_beta"], ss["bound_r"], ss["bound_z"])
+    bounds = np.array([_num(b, f"simulation.bound_{n}", 0.0, True)
+                       for b, n in zip(bounds, ("beta", "r", "z"), strict=False)])
+    sch = get_scheme(ss["scheme"] if scheme is None else scheme)
 
     # --- initial state
     if x0 is None:
-        x0 = (si.get("beta", 0.03), si.get("r", -0.25))
+        x0 = (si["beta"], si["r"])
     x0 = np.asarray(x0, dtype=float).ravel()
     if x0.shape != (2,) or not np.all(np.isfinite(x0)):
-        raise ConfigError("initial.beta", _short(x0), "an initial state (beta0 [rad], r0 [rad/s]) of two finite numbers")
+        raise ConfigError("initial.beta", _short(x0),
+                          "an initial state (beta0 [rad], r0 [rad/s]) of two finite numbers")
+    z0_spec = si["z"] if z0 is None else z0
 
-    # --- inputs
+    # --- inputs and the loop
     profile = as_profile(inputs) if inputs is not None else profile_from_config(sp, base_dir=base_dir)
     u_star = profile.value(0.0) if isinstance(profile, Constant) else np.zeros(2)
-    delay_v = float(sc.get("delay", 0.0) if delay is None else delay)
-    if not (math.isfinite(delay_v) and delay_v >= 0):
-        raise ConfigError("controller.delay", delay_v, "a finite number ≥ 0 [s]")
-    dinit = sc.get("delay_initial", "zero") if delay_initial is None else delay_initial
-    sat = sc.get("saturation") if saturation is None else saturation
-    if sat in ("none", False):
-        sat = None
-    if sat is not None:
-        sat = _num(sat, "controller.saturation", 0.0, True, "rad")
-    if controller is None:
-        if gain is None and poles is None and model_or_config is not None and not isinstance(
-                model_or_config, (SingleTrack,)) and _is_config_like(model_or_config):
-            gain, poles = sc.get("gain"), sc.get("poles")
-        elif gain is None and poles is None and model_or_config is None:
-            gain, poles = sc.get("gain"), sc.get("poles")
-        if gain is not None and poles is not None:
-            raise ConfigError("controller.poles", poles, "either `gain` or `poles`, not both")
-    xs = None
     if x_star is not None:
         xs = np.asarray(x_star, dtype=float)
     elif np.any(u_star != 0):
@@ -405,73 +370,76 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         xs = np.asarray(eq.X, dtype=float)
     else:
         xs = np.zeros(2)  # F̂ is odd: X* = 0 is the equilibrium of U* = 0
-    if controller is None and (gain is not None or poles is not None):
-        if poles is not None:
-            from .control.synthesis import design
-            from .reduced import reduce
-            from .steady import equilibrium
+    loop = resolve_loop(sc, model, feedback=controller, gain=gain, poles=poles, delay=delay,
+                        delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star)
+    if loop.feedback is not None:
+        xs = loop.feedback.x_star
+    return _Request(t_end=t_end, output_dt=output_dt, z_output_dt=z_output_dt, dt=dt_v, nxi=nxi_v, rtol=rtol_v,
+                    bounds=bounds, scheme=sch, x0=x0, z0=z0_spec, profile=profile, loop=loop,
+                    x_star=np.asarray(xs, dtype=float), frozen_vehicle=bool(frozen_vehicle), nxi_out=int(nxi_out))
 
-            eq = equilibrium(model, U=u_star)
-            gain = design(reduce(model, eq), poles).F
-        controller = StateFeedback(gain=np.asarray(gain, dtype=float), delay=delay_v, x_star=xs, delay_initial=dinit)
-    elif controller is not None and not isinstance(controller, StateFeedback):
-        raise ConfigError("controller", controller, "a singletrack.control.laws.StateFeedback")
-    if controller is not None:
-        delay_v = controller.delay
-        xs = controller.x_star
 
-    # --- events: input discontinuities
-    breaks = list(profile.breakpoints(t_end))
-    if controller is not None and controller.delay > 0 and controller.delay < t_end:
-        breaks.append((controller.delay, "jump" if controller.delay_initial == "zero" else "kink"))
+# ------------------------------------------------------------------------------------------
+# step 2: the problem
+# ------------------------------------------------------------------------------------------
+
+
+def _build_problem(model, req: _Request, ids: list) -> Problem:
+    """The complete, frozen problem; registered callables are appended to ``ids`` (release them)."""
+    fb, sat, profile, x0, xs = req.loop.feedback, req.loop.saturation, req.profile, req.x0, req.x_star
+    # events: input discontinuities
+    breaks = list(profile.breakpoints(req.t_end))
+    if fb is not None and 0 < fb.delay < req.t_end:
+        breaks.append((fb.delay, "jump" if fb.delay_initial == "zero" else "kink"))
     breaks.sort()
-
-    phys, ids = pack_physics(model, frozen_vehicle)
+    # U(0+) for the steady initial profile
+    U0 = profile.value(0.0).copy()
+    if fb is not None and (fb.delay == 0 or fb.delay_initial == "hold"):
+        U0 = U0 + fb.gain @ (x0 - xs)
+    if sat is not None:
+        U0 = np.clip(U0, -sat, sat)
+    initial = _Initial(req.z0, model, model.alpha(x0, U0))
+    phys, pids = pack_physics(model, req.frozen_vehicle)
+    ids.extend(pids)
     inp, tt, tu = profile.kernel_spec()
-    try:
-        F = controller.gain if controller is not None else None
-        prob = Problem(model=model, phys=phys, inp=inp, tt=tt, tu=tu, ctrl=np.zeros(16), x0=x0, initial=None,
-                       t_end=t_end, delay=delay_v, output_dt=output_dt, z_output_dt=z_output_dt, breaks=breaks,
-                       bounds=bounds, profile=profile, feedback=controller)
-        prob.time_scales = {"vehicle": _vehicle_time_scale(model, F),
-                            "input_frequency": getattr(profile, "frequency", 0.0) if profile.kind == "sine" else 0.0}
-        prob.ctrl = control_spec(controller, sat, x0, 0.0)
-        prob.ctrl[5:7] = xs
-        grid = sch.grid(prob, dt_v, nxi_v, rtol_v)
-        h = grid.dt
-        prob.ctrl[14] = 1e-9 * h
-        # U(0+) for the steady initial profile
-        U0 = profile.value(0.0).copy()
-        if controller is not None and (controller.delay == 0 or controller.delay_initial == "hold"):
-            U0 = U0 + controller.gain @ (x0 - xs)
-        if sat is not None:
-            U0 = np.clip(U0, -sat, sat)
-        z0_spec = (si.get("z", [0.027, 0.033]) if z0 is None else z0)
-        prob.initial = _Initial(z0_spec, model, model.alpha(x0, U0))
-        nsteps = max(1, int(math.ceil(t_end / h - 1e-9)))
-        prob.nsteps = nsteps
-        ev_t, ev_f = _events(prob, sch, grid, h)
-        buf = _buffers(prob, h, ev_t, nxi_out)
-        stepper = sch.stepper(prob, grid, buf)
-        status = _run(stepper, buf, ev_t, ev_f, nsteps, h, t_end, progress)
-    finally:
-        release_callables(ids)
-        profile.release()
-    wall = time.perf_counter() - wall0
-    res = _result(model, prob, sch, grid, buf, status, resolved, secs, wall, x0, z0, sat, controller, profile,
-                  dt_v, nxi_v, rtol_v, output_dt, z_output_dt, bounds)
-    if throw and not res.success:
-        raise SimulationError(res)
-    return res
+    kernel = KernelInputs(phys=phys, inp=inp, table_t=tt, table_u=tu, ctrl=control_spec(fb, sat, x0, xs),
+                          bounds=req.bounds)
+    return Problem(model=model, kernel=kernel, x0=x0, x_star=xs, initial=initial, t_end=req.t_end,
+                   delay=req.loop.delay, output_dt=req.output_dt, z_output_dt=req.z_output_dt, breaks=tuple(breaks),
+                   profile=profile, feedback=fb, saturation=sat, frozen_vehicle=req.frozen_vehicle,
+                   vehicle_time_scale=_vehicle_time_scale(model, req.loop.gain),
+                   input_frequency=getattr(profile, "frequency", 0.0) if profile.kind == "sine" else 0.0)
 
 
-def _is_config_like(obj):
-    from .config import Config
+# ------------------------------------------------------------------------------------------
+# step 3: the grid
+# ------------------------------------------------------------------------------------------
 
-    return isinstance(obj, (Config, str, Path))
+
+def _choose_grid(req: _Request, prob: Problem) -> Grid:
+    """The scheme's grid (validated before any step), with the driver's lattice step count."""
+    from dataclasses import replace
+
+    grid = req.scheme.grid(prob, req.dt, req.nxi, req.rtol)
+    return replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
 
 
-def _events(prob: Problem, sch, grid, h):
+# ------------------------------------------------------------------------------------------
+# step 4: run
+# ------------------------------------------------------------------------------------------
+
+
+def _execute(req: _Request, prob: Problem, grid: Grid, progress) -> Buffers:
+    """Events, buffers, the stepper, and the run over the lattice (the status is in the buffers)."""
+    ev_t, ev_f = _events(prob, req.scheme, grid)
+    buf = _buffers(prob, grid.dt, ev_t, req.nxi_out)
+    stepper = req.scheme.stepper(prob, grid, buf)
+    _run(stepper, buf.records, ev_t, ev_f, grid.nsteps, grid.dt, prob.t_end, progress)
+    return buf
+
+
+def _events(prob: Problem, sch, grid):
+    h = grid.dt
     tol = 1e-9 * h
     t_end = prob.t_end
     n_out = int(math.floor(t_end / prob.output_dt + 1e-9))
@@ -508,8 +476,7 @@ def _events(prob: Problem, sch, grid, h):
     return np.ascontiguousarray(t[order]), np.ascontiguousarray(f[order])
 
 
-def _buffers(prob: Problem, h, ev_t, nxi_out):
-    n_ev = ev_t.size
+def _buffers(prob: Problem, h, ev_t, nxi_out) -> Buffers:
     if prob.feedback is not None and prob.delay > 0:
         per = prob.delay / min(prob.output_dt, prob.z_output_dt)
         cap = int(math.ceil(prob.delay / h)) + int(math.ceil(per)) + 4 * len(prob.breaks) + 256
@@ -518,16 +485,18 @@ def _buffers(prob: Problem, h, ev_t, nxi_out):
     n_out = int(np.count_nonzero(ev_t >= 0)) + 4
     xi_out = np.linspace(0.0, 1.0, int(nxi_out))
     n_z = int(math.floor(prob.t_end / prob.z_output_dt + 1e-9)) + 3
-    del n_ev
-    return _Buffers(
-        ht=np.zeros(cap), hX=np.zeros((cap, 2)), hdl=np.zeros((cap, 2)), hdr=np.zeros((cap, 2)),
-        hinfo=np.array([0, 0, cap, 0], dtype=np.int64),
-        out_t=np.zeros(n_out), out_v=np.zeros((n_out, 11)), oinfo=np.zeros(2, dtype=np.int64),
-        xi_out=xi_out, zt=np.zeros(n_z), zz=np.zeros((n_z, 2, xi_out.size)), zd=np.zeros((n_z, 2, xi_out.size)),
-        zinfo=np.zeros(1, dtype=np.int64), status=np.zeros(4, dtype=np.int64), fstat=np.zeros(4))
+    hinfo = np.zeros(NHIST, dtype=np.int64)
+    hinfo[HIST_CAP] = cap
+    history = History(t=np.zeros(cap), X=np.zeros((cap, 2)), dleft=np.zeros((cap, 2)), dright=np.zeros((cap, 2)),
+                      info=hinfo)
+    records = Records(t=np.zeros(n_out), rows=np.zeros((n_out, NREC)), info=np.zeros(NOUT, dtype=np.int64),
+                      xi=xi_out, z_t=np.zeros(n_z), z=np.zeros((n_z, 2, xi_out.size)),
+                      z_delta=np.zeros((n_z, 2, xi_out.size)), z_info=np.zeros(NZOUT, dtype=np.int64),
+                      status=np.zeros(NSTATUS, dtype=np.int64), fault=np.zeros(NFAULT))
+    return Buffers(history=history, records=records)
 
 
-def _run(stepper, buf, ev_t, ev_f, nsteps, h, t_end, progress):
+def _run(stepper, rec: Records, ev_t, ev_f, nsteps, h, t_end, progress):
     tol = 1e-9 * h
     show = progress
     if show is None:
@@ -538,7 +507,6 @@ def _run(stepper, buf, ev_t, ev_f, nsteps, h, t_end, progress):
 
         bar = tqdm(total=round(t_end, 9), unit="s", unit_scale=False, file=sys.stderr, desc="simulate",
                    bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
-    interrupted = False
     try:
         n0 = 0
         while True:
@@ -550,57 +518,51 @@ def _run(stepper, buf, ev_t, ev_f, nsteps, h, t_end, progress):
             stepper.advance(n0, n1, ev_t[lo:hi], ev_f[lo:hi])
             if bar is not None:
                 bar.update(round(tb - ta, 9))
-            if buf.status[0] != 0 or n1 >= nsteps:
+            if rec.status[ST_CODE] != STATUS_COMPLETED or n1 >= nsteps:
                 break
             n0 = n1
     except KeyboardInterrupt:
-        interrupted = True
-        buf.status[0] = -4
-        buf.fstat[0] = buf.out_t[max(0, buf.oinfo[0] - 1)]
+        rec.status[ST_CODE] = STATUS_INTERRUPTED
+        rec.fault[FAULT_TIME] = rec.t[max(0, rec.info[OUT_COUNT] - 1)]
     finally:
         if bar is not None:
             bar.close()
         stepper.close()
-    return "interrupted" if interrupted else "done"
 
 
-def _message(buf, t_end, n_rec_t):
-    code = int(buf.status[0])
-    if code == 0:
-        return 0, f"completed: t_end = {t_end:g} s reached"
-    t = float(buf.fstat[0])
-    last = float(n_rec_t) if n_rec_t is not None else 0.0
-    q = _QTY.get(int(buf.status[1]), ("state", "the state", None))
-    if code == -1:
-        msg = (f"stopped at t = {t:.6g} s: {q[1]} became non-finite (NaN or inf); results are kept up to the "
-               f"last good step, t = {last:.6g} s. Try a smaller dt or check the parameters")
-    elif code == -2:
-        msg = (f"stopped at t = {t:.6g} s: |{q[0]}| = {abs(float(buf.fstat[1])):.4g} exceeds the bound "
-               f"{q[2]}; {q[1]} diverged. Results are kept up to the last good step, t = {last:.6g} s. "
-               f"Raise {q[2]} to follow the divergence further")
-    elif code == -3:
-        msg = f"stopped at t = {t:.6g} s: internal error of the scheme's bristle window ({q[1]}); please report it"
-    else:
-        msg = f"interrupted by the user at t ≈ {last:.6g} s; results are kept up to that time"
+# ------------------------------------------------------------------------------------------
+# step 5: the result
+# ------------------------------------------------------------------------------------------
+
+
+def _message(rec: Records, t_end, n_rec_t):
+    """(status code, message) from the run status and the table of :data:`~singletrack.schemes.layout.STATUS`."""
+    code = int(rec.status[ST_CODE])
+    q = QUANTITIES.get(int(rec.status[ST_WHAT]), QTY_UNKNOWN)
+    template = STATUS.get(code, STATUS[STATUS_INTERRUPTED]).template
+    msg = template.format(t_end=t_end, t=float(rec.fault[FAULT_TIME]),
+                          last=float(n_rec_t) if n_rec_t is not None else 0.0,
+                          value=abs(float(rec.fault[FAULT_VALUE])), name=q.name, what=q.what, key=q.key)
     return code, msg
 
 
-def _result(model, prob, sch, grid, buf, status, resolved, secs, wall, x0, z0, sat, controller, profile,
-            dt_v, nxi_v, rtol_v, output_dt, z_output_dt, bounds):
-    n = int(buf.oinfo[0])
-    t = buf.out_t[:n]
-    v = buf.out_v[:n]
-    code, msg = _message(buf, prob.t_end, t[-1] if n else None)
+def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, secs, wall):
+    rec = buf.records
+    n = int(rec.info[OUT_COUNT])
+    t = rec.t[:n]
+    v = rec.rows[:n]
+    code, msg = _message(rec, prob.t_end, t[-1] if n else None)
     # never report success with non-finite output
     if code >= 0 and not np.all(np.isfinite(v)):
         bad = np.argwhere(~np.isfinite(v))[0]
-        code = -1
+        code = STATUS_NONFINITE
         msg = f"stopped: a non-finite value in the output at t = {t[bad[0]]:.6g} s (column {bad[1]})"
-    m = int(buf.zinfo[0])
+    m = int(rec.z_info[ZOUT_COUNT])
+    sat, controller, bounds = req.loop.saturation, req.loop.feedback, req.bounds
     sim = dict(resolved.get("simulation", secs["simulation"]))
-    sim.update({"t_end": prob.t_end, "scheme": sch.name, "dt": "auto" if dt_v is None else dt_v, "nxi": nxi_v,
-                "rtol": rtol_v, "output_dt": output_dt, "bound_beta": float(bounds[0]), "bound_r": float(bounds[1]),
-                "bound_z": float(bounds[2])})
+    sim.update({"t_end": prob.t_end, "scheme": req.scheme.name, "dt": "auto" if req.dt is None else req.dt,
+                "nxi": req.nxi, "rtol": req.rtol, "output_dt": req.output_dt, "bound_beta": float(bounds[BOUND_BETA]),
+                "bound_r": float(bounds[BOUND_R]), "bound_z": float(bounds[BOUND_Z])})
     resolved = dict(resolved)
     resolved["simulation"] = sim
     if controller is not None:
@@ -610,17 +572,17 @@ def _result(model, prob, sch, grid, buf, status, resolved, secs, wall, x0, z0, s
     else:
         resolved["controller"] = {"delay": 0.0, "saturation": "none" if sat is None else sat}
     resolved["input"] = {k: (v_ if not isinstance(v_, np.ndarray) else v_.tolist())
-                         for k, v_ in profile.describe().items()}
-    resolved["initial"] = {"beta": float(x0[0]), "r": float(x0[1]),
-                           "z": prob.initial.desc if isinstance(prob.initial.desc, str) else _jsonable_z(prob.initial.desc)}
-    gridd = grid.to_dict()
-    gridd["nsteps"] = prob.nsteps
-    stats = {"steps": int(buf.status[2]), "irregular_steps": int(buf.status[3]), "wall_time_s": wall}
+                         for k, v_ in req.profile.describe().items()}
+    desc = prob.initial.desc
+    resolved["initial"] = {"beta": float(req.x0[0]), "r": float(req.x0[1]),
+                           "z": desc if isinstance(desc, str) else _jsonable_z(desc)}
+    stats = {"steps": int(rec.status[ST_STEPS]), "irregular_steps": int(rec.status[ST_IRREGULAR]),
+             "wall_time_s": wall}
     return SimulationResult(
-        t=t, X=v[:, 0:2], U=v[:, 2:4], Fy=v[:, 4:6], alpha=v[:, 6:8], norm=v[:, 8], z1=v[:, 9:11],
-        t_z=buf.zt[:m], xi=buf.xi_out, z=buf.zz[:m], z_delta=buf.zd[:m],
-        status=code, message=msg, t_end=prob.t_end, scheme=sch.name, grid=gridd, x_star=np.asarray(prob.ctrl[5:7]).copy(),
-        version=__version__, config=resolved, stats=stats)
+        t=t, X=v[:, REC_X], U=v[:, REC_U], Fy=v[:, REC_FY], alpha=v[:, REC_ALPHA], norm=v[:, REC_NORM],
+        z1=v[:, REC_Z1], t_z=rec.z_t[:m], xi=rec.xi, z=rec.z[:m], z_delta=rec.z_delta[:m],
+        status=code, message=msg, t_end=prob.t_end, scheme=req.scheme.name, grid=grid.to_dict(),
+        x_star=prob.x_star.copy(), version=__version__, config=resolved, stats=stats)
 
 
 def _jsonable_z(desc):

@@ -17,8 +17,10 @@ order of the time integrator.
 
 Python objects (:class:`Constant`, :class:`Step`, :class:`Sine`, :class:`Ramp`, :class:`Table`,
 :class:`CallableProfile`, :class:`StateFeedback`) describe the inputs; their ``kernel_spec``
-turns them into flat arrays evaluated by the compiled functions :func:`open_loop`,
-:func:`delayed_state` and :func:`control_input`.
+(and :func:`control_spec`) turn them into flat arrays, with the slots named in
+:mod:`singletrack.schemes.layout` (``INP_*``, ``CT_*``), evaluated by the compiled functions
+:func:`open_loop`, :func:`delayed_state` and :func:`control_input`. The delay history is a
+:class:`~singletrack.schemes.base.History` (``HIST_*``).
 """
 
 from __future__ import annotations
@@ -33,12 +35,43 @@ from numba import njit, objmode
 
 from ..checks import check_delay, check_gain, check_number
 from ..errors import ConfigError
+from ..schemes.layout import (
+    CT_BETA0,
+    CT_BETA_STAR,
+    CT_DELAY,
+    CT_F11,
+    CT_F12,
+    CT_F21,
+    CT_F22,
+    CT_HOLD,
+    CT_ON,
+    CT_R0,
+    CT_R_STAR,
+    CT_SAT,
+    HIST_CAP,
+    HIST_COUNT,
+    HIST_LAST,
+    HIST_START,
+    INP_DELTA1,
+    INP_DELTA2,
+    INP_DURATION,
+    INP_FREQUENCY,
+    INP_KIND,
+    INP_PYID,
+    INP_RATE,
+    INP_T0,
+    NCTRL,
+    NINP,
+    PROFILE_CONSTANT,
+    PROFILE_PYTHON,
+    PROFILE_RAMP,
+    PROFILE_SINE,
+    PROFILE_STEP,
+    PROFILE_TABLE,
+)
 
 __all__ = ["SteeringProfile", "Constant", "Step", "Sine", "Ramp", "Table", "CallableProfile",
-           "StateFeedback", "profile_from_config", "as_profile", "NCTRL", "NINP"]
-
-NINP = 8
-NCTRL = 16
+           "StateFeedback", "profile_from_config", "as_profile", "control_spec", "NCTRL", "NINP"]
 
 _PY_INPUTS: dict[int, Callable] = {}
 _NEXT = [1]
@@ -79,8 +112,16 @@ class SteeringProfile:
 
 
 def _inp(code, d1=0.0, d2=0.0, t0=0.0, f=0.0, rate=0.0, pyid=0.0, T=0.0):
+    """(inp, table_t, table_u) of a profile without a table (slots INP_*)."""
     a = np.zeros(NINP)
-    a[:] = [code, d1, d2, t0, f, rate, pyid, T]
+    a[INP_KIND] = code
+    a[INP_DELTA1] = d1
+    a[INP_DELTA2] = d2
+    a[INP_T0] = t0
+    a[INP_FREQUENCY] = f
+    a[INP_RATE] = rate
+    a[INP_PYID] = pyid
+    a[INP_DURATION] = T
     return a, np.zeros(1), np.zeros((1, 2))
 
 
@@ -96,7 +137,7 @@ class Constant(SteeringProfile):
         return np.array([self.delta1, self.delta2])
 
     def kernel_spec(self):
-        return _inp(0, self.delta1, self.delta2)
+        return _inp(PROFILE_CONSTANT, self.delta1, self.delta2)
 
     def describe(self):
         return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2}
@@ -118,7 +159,7 @@ class Step(SteeringProfile):
         return [(self.t0, "jump")] if 0.0 < self.t0 < t_end else []
 
     def kernel_spec(self):
-        return _inp(1, self.delta1, self.delta2, self.t0)
+        return _inp(PROFILE_STEP, self.delta1, self.delta2, self.t0)
 
     def describe(self):
         return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "t0": self.t0}
@@ -142,7 +183,7 @@ class Sine(SteeringProfile):
         return [(self.t0, "kink")] if 0.0 < self.t0 < t_end else []
 
     def kernel_spec(self):
-        return _inp(2, self.delta1, self.delta2, self.t0, self.frequency)
+        return _inp(PROFILE_SINE, self.delta1, self.delta2, self.t0, self.frequency)
 
     def describe(self):
         return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "frequency": self.frequency,
@@ -182,7 +223,7 @@ class Ramp(SteeringProfile):
         return out
 
     def kernel_spec(self):
-        return _inp(3, self.delta1, self.delta2, self.t0, 0.0, self.rate, 0.0, self.duration)
+        return _inp(PROFILE_RAMP, self.delta1, self.delta2, self.t0, 0.0, self.rate, 0.0, self.duration)
 
     def describe(self):
         return {"kind": self.kind, "delta1": self.delta1, "delta2": self.delta2, "rate": self.rate, "t0": self.t0}
@@ -252,7 +293,7 @@ class Table(SteeringProfile):
 
     def kernel_spec(self):
         a = np.zeros(NINP)
-        a[0] = 4
+        a[INP_KIND] = PROFILE_TABLE
         return a, np.ascontiguousarray(self.t), np.ascontiguousarray(self.delta)
 
     def describe(self):
@@ -285,7 +326,7 @@ class CallableProfile(SteeringProfile):
             self._id = _NEXT[0]
             _NEXT[0] += 1
             _PY_INPUTS[self._id] = self.func
-        return _inp(-1, pyid=float(self._id))
+        return _inp(PROFILE_PYTHON, pyid=float(self._id))
 
     def release(self):
         if self._id is not None:
@@ -374,18 +415,37 @@ class StateFeedback:
                 "delay_initial": self.delay_initial}
 
 
-def control_spec(feedback: StateFeedback | None, saturation: float | None, x0, ttol: float) -> np.ndarray:
-    """Flat array for :func:`control_input`."""
+def control_spec(feedback: StateFeedback | None, saturation: float | None, x0, x_star) -> np.ndarray:
+    """The control vector of :func:`control_input` (slots ``CT_*``).
+
+    Parameters
+    ----------
+    feedback : StateFeedback or None
+        The delayed state feedback ``eq:controlLwX`` (None: open loop).
+    saturation : float or None
+        Steering limit [rad].
+    x0 : (2,)
+        Initial state, held before δ_U with ``delay_initial = "hold"``.
+    x_star : (2,)
+        Target X* of the feedback and of the norm (also in open loop).
+    """
     c = np.zeros(NCTRL)
     if feedback is not None:
-        c[0] = 1.0
-        c[1:5] = feedback.gain.ravel()
-        c[5:7] = feedback.x_star
-        c[9] = feedback.delay
-        c[10] = 1.0 if feedback.delay_initial == "hold" else 0.0
-    c[11] = 0.0 if saturation is None else float(saturation)
-    c[12:14] = np.asarray(x0, dtype=float)
-    c[14] = ttol
+        F = feedback.gain
+        c[CT_ON] = 1.0
+        c[CT_F11] = F[0, 0]
+        c[CT_F12] = F[0, 1]
+        c[CT_F21] = F[1, 0]
+        c[CT_F22] = F[1, 1]
+        c[CT_DELAY] = feedback.delay
+        c[CT_HOLD] = 1.0 if feedback.delay_initial == "hold" else 0.0
+    xs = np.asarray(x_star, dtype=float)
+    c[CT_BETA_STAR] = xs[0]
+    c[CT_R_STAR] = xs[1]
+    c[CT_SAT] = 0.0 if saturation is None else float(saturation)
+    x0 = np.asarray(x0, dtype=float)
+    c[CT_BETA0] = x0[0]
+    c[CT_R0] = x0[1]
     return c
 
 
@@ -404,32 +464,32 @@ def _py_input(idx, t, out):
 
 @njit(cache=True, error_model="numpy")
 def open_loop(inp, tt, tu, t, side, out, tol=0.0):
-    """U_ol(t); side 0 = right limit, 1 = left limit (matters at jumps only).
+    """U_ol(t) from the input vector (INP_*); side 0 = right limit, 1 = left limit (matters at jumps only).
 
     ``tol`` [s] absorbs the rounding of lattice times n·Δt against the step time t0.
     """
-    code = inp[0]
-    d1 = inp[1]
-    d2 = inp[2]
-    t0 = inp[3]
-    if code == 0.0:
+    code = inp[INP_KIND]
+    d1 = inp[INP_DELTA1]
+    d2 = inp[INP_DELTA2]
+    t0 = inp[INP_T0]
+    if code == PROFILE_CONSTANT:
         out[0] = d1
         out[1] = d2
-    elif code == 1.0:
+    elif code == PROFILE_STEP:
         on = (t > t0 + tol) if side == 1 else (t >= t0 - tol)
         out[0] = d1 if on else 0.0
         out[1] = d2 if on else 0.0
-    elif code == 2.0:
+    elif code == PROFILE_SINE:
         s = t - t0
-        v = math.sin(2.0 * math.pi * inp[4] * s) if s > 0.0 else 0.0
+        v = math.sin(2.0 * math.pi * inp[INP_FREQUENCY] * s) if s > 0.0 else 0.0
         out[0] = d1 * v
         out[1] = d2 * v
-    elif code == 3.0:
-        s = (t - t0) / inp[7]
+    elif code == PROFILE_RAMP:
+        s = (t - t0) / inp[INP_DURATION]
         s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
         out[0] = d1 * s
         out[1] = d2 * s
-    elif code == 4.0:
+    elif code == PROFILE_TABLE:
         n = tt.shape[0]
         if t <= tt[0]:
             out[0] = tu[0, 0]
@@ -450,13 +510,17 @@ def open_loop(inp, tt, tu, t, side, out, tol=0.0):
             out[0] = tu[lo, 0] + w * (tu[hi, 0] - tu[lo, 0])
             out[1] = tu[lo, 1] + w * (tu[hi, 1] - tu[lo, 1])
     else:
-        _py_input(int(inp[6]), t, out)
+        _py_input(int(inp[INP_PYID]), t, out)
 
 
 @njit(cache=True, error_model="numpy")
 def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
-    """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest)."""
-    start, count, cap = hinfo[0], hinfo[1], hinfo[2]
+    """Append (t, X, Ẋ(t−), Ẋ(t+)) to the ring-buffer history (overwrites the oldest).
+
+    ``ht, hX, hdl, hdr, hinfo`` are the fields of a :class:`~singletrack.schemes.base.History`
+    (passed one by one: the compiled callers are faster with flat array arguments).
+    """
+    start, count, cap = hinfo[HIST_START], hinfo[HIST_COUNT], hinfo[HIST_CAP]
     if count > 0:
         last = (start + count - 1) % cap
         if t <= ht[last]:  # same point again: refresh it
@@ -467,9 +531,9 @@ def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
             return
     idx = (start + count) % cap
     if count == cap:
-        hinfo[0] = (start + 1) % cap
+        hinfo[HIST_START] = (start + 1) % cap
     else:
-        hinfo[1] = count + 1
+        hinfo[HIST_COUNT] = count + 1
     ht[idx] = t
     hX[idx, 0] = X[0]
     hX[idx, 1] = X[1]
@@ -482,7 +546,7 @@ def hist_push(ht, hX, hdl, hdr, hinfo, t, X, dl, dr):
 @njit(cache=True, error_model="numpy")
 def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     """X(td) by cubic Hermite interpolation of the history (4th order, dense output)."""
-    start, count, cap = hinfo[0], hinfo[1], hinfo[2]
+    start, count, cap = hinfo[HIST_START], hinfo[HIST_COUNT], hinfo[HIST_CAP]
     i0 = start
     il = (start + count - 1) % cap
     if count == 1 or td <= ht[i0]:
@@ -490,7 +554,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
     if td >= ht[il]:
         return hX[il, 0], hX[il, 1]
     # logical index lo with t(lo) <= td < t(lo+1); start the walk at the last answer
-    lo = hinfo[3] - start
+    lo = hinfo[HIST_LAST] - start
     if lo < 0:
         lo += cap
     if lo > count - 2:
@@ -501,7 +565,7 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
         lo += 1
     a = (start + lo) % cap
     b = (start + lo + 1) % cap
-    hinfo[3] = a
+    hinfo[HIST_LAST] = a
     h = ht[b] - ht[a]
     s = (td - ht[a]) / h
     h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
@@ -514,12 +578,34 @@ def delayed_state(ht, hX, hdl, hdr, hinfo, td):
 
 
 @njit(cache=True, error_model="numpy")
-def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out):
-    """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)); side 0/1 = right/left limit at t."""
-    open_loop(inp, tt, tu, t, side, out, ctrl[14])
-    if ctrl[0] != 0.0:
-        d = ctrl[9]
-        tol = ctrl[14]
+def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, Xcur, out):
+    """U(t) = sat(U_ol(t) + F (X(t − δ_U) − X*)) (``eq:controlLwX``); side 0/1 = right/left limit at t.
+
+    The arrays are passed one by one, not as the named tuples that hold them (the compiled
+    callers are about 10 % faster with flat array arguments, ``docs/schemes.md``).
+
+    Parameters
+    ----------
+    inp, tt, tu : ndarray
+        The open loop: :attr:`KernelInputs.inp` (INP_*), ``table_t``, ``table_u``.
+    ctrl : ndarray
+        The control vector (CT_*).
+    ht, hX, hdl, hdr, hinfo : ndarray
+        The delayed state: the fields of a :class:`~singletrack.schemes.base.History`.
+    t : float
+        Time [s].
+    side : int
+        0 right limit, 1 left limit.
+    tol : float
+        Time tolerance [s] of the lattice (rounding of n·Δt against t0 and δ_U).
+    Xcur : (2,)
+        Current state (used without delay).
+    out : (2,)
+        U(t) [rad].
+    """
+    open_loop(inp, tt, tu, t, side, out, tol)
+    if ctrl[CT_ON] != 0.0:
+        d = ctrl[CT_DELAY]
         x0 = 0.0
         x1 = 0.0
         use = True
@@ -531,17 +617,17 @@ def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, Xcur, out
             on = (td > tol) if side == 1 else (td > -tol)
             if on:
                 x0, x1 = delayed_state(ht, hX, hdl, hdr, hinfo, td)
-            elif ctrl[10] != 0.0:
-                x0 = ctrl[12]
-                x1 = ctrl[13]
+            elif ctrl[CT_HOLD] != 0.0:
+                x0 = ctrl[CT_BETA0]
+                x1 = ctrl[CT_R0]
             else:
                 use = False
         if use:
-            e0 = x0 - ctrl[5]
-            e1 = x1 - ctrl[6]
-            out[0] += ctrl[1] * e0 + ctrl[2] * e1
-            out[1] += ctrl[3] * e0 + ctrl[4] * e1
-    s = ctrl[11]
+            e0 = x0 - ctrl[CT_BETA_STAR]
+            e1 = x1 - ctrl[CT_R_STAR]
+            out[0] += ctrl[CT_F11] * e0 + ctrl[CT_F12] * e1
+            out[1] += ctrl[CT_F21] * e0 + ctrl[CT_F22] * e1
+    s = ctrl[CT_SAT]
     if s > 0.0:
         for j in range(2):
             if out[j] > s:

@@ -1,11 +1,13 @@
 r"""Numba mirror of the per-axle physics of :mod:`singletrack.model` (compiled kernels only).
 
 The model (:class:`~singletrack.model.AxleModel`) stays the single source of the equations;
-this module packs its coefficients into a flat ``float64`` array (:func:`pack_physics`) and
-evaluates the same formulas inside compiled loops:
+this module packs its coefficients into a flat ``float64`` array (:func:`pack_physics`, slots
+named in :mod:`singletrack.schemes.layout`) and evaluates the same formulas inside compiled loops:
 
-* friction laws (code 0 constant, 1 Stribeck, -1 Python callable through ``objmode``),
-* pressure distributions (code 0 uniform, 1 exponential, 2 parabolic, -1 Python),
+* friction laws (``LAW_CONSTANT``, ``LAW_STRIBECK``, ``LAW_PYTHON``: a Python callable through
+  ``objmode``),
+* pressure distributions (``PRESSURE_UNIFORM``, ``PRESSURE_EXPONENTIAL``, ``PRESSURE_PARABOLIC``,
+  ``PRESSURE_PYTHON``),
 * :func:`axle_terms`: relaxation :math:`a(\alpha)`, source :math:`\gamma` and force :math:`F_y`
   (``Eq:PDEz``/``Eq:PDEzFlex``, ``eq:Fi`` with the total-derivative damping),
 * :func:`vehicle_rhs` (``eq:rigid``) and the slip angles (``eq:slipAngles``),
@@ -22,13 +24,52 @@ import numpy as np
 from numba import njit, objmode
 
 from ..special import nb_phi1
+from .layout import (
+    AX,
+    AX_C,
+    AX_EPS,
+    AX_FLEXIBLE,
+    AX_FZ,
+    AX_G,
+    AX_MU,
+    AX_P1,
+    AX_PHI,
+    AX_PRESSURE,
+    AX_PRESSURE_FACTOR,
+    AX_PRESSURE_PARAM,
+    AX_PSI,
+    AX_SB0,
+    AX_SB1,
+    AX_SB2,
+    LAW_CONSTANT,
+    LAW_KIND,
+    LAW_P1,
+    LAW_P2,
+    LAW_P3,
+    LAW_P4,
+    LAW_PYTHON,
+    LAW_STRIBECK,
+    NLAW,
+    NPHYS,
+    PRESSURE_EXPONENTIAL,
+    PRESSURE_PARABOLIC,
+    PRESSURE_PYTHON,
+    PRESSURE_UNIFORM,
+    TERM_A,
+    TERM_FY,
+    TERM_GAMMA,
+    TERM_K,
+    VEH,
+    VEH_CHI,
+    VEH_FROZEN,
+    VEH_IZ,
+    VEH_L1,
+    VEH_L2,
+    VEH_M,
+    VEH_VX,
+)
 
 __all__ = ["pack_physics", "NPHYS", "VEH", "register_callable", "release_callables"]
-
-#: slots per axle, vehicle block offset, total length
-AX = 24
-VEH = 48
-NPHYS = 64
 
 # Python callables reachable from compiled code (objmode); id -> callable
 _PY: dict[int, object] = {}
@@ -59,14 +100,22 @@ def _call_pressure(idx, x, which):
 
 def _law_params(law, ids):
     code, p1, p2, p3, p4 = law.kernel_params()
-    if code == -1:
+    if code == LAW_PYTHON:
         p1 = float(register_callable(law.value))
         ids.append(int(p1))
-    return [float(code), p1, p2, p3, p4]
+    block = [0.0] * NLAW
+    block[LAW_KIND] = float(code)
+    block[LAW_P1] = p1
+    block[LAW_P2] = p2
+    block[LAW_P3] = p3
+    block[LAW_P4] = p4
+    return block
 
 
 def pack_physics(model, frozen_vehicle: bool = False):
     """Flat coefficient array of a :class:`~singletrack.model.SingleTrack` for the kernels.
+
+    Slots: ``AX_*`` per axle (offset ``AX * i``), ``VEH_*`` (:mod:`singletrack.schemes.layout`).
 
     Returns
     -------
@@ -80,42 +129,47 @@ def pack_physics(model, frozen_vehicle: bool = False):
     ids: list[int] = []
     for i, ax in enumerate(model.axles):
         b = AX * i
-        ph[b + 0] = ax.c
-        ph[b + 1] = ax.Fz
-        ph[b + 2] = ax.sb0
-        ph[b + 3] = ax.sb1
-        ph[b + 4] = ax.sb2
-        ph[b + 5] = ax.psi
-        ph[b + 6] = ax.phi
-        ph[b + 7] = 1.0 if ax.flexible else 0.0
-        ph[b + 8] = ax.eps
-        ph[b + 9] = ax.p1
-        ph[b + 10:b + 15] = _law_params(ax.mu, ids)
-        ph[b + 15:b + 20] = _law_params(ax.g, ids)
+        ph[b + AX_C] = ax.c
+        ph[b + AX_FZ] = ax.Fz
+        ph[b + AX_SB0] = ax.sb0
+        ph[b + AX_SB1] = ax.sb1
+        ph[b + AX_SB2] = ax.sb2
+        ph[b + AX_PSI] = ax.psi
+        ph[b + AX_PHI] = ax.phi
+        ph[b + AX_FLEXIBLE] = 1.0 if ax.flexible else 0.0
+        ph[b + AX_EPS] = ax.eps
+        ph[b + AX_P1] = ax.p1
+        ph[b + AX_MU:b + AX_MU + NLAW] = _law_params(ax.mu, ids)
+        ph[b + AX_G:b + AX_G + NLAW] = _law_params(ax.g, ids)
         pr, factor = ax.pressure, 1.0
         if isinstance(pr, Scaled) and isinstance(pr.base, (Uniform, Exponential, Parabolic)):
             pr, factor = pr.base, pr.factor
         if isinstance(pr, Uniform):
-            code, prm = 0, 0.0
+            code, prm = PRESSURE_UNIFORM, 0.0
         elif isinstance(pr, Exponential):
-            code, prm = 1, pr.decay
+            code, prm = PRESSURE_EXPONENTIAL, pr.decay
         elif isinstance(pr, Parabolic):
-            code, prm = 2, 0.0
+            code, prm = PRESSURE_PARABOLIC, 0.0
         else:
-            code, prm, factor = -1, float(register_callable(ax.pressure)), 1.0
+            code, prm, factor = PRESSURE_PYTHON, float(register_callable(ax.pressure)), 1.0
             ids.append(int(prm))
-        ph[b + 20] = code
-        ph[b + 21] = prm
-        ph[b + 22] = factor
+        ph[b + AX_PRESSURE] = code
+        ph[b + AX_PRESSURE_PARAM] = prm
+        ph[b + AX_PRESSURE_FACTOR] = factor
     v = model.params.vehicle
-    ph[VEH + 0] = v.m
-    ph[VEH + 1] = v.Iz
-    ph[VEH + 2] = v.l1
-    ph[VEH + 3] = v.l2
-    ph[VEH + 4] = v.chi
-    ph[VEH + 5] = v.vx
-    ph[VEH + 6] = 1.0 if frozen_vehicle else 0.0
+    ph[VEH_M] = v.m
+    ph[VEH_IZ] = v.Iz
+    ph[VEH_L1] = v.l1
+    ph[VEH_L2] = v.l2
+    ph[VEH_CHI] = v.chi
+    ph[VEH_VX] = v.vx
+    ph[VEH_FROZEN] = 1.0 if frozen_vehicle else 0.0
     return ph, ids
+
+
+def is_python_pressure(ph, i: int) -> bool:
+    """Whether axle i's pressure is a Python callable (its weights cannot be cached by value)."""
+    return ph[AX * i + AX_PRESSURE] == PRESSURE_PYTHON
 
 
 @njit(cache=True, error_model="numpy", inline="never")
@@ -127,10 +181,10 @@ def _py_law(idx, alpha, vx):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def law_value(code, p1, p2, p3, p4, alpha, vx):
-    """Friction law value: 0 constant p1; 1 Stribeck (mu_c, mu_s, v_S, delta); -1 Python id p1."""
-    if code == 0.0:
+    """Friction law value: LAW_CONSTANT p1; LAW_STRIBECK (mu_c, mu_s, v_S, delta); LAW_PYTHON id p1."""
+    if code == LAW_CONSTANT:
         return p1
-    if code == 1.0:
+    if code == LAW_STRIBECK:
         x = vx * abs(alpha) / p3
         if p4 == 2.0:
             return p1 + (p2 - p1) * math.exp(-x * x)
@@ -151,19 +205,19 @@ def _py_pressure(idx, x, n, out, which):
 def pressure_eval(ph, i, x, out, which):
     """p (which=0) or p' (which=1) of axle i at the points x (vectorized)."""
     b = AX * i
-    code = ph[b + 20]
-    lam = ph[b + 21]
-    fac = ph[b + 22]
+    code = ph[b + AX_PRESSURE]
+    lam = ph[b + AX_PRESSURE_PARAM]
+    fac = ph[b + AX_PRESSURE_FACTOR]
     n = x.shape[0]
-    if code == 0.0:
+    if code == PRESSURE_UNIFORM:
         for j in range(n):
             out[j] = fac if which == 0 else 0.0
-    elif code == 1.0:
+    elif code == PRESSURE_EXPONENTIAL:
         cst = fac / nb_phi1(lam)
         for j in range(n):
             v = cst * math.exp(-lam * x[j])
             out[j] = v if which == 0 else -lam * v
-    elif code == 2.0:
+    elif code == PRESSURE_PARABOLIC:
         for j in range(n):
             out[j] = fac * 6.0 * x[j] * (1.0 - x[j]) if which == 0 else fac * (6.0 - 12.0 * x[j])
     else:
@@ -173,51 +227,54 @@ def pressure_eval(ph, i, x, out, which):
 @njit(cache=True, error_model="numpy", inline="always")
 def slip_angles(ph, X, U, out):
     """α = A2 X + G2 U (``eq:slipAngles``)."""
-    vx = ph[VEH + 5]
-    out[0] = X[0] + ph[VEH + 2] * X[1] / vx - U[0]
-    out[1] = X[0] - ph[VEH + 3] * X[1] / vx - ph[VEH + 4] * U[1]
+    vx = ph[VEH_VX]
+    out[0] = X[0] + ph[VEH_L1] * X[1] / vx - U[0]
+    out[1] = X[0] - ph[VEH_L2] * X[1] / vx - ph[VEH_CHI] * U[1]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def axle_terms(ph, i, alpha, Pz, z1, Pdpz, out):
-    """out[i] = (a, gamma, Fy, k) of axle i; k = 2μα/g is the steady-profile amplitude."""
+    """out[i, TERM_*] = (a, γ, F_y, k) of axle i (``Eq:PDEz``, ``eq:Fi``); k = 2μα/g is the
+    steady-profile amplitude."""
     b = AX * i
-    vx = ph[VEH + 5]
-    g = law_value(ph[b + 15], ph[b + 16], ph[b + 17], ph[b + 18], ph[b + 19], alpha, vx)
-    mu = law_value(ph[b + 10], ph[b + 11], ph[b + 12], ph[b + 13], ph[b + 14], alpha, vx)
-    eps = ph[b + 8]
+    vx = ph[VEH_VX]
+    gb = b + AX_G
+    mb = b + AX_MU
+    g = law_value(ph[gb + LAW_KIND], ph[gb + LAW_P1], ph[gb + LAW_P2], ph[gb + LAW_P3], ph[gb + LAW_P4], alpha, vx)
+    mu = law_value(ph[mb + LAW_KIND], ph[mb + LAW_P1], ph[mb + LAW_P2], ph[mb + LAW_P3], ph[mb + LAW_P4], alpha, vx)
+    eps = ph[b + AX_EPS]
     ae = math.sqrt(alpha * alpha + eps) if eps > 0.0 else abs(alpha)
-    a = ph[b + 2] * ae / g
+    a = ph[b + AX_SB0] * ae / g
     k = 2.0 * mu * alpha / g
-    if ph[b + 7] != 0.0:
-        bb = 2.0 * ph[b + 6] * alpha
+    if ph[b + AX_FLEXIBLE] != 0.0:
+        bb = 2.0 * ph[b + AX_PHI] * alpha
     else:
         bb = k
     gam = bb
-    psi = ph[b + 5]
+    psi = ph[b + AX_PSI]
     if psi != 0.0:
-        gam = gam + psi * (a * Pz + ph[b + 9] * z1 - Pdpz)
-    Fz = ph[b + 1]
-    F = Fz * ph[b + 2] * Pz + 2.0 * Fz * ph[b + 4] * alpha
-    if ph[b + 3] != 0.0:
-        F = F + Fz * ph[b + 3] * ph[b + 0] * (-a * Pz + gam)
-    out[i, 0] = a
-    out[i, 1] = gam
-    out[i, 2] = F
-    out[i, 3] = k
+        gam = gam + psi * (a * Pz + ph[b + AX_P1] * z1 - Pdpz)
+    Fz = ph[b + AX_FZ]
+    F = Fz * ph[b + AX_SB0] * Pz + 2.0 * Fz * ph[b + AX_SB2] * alpha
+    if ph[b + AX_SB1] != 0.0:
+        F = F + Fz * ph[b + AX_SB1] * ph[b + AX_C] * (-a * Pz + gam)
+    out[i, TERM_A] = a
+    out[i, TERM_GAMMA] = gam
+    out[i, TERM_FY] = F
+    out[i, TERM_K] = k
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def vehicle_rhs(ph, X, F1, F2, out):
     """Ẋ = A1 X + G1 F_y (``eq:rigid``); zero for a frozen vehicle (tire test rig)."""
-    if ph[VEH + 6] != 0.0:
+    if ph[VEH_FROZEN] != 0.0:
         out[0] = 0.0
         out[1] = 0.0
         return
-    m = ph[VEH + 0]
-    vx = ph[VEH + 5]
+    m = ph[VEH_M]
+    vx = ph[VEH_VX]
     out[0] = -(F1 + F2) / (m * vx) - X[1]
-    out[1] = -(ph[VEH + 2] * F1 - ph[VEH + 3] * F2) / ph[VEH + 1]
+    out[1] = -(ph[VEH_L1] * F1 - ph[VEH_L2] * F2) / ph[VEH_IZ]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

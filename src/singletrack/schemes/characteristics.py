@@ -39,20 +39,115 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ..control.laws import control_input, hist_push
+# the module, not its functions: control.laws imports schemes.layout, which runs this package's
+# __init__; the compiled code looks the functions up when it is compiled
+from ..control import laws as _laws
 from ..errors import SchemeError
 from ._jit import run_kernel
-from ._physics import AX, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
-from .base import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT, Grid, Scheme, Stepper
+from ._physics import axle_terms, is_python_pressure, pressure_eval, slip_angles, steady_z, vehicle_rhs
+from .base import Grid, Scheme, Stepper
+from .layout import (
+    AX,
+    AX_C,
+    BOUND_BETA,
+    BOUND_R,
+    BOUND_Z,
+    BRK_JUMP,
+    BRK_KINK,
+    BRK_NONE,
+    CT_BETA_STAR,
+    CT_DELAY,
+    CT_ON,
+    CT_R_STAR,
+    DOT_DP,
+    DOT_DPZ,
+    DOT_P,
+    DOT_PZ,
+    DOT_Z1,
+    DOT_Z1Z,
+    EV_BREAK,
+    EV_JUMP,
+    EV_OUTPUT,
+    EV_SPLIT,
+    EV_ZOUT,
+    FAULT_TIME,
+    FAULT_VALUE,
+    FUN_PDPZ,
+    FUN_PZ,
+    FUN_Z1,
+    NDOT,
+    NFUN,
+    NREC,
+    NRING,
+    NTERM,
+    NW,
+    OUT_COUNT,
+    OUT_STOPPED,
+    QTY_BETA,
+    QTY_FORCE,
+    QTY_R,
+    QTY_Z1,
+    REC_ALPHA1,
+    REC_ALPHA2,
+    REC_BETA,
+    REC_DELTA1,
+    REC_DELTA2,
+    REC_FY1,
+    REC_FY2,
+    REC_NORM,
+    REC_R,
+    REC_Z1_FRONT,
+    REC_Z1_REAR,
+    RING_BREAK,
+    RING_HEAD,
+    RING_TAIL,
+    ST_CODE,
+    ST_IRREGULAR,
+    ST_STEPS,
+    ST_WHAT,
+    STATUS_BOUND,
+    STATUS_COMPLETED,
+    STATUS_NONFINITE,
+    STATUS_WINDOW,
+    TERM_A,
+    TERM_FY,
+    TERM_GAMMA,
+    TERM_K,
+    W_DP,
+    W_GEOM,
+    W_P,
+    W_Z1,
+    ZOUT_COUNT,
+)
 
-__all__ = ["Characteristics", "cells_for_rtol", "NREC"]
+__all__ = ["Characteristics", "cells_for_rtol", "MOCState", "MOCLattice"]
 
-#: recorded columns: beta, r, delta1, delta2, Fy1, Fy2, alpha1, alpha2, norm, z1_front, z1_rear
-NREC = 11
+
+class MOCState(NamedTuple):
+    """The semi-discrete state: vehicle X and one bristle ring per axle (slots RING_*, marks BRK_*)."""
+
+    X: np.ndarray     #: (2,) β, r
+    tau: np.ndarray   #: (2, cap) entry times of the bristles [s]
+    Z: np.ndarray     #: (2, cap) bristle deflections
+    brk: np.ndarray   #: (2, cap) int8 break marks (BRK_*)
+    ring: np.ndarray  #: (2, NRING) int64 ring pointers (RING_*)
+
+
+class MOCLattice(NamedTuple):
+    """Precomputed regular-lattice weights and the quadrature rule."""
+
+    W: np.ndarray     #: (2, 3, NW, Nw) weights W[i, θ, W_*, m] at the stage positions θ = 0, ½, 1
+    S: np.ndarray     #: (2, 3, 3) their sums S[i, θ, W_P | W_DP | W_Z1]
+    P: np.ndarray     #: (2, k, Nw) interpolation onto the output grid ξ_out
+    Nw: np.ndarray    #: (2,) int64 window length (bristles) per axle
+    q: int            #: interpolation stencil (points)
+    glx: np.ndarray   #: Gauss-Legendre nodes on [-1, 1]
+    glw: np.ndarray   #: Gauss-Legendre weights
 
 @functools.lru_cache(maxsize=8)
 def _gauss(q):
@@ -155,8 +250,8 @@ def _interp_matrix(xs, nn, off, Nw, xo, q, P):
 def _segments(brk, tail, head, off, nn, segs):
     """Split the ascending node list (j = off + head - s) at marked bristles; return count.
 
-    brk 1 = kink (node shared by both sides), 2 = jump (this newer bristle ends its segment,
-    the next older one starts the next segment).
+    BRK_KINK: node shared by both sides; BRK_JUMP: this newer bristle ends its segment, the next
+    older one starts the next segment.
     """
     ns = 0
     j0 = 0
@@ -166,7 +261,7 @@ def _segments(brk, tail, head, off, nn, segs):
             if j < off:
                 continue
             f = brk[head - (j - off)]
-            if f == 2 or (f == 1 and j > j0):
+            if f == BRK_JUMP or (f == BRK_KINK and j > j0):
                 j1 = j
                 break
         segs[ns, 0] = j0
@@ -175,7 +270,7 @@ def _segments(brk, tail, head, off, nn, segs):
         if j1 == nn - 1:
             break
         f = brk[head - (j1 - off)]
-        j0 = j1 + 1 if f == 2 else j1
+        j0 = j1 + 1 if f == BRK_JUMP else j1
     return ns
 
 
@@ -199,7 +294,7 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
     left limit in time (side = 1, the last stage of a step ending there) takes the older
     bristles, which are still inside; the right limit (side = 0) takes the newer ones.
     """
-    c = ph[AX * i]
+    c = ph[AX * i + AX_C]
     off, nn = _nodes(tau, tail, head, c, t, xs)
     for j in range(nn):
         wg[j] = 0.0
@@ -233,7 +328,7 @@ def _weights(ph, i, tau, brk, tail, head, t, q, glx, glw, xs, segs, wg, wz, wp, 
 
 @njit(cache=True, error_model="numpy")
 def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
-    """out = (Σwp Z, Σwp, Σwd Z, Σwd, Σwz Z, Σwz) over the real bristles."""
+    """out[DOT_*] = (Σwp Z, Σwp, Σwd Z, Σwd, Σwz Z, Σwz) over the real bristles."""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
@@ -248,32 +343,32 @@ def _dots_irr(Z, head, off, nn, wp, wd, wz, out):
         s3 += wd[j]
         s4 += wz[j] * z
         s5 += wz[j]
-    out[0] = s0
-    out[1] = s1
-    out[2] = s2
-    out[3] = s3
-    out[4] = s4
-    out[5] = s5
+    out[DOT_PZ] = s0
+    out[DOT_P] = s1
+    out[DOT_DPZ] = s2
+    out[DOT_DP] = s3
+    out[DOT_Z1Z] = s4
+    out[DOT_Z1] = s5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _dots_reg(Z, i, head, Nw, W, S, th, out):
-    """Regular-lattice dot products with precomputed weights W[i, th, kind, m] (storage order)."""
+    """Regular-lattice dot products with precomputed weights W[i, th, W_*, m] (storage order)."""
     s0 = 0.0
     s2 = 0.0
     s4 = 0.0
     base = head - Nw + 1
     for m in range(Nw):
         z = Z[i, base + m]
-        s0 += W[i, th, 0, m] * z
-        s2 += W[i, th, 1, m] * z
-        s4 += W[i, th, 2, m] * z
-    out[0] = s0
-    out[1] = S[i, th, 0]
-    out[2] = s2
-    out[3] = S[i, th, 1]
-    out[4] = s4
-    out[5] = S[i, th, 2]
+        s0 += W[i, th, W_P, m] * z
+        s2 += W[i, th, W_DP, m] * z
+        s4 += W[i, th, W_Z1, m] * z
+    out[DOT_PZ] = s0
+    out[DOT_P] = S[i, th, W_P]
+    out[DOT_DPZ] = s2
+    out[DOT_DP] = S[i, th, W_DP]
+    out[DOT_Z1Z] = s4
+    out[DOT_Z1] = S[i, th, W_Z1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -304,7 +399,7 @@ def _norm_part(ph, i, Z, head, off, nn, xs, wg, k, a):
 @njit(cache=True, error_model="numpy")
 def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, k, a, tmp):
     """z and z − ẑ at the output points xo (ascending), segment-aware interpolation."""
-    c = ph[AX * i]
+    c = ph[AX * i + AX_C]
     off, nn = _nodes(tau, tail, head, c, t, xs)
     if off == 1:
         vals[0] = 0.0
@@ -334,67 +429,95 @@ def _profile(ph, i, tau, Z, brk, tail, head, t, q, xs, segs, vals, xo, zo, zdo, 
 
 @njit(cache=True, error_model="numpy")
 def _compact(tau, Z, brk, ring, i):
-    tail = ring[i, 0]
-    head = ring[i, 1]
+    tail = ring[i, RING_TAIL]
+    head = ring[i, RING_HEAD]
     n = head - tail + 1
     for m in range(n):
         tau[i, m] = tau[i, tail + m]
         Z[i, m] = Z[i, tail + m]
         brk[i, m] = brk[i, tail + m]
-    ring[i, 0] = 0
-    ring[i, 1] = n - 1
-    ring[i, 2] = ring[i, 2] - tail
+    ring[i, RING_TAIL] = 0
+    ring[i, RING_HEAD] = n - 1
+    ring[i, RING_BREAK] = ring[i, RING_BREAK] - tail
 
 
 @njit(cache=True, error_model="numpy")
-def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, fun, U, al, terms, Xd):
-    """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i] = (Pz, Pdpz, z1)."""
-    control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
+def _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, fun, U, al, terms, Xd):
+    """U, α, (a, γ, F, k) per axle and Ẋ at time t from the functionals fun[i, FUN_*]."""
+    _laws.control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, U)
     _phys(ph, X, fun, U, al, terms, Xd)
 
 
 @njit(cache=True, error_model="numpy")
 def _phys(ph, X, fun, U, al, terms, Xd):
-    """α, (a, γ, F, k) per axle and Ẋ for a given steering U."""
+    """α, terms[i, TERM_*] per axle and Ẋ for a given steering U (``eq:slipAngles``, ``eq:rigid``)."""
     slip_angles(ph, X, U, al)
     for i in range(2):
-        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms)
-    vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
+        axle_terms(ph, i, al[i], fun[i, FUN_PZ], fun[i, FUN_Z1], fun[i, FUN_PDPZ], terms)
+    vehicle_rhs(ph, X, terms[0, TERM_FY], terms[1, TERM_FY], Xd)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _fun_from(d, rho, sig, fun, i):
-    fun[i, 0] = rho * d[0] + sig * d[1]
-    fun[i, 1] = rho * d[2] + sig * d[3]
-    fun[i, 2] = rho * d[4] + sig * d[5]
+    fun[i, FUN_PZ] = rho * d[DOT_PZ] + sig * d[DOT_P]
+    fun[i, FUN_PDPZ] = rho * d[DOT_DPZ] + sig * d[DOT_DP]
+    fun[i, FUN_Z1] = rho * d[DOT_Z1Z] + sig * d[DOT_Z1]
 
 
 @njit(cache=True, error_model="numpy")
 def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur, zh):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
-    nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
+    nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
     for i in range(2):
-        c = ph[AX * i]
+        c = ph[AX * i + AX_C]
         if regular[i]:
             nw = Nw[i]
-            base = ring[i, 1] - nw + 1
-            _zhat_uniform(kamp[i], a1[i], c * (tau[i, ring[i, 1]] - tau[i, ring[i, 1] - 1]), nw, zh)
+            base = ring[i, RING_HEAD] - nw + 1
+            _zhat_uniform(kamp[i], a1[i], c * (tau[i, ring[i, RING_HEAD]] - tau[i, ring[i, RING_HEAD] - 1]), nw, zh)
             acc = 0.0
             for m in range(nw):
                 dd = Z[i, base + m] - zh[nw - 1 - m]
-                acc += Wreg[i, 0, 3, m] * dd * dd
+                acc += Wreg[i, 0, W_GEOM, m] * dd * dd
             nrm += acc
         else:
-            nrm += _norm_part(ph, i, Z[i], ring[i, 1], offs[0, i], nns[0, i], xs[0, i], wg[0, i], kamp[i], a1[i])
+            nrm += _norm_part(ph, i, Z[i], ring[i, RING_HEAD], offs[0, i], nns[0, i], xs[0, i], wg[0, i], kamp[i],
+                              a1[i])
     return nrm
 
 
 @run_kernel
-def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
-            X, tau, Z, brk, ring, h, n0, n1, nfinal, t_end, ev_t, ev_f, work,
-            Wreg, Sreg, Preg, Nw, q, glx, glw, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
-            status, fstat):
-    """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
+def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
+    """Advance lattice steps [n0, n1) (and the final point when n1 == clock.nsteps).
+
+    Parameters
+    ----------
+    kin : KernelInputs
+        Physics, inputs, control vector and bounds (read only).
+    hist : History
+        Delay history (appended at every step start).
+    out : Records
+        Time series, profiles and status (written).
+    clock : Clock
+        Lattice step, number of steps, t_end.
+    state : MOCState
+        X and the bristle rings (advanced in place).
+    lattice : MOCLattice
+        Regular-lattice weights and the quadrature rule.
+    work : tuple
+        Scratch arrays (:func:`_work_arrays`; the kernel does not allocate).
+    n0, n1 : int
+        Lattice steps to take.
+    ev_t, ev_f : ndarray
+        Event times and flags (EV_*) within the steps, sorted.
+    """
+    # flat arrays for the helpers: passing the named tuples down costs ~10 % (docs/schemes.md)
+    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
+    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    X, tau, Z, brk, ring = state.X, state.tau, state.Z, state.brk, state.ring
+    Wreg, Sreg, Preg, Nw, q, glx, glw = lattice.W, lattice.S, lattice.P, lattice.Nw, lattice.q, lattice.glx, lattice.glw
+    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
+    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
+    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     cap = tau.shape[1]
     (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
      Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
@@ -417,27 +540,28 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
             # --- a break entering at cur: mark (lattice) or insert (off-lattice) a bristle
             if fl & EV_BREAK:
                 for i in range(2):
-                    hd = ring[i, 1]
+                    hd = ring[i, RING_HEAD]
                     if abs(tau[i, hd] - cur) <= tol:
-                        if brk[i, hd] == 0:
-                            brk[i, hd] = 1
-                        ring[i, 2] = hd
+                        if brk[i, hd] == BRK_NONE:
+                            brk[i, hd] = BRK_KINK
+                        ring[i, RING_BREAK] = hd
                     else:
-                        if ring[i, 1] + 2 >= cap:
+                        if ring[i, RING_HEAD] + 2 >= cap:
                             _compact(tau, Z, brk, ring, i)
-                        hh = ring[i, 1] + 1
-                        ring[i, 1] = hh
+                        hh = ring[i, RING_HEAD] + 1
+                        ring[i, RING_HEAD] = hh
                         tau[i, hh] = cur
                         Z[i, hh] = 0.0
-                        brk[i, hh] = 1
-                        ring[i, 2] = hh
+                        brk[i, hh] = BRK_KINK
+                        ring[i, RING_BREAK] = hh
             nxt = t_b
             if ie < nev and ev_t[ie] < t_b - tol:
                 nxt = ev_t[ie]
             final = n == nfinal
             full = (not final) and abs(cur - t_a) <= tol and abs(nxt - t_b) <= tol and abs((t_b - t_a) - h) <= tol
             for i in range(2):
-                regular[i] = full and (ring[i, 1] - ring[i, 2] >= Nw[i]) and (ring[i, 1] - ring[i, 0] + 1 >= Nw[i])
+                head = ring[i, RING_HEAD]
+                regular[i] = full and (head - ring[i, RING_BREAK] >= Nw[i]) and (head - ring[i, RING_TAIL] + 1 >= Nw[i])
             hp = nxt - cur
             times = (cur, cur + 0.5 * hp, nxt)
             # --- weights at the stage times (irregular axles only)
@@ -445,66 +569,66 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 if not regular[i]:
                     nst = 1 if final else 3
                     for s in range(nst):
-                        o, nn_, okz = _weights(ph, i, tau[i], brk[i], ring[i, 0], ring[i, 1], times[s], q, glx, glw,
-                                               xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i], wd[s, i], pb,
-                                               1 if s == 2 else 0, lqs)
+                        o, nn_, okz = _weights(ph, i, tau[i], brk[i], ring[i, RING_TAIL], ring[i, RING_HEAD],
+                                               times[s], q, glx, glw, xs[s, i], segs, wg[s, i], wz[s, i], wp[s, i],
+                                               wd[s, i], pb, 1 if s == 2 else 0, lqs)
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
-                            status[0] = -3
-                            status[1] = 3 + i
-                            fstat[0] = times[s]
+                            status[ST_CODE] = STATUS_WINDOW
+                            status[ST_WHAT] = QTY_Z1 + i
+                            fstat[FAULT_TIME] = times[s]
                             return
             # --- stage 1 at cur (right limit)
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 0, d)
+                    _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 0, d)
                 else:
-                    _dots_irr(Z[i], ring[i, 1], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
+                    _dots_irr(Z[i], ring[i, RING_HEAD], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
                 _fun_from(d, 1.0, 0.0, fun, i)
-            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, X, fun, U, al, terms, k1)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, 2])
-                    and math.isfinite(terms[1, 2])):
-                status[0] = -1
-                status[1] = 5
-                fstat[0] = cur
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, fun, U, al, terms, k1)
+            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, TERM_FY])
+                    and math.isfinite(terms[1, TERM_FY])):
+                status[ST_CODE] = STATUS_NONFINITE
+                status[ST_WHAT] = QTY_FORCE
+                fstat[FAULT_TIME] = cur
                 return
-            rec[0] = X[0]
-            rec[1] = X[1]
-            rec[2] = U[0]
-            rec[3] = U[1]
-            rec[4] = terms[0, 2]
-            rec[5] = terms[1, 2]
-            rec[6] = al[0]
-            rec[7] = al[1]
-            rec[9] = fun[0, 2]
-            rec[10] = fun[1, 2]
+            rec[REC_BETA] = X[0]
+            rec[REC_R] = X[1]
+            rec[REC_DELTA1] = U[0]
+            rec[REC_DELTA2] = U[1]
+            rec[REC_FY1] = terms[0, TERM_FY]
+            rec[REC_FY2] = terms[1, TERM_FY]
+            rec[REC_ALPHA1] = al[0]
+            rec[REC_ALPHA2] = al[1]
+            rec[REC_Z1_FRONT] = fun[0, FUN_Z1]
+            rec[REC_Z1_REAR] = fun[1, FUN_Z1]
             for i in range(2):
-                kamp[i] = terms[i, 3]
-                a1[i] = terms[i, 0]
+                kamp[i] = terms[i, TERM_K]
+                a1[i] = terms[i, TERM_A]
             if fl & EV_JUMP:
-                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 1, X, fun, Ul, al, termsl, kl)
-                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
+                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 1, tol, X, fun, Ul, al, termsl, kl)
+                _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
-                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
+                _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
             # --- outputs at cur
             if fl & (EV_OUTPUT | EV_ZOUT) or final:
-                rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
+                rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                              kamp, a1, cur, zh))
-                if (fl & EV_OUTPUT or final) and oinfo[0] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[0]
+                if (fl & EV_OUTPUT or final) and oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    r = oinfo[OUT_COUNT]
                     out_t[r] = cur
                     for j in range(NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[0] = r + 1
+                    oinfo[OUT_COUNT] = r + 1
                     last_rec = cur
-                if fl & EV_ZOUT and zinfo[0] < zt.shape[0]:
-                    r = zinfo[0]
+                if fl & EV_ZOUT and zinfo[ZOUT_COUNT] < zt.shape[0]:
+                    r = zinfo[ZOUT_COUNT]
                     zt[r] = cur
                     nxo = xi_out.shape[0]
                     for i in range(2):
                         if regular[i]:
-                            base = ring[i, 1] - Nw[i] + 1
+                            base = ring[i, RING_HEAD] - Nw[i] + 1
                             _zhat_uniform(kamp[i], a1[i], xi_out[1] - xi_out[0], nxo, zh)
                             for mo in range(nxo):
                                 acc = 0.0
@@ -513,20 +637,20 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                                 zz[r, i, mo] = acc
                                 zd[r, i, mo] = acc - zh[mo]
                         else:
-                            _profile(ph, i, tau[i], Z[i], brk[i], ring[i, 0], ring[i, 1], cur, q, xs[2, i], segs,
-                                     vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i], pb)
-                    zinfo[0] = r + 1
+                            _profile(ph, i, tau[i], Z[i], brk[i], ring[i, RING_TAIL], ring[i, RING_HEAD], cur, q,
+                                     xs[2, i], segs, vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i], pb)
+                    zinfo[ZOUT_COUNT] = r + 1
             if final:
                 return
             # --- Lawson-RK4 step cur -> nxt
             for i in range(2):
-                c = ph[AX * i]
+                c = ph[AX * i + AX_C]
                 Eh[i] = math.exp(-c * a1[i] * 0.5 * hp)
                 Ef[i] = Eh[i] * Eh[i]
                 rho[1, i] = 1.0
                 sig[1, i] = 0.0
                 nu[1, i] = 0.0
-                mu[1, i] = c * terms[i, 1]
+                mu[1, i] = c * terms[i, TERM_GAMMA]
                 rho[2, i] = Eh[i]
                 sig[2, i] = Eh[i] * 0.5 * hp * mu[1, i]
             # stage 2
@@ -534,16 +658,16 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + 0.5 * hp * k1[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 1, d)
+                    _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
                 else:
-                    _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
+                    _dots_irr(Z[i], ring[i, RING_HEAD], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
                 _fun_from(d, rho[2, i], sig[2, i], fun, i)
-            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k2)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, tol, Xs, fun, U, al, terms, k2)
             for i in range(2):
-                c = ph[AX * i]
-                da = terms[i, 0] - a1[i]
+                c = ph[AX * i + AX_C]
+                da = terms[i, TERM_A] - a1[i]
                 nu[2, i] = -c * da * rho[2, i]
-                mu[2, i] = -c * da * sig[2, i] + c * terms[i, 1]
+                mu[2, i] = -c * da * sig[2, i] + c * terms[i, TERM_GAMMA]
                 rho[3, i] = Eh[i] + 0.5 * hp * nu[2, i]
                 sig[3, i] = 0.5 * hp * mu[2, i]
             # stage 3
@@ -551,19 +675,19 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + 0.5 * hp * k2[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 1, d)
+                    _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
                 else:
-                    _dots_irr(Z[i], ring[i, 1], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
+                    _dots_irr(Z[i], ring[i, RING_HEAD], offs[1, i], nns[1, i], wp[1, i], wd[1, i], wz[1, i], d)
                 _fun_from(d, rho[3, i], sig[3, i], fun, i)
-            if ctrl[0] == 0.0 or ctrl[9] > 0.0:
+            if ctrl[CT_ON] == 0.0 or ctrl[CT_DELAY] > 0.0:
                 _phys(ph, Xs, fun, U, al, terms, k3)  # U(t_mid) is independent of the stage state
             else:
-                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, Xs, fun, U, al, terms, k3)
+                _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, times[1], 0, tol, Xs, fun, U, al, terms, k3)
             for i in range(2):
-                c = ph[AX * i]
-                da = terms[i, 0] - a1[i]
+                c = ph[AX * i + AX_C]
+                da = terms[i, TERM_A] - a1[i]
                 nu[3, i] = -c * da * rho[3, i]
-                mu[3, i] = -c * da * sig[3, i] + c * terms[i, 1]
+                mu[3, i] = -c * da * sig[3, i] + c * terms[i, TERM_GAMMA]
                 rho[4, i] = Ef[i] + hp * Eh[i] * nu[3, i]
                 sig[4, i] = hp * Eh[i] * mu[3, i]
             # stage 4 at nxt (left limit)
@@ -571,88 +695,89 @@ def moc_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                 Xs[j] = X[j] + hp * k3[j]
             for i in range(2):
                 if regular[i]:
-                    _dots_reg(Z, i, ring[i, 1], Nw[i], Wreg, Sreg, 2, d)
+                    _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 2, d)
                 else:
-                    _dots_irr(Z[i], ring[i, 1], offs[2, i], nns[2, i], wp[2, i], wd[2, i], wz[2, i], d)
+                    _dots_irr(Z[i], ring[i, RING_HEAD], offs[2, i], nns[2, i], wp[2, i], wd[2, i], wz[2, i], d)
                 _fun_from(d, rho[4, i], sig[4, i], fun, i)
-            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, nxt, 1, Xs, fun, U, al, terms, k4)
+            _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, nxt, 1, tol, Xs, fun, U, al, terms, k4)
             for i in range(2):
-                c = ph[AX * i]
-                da = terms[i, 0] - a1[i]
+                c = ph[AX * i + AX_C]
+                da = terms[i, TERM_A] - a1[i]
                 nu[4, i] = -c * da * rho[4, i]
-                mu[4, i] = -c * da * sig[4, i] + c * terms[i, 1]
+                mu[4, i] = -c * da * sig[4, i] + c * terms[i, TERM_GAMMA]
                 R[i] = Ef[i] + hp / 6.0 * (Ef[i] * nu[1, i] + 2.0 * Eh[i] * (nu[2, i] + nu[3, i]) + nu[4, i])
                 S[i] = hp / 6.0 * (Ef[i] * mu[1, i] + 2.0 * Eh[i] * (mu[2, i] + mu[3, i]) + mu[4, i])
             for j in range(2):
                 Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             # --- checks before committing
-            bad = 0
+            bad = STATUS_COMPLETED
             if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = -1
-                status[1] = 1 if not math.isfinite(Xn[0]) else 2
-            elif abs(Xn[0]) > bounds[0]:
-                bad = -2
-                status[1] = 1
-                fstat[1] = Xn[0]
-            elif abs(Xn[1]) > bounds[1]:
-                bad = -2
-                status[1] = 2
-                fstat[1] = Xn[1]
-            if bad == 0:
+                bad = STATUS_NONFINITE
+                status[ST_WHAT] = QTY_BETA if not math.isfinite(Xn[0]) else QTY_R
+            elif abs(Xn[0]) > bounds[BOUND_BETA]:
+                bad = STATUS_BOUND
+                status[ST_WHAT] = QTY_BETA
+                fstat[FAULT_VALUE] = Xn[0]
+            elif abs(Xn[1]) > bounds[BOUND_R]:
+                bad = STATUS_BOUND
+                status[ST_WHAT] = QTY_R
+                fstat[FAULT_VALUE] = Xn[1]
+            if bad == STATUS_COMPLETED:
                 for i in range(2):
                     zmax = 0.0
                     fin = math.isfinite(R[i]) and math.isfinite(S[i])
-                    for sidx in range(ring[i, 0], ring[i, 1] + 1):
+                    for sidx in range(ring[i, RING_TAIL], ring[i, RING_HEAD] + 1):
                         v = abs(R[i] * Z[i, sidx] + S[i])
                         if v > zmax:
                             zmax = v
                     if not fin or not math.isfinite(zmax):
-                        bad = -1
-                        status[1] = 3 + i
+                        bad = STATUS_NONFINITE
+                        status[ST_WHAT] = QTY_Z1 + i
                         break
-                    if zmax > bounds[2]:
-                        bad = -2
-                        status[1] = 3 + i
-                        fstat[1] = zmax
+                    if zmax > bounds[BOUND_Z]:
+                        bad = STATUS_BOUND
+                        status[ST_WHAT] = QTY_Z1 + i
+                        fstat[FAULT_VALUE] = zmax
                         break
-            if bad != 0:
-                status[0] = bad
-                fstat[0] = nxt
+            if bad != STATUS_COMPLETED:
+                status[ST_CODE] = bad
+                fstat[FAULT_TIME] = nxt
                 # keep the last good point in the time series
-                if oinfo[0] < out_t.shape[0] and cur > last_rec:
-                    rec[8] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
+                if oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                                  kamp, a1, cur, zh))
-                    r = oinfo[0]
+                    r = oinfo[OUT_COUNT]
                     out_t[r] = cur
                     for j in range(NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[0] = r + 1
-                    oinfo[1] = 1
+                    oinfo[OUT_COUNT] = r + 1
+                    oinfo[OUT_STOPPED] = 1
                 return
             for j in range(2):
                 X[j] = Xn[j]
             for i in range(2):
-                for sidx in range(ring[i, 0], ring[i, 1] + 1):
+                for sidx in range(ring[i, RING_TAIL], ring[i, RING_HEAD] + 1):
                     Z[i, sidx] = R[i] * Z[i, sidx] + S[i]
-            status[2] += 1
+            status[ST_STEPS] += 1
             if not (regular[0] and regular[1]):
-                status[3] += 1
+                status[ST_IRREGULAR] += 1
             cur = nxt
             if abs(cur - t_b) <= tol:
                 break
         # --- end of the lattice step: a bristle enters at t_b; old ones leave beyond ξ = 1
         for i in range(2):
-            if ring[i, 1] + 2 >= cap:
+            if ring[i, RING_HEAD] + 2 >= cap:
                 _compact(tau, Z, brk, ring, i)
-            hh = ring[i, 1] + 1
-            ring[i, 1] = hh
+            hh = ring[i, RING_HEAD] + 1
+            ring[i, RING_HEAD] = hh
             tau[i, hh] = t_b
             Z[i, hh] = 0.0
-            brk[i, hh] = 0
-            c = ph[AX * i]
+            brk[i, hh] = BRK_NONE
+            c = ph[AX * i + AX_C]
             keep = q // 2 + 2
-            while ring[i, 1] - ring[i, 0] + 1 > keep and c * (t_b - tau[i, ring[i, 0] + keep]) > 1.0:
-                ring[i, 0] += 1
+            while (ring[i, RING_HEAD] - ring[i, RING_TAIL] + 1 > keep
+                   and c * (t_b - tau[i, ring[i, RING_TAIL] + keep]) > 1.0):
+                ring[i, RING_TAIL] += 1
         n += 1
 
 
@@ -705,9 +830,9 @@ def _work_arrays(cap, nz):
     z = np.zeros
     return (z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)), z((3, 2, cap + 2)),
             z(cap + 2), z((cap + 2, 2), dtype=np.int64), z(cap + 2), z((3, 2), dtype=np.int64),
-            z((3, 2), dtype=np.int64), z(2, dtype=np.bool_), z(6), z((2, 3)), z(2), z(2), z(2), z((2, 4)),
-            z((2, 4)), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z((5, 2)), z((5, 2)), z((5, 2)),
-            z((5, 2)), z(2), z(2), z(2), z(NREC), z(2), z(nz), z((4, 9)))
+            z((3, 2), dtype=np.int64), z(2, dtype=np.bool_), z(NDOT), z((2, NFUN)), z(2), z(2), z(2),
+            z((2, NTERM)), z((2, NTERM)), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z((5, 2)),
+            z((5, 2)), z((5, 2)), z((5, 2)), z(2), z(2), z(2), z(NREC), z(2), z(nz), z((4, 9)))
 
 
 #: lattice weights by (physics, Δt, stencil, output grid): repeated runs skip their setup
@@ -718,6 +843,7 @@ class _MOCStepper(Stepper):
     def __init__(self, scheme, problem, grid, buf):
         self.p = problem
         self.b = buf
+        xi_out = buf.records.xi
         self.q = scheme.stencil
         self.glx, self.glw = _gauss(self.q)
         h = grid.dt
@@ -728,7 +854,7 @@ class _MOCStepper(Stepper):
         self.tau = np.zeros((2, cap))
         self.Z = np.zeros((2, cap))
         self.brk = np.zeros((2, cap), dtype=np.int8)
-        self.ring = np.zeros((2, 4), dtype=np.int64)
+        self.ring = np.zeros((2, NRING), dtype=np.int64)
         for i in range(2):
             xi0 = np.linspace(0.0, 1.0, M0[i] + 1)[::-1]  # oldest (ξ0 = 1) first
             m = xi0.size
@@ -736,17 +862,21 @@ class _MOCStepper(Stepper):
             self.Z[i, :m] = problem.z0_values(i, xi0)
             self.tau[i, m] = 0.0  # first boundary bristle: z(0, t) = 0, jump marker
             self.Z[i, m] = 0.0
-            self.brk[i, m] = 2
-            self.ring[i] = (0, m, m, 0)
+            self.brk[i, m] = BRK_JUMP
+            self.ring[i, RING_TAIL] = 0
+            self.ring[i, RING_HEAD] = m
+            self.ring[i, RING_BREAK] = m
         nwm = int(self.Nw.max())
-        key = (problem.phys.tobytes(), h, self.q, buf.xi_out.tobytes())
-        hit = _LATTICE_CACHE.get(key) if -1.0 not in (problem.phys[20], problem.phys[AX + 20]) else None
+        phys = problem.kernel.phys
+        key = (phys.tobytes(), h, self.q, xi_out.tobytes())
+        python_pressure = is_python_pressure(phys, 0) or is_python_pressure(phys, 1)
+        hit = None if python_pressure else _LATTICE_CACHE.get(key)
         if hit is not None:
             self.Wreg, self.Sreg, self.Preg = (a.copy() for a in hit)
         else:
-            self.Wreg = np.zeros((2, 3, 4, nwm))
+            self.Wreg = np.zeros((2, 3, NW, nwm))
             self.Sreg = np.zeros((2, 3, 3))
-            self.Preg = np.zeros((2, buf.xi_out.size, nwm))
+            self.Preg = np.zeros((2, xi_out.size, nwm))
             for i in range(2):
                 self._lattice_weights(i, h)
             if len(_LATTICE_CACHE) > 32:
@@ -755,7 +885,10 @@ class _MOCStepper(Stepper):
         self.X = np.asarray(problem.x0, dtype=float).copy()
         self.h = h
         self.grid = grid
-        self.work = _work_arrays(cap, max(int(self.Nw.max()), buf.xi_out.size) + cap)
+        self.clock = grid.clock(problem.t_end)
+        self.state = MOCState(self.X, self.tau, self.Z, self.brk, self.ring)
+        self.lattice = MOCLattice(self.Wreg, self.Sreg, self.Preg, self.Nw, self.q, self.glx, self.glw)
+        self.work = _work_arrays(cap, max(int(self.Nw.max()), xi_out.size) + cap)
 
     def _lattice_weights(self, i, h):
         Nw = int(self.Nw[i])
@@ -768,26 +901,25 @@ class _MOCStepper(Stepper):
             xs = np.zeros(cap + 2)
             segs = np.zeros((cap + 2, 2), dtype=np.int64)
             wg, wz, wp, wd, pb = (np.zeros(cap + 2) for _ in range(5))
-            off, nn, ok = _weights(self.p.phys, i, tau, brk, 0, Nw - 1, t, self.q, glx, glw, xs, segs, wg, wz, wp,
-                                   wd, pb, 0, np.zeros((4, 9)))
+            off, nn, ok = _weights(self.p.kernel.phys, i, tau, brk, 0, Nw - 1, t, self.q, glx, glw, xs, segs, wg, wz,
+                                   wp, wd, pb, 0, np.zeros((4, 9)))
             if not ok:  # pragma: no cover - the lattice window always covers ξ = 1
                 raise SchemeError("internal: lattice window does not reach ξ = 1")
             for m in range(Nw):
                 j = off + (Nw - 1 - m)
-                self.Wreg[i, th, 0, m] = wp[j]
-                self.Wreg[i, th, 1, m] = wd[j]
-                self.Wreg[i, th, 2, m] = wz[j]
-                self.Wreg[i, th, 3, m] = wg[j]
-            self.Sreg[i, th] = (wp[off:nn].sum(), wd[off:nn].sum(), wz[off:nn].sum())
+                self.Wreg[i, th, W_P, m] = wp[j]
+                self.Wreg[i, th, W_DP, m] = wd[j]
+                self.Wreg[i, th, W_Z1, m] = wz[j]
+                self.Wreg[i, th, W_GEOM, m] = wg[j]
+            self.Sreg[i, th, W_P] = wp[off:nn].sum()
+            self.Sreg[i, th, W_DP] = wd[off:nn].sum()
+            self.Sreg[i, th, W_Z1] = wz[off:nn].sum()
             if th == 0:
-                _interp_matrix(xs, nn, off, Nw, self.b.xi_out, self.q, self.Preg[i])
+                _interp_matrix(xs, nn, off, Nw, self.b.records.xi, self.q, self.Preg[i])
 
     def advance(self, n0, n1, ev_t, ev_f):
-        p, b = self.p, self.b
-        moc_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo,
-                self.X, self.tau, self.Z, self.brk, self.ring, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f, self.work,
-                self.Wreg, self.Sreg, self.Preg, self.Nw, self.q, self.glx, self.glw, p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz,
-                b.zd, b.zinfo, b.status, b.fstat)
+        moc_run(self.p.kernel, self.b.history, self.b.records, self.clock, self.state, self.lattice, self.work,
+                n0, n1, ev_t, ev_f)
 
 
 class Characteristics(Scheme):

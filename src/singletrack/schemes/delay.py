@@ -33,7 +33,39 @@ import math
 import numpy as np
 
 from ..errors import SchemeError
-from .base import EV_BREAK, EV_OUTPUT, EV_SPLIT, EV_ZOUT, Grid, Scheme, Stepper
+from .base import Grid, Scheme, Stepper
+from .layout import (
+    BOUND_BETA,
+    BOUND_R,
+    EV_BREAK,
+    EV_OUTPUT,
+    EV_SPLIT,
+    EV_ZOUT,
+    FAULT_TIME,
+    FAULT_VALUE,
+    NREC,
+    OUT_COUNT,
+    QTY_BETA,
+    QTY_FORCE,
+    QTY_R,
+    REC_ALPHA1,
+    REC_ALPHA2,
+    REC_BETA,
+    REC_DELTA1,
+    REC_DELTA2,
+    REC_FY1,
+    REC_FY2,
+    REC_NORM,
+    REC_R,
+    REC_Z1_FRONT,
+    REC_Z1_REAR,
+    ST_CODE,
+    ST_STEPS,
+    ST_WHAT,
+    STATUS_BOUND,
+    STATUS_NONFINITE,
+    ZOUT_COUNT,
+)
 
 __all__ = ["DelayReduction"]
 
@@ -89,10 +121,11 @@ class _DDEStepper(Stepper):
         self.F = None if fb is None else fb.gain
         self.delay = 0.0 if fb is None else fb.delay
         self.hold = fb is not None and fb.delay_initial == "hold"
-        self.xs = np.asarray(problem.ctrl[5:7], dtype=float)
-        self.sat = problem.ctrl[11]
+        self.xs = np.asarray(problem.x_star, dtype=float)
+        self.sat = problem.saturation or 0.0
         self.x0 = np.asarray(problem.x0, dtype=float)
-        self.frozen = problem.phys[48 + 6] != 0.0
+        self.frozen = problem.frozen_vehicle
+        self.nsteps_total = grid.nsteps
         self.nsteps = 0
         self.tol_t = 1e-12
 
@@ -201,7 +234,7 @@ class _DDEStepper(Stepper):
     def _record(self, t, y, flags):
         from ..steady import steady_profile
 
-        b = self.b
+        b = self.b.records
         dy, U, al, Fy = self._rhs_full(t, y, 0)
         z1 = [self._z1(i, t, y, t) for i in range(2)]
         xg, wg = np.polynomial.legendre.leggauss(24)
@@ -214,26 +247,40 @@ class _DDEStepper(Stepper):
                 xx = lo + (hi - lo) * 0.5 * (xg + 1)
                 d = self._profile(i, t, y, xx) - steady_profile(ax, al[i], xx)
                 nrm += float(np.sum((hi - lo) * 0.5 * wg * d * d))
-        if flags & EV_OUTPUT and b.oinfo[0] < b.out_t.size:
-            r = b.oinfo[0]
-            b.out_t[r] = t
-            b.out_v[r, :] = [y[0], y[1], U[0], U[1], Fy[0], Fy[1], al[0], al[1], math.sqrt(nrm), z1[0], z1[1]]
-            b.oinfo[0] = r + 1
-        if flags & EV_ZOUT and b.zinfo[0] < b.zt.size:
-            r = b.zinfo[0]
-            b.zt[r] = t
+        if flags & EV_OUTPUT and b.info[OUT_COUNT] < b.t.size:
+            r = b.info[OUT_COUNT]
+            b.t[r] = t
+            row = np.zeros(NREC)
+            row[REC_BETA] = y[0]
+            row[REC_R] = y[1]
+            row[REC_DELTA1] = U[0]
+            row[REC_DELTA2] = U[1]
+            row[REC_FY1] = Fy[0]
+            row[REC_FY2] = Fy[1]
+            row[REC_ALPHA1] = al[0]
+            row[REC_ALPHA2] = al[1]
+            row[REC_NORM] = math.sqrt(nrm)
+            row[REC_Z1_FRONT] = z1[0]
+            row[REC_Z1_REAR] = z1[1]
+            b.rows[r, :] = row
+            b.info[OUT_COUNT] = r + 1
+        if flags & EV_ZOUT and b.z_info[ZOUT_COUNT] < b.z_t.size:
+            r = b.z_info[ZOUT_COUNT]
+            b.z_t[r] = t
             for i, ax in enumerate(self.ax):
-                zz = self._profile(i, t, y, b.xi_out)
-                b.zz[r, i] = zz
-                b.zd[r, i] = zz - steady_profile(ax, al[i], b.xi_out)
-            b.zinfo[0] = r + 1
+                zz = self._profile(i, t, y, b.xi)
+                b.z[r, i] = zz
+                b.z_delta[r, i] = zz - steady_profile(ax, al[i], b.xi)
+            b.z_info[ZOUT_COUNT] = r + 1
 
     # --- integration ---------------------------------------------------------------------
     def advance(self, n0, n1, ev_t, ev_f):
         from scipy.integrate import DOP853
 
         p = self.p
-        t_stop = p.t_end if n1 >= p.nsteps else n1 * self.s_h
+        nsteps = self.nsteps_total
+        rec = self.b.records
+        t_stop = p.t_end if n1 >= nsteps else n1 * self.s_h
         i = 0
         self._cur_dense = None
         self.t_seg_start = self.t
@@ -243,7 +290,7 @@ class _DDEStepper(Stepper):
             while i < ev_t.size and ev_t[i] <= self.t + 1e-12:
                 fl |= int(ev_f[i])
                 i += 1
-            if fl & (EV_OUTPUT | EV_ZOUT) or (self.t >= p.t_end - 1e-12 and fl == 0 and n1 >= p.nsteps):
+            if fl & (EV_OUTPUT | EV_ZOUT) or (self.t >= p.t_end - 1e-12 and fl == 0 and n1 >= nsteps):
                 self._record(self.t, self.y, fl if fl else EV_OUTPUT)
             if self.t >= t_stop - 1e-12:
                 return
@@ -272,15 +319,15 @@ class _DDEStepper(Stepper):
                 self._cur_dense = None
                 msg = solver.step()
                 if solver.status == "failed":
-                    self.b.status[0] = -1
-                    self.b.status[1] = 5
-                    self.b.fstat[0] = t_old
+                    rec.status[ST_CODE] = STATUS_NONFINITE
+                    rec.status[ST_WHAT] = QTY_FORCE
+                    rec.fault[FAULT_TIME] = t_old
                     return
                 dense = solver.dense_output()
                 self.hist_t.append(t_old)
                 self.hist_d.append(dense)
                 self.nsteps += 1
-                self.b.status[2] += 1
+                rec.status[ST_STEPS] += 1
                 # outputs inside this step
                 while i < ev_t.size and ev_t[i] <= solver.t + 1e-12 and ev_t[i] < seg_b - 1e-12:
                     fl = 0
@@ -292,10 +339,10 @@ class _DDEStepper(Stepper):
                 yv = solver.y
                 bad = self._check(yv)
                 if bad:
-                    self.b.status[0] = bad[0]
-                    self.b.status[1] = bad[1]
-                    self.b.fstat[0] = solver.t
-                    self.b.fstat[1] = bad[2]
+                    rec.status[ST_CODE] = bad[0]
+                    rec.status[ST_WHAT] = bad[1]
+                    rec.fault[FAULT_TIME] = solver.t
+                    rec.fault[FAULT_VALUE] = bad[2]
                     return
                 del msg, nxt_rec
                 nxt_rec = 0.0
@@ -303,13 +350,13 @@ class _DDEStepper(Stepper):
             self.y = solver.y.copy()
 
     def _check(self, y):
-        bnd = self.p.bounds
+        bnd = self.p.kernel.bounds
         if not np.all(np.isfinite(y)):
-            return (-1, 1 if not math.isfinite(y[0]) else 2, math.nan)
-        if abs(y[0]) > bnd[0]:
-            return (-2, 1, y[0])
-        if abs(y[1]) > bnd[1]:
-            return (-2, 2, y[1])
+            return (STATUS_NONFINITE, QTY_BETA if not math.isfinite(y[0]) else QTY_R, math.nan)
+        if abs(y[0]) > bnd[BOUND_BETA]:
+            return (STATUS_BOUND, QTY_BETA, y[0])
+        if abs(y[1]) > bnd[BOUND_R]:
+            return (STATUS_BOUND, QTY_R, y[1])
         return None
 
 

@@ -23,19 +23,86 @@ Hyperbolic Problems* (2002), ch. 4 and 8.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ..control.laws import control_input, hist_push
+# the module, not its functions: control.laws imports schemes.layout, which runs this package's
+# __init__; the compiled code looks the functions up when it is compiled
+from ..control import laws as _laws
 from ..errors import SchemeError
 from ._jit import run_kernel
-from ._physics import AX, axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
-from .base import EV_JUMP, EV_OUTPUT, EV_ZOUT, Grid, Scheme, Stepper
+from ._physics import axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
+from .base import Grid, Scheme, Stepper
+from .layout import (
+    AX,
+    AX_C,
+    BOUND_BETA,
+    BOUND_R,
+    BOUND_Z,
+    CT_BETA_STAR,
+    CT_R_STAR,
+    EV_JUMP,
+    EV_OUTPUT,
+    EV_ZOUT,
+    FAULT_TIME,
+    FAULT_VALUE,
+    FUN_PDPZ,
+    FUN_PZ,
+    FUN_Z1,
+    NFUN,
+    NREC,
+    NTERM,
+    OUT_COUNT,
+    OUT_STOPPED,
+    QTY_BETA,
+    QTY_FORCE,
+    QTY_R,
+    QTY_Z1,
+    REC_ALPHA1,
+    REC_ALPHA2,
+    REC_BETA,
+    REC_DELTA1,
+    REC_DELTA2,
+    REC_FY1,
+    REC_FY2,
+    REC_NORM,
+    REC_R,
+    REC_Z1_FRONT,
+    REC_Z1_REAR,
+    ST_CODE,
+    ST_STEPS,
+    ST_WHAT,
+    STATUS_BOUND,
+    STATUS_COMPLETED,
+    STATUS_NONFINITE,
+    TERM_A,
+    TERM_FY,
+    TERM_GAMMA,
+    TERM_K,
+    ZOUT_COUNT,
+)
 
-__all__ = ["Upwind", "CFL_MAX"]
+__all__ = ["Upwind", "CFL_MAX", "UpwindState", "UpwindGrid"]
 
-NREC = 11
+
+class UpwindState(NamedTuple):
+    """The semi-discrete state: vehicle X and the node values of both axles."""
+
+    X: np.ndarray   #: (2,) β, r
+    Z: np.ndarray   #: (2, N + 1) z_i(ξ_j), z_i(ξ_0) = 0
+
+
+class UpwindGrid(NamedTuple):
+    """The uniform ξ grid and its trapezoid weights."""
+
+    wp: np.ndarray  #: (2, N + 1) p̄-weighted trapezoid weights
+    wd: np.ndarray  #: (2, N + 1) p̄'-weighted trapezoid weights
+    wg: np.ndarray  #: (2, N + 1) plain trapezoid weights (the norm)
+    xg: np.ndarray  #: (N + 1,) nodes ξ_j = j Δξ
+    N: int          #: cells
+    dxi: float      #: Δξ = 1/N
 
 
 def _rk4_cfl() -> float:
@@ -78,24 +145,26 @@ def _functionals(Zi, wp, wd, N, fun, i):
     for j in range(N + 1):
         s0 += wp[j] * Zi[j]
         s1 += wd[j] * Zi[j]
-    fun[i, 0] = s0
-    fun[i, 1] = s1
-    fun[i, 2] = Zi[N]
+    fun[i, FUN_PZ] = s0
+    fun[i, FUN_PDPZ] = s1
+    fun[i, FUN_Z1] = Zi[N]
 
 
 @njit(cache=True, error_model="numpy")
-def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, wd, N, fun, U, al, terms, Xd, K, dxi):
+def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, Zs, wp, wd, N, fun, U, al, terms, Xd,
+           K, dxi):
+    """U, α, terms[i, TERM_*], Ẋ (``eq:rigid``) and the semi-discrete PDE right-hand side K at time t."""
     for i in range(2):
         _functionals(Zs[i], wp[i], wd[i], N, fun, i)
-    control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, U)
+    _laws.control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, U)
     slip_angles(ph, X, U, al)
     for i in range(2):
-        axle_terms(ph, i, al[i], fun[i, 0], fun[i, 2], fun[i, 1], terms)
-    vehicle_rhs(ph, X, terms[0, 2], terms[1, 2], Xd)
+        axle_terms(ph, i, al[i], fun[i, FUN_PZ], fun[i, FUN_Z1], fun[i, FUN_PDPZ], terms)
+    vehicle_rhs(ph, X, terms[0, TERM_FY], terms[1, TERM_FY], Xd)
     for i in range(2):
-        c = ph[AX * i]
-        a = terms[i, 0]
-        g = terms[i, 1]
+        c = ph[AX * i + AX_C]
+        a = terms[i, TERM_A]
+        g = terms[i, TERM_GAMMA]
         K[i, 0] = 0.0
         inv = c / dxi
         for j in range(1, N + 1):
@@ -103,10 +172,38 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, X, Zs, wp, w
 
 
 @run_kernel
-def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg, xg, N, dxi,
-               h, n0, n1, nfinal, t_end, ev_t, ev_f, work, bounds, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo,
-               status, fstat):
-    """Advance lattice steps [n0, n1) (and the final point when n1 == nfinal)."""
+def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
+    """Advance lattice steps [n0, n1) (and the final point when n1 == clock.nsteps).
+
+    Parameters
+    ----------
+    kin : KernelInputs
+        Physics, inputs, control vector and bounds (read only).
+    hist : History
+        Delay history (appended at every step start).
+    out : Records
+        Time series, profiles and status (written).
+    clock : Clock
+        Lattice step, number of steps, t_end.
+    state : UpwindState
+        X and the node values (advanced in place).
+    grid : UpwindGrid
+        Nodes and quadrature weights.
+    work : tuple
+        Scratch arrays (allocated by the stepper; the kernel does not allocate).
+    n0, n1 : int
+        Lattice steps to take.
+    ev_t, ev_f : ndarray
+        Event times and flags (EV_*) within the steps, sorted.
+    """
+    # flat arrays for the helpers: passing the named tuples down costs ~10 % (docs/schemes.md)
+    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
+    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    X, Z = state.X, state.Z
+    wp, wd, wg, xg, N, dxi = grid.wp, grid.wd, grid.wg, grid.xg, grid.N, grid.dxi
+    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
+    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
+    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     (fun, U, Ul, al, terms, termsl, K1, K2, K3, K4, Kl, Zs, Zn, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
     nev = ev_t.shape[0]
@@ -129,53 +226,53 @@ def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg,
                 nxt = ev_t[ie]
             final = n == nfinal
             hp = nxt - cur
-            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, X, Z, wp, wd, N, fun, U, al, terms, k1,
+            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al, terms, k1,
                    K1, dxi)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, 2])
-                    and math.isfinite(terms[1, 2])):
-                status[0] = -1
-                status[1] = 5
-                fstat[0] = cur
+            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, TERM_FY])
+                    and math.isfinite(terms[1, TERM_FY])):
+                status[ST_CODE] = STATUS_NONFINITE
+                status[ST_WHAT] = QTY_FORCE
+                fstat[FAULT_TIME] = cur
                 return
-            rec[0] = X[0]
-            rec[1] = X[1]
-            rec[2] = U[0]
-            rec[3] = U[1]
-            rec[4] = terms[0, 2]
-            rec[5] = terms[1, 2]
-            rec[6] = al[0]
-            rec[7] = al[1]
-            rec[9] = fun[0, 2]
-            rec[10] = fun[1, 2]
+            rec[REC_BETA] = X[0]
+            rec[REC_R] = X[1]
+            rec[REC_DELTA1] = U[0]
+            rec[REC_DELTA2] = U[1]
+            rec[REC_FY1] = terms[0, TERM_FY]
+            rec[REC_FY2] = terms[1, TERM_FY]
+            rec[REC_ALPHA1] = al[0]
+            rec[REC_ALPHA2] = al[1]
+            rec[REC_Z1_FRONT] = fun[0, FUN_Z1]
+            rec[REC_Z1_REAR] = fun[1, FUN_Z1]
             if fl & EV_JUMP:
-                _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 1, X, Z, wp, wd, N, fun, Ul, al, termsl,
-                       kl, Kl, dxi)
-                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
+                _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
+                       cur, 1, tol, X, Z, wp, wd, N, fun, Ul, al, termsl, kl, Kl, dxi)
+                _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
-                hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
+                _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
             if fl & (EV_OUTPUT | EV_ZOUT) or final or False:
-                nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
+                nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
                 for i in range(2):
                     for j in range(N + 1):
-                        dd = Z[i, j] - steady_z(terms[i, 3], terms[i, 0], xg[j])
+                        dd = Z[i, j] - steady_z(terms[i, TERM_K], terms[i, TERM_A], xg[j])
                         nrm += wg[i, j] * dd * dd
-                rec[8] = math.sqrt(nrm)
-                if (fl & EV_OUTPUT or final) and oinfo[0] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[0]
+                rec[REC_NORM] = math.sqrt(nrm)
+                if (fl & EV_OUTPUT or final) and oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    r = oinfo[OUT_COUNT]
                     out_t[r] = cur
                     for j in range(NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[0] = r + 1
+                    oinfo[OUT_COUNT] = r + 1
                     last_rec = cur
-                if fl & EV_ZOUT and zinfo[0] < zt.shape[0]:
-                    r = zinfo[0]
+                if fl & EV_ZOUT and zinfo[ZOUT_COUNT] < zt.shape[0]:
+                    r = zinfo[ZOUT_COUNT]
                     zt[r] = cur
                     for i in range(2):
                         for m in range(xi_out.shape[0]):
                             v = _interp_uniform(xi_out[m], N, Z, i)
                             zz[r, i, m] = v
-                            zd[r, i, m] = v - steady_z(terms[i, 3], terms[i, 0], xi_out[m])
-                    zinfo[0] = r + 1
+                            zd[r, i, m] = v - steady_z(terms[i, TERM_K], terms[i, TERM_A], xi_out[m])
+                    zinfo[ZOUT_COUNT] = r + 1
             if final:
                 return
             # classical RK4 (ode4)
@@ -184,25 +281,25 @@ def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg,
             for i in range(2):
                 for j in range(N + 1):
                     Zs[i, j] = Z[i, j] + 0.5 * hp * K1[i, j]
-            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur + 0.5 * hp, 0, Xs, Zs, wp, wd, N, fun, U, al,
-                   terms, k2, K2, dxi)
+            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
+                   cur + 0.5 * hp, 0, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k2, K2, dxi)
             for j in range(2):
                 Xs[j] = X[j] + 0.5 * hp * k2[j]
             for i in range(2):
                 for j in range(N + 1):
                     Zs[i, j] = Z[i, j] + 0.5 * hp * K2[i, j]
-            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur + 0.5 * hp, 0, Xs, Zs, wp, wd, N, fun, U, al,
-                   terms, k3, K3, dxi)
+            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
+                   cur + 0.5 * hp, 0, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k3, K3, dxi)
             for j in range(2):
                 Xs[j] = X[j] + hp * k3[j]
             for i in range(2):
                 for j in range(N + 1):
                     Zs[i, j] = Z[i, j] + hp * K3[i, j]
-            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, nxt, 1, Xs, Zs, wp, wd, N, fun, U, al, terms, k4,
-                   K4, dxi)
+            _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
+                   nxt, 1, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k4, K4, dxi)
             for j in range(2):
                 Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            bad = 0
+            bad = STATUS_COMPLETED
             zmax = 0.0
             zq = 0
             for i in range(2):
@@ -217,48 +314,48 @@ def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg,
                             zmax = abs(v)
                             zq = i
             if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = -1
-                status[1] = 1 if not math.isfinite(Xn[0]) else 2
-            elif abs(Xn[0]) > bounds[0]:
-                bad = -2
-                status[1] = 1
-                fstat[1] = Xn[0]
-            elif abs(Xn[1]) > bounds[1]:
-                bad = -2
-                status[1] = 2
-                fstat[1] = Xn[1]
+                bad = STATUS_NONFINITE
+                status[ST_WHAT] = QTY_BETA if not math.isfinite(Xn[0]) else QTY_R
+            elif abs(Xn[0]) > bounds[BOUND_BETA]:
+                bad = STATUS_BOUND
+                status[ST_WHAT] = QTY_BETA
+                fstat[FAULT_VALUE] = Xn[0]
+            elif abs(Xn[1]) > bounds[BOUND_R]:
+                bad = STATUS_BOUND
+                status[ST_WHAT] = QTY_R
+                fstat[FAULT_VALUE] = Xn[1]
             elif not math.isfinite(zmax):
-                bad = -1
-                status[1] = 3 + zq
-            elif zmax > bounds[2]:
-                bad = -2
-                status[1] = 3 + zq
-                fstat[1] = zmax
-            if bad != 0:
-                status[0] = bad
-                fstat[0] = nxt
-                if oinfo[0] < out_t.shape[0] and cur > last_rec:
-                    nrm = (X[0] - ctrl[5]) ** 2 + (X[1] - ctrl[6]) ** 2
-                    _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, X, Z, wp, wd, N, fun, U, al,
+                bad = STATUS_NONFINITE
+                status[ST_WHAT] = QTY_Z1 + zq
+            elif zmax > bounds[BOUND_Z]:
+                bad = STATUS_BOUND
+                status[ST_WHAT] = QTY_Z1 + zq
+                fstat[FAULT_VALUE] = zmax
+            if bad != STATUS_COMPLETED:
+                status[ST_CODE] = bad
+                fstat[FAULT_TIME] = nxt
+                if oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
+                    _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al,
                            terms, k1, K1, dxi)
                     for i in range(2):
                         for j in range(N + 1):
-                            dd = Z[i, j] - steady_z(terms[i, 3], terms[i, 0], xg[j])
+                            dd = Z[i, j] - steady_z(terms[i, TERM_K], terms[i, TERM_A], xg[j])
                             nrm += wg[i, j] * dd * dd
-                    rec[8] = math.sqrt(nrm)
-                    r = oinfo[0]
+                    rec[REC_NORM] = math.sqrt(nrm)
+                    r = oinfo[OUT_COUNT]
                     out_t[r] = cur
                     for j in range(NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[0] = r + 1
-                    oinfo[1] = 1
+                    oinfo[OUT_COUNT] = r + 1
+                    oinfo[OUT_STOPPED] = 1
                 return
             for j in range(2):
                 X[j] = Xn[j]
             for i in range(2):
                 for j in range(N + 1):
                     Z[i, j] = Zn[i, j]
-            status[2] += 1
+            status[ST_STEPS] += 1
             cur = nxt
             if abs(cur - t_b) <= tol:
                 break
@@ -267,6 +364,7 @@ def upwind_run(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, X, Z, wp, wd, wg,
 
 class _UpwindStepper(Stepper):
     def __init__(self, problem, grid, buf):
+        phys = problem.kernel.phys
         self.p, self.b = problem, buf
         N = grid.cells[0]
         self.N = N
@@ -279,9 +377,9 @@ class _UpwindStepper(Stepper):
         self.wd = np.zeros((2, N + 1))
         for i in range(2):
             pv = np.zeros(N + 1)
-            pressure_eval(problem.phys, i, self.xg, pv, 0)
+            pressure_eval(phys, i, self.xg, pv, 0)
             self.wp[i] = tw * pv
-            pressure_eval(problem.phys, i, self.xg, pv, 1)
+            pressure_eval(phys, i, self.xg, pv, 1)
             self.wd[i] = tw * pv
         self.Z = np.zeros((2, N + 1))
         for i in range(2):
@@ -291,14 +389,15 @@ class _UpwindStepper(Stepper):
         z = np.zeros
         M = (2, N + 1)
         # scratch of upwind_run (allocated here: the kernel runs without NRT refcounting)
-        self.work = (z((2, 3)), z(2), z(2), z(2), z((2, 4)), z((2, 4)), z(M), z(M), z(M), z(M), z(M), z(M), z(M),
-                     z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(NREC))
+        self.work = (z((2, NFUN)), z(2), z(2), z(2), z((2, NTERM)), z((2, NTERM)), z(M), z(M), z(M), z(M), z(M),
+                     z(M), z(M), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(NREC))
+        self.clock = grid.clock(problem.t_end)
+        self.state = UpwindState(self.X, self.Z)
+        self.arrays = UpwindGrid(self.wp, self.wd, self.wg, self.xg, self.N, self.dxi)
 
     def advance(self, n0, n1, ev_t, ev_f):
-        p, b = self.p, self.b
-        upwind_run(p.phys, p.inp, p.tt, p.tu, p.ctrl, b.ht, b.hX, b.hdl, b.hdr, b.hinfo, self.X, self.Z, self.wp,
-                   self.wd, self.wg, self.xg, self.N, self.dxi, self.h, n0, n1, p.nsteps, p.t_end, ev_t, ev_f, self.work,
-                   p.bounds, b.out_t, b.out_v, b.oinfo, b.xi_out, b.zt, b.zz, b.zd, b.zinfo, b.status, b.fstat)
+        upwind_run(self.p.kernel, self.b.history, self.b.records, self.clock, self.state, self.arrays, self.work,
+                   n0, n1, ev_t, ev_f)
 
 
 class Upwind(Scheme):
