@@ -212,8 +212,9 @@ RANGES: dict[str, Range] = {
     "input.t0": Range(0.0, T_MAX, unit="s", why=f"t0 ≥ 0, within the longest simulation, t_end ≤ {T_MAX:g} s."),
     "input.frequency": Range(0.0, 1000.0, lo_open=True, unit="Hz", why=(
         "f > 0: hands and actuators steer below ~10 Hz; 1 kHz bounds the step Δt ≤ 0.02/f.")),
-    "input.rate": Range(-1000.0, 1000.0, unit="rad/s", why=(
-        "Road-wheel steering rates are below ~10 rad/s; at 1000 rad/s the wheel reaches π/2 in 1.6 ms.")),
+    "input.rate": Range(0.0, 1000.0, unit="rad/s", why=(
+        "The ramp's speed (its direction is the sign of δ1, δ2), > 0 for a ramp; road-wheel steering "
+        "rates are below ~10 rad/s, and at 1000 rad/s the wheel reaches π/2 in 1.6 ms.")),
     # simulation
     "simulation.t_end": Range(1e-6, T_MAX, unit="s", why=f"From 1 µs to {T_MAX:g} s (more than a day of driving)."),
     "simulation.nxi": Range(0, 100_000, integer=True, why=(
