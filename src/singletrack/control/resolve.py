@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..checks import check_delay, check_gain, check_number
+from ..checks import check_delay, check_number
 from ..errors import ConfigError
 from .laws import StateFeedback
 
@@ -150,6 +150,6 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
             equilibrium = solve_equilibrium(model, U=np.zeros(2) if u_star is None else u_star)
         F = design(reduce(model, equilibrium), poles).F
     else:
-        F = check_gain(gain, "controller.gain")
+        F = gain  # checked by StateFeedback under controller.gain
     xs = np.zeros(2) if x_star is None else x_star
     return Loop(StateFeedback(gain=F, delay=d, x_star=xs, delay_initial=dinit), sat, source)
