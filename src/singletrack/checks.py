@@ -165,8 +165,9 @@ RANGES: dict[str, Range] = {
     # tire (each axle)
     "tire.Fz": Range(1e-3, 1e8, unit="N", why=(
         "F_z > 0: from 1 mN to the weight of a 10 000 t vehicle (1e8 N) on one axle.")),
-    "tire.L": Range(1e-4, 10.0, unit="m", why=(
-        "L > 0: from 0.1 mm to 10 m (a car tire has L ≈ 0.1 m, a mining-truck tire ≈ 1 m).")),
+    "tire.L": Range(1e-6, 10.0, unit="m", why=(
+        "L > 0: from 1 µm (the limit τ_z = L̄/v_x → 0 of the reduced model is approached with patches "
+        "well below 1 mm) to 10 m (a car tire has L ≈ 0.1 m, a mining-truck tire ≈ 1 m).")),
     "tire.sigma0": Range(1e-3, 1e6, unit="1/m", why=(
         "σ0 > 0: a bristle relaxation length 1/σ0 from 1 km down to 1 µm (a car tire has σ0 ≈ 250 1/m).")),
     "tire.sigma1": Range(0.0, 10.0, unit="s/m", why=(
