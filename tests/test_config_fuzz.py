@@ -150,3 +150,29 @@ def test_every_schema_key_is_fuzzed():
     n = 1 + sum(len(f) for f in SCHEMA.values()) + 3 * len(TIRE_KEYS)
     assert len(KEYS) == len(set(KEYS)) == n
     assert len(VALUES) == 7
+
+
+#: hostile values inside lists and tables (the elements have ranges too)
+NESTED = [
+    ("controller.gain", "[[1e308, 0.0], [0.0, 0.0]]", "controller.gain[0][0]"),
+    ("controller.gain", "[[0.0, 0.0], [nan, 0.0]]", "controller.gain"),
+    ("controller.poles", "[-1e308, -1.0]", "controller.poles[0]"),
+    ("controller.poles", "[-1.0, 1e-308]", "controller.poles[1]"),
+    ("initial.z", "[1e308, 0.0]", "initial.z[0]"),
+    ("initial.z", "[[0.0, -1e308, 0.0], [0.0, 0.0]]", "initial.z[0][1]"),
+    ("tire.mu", "{law = \"stribeck\", mu_c = 1e308}", "tire.front.mu.mu_c"),
+    ("tire.rear.mu", "{law = \"stribeck\", v_s = 1e-308}", "tire.rear.mu.v_s"),
+    ("tire.front.mu", "{law = \"stribeck\", delta = 1e308}", "tire.front.mu.delta"),
+    ("tire.mu", "{law = [1.0]}", "tire.front.mu.law"),
+    ("tire.rear.pressure_p", "[1e308, 1.0, 1.0, 1.0, 1.0]", "tire.rear.pressure_p[0]"),
+]
+
+
+@pytest.mark.parametrize("key,text,path", NESTED, ids=[f"{k}={t}" for k, t, _ in NESTED])
+def test_hostile_elements_name_their_index(key, text, path, tmp_path):
+    sets = [*_activate(key), f"{key}={text}", "simulation.t_end=0.01"]
+    opts = [a for s in sets for a in ("--set", s)]
+    for args in (["analyze", "--json"], ["simulate", "--json", "--quiet", "--no-plot", "--out", str(tmp_path)]):
+        code, _, out = _invoke([*args, *opts])
+        assert code == 2, out
+        assert _PATH.search(out).group(1) == path, out

@@ -205,8 +205,13 @@ RANGES: dict[str, Range] = {
         "history the simulation keeps.")),
     "controller.saturation": Range(0.0, math.pi / 2, lo_open=True, unit="rad", why=(
         f'A steering limit > 0: {_ANGLE} (use "none" for no limit).')),
-    "controller.poles": Range(-1e6, 0.0, hi_open=True, unit="1/s", why=(
-        "Poles < 0 (stable), down to −1e6 1/s: a loop faster than 1 µs acts on no physical actuator.")),
+    "controller.gain": Range(-1e3, 1e3, unit="rad/rad, rad·s/rad", why=(
+        "|F_ij| ≤ 1000: such a gain already turns a sideslip of 1 mrad into a steering of 1 rad "
+        "(the paper's gain is ~2).")),
+    "controller.poles": Range(-1e4, 0.0, hi_open=True, unit="1/s", why=(
+        "Poles < 0 (stable), down to −1e4 1/s: a loop faster than 0.1 ms is beyond any steering "
+        "actuator, and 20 times faster than the tire relaxation (τ_z ≈ 2 ms) that the reduced design "
+        "neglects.")),
     # open-loop input
     "input.delta1": Range(-math.pi / 2, math.pi / 2, unit="rad", why=f"δ1: {_ANGLE}."),
     "input.delta2": Range(-math.pi / 2, math.pi / 2, unit="rad", why=f"δ2: {_ANGLE}."),

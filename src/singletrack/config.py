@@ -177,7 +177,8 @@ def _z0(v, p):
 
 
 def _gain(v, p):
-    return check_gain(v, p).tolist()
+    F = check_gain(v, p).tolist()
+    return [[check_key(x, "controller.gain", f"{p}[{i}][{j}]") for j, x in enumerate(row)] for i, row in enumerate(F)]
 
 
 def _poles(v, p):
@@ -335,7 +336,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "controller": {
         "gain": Field("gain", "state-feedback gain F, U = U* + F (X(t−δ_U) − X*)", _gain,
-                      ([[1.0, 2.0]], "big"), UNSET),
+                      ([[1.0, 2.0]], "big", [[1e4, 0.0], [0.0, 0.0]]), UNSET, _range_words("controller.gain")),
         "poles": Field("poles", "or: reduced closed-loop poles [p1, p2] [1/s] for pole placement", _poles,
                        ([-1.0], [1.0, -2.0]), UNSET, _range_words("controller.poles")),
         "delay": _snum("controller", "delay", "input delay δ_U [s]", (-0.01,), 0.0),
