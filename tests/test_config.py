@@ -241,7 +241,7 @@ def test_flexible_carcass_with_phi_one_is_the_rigid_one():
             "tire": {"Fz": 3000.0, "L": 0.1, "sigma0": 250.0, "mu": 0.9}}
     rigid = SingleTrack(load_config(data=base).params)
     flex = SingleTrack(load_config(data={**base, "tire": {**base["tire"], "carcass": "flexible"}}).params)
-    for a, b in zip(rigid.axles, flex.axles):
+    for a, b in zip(rigid.axles, flex.axles, strict=True):
         for alpha in (-0.2, 0.01, 0.3):
             assert steady_force(a, alpha) == pytest.approx(steady_force(b, alpha), rel=1e-13)
 
@@ -362,10 +362,9 @@ def _numeric_fields():
             except ConfigError:
                 ok = False
             if ok:
-                yield f"{sec}.{k}" if sec != "tire" else f"tire.{k}"
-    for k, f in TIRE_KEYS.items():
-        if k in ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps", "pressure_decay"):
-            yield f"tire.{k}"
+                yield f"{sec}.{k}"
+    for k in ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps", "pressure_decay"):
+        yield f"tire.{k}"
 
 
 #: what a key needs to be read at all (and a sampling that keeps t_end/output_dt small)

@@ -107,6 +107,7 @@ class Field:
 
     @property
     def has_default(self) -> bool:
+        """A key that takes :attr:`default` when left out."""
         return not (self.default is UNSET or self.default is REQUIRED)
 
 
@@ -371,8 +372,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "bound_z": _snum("simulation", "bound_z", "divergence bound |z| [-]", (0.0,), 50.0),
     },
     "chart": {
-        "x": Field("x", 'x axis "KEY:LO:HI:N[:log]"', _axis, ("vx:1:2", "vx:2:1:10", "vx:1:2:10:cubic", "vx:0:2:10:log"),
-                   "vx:0.2:60:200"),
+        "x": Field("x", 'x axis "KEY:LO:HI:N[:log]"', _axis,
+                   ("vx:1:2", "vx:2:1:10", "vx:1:2:10:cubic", "vx:0:2:10:log"), "vx:0.2:60:200"),
         "y": Field("y", 'y axis "KEY:LO:HI:N"', _axis, ("understeer_index",), "understeer_index:0.4:1.6:200"),
         "n": _snum("chart", "n", "Chebyshev points per tire for the spectrum", (2, 4.5), 24),
         "chunk": _snum("chart", "chunk", "cells per checkpointed chunk", (0,), 400),

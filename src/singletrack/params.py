@@ -45,6 +45,7 @@ PAPER_TIRES = {
     "rear": {"Fz": 3720.0, "L": 0.09, "sigma0": 269.0, "phi": 0.92, "carcass": "flexible"},
 }
 _GEOMETRY = ("Fz", "L", "sigma0")
+_FLEX_HINT = 'Parametrization 2 (Eq:PDEzFlex) needs σ1 = σ2 = 0; use carcass = "rigid" for LuGre/FrBD damping.'
 #: Choices of the characteristic length L̄ (config key ``model.Lbar``).
 LBARS = ("mean", "max")
 
@@ -183,12 +184,12 @@ class TireParams:
             if self.sigma1 != 0.0:
                 raise ParameterError(
                     f"{prefix}.sigma1", self.sigma1, "0 for a flexible carcass",
-                    "Parametrization 2 (Eq:PDEzFlex) needs σ1 = σ2 = 0; use carcass = \"rigid\" for LuGre/FrBD damping.",
+                    _FLEX_HINT,
                 )
             if self.sigma2 != 0.0:
                 raise ParameterError(
                     f"{prefix}.sigma2", self.sigma2, "0 for a flexible carcass",
-                    "Parametrization 2 (Eq:PDEzFlex) needs σ1 = σ2 = 0; use carcass = \"rigid\" for LuGre/FrBD damping.",
+                    _FLEX_HINT,
                 )
             if self.g is not None and self.g != self.mu:
                 raise ParameterError(
