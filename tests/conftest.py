@@ -2,12 +2,16 @@
 
 import os
 
-import matplotlib
-import numpy as np
-import pytest
+# one BLAS thread, set before numpy loads its BLAS (later has no effect): the suite's matrices are
+# small, and a second thread only fights the other test work for the two cores of a CI machine
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import matplotlib  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 matplotlib.use("Agg")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
 np.seterr(all="raise", under="ignore")
 
 

@@ -260,3 +260,27 @@ def test_progress_bar_on_stderr_and_schemes_listed(capsys):
     assert res.exit_code == 0
     for name in ("characteristics", "upwind", "dde"):
         assert name in res.output
+
+
+def test_keyword_arguments_meet_the_config_ranges():
+    """simulate() called from Python checks its arguments against the same range table as a config."""
+    with pytest.raises(ConfigError, match="simulation.t_end"):
+        simulate(None, t_end=1e308)
+    with pytest.raises(ConfigError, match="simulation.nxi"):
+        simulate(None, t_end=0.01, nxi=1e308)
+    with pytest.raises(ConfigError, match="controller.delay"):
+        simulate(None, t_end=0.01, delay=1e308)
+    with pytest.raises(ConfigError, match=r"controller.gain\[0\]\[0\]"):
+        simulate(None, t_end=0.01, gain=[[1e308, 0.0], [0.0, 0.0]])
+
+
+def test_second_gain_row_must_vanish_without_rear_steering():
+    with pytest.raises(ConfigError, match="second row"):
+        simulate(None, t_end=0.01, gain=[[2.0, -0.4], [0.1, 0.0]])
+
+
+def test_a_run_too_stiff_for_its_horizon_is_refused_before_allocating():
+    p = paper()
+    stiff = dataclasses.replace(p, vehicle=dataclasses.replace(p.vehicle, Iz=1e-5))
+    with pytest.raises(SchemeError, match="cell updates"):
+        simulate(stiff, t_end=1.0)

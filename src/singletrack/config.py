@@ -29,6 +29,7 @@ and schemes are read from their registries.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -237,11 +238,13 @@ def _carcasses() -> tuple:
 def _input_kinds() -> tuple:
     from .control import laws
 
-    registry = getattr(laws, "INPUT_KINDS", None)
-    if registry is None:
-        # no registry object in control.laws yet: the kinds of its config-built profiles
-        registry = {c.kind: c for c in (laws.Constant, laws.Step, laws.Sine, laws.Ramp, laws.Table)}
-    return tuple(registry)
+    return tuple(laws.INPUT_KINDS)
+
+
+def _delay_initial() -> tuple:
+    from .control import laws
+
+    return laws.DELAY_INITIAL
 
 
 def _schemes() -> tuple:
@@ -344,7 +347,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "saturation": Field("saturation", 'steering saturation |δ| ≤ value [rad], or "none"', _saturation,
                             (0.0, -1.0), "none", _range_words("controller.saturation")),
         "delay_initial": Field("delay_initial", 'feedback before t = δ_U: "zero" (Simulink Transport Delay) or "hold"',
-                               _choice(lambda: ("zero", "hold")), ("keep",), "zero"),
+                               _choice(_delay_initial), ("keep",), "zero"),
     },
     "input": {
         "kind": Field("kind", "open-loop steering profile", _choice(_input_kinds), ("square",), "constant",
@@ -406,6 +409,12 @@ def default_sections(sections=SECTIONS) -> dict[str, dict]:
         (``controller.saturation`` is None for ``"none"``); optional keys without a default
         (``controller.gain``, ``input.file``) are absent.
     """
+    return copy.deepcopy(_checked_defaults(tuple(sections)))
+
+
+@functools.lru_cache(maxsize=16)
+def _checked_defaults(sections: tuple) -> dict:
+    # the defaults are constants of the schema: check them once per process (simulate reads them on every call)
     raw = _default_tables()
     return {sec: {k: SCHEMA[sec][k].check(v, f"{sec}.{k}") for k, v in raw[sec].items()} for sec in sections}
 

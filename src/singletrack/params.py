@@ -32,8 +32,8 @@ from .tire.carcass import CARCASSES
 from .tire.friction import Constant, FrictionLaw
 from .tire.pressure import Pressure, Uniform
 
-__all__ = ["VehicleParams", "TireParams", "Params", "paper", "PRESETS", "PRESET_SECTIONS", "CARCASSES",
-           "PAPER_VEHICLE", "PAPER_TIRES", "LBARS"]
+__all__ = ["VehicleParams", "TireParams", "Params", "paper", "PRESETS", "DEFAULT_PRESET", "PRESET_SECTIONS",
+           "CARCASSES", "PAPER_VEHICLE", "PAPER_TIRES", "LBARS"]
 
 #: Table ``tab:parameters2`` of the paper: the vehicle (the ``paper`` preset; the one copy of
 #: these numbers, which the dataclass defaults below also read).
@@ -276,6 +276,8 @@ def paper() -> Params:
 
 #: Embedded presets (config ``preset = "..."``): name -> function returning the parameters.
 PRESETS = {"paper": paper}
+#: the preset a command uses when it is given neither a config file nor ``--preset``
+DEFAULT_PRESET = "paper"
 
 #: What a preset sets beyond its parameters, as config tables (merged over the defaults of
 #: the config schema, under the user's keys). The paper's closed-loop case: the gain F and

@@ -2,7 +2,7 @@ r"""The simulation driver: :func:`simulate` → :class:`~singletrack.results.Sim
 
 Integrates the ODE-PDE interconnection ``eq:originalSystems`` (vehicle ``eq:rigid`` with slip
 angles ``eq:slipAngles``, one bristle PDE per axle ``Eq:PDEz``/``Eq:PDEzFlex``, forces
-``eq:Fi``). Responsibilities are split as in STYLE.md:
+``eq:Fi``). Responsibilities are split (docs/architecture.md):
 
 * the **model** (:class:`~singletrack.model.SingleTrack`) holds the physics;
 * the **scheme** (:mod:`singletrack.schemes`) turns each tire PDE into a semi-discrete
@@ -34,9 +34,10 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .checks import check_key, check_samples
 from .control.laws import Constant, SteeringProfile, as_profile, control_spec, profile_from_config
 from .control.resolve import Loop, resolve_loop
-from .errors import ConfigError, SingletrackError
+from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
 from .results import SimulationResult
 from .schemes import get_scheme
@@ -152,20 +153,14 @@ def _short(v):
     return v
 
 
-def _num(v, path, lo=None, lo_open=False, unit=""):
-    from .checks import check_number
-
-    return check_number(v, path, lo=lo, lo_open=lo_open, unit=unit)
-
-
 def _sections(model_or_config):
     """(model, sections, resolved base, base dir) from a model, Params, Config, path or None."""
     from .config import Config, default_sections, load_config, params_to_dict
-    from .params import Params
+    from .params import DEFAULT_PRESET, Params
 
     obj = model_or_config
     if obj is None:
-        obj = load_config(preset="paper")
+        obj = load_config(preset=DEFAULT_PRESET)
     if isinstance(obj, (str, Path)):
         obj = load_config(obj)
     defaults = default_sections(_RUN_SECTIONS)  # fresh copies: the caller may change them
@@ -323,26 +318,22 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     si, sc, sp, ss = secs["initial"], secs["controller"], secs["input"], secs["simulation"]
 
     # --- time settings
-    t_end = _num(ss["t_end"] if t_end is None else t_end, "simulation.t_end", 0.0, True, "s")
-    output_dt = _num(ss["output_dt"] if output_dt is None else output_dt, "simulation.output_dt", 0.0, True, "s")
+    t_end = check_key(ss["t_end"] if t_end is None else t_end, "simulation.t_end")
+    output_dt = check_key(ss["output_dt"] if output_dt is None else output_dt, "simulation.output_dt")
     if output_dt > t_end:
         output_dt = t_end
+    check_samples(t_end, output_dt)
     if z_output_dt is None:
         k = max(1, math.ceil(t_end / output_dt / 400 - 1e-9))
         z_output_dt = k * output_dt
-    z_output_dt = _num(z_output_dt, "z_output_dt", 0.0, True, "s")
+    z_output_dt = check_key(z_output_dt, "simulation.output_dt", "z_output_dt")
     dt_v = ss["dt"] if dt is None else dt
-    dt_v = None if dt_v in ("auto", None) else _num(dt_v, "simulation.dt", 0.0, True, "s")
-    nxi_v = int(ss["nxi"] if nxi is None else nxi)
-    if nxi_v < 0:
-        raise ConfigError("simulation.nxi", nxi_v, "an integer ≥ 0 (0 = scheme default)")
-    rtol_v = ss["rtol"] if rtol is None else rtol
-    rtol_v = _num(rtol_v, "simulation.rtol", 0.0, True)
-    if not rtol_v < 1:
-        raise ConfigError("simulation.rtol", rtol_v, "a number in (0, 1)")
+    dt_v = None if dt_v in ("auto", None) else check_key(dt_v, "simulation.dt")
+    nxi_v = check_key(ss["nxi"] if nxi is None else nxi, "simulation.nxi")
+    rtol_v = check_key(ss["rtol"] if rtol is None else rtol, "simulation.rtol")
     if bounds is None:
         bounds = (ss["bound_beta"], ss["bound_r"], ss["bound_z"])
-    bounds = np.array([_num(b, f"simulation.bound_{n}", 0.0, True)
+    bounds = np.array([check_key(b, f"simulation.bound_{n}")
                        for b, n in zip(bounds, ("beta", "r", "z"), strict=False)])
     sch = get_scheme(ss["scheme"] if scheme is None else scheme)
 
@@ -356,6 +347,8 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     z0_spec = si["z"] if z0 is None else z0
 
     # --- inputs and the loop
+    if isinstance(inputs, dict):
+        inputs = {**sp, **inputs}  # the config's defaults for the keys not given
     profile = as_profile(inputs) if inputs is not None else profile_from_config(sp, base_dir=base_dir)
     u_star = profile.value(0.0) if isinstance(profile, Constant) else np.zeros(2)
     if x_star is not None:
@@ -374,6 +367,10 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
                         delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star)
     if loop.feedback is not None:
         xs = loop.feedback.x_star
+        # a simulation stores the delay history and steps through the gain: both within their ranges
+        check_key(loop.feedback.delay, "controller.delay")
+        for (i, j), f in np.ndenumerate(loop.feedback.gain):
+            check_key(float(f), "controller.gain", f"controller.gain[{i}][{j}]")
     return _Request(t_end=t_end, output_dt=output_dt, z_output_dt=z_output_dt, dt=dt_v, nxi=nxi_v, rtol=rtol_v,
                     bounds=bounds, scheme=sch, x0=x0, z0=z0_spec, profile=profile, loop=loop,
                     x_star=np.asarray(xs, dtype=float), frozen_vehicle=bool(frozen_vehicle), nxi_out=int(nxi_out))
@@ -416,12 +413,39 @@ def _build_problem(model, req: _Request, ids: list) -> Problem:
 # ------------------------------------------------------------------------------------------
 
 
+#: refuse runs beyond this many (cell × lattice step) updates: ~10⁴ s of compiled work
+MAX_CELL_STEPS = 1e11
+#: refuse a delay history longer than this many steps (~1 GiB of history arrays)
+MAX_HISTORY = 2e7
+
+
 def _choose_grid(req: _Request, prob: Problem) -> Grid:
-    """The scheme's grid (validated before any step), with the driver's lattice step count."""
+    """The scheme's grid (validated before any step), with the driver's lattice step count.
+
+    Raises
+    ------
+    SchemeError
+        When the run would take more than :data:`MAX_CELL_STEPS` cell updates or a delay history
+        longer than :data:`MAX_HISTORY` steps: the parameters make the model too stiff for the
+        horizon (a tiny mass or yaw inertia, a very stiff or very slow tire), said with the step
+        the scheme needs.
+    """
     from dataclasses import replace
 
     grid = req.scheme.grid(prob, req.dt, req.nxi, req.rtol)
-    return replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
+    grid = replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
+    work = float(grid.nsteps) * (2.0 + sum(grid.cells))
+    history = prob.delay / grid.dt if prob.feedback is not None else 0.0
+    if work > MAX_CELL_STEPS or history > MAX_HISTORY:
+        what = (f"{work:.3g} cell updates (at most {MAX_CELL_STEPS:g})" if work > MAX_CELL_STEPS
+                else f"a delay history of {history:.3g} steps (at most {MAX_HISTORY:g})")
+        raise SchemeError(f"`simulation.t_end` = {prob.t_end:g} s with the step Δt = {grid.dt:.3g} s and "
+                          f"{grid.cells} cells that scheme {req.scheme.name!r} needs for these parameters "
+                          f"means {what}. The parameters make the model very stiff (the step follows the "
+                          "fastest vehicle or tire time scale: check vehicle.m, vehicle.Iz, tire.*.Fz, "
+                          "tire.*.sigma0 and vehicle.vx); shorten simulation.t_end, or give a coarser "
+                          "simulation.dt or simulation.rtol if the scheme allows it.")
+    return grid
 
 
 # ------------------------------------------------------------------------------------------

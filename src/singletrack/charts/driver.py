@@ -68,10 +68,10 @@ def _default_cell():
 def _config_of(cfg_or_params):
     """The :class:`~singletrack.config.Config` of a Config, Params, TOML path or None (preset ``paper``)."""
     from ..config import Config, load_config, params_to_dict
-    from ..params import Params
+    from ..params import DEFAULT_PRESET, Params
 
     if cfg_or_params is None:
-        return load_config(preset="paper")
+        return load_config(preset=DEFAULT_PRESET)
     if isinstance(cfg_or_params, Config):
         return cfg_or_params
     if isinstance(cfg_or_params, Params):

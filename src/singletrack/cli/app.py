@@ -13,45 +13,16 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import sys
 
 import click
-import numpy as np
 
 from .. import __version__
 from ..errors import SingletrackError
+from ..results import to_jsonable
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "to_jsonable", "fail", "op_options",
            "operating_point"]
-
-
-def to_jsonable(obj, nonfinite: str = "null"):
-    """Convert numpy / complex / non-finite values to JSON-safe Python.
-
-    ``nonfinite="null"`` maps inf and NaN to None (CLI output, strict JSON); ``"string"`` keeps
-    them as "inf", "-inf", "nan" (caches that must round-trip the value).
-    """
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v, nonfinite) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v, nonfinite) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist(), nonfinite)
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [to_jsonable(float(obj.real), nonfinite), to_jsonable(float(obj.imag), nonfinite)]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        if math.isfinite(f):
-            return f
-        if nonfinite == "null":
-            return None
-        return "inf" if f > 0 else "-inf" if f < 0 else "nan"
-    return obj
 
 
 def emit_json(obj) -> None:
@@ -102,9 +73,10 @@ def common_options(f):
 
 def load_from_cli(config, preset, sets):
     from ..config import load_config
+    from ..params import DEFAULT_PRESET
 
     if config is None and preset is None:
-        preset = "paper"
+        preset = DEFAULT_PRESET
     return load_config(config, preset=preset, overrides=list(sets))
 
 

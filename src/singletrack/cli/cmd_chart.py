@@ -96,7 +96,7 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
                               "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' or in the config "
                               "(a gain from `singletrack design --poles P1 P2`).")
         gain = c["gain"]
-        delay = c.get("delay", 0.0) if delay is None else delay
+        delay = c["delay"] if delay is None else delay
     elif delay is not None:
         raise click.UsageError("--delay acts through the feedback: add --closed-loop")
     sched = "serial" if serial else "local" if local else scheduler

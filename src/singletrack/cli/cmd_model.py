@@ -9,6 +9,7 @@ import click
 import numpy as np
 
 from .. import __version__
+from ..params import DEFAULT_PRESET
 from .app import common_options, emit_json, load_from_cli, main, op_options, operating_point
 
 __all__ = ["analysis_dict"]
@@ -24,7 +25,7 @@ def config_cmd(config, preset, sets, as_json):
     if as_json:
         emit_json(cfg.resolved)
     else:
-        click.echo(commented_config(preset or cfg.resolved.get("preset", "paper"), cfg))
+        click.echo(commented_config(preset or cfg.resolved.get("preset", DEFAULT_PRESET), cfg))
 
 
 def analysis_dict(cfg, eq=None):

@@ -61,7 +61,7 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
     F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay)
-    tol = float(cfg["chart"].get("tolerance", 1e-6)) if tol is None else tol
+    tol = float(cfg["chart"]["tolerance"]) if tol is None else tol
     if not (math.isfinite(tol) and tol > 0):
         raise ConfigError("--tolerance", tol, "a finite number > 0 [1/s]")
     sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False)

@@ -344,7 +344,7 @@ def as_profile(obj) -> SteeringProfile:
     if isinstance(obj, SteeringProfile):
         return obj
     if isinstance(obj, dict):
-        return profile_from_config(obj)
+        return profile_from_config(obj)  # a complete table: the driver fills it from the config defaults
     if callable(obj):
         return CallableProfile(obj)
     arr = np.asarray(obj, dtype=float).ravel()
@@ -353,29 +353,44 @@ def as_profile(obj) -> SteeringProfile:
     raise ConfigError("inputs", obj, "a steering profile, a callable f(t), or constant [delta1, delta2] in rad")
 
 
+def _table_from_section(sec: dict, path: str, base_dir) -> Table:
+    f = sec.get("file")
+    if f is None:
+        raise ConfigError(f"{path}.file", None, 'a CSV file path when input.kind = "csv"')
+    p = Path(f)
+    if not p.is_absolute() and base_dir is not None and not p.is_file():
+        p = Path(base_dir) / p
+    return Table.from_csv(p, f"{path}.file")
+
+
+#: Registry of the open-loop profiles a config can build: ``input.kind`` → how to build it from
+#: the complete ``[input]`` table (the config's schema holds the defaults and the checks).
+INPUT_KINDS = {
+    Constant.kind: lambda s, p, b: Constant(_finite(s["delta1"], f"{p}.delta1"), _finite(s["delta2"], f"{p}.delta2")),
+    Step.kind: lambda s, p, b: Step(_finite(s["delta1"], f"{p}.delta1"), _finite(s["delta2"], f"{p}.delta2"),
+                                    float(s["t0"])),
+    Sine.kind: lambda s, p, b: Sine(_finite(s["delta1"], f"{p}.delta1"), _finite(s["delta2"], f"{p}.delta2"),
+                                    float(s["frequency"]), float(s["t0"])),
+    Ramp.kind: lambda s, p, b: Ramp(_finite(s["delta1"], f"{p}.delta1"), _finite(s["delta2"], f"{p}.delta2"),
+                                    float(s["rate"]), float(s["t0"])),
+    Table.kind: _table_from_section,
+}
+
+#: Feedback before t = δ_U: ``"zero"`` (Simulink Transport Delay with initial output 0) or
+#: ``"hold"`` (computed from the held initial state).
+DELAY_INITIAL = ("zero", "hold")
+
+
 def profile_from_config(sec: dict, path: str = "input", base_dir: str | Path | None = None) -> SteeringProfile:
-    """The open-loop profile of a validated ``[input]`` table."""
-    kind = sec.get("kind", "constant")
-    d1 = _finite(sec.get("delta1", 0.0), f"{path}.delta1")
-    d2 = _finite(sec.get("delta2", 0.0), f"{path}.delta2")
-    t0 = float(sec.get("t0", 0.0))
-    if kind == "constant":
-        return Constant(d1, d2)
-    if kind == "step":
-        return Step(d1, d2, t0)
-    if kind == "sine":
-        return Sine(d1, d2, float(sec.get("frequency", 1.0)), t0)
-    if kind == "ramp":
-        return Ramp(d1, d2, float(sec.get("rate", 0.0)), t0)
-    if kind == "csv":
-        f = sec.get("file")
-        if f is None:
-            raise ConfigError(f"{path}.file", None, 'a CSV file path when input.kind = "csv"')
-        p = Path(f)
-        if not p.is_absolute() and base_dir is not None and not p.is_file():
-            p = Path(base_dir) / p
-        return Table.from_csv(p, f"{path}.file")
-    raise ConfigError(f"{path}.kind", kind, "one of 'constant', 'step', 'sine', 'ramp', 'csv'")
+    """The open-loop profile of a complete, validated ``[input]`` table (:data:`INPUT_KINDS`)."""
+    kind = sec["kind"]
+    build = INPUT_KINDS.get(kind) if isinstance(kind, str) else None
+    if build is None:
+        raise ConfigError(f"{path}.kind", kind, "one of " + ", ".join(repr(k) for k in INPUT_KINDS))
+    try:
+        return build(sec, path, base_dir)
+    except KeyError as e:
+        raise ConfigError(f"{path}.{e.args[0]}", None, f"a value when {path}.kind = {kind!r}") from None
 
 
 @dataclass(frozen=True)
@@ -407,8 +422,9 @@ class StateFeedback:
         if xs.shape != (2,) or not np.all(np.isfinite(xs)):
             raise ConfigError("controller.x_star", xs.tolist(), "two finite numbers [beta*, r*]")
         object.__setattr__(self, "x_star", xs)
-        if self.delay_initial not in ("zero", "hold"):
-            raise ConfigError("controller.delay_initial", self.delay_initial, "'zero' or 'hold'")
+        if self.delay_initial not in DELAY_INITIAL:
+            raise ConfigError("controller.delay_initial", self.delay_initial,
+                              " or ".join(repr(v) for v in DELAY_INITIAL))
 
     def describe(self) -> dict:
         return {"gain": self.gain.tolist(), "delay": self.delay, "x_star": self.x_star.tolist(),

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..checks import check_delay, check_number
+from ..checks import check_delay, check_gain, check_key
 from ..errors import ConfigError
 from .laws import StateFeedback
 
@@ -124,7 +124,7 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
     if sat in ("none", False):
         sat = None
     if sat is not None:
-        sat = check_number(sat, "controller.saturation", lo=0.0, lo_open=True, unit="rad")
+        sat = check_key(sat, "controller.saturation")
     if feedback is not None:
         if not isinstance(feedback, StateFeedback):
             raise ConfigError("controller", feedback, "a singletrack.control.laws.StateFeedback")
@@ -150,6 +150,6 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
             equilibrium = solve_equilibrium(model, U=np.zeros(2) if u_star is None else u_star)
         F = design(reduce(model, equilibrium), poles).F
     else:
-        F = gain  # checked by StateFeedback under controller.gain
+        F = check_gain(gain, "controller.gain", chi=model.params.vehicle.chi)
     xs = np.zeros(2) if x_star is None else x_star
     return Loop(StateFeedback(gain=F, delay=d, x_star=xs, delay_initial=dinit), sat, source)

@@ -109,7 +109,7 @@ class Cache:
 
 
 def _jsonable(obj):
-    from ..cli.app import to_jsonable
+    from ..results import to_jsonable
 
     return to_jsonable(obj, nonfinite="string")
 

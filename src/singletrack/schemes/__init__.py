@@ -1,4 +1,4 @@
-"""Registry of PDE schemes (one plug-in axis, STYLE.md).
+"""Registry of PDE schemes (one plug-in axis: a name or a class both work).
 
 ``SCHEMES`` maps names to scheme classes; :func:`get_scheme` accepts a registered name,
 ``"default"``, a :class:`~singletrack.schemes.base.Scheme` subclass or an instance. Unknown

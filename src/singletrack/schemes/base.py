@@ -281,7 +281,7 @@ class Stepper(ABC):
 
 
 class Scheme(ABC):
-    """Base class of the PDE schemes. Subclasses are small final classes (STYLE.md)."""
+    """Base class of the PDE schemes. Subclasses are small final classes that declare their name and order."""
 
     #: registry name
     name: ClassVar[str] = "abstract"

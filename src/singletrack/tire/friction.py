@@ -38,7 +38,9 @@ class FrictionLaw:
 
     def kernel_params(self) -> tuple[int, float, float, float, float]:
         """(code, p1, p2, p3, p4) for numba kernels; code -1 means 'call Python'."""
-        return (-1, 0.0, 0.0, 0.0, 0.0)
+        from ..schemes.layout import LAW_PYTHON  # the kernels' code table (loaded with the schemes)
+
+        return (LAW_PYTHON, 0.0, 0.0, 0.0, 0.0)
 
     @property
     def lower_bound(self) -> float:
@@ -67,7 +69,9 @@ class Constant(FrictionLaw):
         return 0.0 * np.asarray(alpha, dtype=float)
 
     def kernel_params(self):
-        return (0, float(self.mu), 0.0, 0.0, 0.0)
+        from ..schemes.layout import LAW_CONSTANT
+
+        return (LAW_CONSTANT, float(self.mu), 0.0, 0.0, 0.0)
 
     @property
     def lower_bound(self) -> float:
@@ -125,7 +129,9 @@ class Stribeck(FrictionLaw):
         return -(self.mu_s - self.mu_c) * e * dx * (vx / self.v_s) * np.sign(alpha)
 
     def kernel_params(self):
-        return (1, float(self.mu_c), float(self.mu_s), float(self.v_s), float(self.delta))
+        from ..schemes.layout import LAW_STRIBECK
+
+        return (LAW_STRIBECK, float(self.mu_c), float(self.mu_s), float(self.v_s), float(self.delta))
 
     @property
     def lower_bound(self) -> float:
