@@ -16,6 +16,7 @@ error.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -77,18 +78,17 @@ def check_number(v, path: str, lo: float | None = None, hi: float | None = None,
     int or float
         ``int`` when ``integer`` is set, else ``float``.
     """
-    rng = range_text(lo, hi, lo_open, hi_open, unit, integer)
+    if is_number(v) and math.isfinite(v) and not (integer and int(v) != v) \
+            and (lo is None or (v > lo if lo_open else v >= lo)) and (hi is None or (v < hi if hi_open else v <= hi)):
+        return int(v) if integer else float(v)
+    rng = range_text(lo, hi, lo_open, hi_open, unit, integer)  # words only for the message
     if not is_number(v):
         raise error(path, v, rng)
     if not math.isfinite(v):
         raise error(path, v, rng, "NaN and infinity are not allowed." + (f" {hint}" if hint else ""))
     if integer and int(v) != v:
         raise error(path, v, rng)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise error(path, v, rng, hint)
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise error(path, v, rng, hint)
-    return int(v) if integer else float(v)
+    raise error(path, v, rng, hint)
 
 
 # ------------------------------------------------------------------------------------------
@@ -247,6 +247,7 @@ RANGES: dict[str, Range] = {
 _INDEX = re.compile(r"\[\d+\]")
 
 
+@functools.lru_cache(maxsize=1024)
 def range_of(path: str) -> Range | None:
     """The range of a key path, or None for a key without a numeric range.
 

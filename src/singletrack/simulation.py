@@ -25,6 +25,7 @@ and :math:`\alpha(t)` built from the applied (delayed, saturated) steering.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -153,14 +154,23 @@ def _short(v):
     return v
 
 
+@functools.lru_cache(maxsize=1)
+def _default_config():
+    """The default preset's config, loaded once (a Config is read, never changed, by the driver)."""
+    from .config import load_config
+    from .params import DEFAULT_PRESET
+
+    return load_config(preset=DEFAULT_PRESET)
+
+
 def _sections(model_or_config):
     """(model, sections, resolved base, base dir) from a model, Params, Config, path or None."""
     from .config import Config, default_sections, load_config, params_to_dict
-    from .params import DEFAULT_PRESET, Params
+    from .params import Params
 
     obj = model_or_config
     if obj is None:
-        obj = load_config(preset=DEFAULT_PRESET)
+        obj = _default_config()
     if isinstance(obj, (str, Path)):
         obj = load_config(obj)
     defaults = default_sections(_RUN_SECTIONS)  # fresh copies: the caller may change them
