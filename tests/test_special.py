@@ -1,11 +1,13 @@
-"""The φ-functions: the numpy functions against their definitions and against their numba twins."""
+"""The φ-functions: the numpy functions against their definitions and against their compiled twins."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from singletrack.special import dphi1, nb_phi1, nb_phi12, phi1, phik
+from singletrack.schemes._physics import nb_phi1
+from singletrack.special import dphi1, phi1, phik
+from singletrack.spectra.kernels import nb_phi12
 
 
 def test_phi1_real_and_complex_keep_dtype():

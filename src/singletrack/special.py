@@ -10,9 +10,12 @@ so :math:`\varphi_1(x) = (1 - e^{-x})/x` (the steady profile
 :math:`\hat z(\xi) = k\,\xi\,\varphi_1(a\xi)` of Lemma ``prop:pass``) and
 :math:`\varphi_2(x) = (x - 1 + e^{-x})/x^2`; :math:`\varphi_k' = k\varphi_{k+1} - \varphi_k`.
 
-The numpy functions (real or complex arrays, dtype kept) and their numba twins for the
-compiled kernels live side by side here and are tested against each other
-(``tests/test_special.py``). Every other module reads them from here.
+The numpy functions (real or complex arrays, dtype kept) and their scalar twins for the
+compiled kernels (:func:`phi1_scalar`, :func:`phi12_scalar`) live side by side here and are
+tested against each other (``tests/test_special.py``). The scalar twins are plain Python with
+scalar arithmetic only: the kernels compile them with numba where they are used
+(``schemes/_physics.py``, ``spectra/kernels.py``), so importing this module does not load
+numba. Every other module reads them from here.
 """
 
 from __future__ import annotations
@@ -21,9 +24,8 @@ import cmath
 import math
 
 import numpy as np
-from numba import njit
 
-__all__ = ["phik", "phi1", "dphi1", "phik_divdiff", "nb_phi1", "nb_phi12"]
+__all__ = ["phik", "phi1", "dphi1", "phik_divdiff", "phi1_scalar", "phi12_scalar"]
 
 #: |x| below which the series is summed (the recurrence cancels there)
 _SERIES_R = 2.0
@@ -33,11 +35,20 @@ _GL24 = np.polynomial.legendre.leggauss(24)
 _INV_FACT = np.array([1.0 / math.factorial(j) for j in range(40)])
 
 
+def _terms(r: float, k: int) -> int:
+    """Series terms for |x| ≤ r: until r^j k!/(j+k)! < 1e-17 (at most :data:`_SERIES_TERMS`)."""
+    j, t = 0, 1.0
+    while t > 1e-17 and j < _SERIES_TERMS:
+        j += 1
+        t *= r / (j + k)
+    return j + 1
+
+
 def _series(x, k):
-    """Σ_j (-x)^j/(j+k)! (converges fast for |x| < 2)."""
+    """Σ_j (-x)^j/(j+k)! (converges fast for |x| < 2), with as many terms as round-off needs."""
     acc = np.zeros_like(x)
     term = np.full_like(x, 1.0 / math.factorial(k))
-    for j in range(_SERIES_TERMS):
+    for j in range(_terms(float(np.max(np.abs(x))), k)):
         acc = acc + term
         term = term * (-x) / (j + k + 1)
     return acc
@@ -74,13 +85,38 @@ def phik(x, k: int):
 
 
 def phi1(x):
-    r""":math:`\varphi_1(x) = (1 - e^{-x})/x`, stable at x → 0 (numpy)."""
-    return phik(x, 1)
+    r""":math:`\varphi_1(x) = (1 - e^{-x})/x`, stable at x → 0 (numpy).
+
+    For real x the closed form with ``expm1`` is exact to round-off for every x ≠ 0 (and 1 at
+    x = 0), so no series is needed; complex x goes through :func:`phik`.
+    """
+    x = np.asarray(x)
+    if np.iscomplexobj(x):
+        return phik(x, 1)
+    x = x.astype(float)
+    out = np.ones_like(x)
+    nz = x != 0
+    out[nz] = -np.expm1(-x[nz]) / x[nz]
+    return out
 
 
 def dphi1(x):
-    r""":math:`\varphi_1'(x) = \varphi_2(x) - \varphi_1(x) = (e^{-x}(1+x) - 1)/x^2`, stable at x → 0."""
-    return phik(x, 2) - phik(x, 1)
+    r""":math:`\varphi_1'(x) = \varphi_2(x) - \varphi_1(x) = (e^{-x}(1+x) - 1)/x^2`, stable at x → 0.
+
+    Real x: the series below |x| = 1/2 (where the closed form cancels), the closed form beyond.
+    """
+    x = np.asarray(x)
+    if np.iscomplexobj(x):
+        return phik(x, 2) - phik(x, 1)
+    x = x.astype(float)
+    out = np.empty_like(x)
+    small = np.abs(x) < 0.5
+    if np.any(small):
+        xs = x[small]
+        out[small] = _series(xs, 2) - _series(xs, 1)
+    xl = x[~small]
+    out[~small] = (np.exp(-xl) * (1.0 + xl) - 1.0) / (xl * xl)
+    return out
 
 
 def _dphik(x, k):
@@ -114,13 +150,12 @@ def phik_divdiff(x0, x1, k: int):
 
 
 # ------------------------------------------------------------------------------------------
-# numba twins (scalars, for the compiled kernels)
+# scalar twins (compiled by the kernels that use them)
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def nb_phi1(x):
-    r""":math:`\varphi_1(x)` for a real scalar (numba twin of :func:`phi1`).
+def phi1_scalar(x):
+    r""":math:`\varphi_1(x)` for a real scalar (twin of :func:`phi1`, compiled in the kernels).
 
     Three series terms below |x| = 1e-5 (truncation < 5e-17), ``expm1`` beyond.
     """
@@ -129,9 +164,8 @@ def nb_phi1(x):
     return -math.expm1(-x) / x
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def nb_phi12(x):
-    r"""(:math:`\varphi_1(x)`, :math:`\varphi_2(x)`) for a complex scalar (numba twin of :func:`phik`).
+def phi12_scalar(x):
+    r"""(:math:`\varphi_1(x)`, :math:`\varphi_2(x)`) for a complex scalar (twin of :func:`phik`, compiled in the kernels).
 
     Horner on the series for |x| < 1 (as many terms as round-off needs), closed form beyond.
     """

@@ -19,13 +19,15 @@ import click
 
 from .. import __version__
 from ..errors import SingletrackError
-from ..results import to_jsonable
 
-__all__ = ["main", "common_options", "load_from_cli", "emit_json", "to_jsonable", "fail", "op_options",
+__all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_options",
            "operating_point"]
 
 
 def emit_json(obj) -> None:
+    """Print ``obj`` as strict JSON (non-finite numbers as null) on stdout."""
+    from ..results import to_jsonable  # lazily: the results room loads the compiled schemes
+
     click.echo(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
 
 

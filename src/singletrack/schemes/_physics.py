@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, objmode
 
-from ..special import nb_phi1
+from ..special import phi1_scalar
 from .layout import (
     AX,
     AX_C,
@@ -68,6 +68,9 @@ from .layout import (
     VEH_M,
     VEH_VX,
 )
+
+#: the compiled twin of :func:`singletrack.special.phi1` (same source)
+nb_phi1 = njit(cache=True, error_model="numpy", inline="always")(phi1_scalar)
 
 __all__ = ["pack_physics", "NPHYS", "VEH", "register_callable", "release_callables"]
 

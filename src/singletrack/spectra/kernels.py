@@ -3,7 +3,7 @@ r"""Compiled twins of route 2 for the stability chart: uniform pressure, no ξ-d
 Axle coefficients are packed as ``co[i] = [c, a, gP, g1, galpha, FP, F1, Falpha]``; for uniform
 pressure p' = 0, so g_D and F_D never act. The vehicle enters as A1, G1, Kx, Kd and δ_U. The
 vehicle determinant is :func:`singletrack.spectra.characteristic.vehicle_det` compiled from the
-same source; the φ-functions are :func:`singletrack.special.nb_phi12`. ``tests/test_spectrum.py``
+same source; the φ-functions are :func:`singletrack.special.phi12_scalar`, compiled here. ``tests/test_spectrum.py``
 compares :func:`nb_chi` with the numpy χ and the chart cell with :func:`~singletrack.spectra.spectrum`.
 """
 
@@ -14,12 +14,15 @@ import cmath
 import numba
 import numpy as np
 
-from ..special import nb_phi12
+from ..special import phi12_scalar
 from .characteristic import vehicle_det
 
 __all__ = ["nb_chi", "nb_newton", "nb_count_right", "nb_find_rightmost", "nb_rightmost", "nb_chart_core"]
 
 _NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+#: the compiled twin of :func:`singletrack.special.phik` for k = 1, 2 (same source)
+nb_phi12 = numba.njit(**_NB)(phi12_scalar)
 
 
 #: the compiled twin of :func:`vehicle_det` (same source)
