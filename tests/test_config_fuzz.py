@@ -6,9 +6,7 @@ and a boolean, both commands run through click's CliRunner on the ``paper`` pres
 outcomes:
 
 * exit 0;
-* exit 2 with one paragraph that names the key path (the config error);
-* exit 1 with a result whose ``status`` < 0 (a run stopped at a divergence bound, or an
-  equilibrium that failed): the command ran and reported it.
+* exit 2 with one paragraph that names the key path (the config error).
 
 Never exit 3 ("internal error ... This is a bug") and never a traceback.
 
@@ -97,14 +95,11 @@ def _invoke(args: list[str]):
 
 
 def _check(code: int, stdout: str, out: str, key: str, label: str) -> None:
-    assert code in (0, 1, 2), (label, code, out)
+    assert code in (0, 2), (label, code, out)
     if code == 2:
         m = _PATH.search(out)
         assert m and _names_key(m.group(1), key), (label, out)
         assert out.count("singletrack: error:") == 1, (label, out)
-    elif code == 1:
-        status = json.loads(stdout)["status"]
-        assert status < 0, (label, out)
 
 
 def _cache_keys(sets: list[str]):

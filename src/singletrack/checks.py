@@ -147,7 +147,8 @@ MAX_SAMPLES = 10_000_000
 _ANGLE = "the model describes forward motion: beyond ±π/2 rad (±90°) the vehicle turns around"
 _FRICTION = ("> 0, from 1e-3 (a fiftieth of wet ice, μ ≈ 0.05) to 10 (five times racing slicks, μ ≈ 2), "
              "so that the slip a = σ̄0|α|/μ stays finite")
-_BOUND = "A divergence bound > 0; beyond 1e6{} it cannot stop a run before the state overflows."
+_BOUND = ("A divergence bound from 1e-6{0} (below, any state but rest trips it at the first step) to 1e6{0} "
+          "(beyond, it cannot stop a run before the state overflows).")
 
 #: Physical range of every number of the model and of its config, by key. ``tire.K`` applies
 #: to both axles (``tire.front.K``, ``tire.rear.K``); the friction-law keys ``tire.mu.*``
@@ -233,9 +234,9 @@ RANGES: dict[str, Range] = {
         "0 < rtol < 1; below 1e-12 the requested accuracy of β, r is beyond the round-off of the schemes.")),
     "simulation.output_dt": Range(1e-9, T_MAX, unit="s", why=(
         f"From 1 ns to {T_MAX:g} s, with at most {MAX_SAMPLES:g} samples t_end/output_dt.")),
-    "simulation.bound_beta": Range(0.0, 1e6, lo_open=True, unit="rad", why=_BOUND.format(" rad")),
-    "simulation.bound_r": Range(0.0, 1e6, lo_open=True, unit="rad/s", why=_BOUND.format(" rad/s")),
-    "simulation.bound_z": Range(0.0, 1e6, lo_open=True, why=_BOUND.format("")),
+    "simulation.bound_beta": Range(1e-6, 1e6, unit="rad", why=_BOUND.format(" rad")),
+    "simulation.bound_r": Range(1e-6, 1e6, unit="rad/s", why=_BOUND.format(" rad/s")),
+    "simulation.bound_z": Range(1e-6, 1e6, why=_BOUND.format("")),
     # charts
     "chart.n": Range(4, 128, integer=True, why="Chebyshev intervals per tire of the spectrum: 4 to 128."),
     "chart.chunk": Range(1, 1_000_000, integer=True, why="Cells per checkpointed chunk: 1 to 1e6."),

@@ -112,8 +112,14 @@ def dphi1(x):
     out = np.empty_like(x)
     small = np.abs(x) < 0.5
     if np.any(small):
+        # φ1' = Σ_j (-x)^j [1/(j+2)! − 1/(j+1)!] = −Σ_j (j+1)(-x)^j/(j+2)!, one series
         xs = x[small]
-        out[small] = _series(xs, 2) - _series(xs, 1)
+        acc = np.zeros_like(xs)
+        power = np.ones_like(xs)
+        for j in range(_terms(0.5, 2)):
+            acc -= (j + 1) / math.factorial(j + 2) * power
+            power = power * (-xs)
+        out[small] = acc
     xl = x[~small]
     out[~small] = (np.exp(-xl) * (1.0 + xl) - 1.0) / (xl * xl)
     return out
@@ -165,7 +171,7 @@ def phi1_scalar(x):
 
 
 def phi12_scalar(x):
-    r"""(:math:`\varphi_1(x)`, :math:`\varphi_2(x)`) for a complex scalar (twin of :func:`phik`, compiled in the kernels).
+    r"""(:math:`\varphi_1(x)`, :math:`\varphi_2(x)`) for a complex scalar (twin of :func:`phik`, compiled by kernels).
 
     Horner on the series for |x| < 1 (as many terms as round-off needs), closed form beyond.
     """
