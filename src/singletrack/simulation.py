@@ -41,46 +41,9 @@ from .control.resolve import Loop, resolve_loop
 from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
 from .results import SimulationResult
-from .schemes import get_scheme
+from .schemes import get_scheme, layout
 from .schemes._physics import pack_physics, release_callables
 from .schemes.base import Buffers, Grid, History, KernelInputs, Problem, Records, Scheme, lattice_steps
-from .schemes.layout import (
-    BOUND_BETA,
-    BOUND_R,
-    BOUND_Z,
-    EV_BREAK,
-    EV_JUMP,
-    EV_OUTPUT,
-    EV_SPLIT,
-    EV_ZOUT,
-    FAULT_TIME,
-    FAULT_VALUE,
-    HIST_CAP,
-    NFAULT,
-    NHIST,
-    NOUT,
-    NREC,
-    NSTATUS,
-    NZOUT,
-    OUT_COUNT,
-    QTY_UNKNOWN,
-    QUANTITIES,
-    REC_ALPHA,
-    REC_FY,
-    REC_NORM,
-    REC_U,
-    REC_X,
-    REC_Z1,
-    ST_CODE,
-    ST_IRREGULAR,
-    ST_STEPS,
-    ST_WHAT,
-    STATUS,
-    STATUS_COMPLETED,
-    STATUS_INTERRUPTED,
-    STATUS_NONFINITE,
-    ZOUT_COUNT,
-)
 
 __all__ = ["simulate", "SimulationError", "Problem"]
 
@@ -478,22 +441,22 @@ def _events(prob: Problem, sch, grid):
     t_end = prob.t_end
     n_out = int(math.floor(t_end / prob.output_dt + 1e-9))
     ts = [np.arange(n_out + 1) * prob.output_dt]
-    fs = [np.full(n_out + 1, EV_OUTPUT, dtype=np.int64)]
+    fs = [np.full(n_out + 1, layout.EV_OUTPUT, dtype=np.int64)]
     n_z = int(math.floor(t_end / prob.z_output_dt + 1e-9))
     zt = np.arange(n_z + 1) * prob.z_output_dt
     ts.append(zt)
-    fs.append(np.full(zt.size, EV_ZOUT, dtype=np.int64))
+    fs.append(np.full(zt.size, layout.EV_ZOUT, dtype=np.int64))
     if abs(zt[-1] - t_end) > tol:
         ts.append(np.array([t_end]))
-        fs.append(np.array([EV_ZOUT], dtype=np.int64))
+        fs.append(np.array([layout.EV_ZOUT], dtype=np.int64))
     for tb, kind in prob.breaks:
         ts.append(np.array([tb]))
-        fs.append(np.array([EV_BREAK | (EV_JUMP if kind == "jump" else 0)], dtype=np.int64))
+        fs.append(np.array([layout.EV_BREAK | (layout.EV_JUMP if kind == "jump" else 0)], dtype=np.int64))
     if prob.feedback is not None and prob.delay > 0:
         for k in (2, 3):
             if k * prob.delay < t_end:
                 ts.append(np.array([k * prob.delay]))
-                fs.append(np.array([EV_SPLIT], dtype=np.int64))
+                fs.append(np.array([layout.EV_SPLIT], dtype=np.int64))
     for te, f in sch.extra_events(prob, grid):
         ts.append(np.array([te]))
         fs.append(np.array([f], dtype=np.int64))
@@ -519,14 +482,15 @@ def _buffers(prob: Problem, h, ev_t, nxi_out) -> Buffers:
     n_out = int(np.count_nonzero(ev_t >= 0)) + 4
     xi_out = np.linspace(0.0, 1.0, int(nxi_out))
     n_z = int(math.floor(prob.t_end / prob.z_output_dt + 1e-9)) + 3
-    hinfo = np.zeros(NHIST, dtype=np.int64)
-    hinfo[HIST_CAP] = cap
+    hinfo = np.zeros(layout.NHIST, dtype=np.int64)
+    hinfo[layout.HIST_CAP] = cap
     history = History(t=np.zeros(cap), X=np.zeros((cap, 2)), dleft=np.zeros((cap, 2)), dright=np.zeros((cap, 2)),
                       info=hinfo)
-    records = Records(t=np.zeros(n_out), rows=np.zeros((n_out, NREC)), info=np.zeros(NOUT, dtype=np.int64),
+    records = Records(t=np.zeros(n_out), rows=np.zeros((n_out, layout.NREC)),
+                      info=np.zeros(layout.NOUT, dtype=np.int64),
                       xi=xi_out, z_t=np.zeros(n_z), z=np.zeros((n_z, 2, xi_out.size)),
-                      z_delta=np.zeros((n_z, 2, xi_out.size)), z_info=np.zeros(NZOUT, dtype=np.int64),
-                      status=np.zeros(NSTATUS, dtype=np.int64), fault=np.zeros(NFAULT))
+                      z_delta=np.zeros((n_z, 2, xi_out.size)), z_info=np.zeros(layout.NZOUT, dtype=np.int64),
+                      status=np.zeros(layout.NSTATUS, dtype=np.int64), fault=np.zeros(layout.NFAULT))
     return Buffers(history=history, records=records)
 
 
@@ -552,12 +516,12 @@ def _run(stepper, rec: Records, ev_t, ev_f, nsteps, h, t_end, progress):
             stepper.advance(n0, n1, ev_t[lo:hi], ev_f[lo:hi])
             if bar is not None:
                 bar.update(round(tb - ta, 9))
-            if rec.status[ST_CODE] != STATUS_COMPLETED or n1 >= nsteps:
+            if rec.status[layout.ST_CODE] != layout.STATUS_COMPLETED or n1 >= nsteps:
                 break
             n0 = n1
     except KeyboardInterrupt:
-        rec.status[ST_CODE] = STATUS_INTERRUPTED
-        rec.fault[FAULT_TIME] = rec.t[max(0, rec.info[OUT_COUNT] - 1)]
+        rec.status[layout.ST_CODE] = layout.STATUS_INTERRUPTED
+        rec.fault[layout.FAULT_TIME] = rec.t[max(0, rec.info[layout.OUT_COUNT] - 1)]
     finally:
         if bar is not None:
             bar.close()
@@ -571,32 +535,33 @@ def _run(stepper, rec: Records, ev_t, ev_f, nsteps, h, t_end, progress):
 
 def _message(rec: Records, t_end, n_rec_t):
     """(status code, message) from the run status and the table of :data:`~singletrack.schemes.layout.STATUS`."""
-    code = int(rec.status[ST_CODE])
-    q = QUANTITIES.get(int(rec.status[ST_WHAT]), QTY_UNKNOWN)
-    template = STATUS.get(code, STATUS[STATUS_INTERRUPTED]).template
-    msg = template.format(t_end=t_end, t=float(rec.fault[FAULT_TIME]),
+    code = int(rec.status[layout.ST_CODE])
+    q = layout.QUANTITIES.get(int(rec.status[layout.ST_WHAT]), layout.QTY_UNKNOWN)
+    template = layout.STATUS.get(code, layout.STATUS[layout.STATUS_INTERRUPTED]).template
+    msg = template.format(t_end=t_end, t=float(rec.fault[layout.FAULT_TIME]),
                           last=float(n_rec_t) if n_rec_t is not None else 0.0,
-                          value=abs(float(rec.fault[FAULT_VALUE])), name=q.name, what=q.what, key=q.key)
+                          value=abs(float(rec.fault[layout.FAULT_VALUE])), name=q.name, what=q.what, key=q.key)
     return code, msg
 
 
 def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, secs, wall):
     rec = buf.records
-    n = int(rec.info[OUT_COUNT])
+    n = int(rec.info[layout.OUT_COUNT])
     t = rec.t[:n]
     v = rec.rows[:n]
     code, msg = _message(rec, prob.t_end, t[-1] if n else None)
     # never report success with non-finite output
     if code >= 0 and not np.all(np.isfinite(v)):
         bad = np.argwhere(~np.isfinite(v))[0]
-        code = STATUS_NONFINITE
+        code = layout.STATUS_NONFINITE
         msg = f"stopped: a non-finite value in the output at t = {t[bad[0]]:.6g} s (column {bad[1]})"
-    m = int(rec.z_info[ZOUT_COUNT])
+    m = int(rec.z_info[layout.ZOUT_COUNT])
     sat, controller, bounds = req.loop.saturation, req.loop.feedback, req.bounds
     sim = dict(resolved.get("simulation", secs["simulation"]))
     sim.update({"t_end": prob.t_end, "scheme": req.scheme.name, "dt": "auto" if req.dt is None else req.dt,
-                "nxi": req.nxi, "rtol": req.rtol, "output_dt": req.output_dt, "bound_beta": float(bounds[BOUND_BETA]),
-                "bound_r": float(bounds[BOUND_R]), "bound_z": float(bounds[BOUND_Z])})
+                "nxi": req.nxi, "rtol": req.rtol, "output_dt": req.output_dt,
+                "bound_beta": float(bounds[layout.BOUND_BETA]),
+                "bound_r": float(bounds[layout.BOUND_R]), "bound_z": float(bounds[layout.BOUND_Z])})
     resolved = dict(resolved)
     resolved["simulation"] = sim
     if controller is not None:
@@ -610,11 +575,12 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
     desc = prob.initial.desc
     resolved["initial"] = {"beta": float(req.x0[0]), "r": float(req.x0[1]),
                            "z": desc if isinstance(desc, str) else _jsonable_z(desc)}
-    stats = {"steps": int(rec.status[ST_STEPS]), "irregular_steps": int(rec.status[ST_IRREGULAR]),
+    stats = {"steps": int(rec.status[layout.ST_STEPS]), "irregular_steps": int(rec.status[layout.ST_IRREGULAR]),
              "wall_time_s": wall}
     return SimulationResult(
-        t=t, X=v[:, REC_X], U=v[:, REC_U], Fy=v[:, REC_FY], alpha=v[:, REC_ALPHA], norm=v[:, REC_NORM],
-        z1=v[:, REC_Z1], t_z=rec.z_t[:m], xi=rec.xi, z=rec.z[:m], z_delta=rec.z_delta[:m],
+        t=t, X=v[:, layout.REC_X], U=v[:, layout.REC_U], Fy=v[:, layout.REC_FY], alpha=v[:, layout.REC_ALPHA],
+        norm=v[:, layout.REC_NORM],
+        z1=v[:, layout.REC_Z1], t_z=rec.z_t[:m], xi=rec.xi, z=rec.z[:m], z_delta=rec.z_delta[:m],
         status=code, message=msg, t_end=prob.t_end, scheme=req.scheme.name, grid=grid.to_dict(),
         x_star=prob.x_star.copy(), version=__version__, config=resolved, stats=stats)
 

@@ -33,39 +33,8 @@ import math
 import numpy as np
 
 from ..errors import SchemeError
+from . import layout
 from .base import Grid, Scheme, Stepper
-from .layout import (
-    BOUND_BETA,
-    BOUND_R,
-    EV_BREAK,
-    EV_OUTPUT,
-    EV_SPLIT,
-    EV_ZOUT,
-    FAULT_TIME,
-    FAULT_VALUE,
-    NREC,
-    OUT_COUNT,
-    QTY_BETA,
-    QTY_FORCE,
-    QTY_R,
-    REC_ALPHA1,
-    REC_ALPHA2,
-    REC_BETA,
-    REC_DELTA1,
-    REC_DELTA2,
-    REC_FY1,
-    REC_FY2,
-    REC_NORM,
-    REC_R,
-    REC_Z1_FRONT,
-    REC_Z1_REAR,
-    ST_CODE,
-    ST_STEPS,
-    ST_WHAT,
-    STATUS_BOUND,
-    STATUS_NONFINITE,
-    ZOUT_COUNT,
-)
 
 __all__ = ["DelayReduction"]
 
@@ -247,31 +216,31 @@ class _DDEStepper(Stepper):
                 xx = lo + (hi - lo) * 0.5 * (xg + 1)
                 d = self._profile(i, t, y, xx) - steady_profile(ax, al[i], xx)
                 nrm += float(np.sum((hi - lo) * 0.5 * wg * d * d))
-        if flags & EV_OUTPUT and b.info[OUT_COUNT] < b.t.size:
-            r = b.info[OUT_COUNT]
+        if flags & layout.EV_OUTPUT and b.info[layout.OUT_COUNT] < b.t.size:
+            r = b.info[layout.OUT_COUNT]
             b.t[r] = t
-            row = np.zeros(NREC)
-            row[REC_BETA] = y[0]
-            row[REC_R] = y[1]
-            row[REC_DELTA1] = U[0]
-            row[REC_DELTA2] = U[1]
-            row[REC_FY1] = Fy[0]
-            row[REC_FY2] = Fy[1]
-            row[REC_ALPHA1] = al[0]
-            row[REC_ALPHA2] = al[1]
-            row[REC_NORM] = math.sqrt(nrm)
-            row[REC_Z1_FRONT] = z1[0]
-            row[REC_Z1_REAR] = z1[1]
+            row = np.zeros(layout.NREC)
+            row[layout.REC_BETA] = y[0]
+            row[layout.REC_R] = y[1]
+            row[layout.REC_DELTA1] = U[0]
+            row[layout.REC_DELTA2] = U[1]
+            row[layout.REC_FY1] = Fy[0]
+            row[layout.REC_FY2] = Fy[1]
+            row[layout.REC_ALPHA1] = al[0]
+            row[layout.REC_ALPHA2] = al[1]
+            row[layout.REC_NORM] = math.sqrt(nrm)
+            row[layout.REC_Z1_FRONT] = z1[0]
+            row[layout.REC_Z1_REAR] = z1[1]
             b.rows[r, :] = row
-            b.info[OUT_COUNT] = r + 1
-        if flags & EV_ZOUT and b.z_info[ZOUT_COUNT] < b.z_t.size:
-            r = b.z_info[ZOUT_COUNT]
+            b.info[layout.OUT_COUNT] = r + 1
+        if flags & layout.EV_ZOUT and b.z_info[layout.ZOUT_COUNT] < b.z_t.size:
+            r = b.z_info[layout.ZOUT_COUNT]
             b.z_t[r] = t
             for i, ax in enumerate(self.ax):
                 zz = self._profile(i, t, y, b.xi)
                 b.z[r, i] = zz
                 b.z_delta[r, i] = zz - steady_profile(ax, al[i], b.xi)
-            b.z_info[ZOUT_COUNT] = r + 1
+            b.z_info[layout.ZOUT_COUNT] = r + 1
 
     # --- integration ---------------------------------------------------------------------
     def advance(self, n0, n1, ev_t, ev_f):
@@ -290,14 +259,14 @@ class _DDEStepper(Stepper):
             while i < ev_t.size and ev_t[i] <= self.t + 1e-12:
                 fl |= int(ev_f[i])
                 i += 1
-            if fl & (EV_OUTPUT | EV_ZOUT) or (self.t >= p.t_end - 1e-12 and fl == 0 and n1 >= nsteps):
-                self._record(self.t, self.y, fl if fl else EV_OUTPUT)
+            if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or (self.t >= p.t_end - 1e-12 and fl == 0 and n1 >= nsteps):
+                self._record(self.t, self.y, fl if fl else layout.EV_OUTPUT)
             if self.t >= t_stop - 1e-12:
                 return
             # next segment end: next break/split event, else the next output (dense), else t_stop
             seg_end = t_stop
             for k in range(i, ev_t.size):
-                if ev_f[k] & (EV_BREAK | EV_SPLIT):
+                if ev_f[k] & (layout.EV_BREAK | layout.EV_SPLIT):
                     seg_end = min(seg_end, float(ev_t[k]))
                     break
             nxt_rec = float(ev_t[i]) if i < ev_t.size else t_stop
@@ -319,15 +288,15 @@ class _DDEStepper(Stepper):
                 self._cur_dense = None
                 msg = solver.step()
                 if solver.status == "failed":
-                    rec.status[ST_CODE] = STATUS_NONFINITE
-                    rec.status[ST_WHAT] = QTY_FORCE
-                    rec.fault[FAULT_TIME] = t_old
+                    rec.status[layout.ST_CODE] = layout.STATUS_NONFINITE
+                    rec.status[layout.ST_WHAT] = layout.QTY_FORCE
+                    rec.fault[layout.FAULT_TIME] = t_old
                     return
                 dense = solver.dense_output()
                 self.hist_t.append(t_old)
                 self.hist_d.append(dense)
                 self.nsteps += 1
-                rec.status[ST_STEPS] += 1
+                rec.status[layout.ST_STEPS] += 1
                 # outputs inside this step
                 while i < ev_t.size and ev_t[i] <= solver.t + 1e-12 and ev_t[i] < seg_b - 1e-12:
                     fl = 0
@@ -339,10 +308,10 @@ class _DDEStepper(Stepper):
                 yv = solver.y
                 bad = self._check(yv)
                 if bad:
-                    rec.status[ST_CODE] = bad[0]
-                    rec.status[ST_WHAT] = bad[1]
-                    rec.fault[FAULT_TIME] = solver.t
-                    rec.fault[FAULT_VALUE] = bad[2]
+                    rec.status[layout.ST_CODE] = bad[0]
+                    rec.status[layout.ST_WHAT] = bad[1]
+                    rec.fault[layout.FAULT_TIME] = solver.t
+                    rec.fault[layout.FAULT_VALUE] = bad[2]
                     return
                 del msg, nxt_rec
                 nxt_rec = 0.0
@@ -352,11 +321,11 @@ class _DDEStepper(Stepper):
     def _check(self, y):
         bnd = self.p.kernel.bounds
         if not np.all(np.isfinite(y)):
-            return (STATUS_NONFINITE, QTY_BETA if not math.isfinite(y[0]) else QTY_R, math.nan)
-        if abs(y[0]) > bnd[BOUND_BETA]:
-            return (STATUS_BOUND, QTY_BETA, y[0])
-        if abs(y[1]) > bnd[BOUND_R]:
-            return (STATUS_BOUND, QTY_R, y[1])
+            return (layout.STATUS_NONFINITE, layout.QTY_BETA if not math.isfinite(y[0]) else layout.QTY_R, math.nan)
+        if abs(y[0]) > bnd[layout.BOUND_BETA]:
+            return (layout.STATUS_BOUND, layout.QTY_BETA, y[0])
+        if abs(y[1]) > bnd[layout.BOUND_R]:
+            return (layout.STATUS_BOUND, layout.QTY_R, y[1])
         return None
 
 
@@ -400,7 +369,7 @@ class DelayReduction(Scheme):
                 for k in (1, 2, 3):
                     te = tb + k / ax.c
                     if 0.0 < te < problem.t_end:
-                        out.append((te, EV_SPLIT))
+                        out.append((te, layout.EV_SPLIT))
         return out
 
     def stepper(self, problem, grid, buffers):
