@@ -32,57 +32,10 @@ from numba import njit
 # __init__; the compiled code looks the functions up when it is compiled
 from ..control import laws as _laws
 from ..errors import SchemeError
+from . import layout
 from ._jit import run_kernel
 from ._physics import axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
-from .layout import (
-    AX,
-    AX_C,
-    BOUND_BETA,
-    BOUND_R,
-    BOUND_Z,
-    CT_BETA_STAR,
-    CT_R_STAR,
-    EV_JUMP,
-    EV_OUTPUT,
-    EV_ZOUT,
-    FAULT_TIME,
-    FAULT_VALUE,
-    FUN_PDPZ,
-    FUN_PZ,
-    FUN_Z1,
-    NFUN,
-    NREC,
-    NTERM,
-    OUT_COUNT,
-    OUT_STOPPED,
-    QTY_BETA,
-    QTY_FORCE,
-    QTY_R,
-    QTY_Z1,
-    REC_ALPHA1,
-    REC_ALPHA2,
-    REC_BETA,
-    REC_DELTA1,
-    REC_DELTA2,
-    REC_FY1,
-    REC_FY2,
-    REC_NORM,
-    REC_R,
-    REC_Z1_FRONT,
-    REC_Z1_REAR,
-    ST_CODE,
-    ST_STEPS,
-    ST_WHAT,
-    STATUS_BOUND,
-    STATUS_COMPLETED,
-    STATUS_NONFINITE,
-    TERM_A,
-    TERM_FY,
-    TERM_GAMMA,
-    TERM_K,
-    ZOUT_COUNT,
-)
 
 __all__ = ["Upwind", "CFL_MAX", "UpwindState", "UpwindGrid"]
 
@@ -145,9 +98,9 @@ def _functionals(Zi, wp, wd, N, fun, i):
     for j in range(N + 1):
         s0 += wp[j] * Zi[j]
         s1 += wd[j] * Zi[j]
-    fun[i, FUN_PZ] = s0
-    fun[i, FUN_PDPZ] = s1
-    fun[i, FUN_Z1] = Zi[N]
+    fun[i, layout.FUN_PZ] = s0
+    fun[i, layout.FUN_PDPZ] = s1
+    fun[i, layout.FUN_Z1] = Zi[N]
 
 
 @njit(cache=True, error_model="numpy")
@@ -159,12 +112,12 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, Zs, 
     _laws.control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, U)
     slip_angles(ph, X, U, al)
     for i in range(2):
-        axle_terms(ph, i, al[i], fun[i, FUN_PZ], fun[i, FUN_Z1], fun[i, FUN_PDPZ], terms)
-    vehicle_rhs(ph, X, terms[0, TERM_FY], terms[1, TERM_FY], Xd)
+        axle_terms(ph, i, al[i], fun[i, layout.FUN_PZ], fun[i, layout.FUN_Z1], fun[i, layout.FUN_PDPZ], terms)
+    vehicle_rhs(ph, X, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], Xd)
     for i in range(2):
-        c = ph[AX * i + AX_C]
-        a = terms[i, TERM_A]
-        g = terms[i, TERM_GAMMA]
+        c = ph[layout.AX * i + layout.AX_C]
+        a = terms[i, layout.TERM_A]
+        g = terms[i, layout.TERM_GAMMA]
         K[i, 0] = 0.0
         inv = c / dxi
         for j in range(1, N + 1):
@@ -228,51 +181,51 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
             hp = nxt - cur
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al, terms, k1,
                    K1, dxi)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, TERM_FY])
-                    and math.isfinite(terms[1, TERM_FY])):
-                status[ST_CODE] = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_FORCE
-                fstat[FAULT_TIME] = cur
+            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, layout.TERM_FY])
+                    and math.isfinite(terms[1, layout.TERM_FY])):
+                status[layout.ST_CODE] = layout.STATUS_NONFINITE
+                status[layout.ST_WHAT] = layout.QTY_FORCE
+                fstat[layout.FAULT_TIME] = cur
                 return
-            rec[REC_BETA] = X[0]
-            rec[REC_R] = X[1]
-            rec[REC_DELTA1] = U[0]
-            rec[REC_DELTA2] = U[1]
-            rec[REC_FY1] = terms[0, TERM_FY]
-            rec[REC_FY2] = terms[1, TERM_FY]
-            rec[REC_ALPHA1] = al[0]
-            rec[REC_ALPHA2] = al[1]
-            rec[REC_Z1_FRONT] = fun[0, FUN_Z1]
-            rec[REC_Z1_REAR] = fun[1, FUN_Z1]
-            if fl & EV_JUMP:
+            rec[layout.REC_BETA] = X[0]
+            rec[layout.REC_R] = X[1]
+            rec[layout.REC_DELTA1] = U[0]
+            rec[layout.REC_DELTA2] = U[1]
+            rec[layout.REC_FY1] = terms[0, layout.TERM_FY]
+            rec[layout.REC_FY2] = terms[1, layout.TERM_FY]
+            rec[layout.REC_ALPHA1] = al[0]
+            rec[layout.REC_ALPHA2] = al[1]
+            rec[layout.REC_Z1_FRONT] = fun[0, layout.FUN_Z1]
+            rec[layout.REC_Z1_REAR] = fun[1, layout.FUN_Z1]
+            if fl & layout.EV_JUMP:
                 _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                        cur, 1, tol, X, Z, wp, wd, N, fun, Ul, al, termsl, kl, Kl, dxi)
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
-            if fl & (EV_OUTPUT | EV_ZOUT) or final or False:
-                nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
+            if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final or False:
+                nrm = (X[0] - ctrl[layout.CT_BETA_STAR]) ** 2 + (X[1] - ctrl[layout.CT_R_STAR]) ** 2
                 for i in range(2):
                     for j in range(N + 1):
-                        dd = Z[i, j] - steady_z(terms[i, TERM_K], terms[i, TERM_A], xg[j])
+                        dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
                         nrm += wg[i, j] * dd * dd
-                rec[REC_NORM] = math.sqrt(nrm)
-                if (fl & EV_OUTPUT or final) and oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[OUT_COUNT]
+                rec[layout.REC_NORM] = math.sqrt(nrm)
+                if (fl & layout.EV_OUTPUT or final) and oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    r = oinfo[layout.OUT_COUNT]
                     out_t[r] = cur
-                    for j in range(NREC):
+                    for j in range(layout.NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
+                    oinfo[layout.OUT_COUNT] = r + 1
                     last_rec = cur
-                if fl & EV_ZOUT and zinfo[ZOUT_COUNT] < zt.shape[0]:
-                    r = zinfo[ZOUT_COUNT]
+                if fl & layout.EV_ZOUT and zinfo[layout.ZOUT_COUNT] < zt.shape[0]:
+                    r = zinfo[layout.ZOUT_COUNT]
                     zt[r] = cur
                     for i in range(2):
                         for m in range(xi_out.shape[0]):
                             v = _interp_uniform(xi_out[m], N, Z, i)
                             zz[r, i, m] = v
-                            zd[r, i, m] = v - steady_z(terms[i, TERM_K], terms[i, TERM_A], xi_out[m])
-                    zinfo[ZOUT_COUNT] = r + 1
+                            zd[r, i, m] = v - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xi_out[m])
+                    zinfo[layout.ZOUT_COUNT] = r + 1
             if final:
                 return
             # classical RK4 (ode4)
@@ -299,7 +252,7 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
                    nxt, 1, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k4, K4, dxi)
             for j in range(2):
                 Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            bad = STATUS_COMPLETED
+            bad = layout.STATUS_COMPLETED
             zmax = 0.0
             zq = 0
             for i in range(2):
@@ -314,48 +267,48 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
                             zmax = abs(v)
                             zq = i
             if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_BETA if not math.isfinite(Xn[0]) else QTY_R
-            elif abs(Xn[0]) > bounds[BOUND_BETA]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_BETA
-                fstat[FAULT_VALUE] = Xn[0]
-            elif abs(Xn[1]) > bounds[BOUND_R]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_R
-                fstat[FAULT_VALUE] = Xn[1]
+                bad = layout.STATUS_NONFINITE
+                status[layout.ST_WHAT] = layout.QTY_BETA if not math.isfinite(Xn[0]) else layout.QTY_R
+            elif abs(Xn[0]) > bounds[layout.BOUND_BETA]:
+                bad = layout.STATUS_BOUND
+                status[layout.ST_WHAT] = layout.QTY_BETA
+                fstat[layout.FAULT_VALUE] = Xn[0]
+            elif abs(Xn[1]) > bounds[layout.BOUND_R]:
+                bad = layout.STATUS_BOUND
+                status[layout.ST_WHAT] = layout.QTY_R
+                fstat[layout.FAULT_VALUE] = Xn[1]
             elif not math.isfinite(zmax):
-                bad = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_Z1 + zq
-            elif zmax > bounds[BOUND_Z]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_Z1 + zq
-                fstat[FAULT_VALUE] = zmax
-            if bad != STATUS_COMPLETED:
-                status[ST_CODE] = bad
-                fstat[FAULT_TIME] = nxt
-                if oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
+                bad = layout.STATUS_NONFINITE
+                status[layout.ST_WHAT] = layout.QTY_Z1 + zq
+            elif zmax > bounds[layout.BOUND_Z]:
+                bad = layout.STATUS_BOUND
+                status[layout.ST_WHAT] = layout.QTY_Z1 + zq
+                fstat[layout.FAULT_VALUE] = zmax
+            if bad != layout.STATUS_COMPLETED:
+                status[layout.ST_CODE] = bad
+                fstat[layout.FAULT_TIME] = nxt
+                if oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                    nrm = (X[0] - ctrl[layout.CT_BETA_STAR]) ** 2 + (X[1] - ctrl[layout.CT_R_STAR]) ** 2
                     _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al,
                            terms, k1, K1, dxi)
                     for i in range(2):
                         for j in range(N + 1):
-                            dd = Z[i, j] - steady_z(terms[i, TERM_K], terms[i, TERM_A], xg[j])
+                            dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
                             nrm += wg[i, j] * dd * dd
-                    rec[REC_NORM] = math.sqrt(nrm)
-                    r = oinfo[OUT_COUNT]
+                    rec[layout.REC_NORM] = math.sqrt(nrm)
+                    r = oinfo[layout.OUT_COUNT]
                     out_t[r] = cur
-                    for j in range(NREC):
+                    for j in range(layout.NREC):
                         out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
-                    oinfo[OUT_STOPPED] = 1
+                    oinfo[layout.OUT_COUNT] = r + 1
+                    oinfo[layout.OUT_STOPPED] = 1
                 return
             for j in range(2):
                 X[j] = Xn[j]
             for i in range(2):
                 for j in range(N + 1):
                     Z[i, j] = Zn[i, j]
-            status[ST_STEPS] += 1
+            status[layout.ST_STEPS] += 1
             cur = nxt
             if abs(cur - t_b) <= tol:
                 break
@@ -389,8 +342,9 @@ class _UpwindStepper(Stepper):
         z = np.zeros
         M = (2, N + 1)
         # scratch of upwind_run (allocated here: the kernel runs without NRT refcounting)
-        self.work = (z((2, NFUN)), z(2), z(2), z(2), z((2, NTERM)), z((2, NTERM)), z(M), z(M), z(M), z(M), z(M),
-                     z(M), z(M), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(NREC))
+        self.work = (z((2, layout.NFUN)), z(2), z(2), z(2), z((2, layout.NTERM)), z((2, layout.NTERM)),
+                     z(M), z(M), z(M), z(M), z(M),
+                     z(M), z(M), z(2), z(2), z(2), z(2), z(2), z(2), z(2), z(layout.NREC))
         self.clock = grid.clock(problem.t_end)
         self.state = UpwindState(self.X, self.Z)
         self.arrays = UpwindGrid(self.wp, self.wd, self.wg, self.xg, self.N, self.dxi)
