@@ -14,7 +14,7 @@ from singletrack.special import dphi1 as dphi_fun
 from singletrack.special import phi1 as phi_fun
 from singletrack.steady import cornering_stiffness, steady_force, steady_profile, steady_state
 from singletrack.tire.friction import Constant, Stribeck
-from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform
+from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform, _grading_level
 
 
 def _model(**tire_kw):
@@ -209,3 +209,46 @@ def test_invalid_laws_and_pressures_rejected():
     bad = Custom.from_table(xi, 2 * np.ones_like(xi))
     with pytest.raises(ParameterError, match="normalized"):
         dataclasses.replace(paper().front, pressure=bad).validate("tire.front")
+
+
+ALPHAS_ALL_LEVELS = np.concatenate([[0.0, 1e-12, -1e-7], np.geomspace(1e-5, 1.5, 60), -np.geomspace(3e-4, 1.2, 17)])
+
+
+@pytest.mark.parametrize("carcass", ["flexible", "rigid"])
+def test_uniform_closed_form_on_arrays(carcass):
+    """One array call mixes every quadrature grading level: it still meets the closed form."""
+    m = _model(carcass=carcass, phi=0.92 if carcass == "flexible" else 1.0, mu=Constant(0.9))
+    al = ALPHAS_ALL_LEVELS[np.abs(ALPHAS_ALL_LEVELS) >= 1e-5]   # below, the closed form itself cancels
+    for ax in m.axles:
+        a = ax.sb0 * np.abs(al) / 0.9
+        assert len({_grading_level(float(v)) for v in a}) >= 3
+        F = 2 * ax.Fz * 0.9 * (1 - (-np.expm1(-a)) / a) * np.sign(al)
+        np.testing.assert_allclose(steady_force(ax, al), F, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("pressure", PRESSURES, ids=lambda p: type(p).__name__)
+@pytest.mark.parametrize("case", CASES, ids=range(len(CASES)))
+def test_array_equals_elementwise(pressure, case):
+    """steady_state / steady_force / cornering_stiffness on an array = the same calls per element."""
+    m = _model(pressure=pressure, **case)
+    ss = steady_state(m, ALPHAS_ALL_LEVELS)
+    for i, ax in enumerate(m.axles):
+        one_F = np.array([steady_force(ax, float(v)) for v in ALPHAS_ALL_LEVELS])
+        one_C = np.array([cornering_stiffness(ax, float(v)) for v in ALPHAS_ALL_LEVELS])
+        np.testing.assert_allclose(ss.Fy[:, i], one_F, rtol=1e-14, atol=1e-12 * ax.Fz)
+        np.testing.assert_allclose(ss.C[:, i], one_C, rtol=1e-14, atol=1e-12 * ax.Fz)
+
+
+def test_scalar_only_callable_law():
+    """A user friction law written for scalars (math.cos) gives the same forces as its numpy twin."""
+    from singletrack.tire.friction import CallableLaw
+
+    scalar = CallableLaw(func=lambda a, v: 0.9 + 0.1 * math.cos(a), dfunc=lambda a, v: -0.1 * math.sin(a))
+    vector = CallableLaw(func=lambda a, v: 0.9 + 0.1 * np.cos(a), dfunc=lambda a, v: -0.1 * np.sin(a))
+    al = np.linspace(-0.8, 0.8, 33)
+    no_deriv = CallableLaw(func=lambda a, v: 0.9 + 0.1 * math.cos(a))
+    ms, mv, mn = (_model(carcass="rigid", mu=law) for law in (scalar, vector, no_deriv))
+    a, b, c = steady_state(ms, al), steady_state(mv, al), steady_state(mn, al)
+    np.testing.assert_allclose(a.Fy, b.Fy, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(a.C, b.C, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(c.C, b.C, rtol=1e-8, atol=0)   # central differences of the law

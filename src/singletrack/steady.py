@@ -29,6 +29,7 @@ from scipy import optimize
 from .errors import ParameterError
 from .model import AxleModel, SingleTrack
 from .special import dphi1, phi1
+from .tire.pressure import _grading_level
 
 __all__ = [
     "steady_profile",
@@ -42,16 +43,24 @@ __all__ = [
 
 
 
-def _integrals(ax: AxleModel, a: float):
-    """I0, I0', I1, I1' at relaxation coefficient a (to round-off)."""
-    nodes, w = ax.pressure.quadrature(scale=a)
-    x = a * nodes
-    e = np.exp(-x)
-    I0 = float(np.dot(w, nodes * phi1(x)))
-    dI0 = float(np.dot(w, nodes * nodes * dphi1(x)))
-    I1 = float(np.dot(w, e))
-    dI1 = float(-np.dot(w, nodes * e))
-    return I0, dI0, I1, dI1
+def _integrals(ax: AxleModel, a: np.ndarray):
+    """I0, I0', I1, I1' at the relaxation coefficients ``a`` (1-D), to round-off.
+
+    The quadrature rule depends on ``a`` only through its grading level, so the values of one
+    level are integrated together.
+    """
+    out = np.empty((4, a.size))
+    levels = np.array([_grading_level(float(v)) for v in a], dtype=np.int64)
+    for lev in np.unique(levels):
+        sel = np.flatnonzero(levels == lev)
+        nodes, w = ax.pressure.quadrature(scale=float(a[sel[0]]))
+        x = a[sel, None] * nodes[None, :]
+        e = np.exp(-x)
+        out[0, sel] = (nodes * phi1(x)) @ w
+        out[1, sel] = (nodes * nodes * dphi1(x)) @ w
+        out[2, sel] = e @ w
+        out[3, sel] = -(nodes * e) @ w
+    return out
 
 
 def steady_profile(ax: AxleModel, alpha: float, xi) -> np.ndarray:
@@ -61,16 +70,17 @@ def steady_profile(ax: AxleModel, alpha: float, xi) -> np.ndarray:
     return float(ax.k(alpha)) * xi * phi1(a * xi)
 
 
-def _force_and_stiffness(ax: AxleModel, alpha: float) -> tuple[float, float]:
-    alpha = float(alpha)
+def _forces(ax: AxleModel, alpha) -> tuple[np.ndarray, np.ndarray]:
+    """(F̂, C̃) of one axle on a 1-D array of α (module docstring; C̃ analytic)."""
+    alpha = np.ascontiguousarray(np.asarray(alpha, dtype=float).ravel())
     vx = ax.vx
-    mu, dmu = float(ax.mu.value(alpha, vx)), float(ax.mu.deriv(alpha, vx))
-    g, dg = float(ax.g.value(alpha, vx)), float(ax.g.deriv(alpha, vx))
-    ae = float(ax.abs_eps(alpha))
+    mu, dmu, g, dg = (np.broadcast_to(np.asarray(v, dtype=float), alpha.shape) for v in (
+        ax.mu.value(alpha, vx), ax.mu.deriv(alpha, vx), ax.g.value(alpha, vx), ax.g.deriv(alpha, vx)))
+    ae = np.asarray(ax.abs_eps(alpha), dtype=float)
     a = ax.sb0 * ae / g
     k = 2.0 * mu * alpha / g
     dk = 2.0 * (mu / g + alpha * (dmu * g - mu * dg) / (g * g))
-    dae = alpha / ae if ae > 0 else 0.0
+    dae = np.divide(alpha, ae, out=np.zeros_like(alpha), where=ae > 0)
     da = ax.sb0 * (dae / g - ae * dg / (g * g))
     I0, dI0, I1, dI1 = _integrals(ax, a)
     s1vx = ax.tire.sigma1 * vx
@@ -81,17 +91,23 @@ def _force_and_stiffness(ax: AxleModel, alpha: float) -> tuple[float, float]:
     return F, C
 
 
+def _force_and_stiffness(ax: AxleModel, alpha: float) -> tuple[float, float]:
+    """(F̂, C̃) of one axle at one slip angle."""
+    F, C = _forces(ax, (float(alpha),))
+    return float(F[0]), float(C[0])
+
+
 def steady_force(ax: AxleModel, alpha):
     r"""Steady axle force :math:`\hat F_{yi}(\alpha)` [N] (``eq:functionPhi``); vectorized in α."""
     al = np.atleast_1d(np.asarray(alpha, dtype=float))
-    out = np.array([_force_and_stiffness(ax, v)[0] for v in al.ravel()]).reshape(al.shape)
+    out = _forces(ax, al)[0].reshape(al.shape)
     return out if np.ndim(alpha) else float(out[0])
 
 
 def cornering_stiffness(ax: AxleModel, alpha):
     r"""Generalized cornering stiffness :math:`\tilde C_i = d\hat F_{yi}/d\alpha_i` [N/rad], exact."""
     al = np.atleast_1d(np.asarray(alpha, dtype=float))
-    out = np.array([_force_and_stiffness(ax, v)[1] for v in al.ravel()]).reshape(al.shape)
+    out = _forces(ax, al)[1].reshape(al.shape)
     return out if np.ndim(alpha) else float(out[0])
 
 
@@ -151,9 +167,8 @@ def steady_state(model: SingleTrack, alpha) -> SteadyState:
     pairs = al if al.ndim == 2 else np.stack([al, al], axis=1)
     Fy = np.empty_like(pairs)
     C = np.empty_like(pairs)
-    for n, (a1, a2) in enumerate(pairs):
-        for i, a in enumerate((a1, a2)):
-            Fy[n, i], C[n, i] = _force_and_stiffness(model.axles[i], a)
+    for i in range(2):
+        Fy[:, i], C[:, i] = _forces(model.axles[i], pairs[:, i])
     return SteadyState(alpha=al if al.ndim == 1 else pairs, Fy=Fy, C=C)
 
 

@@ -951,7 +951,7 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
           nxi: int | None = FULL_NXI, out=None, checkpoint_dir=None,
           scheduler=None, scheduler_file=None, workers: int | None = None, chunk: int = 1000, resume: bool = True,
           progress: bool = False, retries: int = 3, connect_timeout: float = 10.0,
-          auto_parallel_s: float = 5.0, task=None) -> BasinResult:
+          auto_parallel_s: float = 5.0, task=None, warm=()) -> BasinResult:
     """Basin of attraction over a grid of initial states (module docstring).
 
     Parameters
@@ -1053,6 +1053,9 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
             first = (len(_coarse(ny, refine)) * len(_coarse(nx, refine))) if quad else spec.size
             if first > FULL_CHUNK:
                 runner.prestart()   # the local cluster boots while the reduced pass runs here
+        from .._warm import OUTPUT_MODULES, warm_imports
+
+        warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
         if "reduced" in want:
             stage("reduced", ["reduced"])
         if "full" in want:

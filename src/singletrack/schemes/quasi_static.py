@@ -471,10 +471,12 @@ BASIN_UNDECIDED = -2
 BASIN_NONFINITE = -3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, dwell, xs, P, c, bounds, cap,
                    verdict, t_dec, X_end):
     """Reduced-model trajectories from many initial states, with early termination (basins).
+
+    Releases the GIL (``nogil``): other threads run while it integrates.
 
     The same steps as :func:`qs_run` (classical RK4; ``control_input`` at every stage,
     ``hist_push`` at every step start, the left derivative at t = δ_U where the delayed feedback

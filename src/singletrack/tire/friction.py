@@ -151,12 +151,27 @@ class CallableLaw(FrictionLaw):
     label: str = "callable"
     name: ClassVar[str] = "callable"
 
+    @staticmethod
+    def _call(f, alpha, vx) -> np.ndarray:
+        """``f(alpha, vx)`` on an array; element by element (``np.vectorize``) for a function
+        written for scalars (one that raises on an array or returns another shape)."""
+        alpha = np.asarray(alpha, dtype=float)
+        try:
+            out = np.asarray(f(alpha, vx), dtype=float)
+            if out.shape == alpha.shape:
+                return out
+            if out.ndim == 0:   # a constant law
+                return np.full(alpha.shape, float(out))
+        except (TypeError, ValueError):
+            pass
+        return np.vectorize(lambda a: float(f(a, vx)), otypes=[float])(alpha)
+
     def value(self, alpha, vx):
-        return np.asarray(self.func(alpha, vx), dtype=float)
+        return self._call(self.func, alpha, vx)
 
     def deriv(self, alpha, vx):
         if self.dfunc is not None:
-            return np.asarray(self.dfunc(alpha, vx), dtype=float)
+            return self._call(self.dfunc, alpha, vx)
         alpha = np.asarray(alpha, dtype=float)
         h = 1e-6 * np.maximum(1.0, np.abs(alpha))
         return (self.value(alpha + h, vx) - self.value(alpha - h, vx)) / (2 * h)
