@@ -48,7 +48,7 @@ def test_general_form_equals_physical_equations(case, rng):
             Xdot_g, zt_g = gf.rhs(X, U, xi, w, z(xi), dz(xi), z(np.array([1.0]))[0])
             Pz, z1, Pdpz = [], [], []
             for i, ax in enumerate(m.axles):
-                f = lambda x, i=i: z(x)[..., i]  # noqa: E731
+                f = lambda x, i=i, z=z: z(x)[..., i]  # noqa: E731
                 a, b, c = ax.functionals(f)
                 Pz.append(a), z1.append(b), Pdpz.append(c)
             Xdot_p, gam, a, Fy = m.rhs_from_functionals(X, U, Pz, z1, Pdpz)

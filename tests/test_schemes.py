@@ -53,7 +53,7 @@ def _exact_force_front(model, t_eval):
     out = []
     for t in t_eval:
         # ξ in [0, 1]: entry time τ = max(0, t − ξ/c); split at ξ = ct where τ hits 0
-        def z_of_xi(xi):
+        def z_of_xi(xi, t=t):
             tau = np.maximum(0.0, t - xi / c)
             vals = np.empty_like(xi)
             for k, ta in enumerate(tau):
@@ -67,7 +67,7 @@ def _exact_force_front(model, t_eval):
 
         edges = [0.0, min(1.0, c * t), 1.0]
         tot = 0.0
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             if hi > lo:
                 xi = lo + (hi - lo) * 0.5 * (x + 1)
                 tot += np.sum((hi - lo) * 0.5 * wq * z_of_xi(xi))
@@ -141,7 +141,7 @@ def test_flexible_steady_state_is_preserved(name, pressure):
     res = simulate(model, t_end=0.01, scheme=name, x0=x0, z0="steady", frozen_vehicle=True, output_dt=1e-3,
                    rtol=1e-7)
     al = model.alpha(np.array(x0), np.zeros(2))
-    Fhat = np.array([steady_force(ax, a) for ax, a in zip(model.axles, al)])
+    Fhat = np.array([steady_force(ax, a) for ax, a in zip(model.axles, al, strict=True)])
     err = np.max(np.abs(res.Fy - Fhat) / np.abs(Fhat))
     tol = 1e-6 if (SCHEMES[name].order or 8) >= 4 else 3e-2
     assert err < tol, err

@@ -55,7 +55,7 @@ def test_norm_definition_at_t0(paper_run):
     al = model.alpha(np.array([0.03, -0.25]), np.zeros(2))
     xi = np.linspace(0, 1, 20001)
     zpart = 0.0
-    for ax, z0, a in zip(model.axles, (0.027, 0.033), al):
+    for ax, z0, a in zip(model.axles, (0.027, 0.033), al, strict=True):
         zpart += np.trapezoid((z0 - steady_profile(ax, a, xi)) ** 2, xi)
     expect = math.sqrt(0.03 ** 2 + 0.25 ** 2 + zpart)
     assert paper_run.norm[0] == pytest.approx(expect, rel=1e-6)

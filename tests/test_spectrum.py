@@ -546,8 +546,8 @@ def test_chart_rows_equal_the_general_rows_for_uniform_pressure():
     g = cheb_grid(20)
     xi, w = g.nodes[1:], g.weights[1:]
     co = [_axle_row(p.front, p.vehicle.vx), _axle_row(p.rear, p.vehicle.vx)]
-    for ax, c in zip(lin.axles, co):
-        for general, packed in zip(axle_rows(ax, xi, w), uniform_rows(c, w)):
+    for ax, c in zip(lin.axles, co, strict=True):
+        for general, packed in zip(axle_rows(ax, xi, w), uniform_rows(c, w), strict=True):
             assert np.allclose(general, packed, rtol=1e-14, atol=0)
     M_general = chebyshev_matrix(lin, 20, 12)
     M_packed = collocation_matrix([uniform_rows(c, w) for c in co], lin.A1, lin.G1, lin.Kx, lin.Kd, 0.02, 20, 12)

@@ -86,7 +86,7 @@ def test_profile_solves_nonlocal_ode(pressure, case):
     for ax in m.axles:
         for alpha in (-0.1, 0.01, 0.3):
             xi = np.linspace(1e-3, 1 - 1e-3, 201)
-            z = lambda x: steady_profile(ax, alpha, x)  # noqa: E731
+            z = lambda x, ax=ax, alpha=alpha: steady_profile(ax, alpha, x)  # noqa: E731
             Pz, z1, Pdpz = ax.functionals(z)
             gam = ax.source(alpha, Pz, z1, Pdpz)
             h = 1e-6
@@ -103,7 +103,7 @@ def test_force_from_profile_equals_steady_force():
             m = _model(pressure=pr, **case)
             for ax in m.axles:
                 for alpha in (-0.2, 0.05):
-                    z = lambda x: steady_profile(ax, alpha, x)  # noqa: E731
+                    z = lambda x, ax=ax, alpha=alpha: steady_profile(ax, alpha, x)  # noqa: E731
                     Pz, z1, Pdpz = ax.functionals(z)
                     assert ax.force(alpha, Pz, z1, Pdpz) == pytest.approx(steady_force(ax, alpha), rel=1e-11)
 
@@ -113,7 +113,7 @@ def test_exponential_pressure_laplace_closed_form():
     pr = Exponential(decay=lam)
     for a in (0.0, 0.3, 5.0, 60.0):
         exact = lam / (-math.expm1(-lam)) * (-math.expm1(-(lam + a))) / (lam + a)
-        assert pr.integrate(lambda x: np.exp(-a * x), scale=a) == pytest.approx(exact, rel=1e-13)
+        assert pr.integrate(lambda x, a=a: np.exp(-a * x), scale=a) == pytest.approx(exact, rel=1e-13)
 
 
 def test_table_pressure_reproduces_parabolic():

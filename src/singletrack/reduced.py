@@ -70,7 +70,7 @@ def critical_speed_of(params) -> float:
 
     grid = np.geomspace(max(1e-3, guess / 50), guess * 50, 120)
     vals = [det(x) for x in grid]
-    for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
+    for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
         if fa > 0 >= fb:
             return float(brentq(det, a, b, xtol=1e-12, rtol=1e-13))
     return math.inf

@@ -80,7 +80,8 @@ class _Initial:
         if callable(spec):
             spec = [spec, spec]
         if not isinstance(spec, (list, tuple, np.ndarray)) or len(spec) != 2:
-            raise ConfigError("initial.z", _short(spec), '"steady" or [z1, z2] (a number, samples or a callable per axle)')
+            raise ConfigError("initial.z", _short(spec),
+                              '"steady" or [z1, z2] (a number, samples or a callable per axle)')
         for i, s in enumerate(spec):
             path = f"initial.z[{i}]"
             if callable(s):
@@ -663,7 +664,8 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
         norm=v[:, layout.REC_NORM],
         z1=v[:, layout.REC_Z1], t_z=rec.z_t[:m], xi=rec.xi, z=rec.z[:m], z_delta=rec.z_delta[:m],
         status=code, message=msg, t_end=prob.t_end, scheme=req.scheme.name, grid=grid.to_dict(),
-        x_star=prob.x_star.copy(), version=__version__, config=resolved, stats=stats, vx=float(prob.model.params.vehicle.vx),
+        x_star=prob.x_star.copy(), version=__version__, config=resolved, stats=stats,
+        vx=float(prob.model.params.vehicle.vx),
         X_hat=v[:, layout.REC_X_HAT])
 
 

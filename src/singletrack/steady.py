@@ -374,7 +374,7 @@ def _equilibrium_by_yaw_scan(model, U):
     grid = (math.pi / 2) * np.sinh(9.0 * s_) / math.sinh(9.0)  # spacing ~2e-4 rad near 0
     hs = np.array([parts(a)[2] for a in grid])
     scale = max(ax1.Fz, ax2.Fz)
-    roots = [float(a) for a, h in zip(grid, hs) if abs(h) <= 1e-12 * scale]
+    roots = [float(a) for a, h in zip(grid, hs, strict=True) if abs(h) <= 1e-12 * scale]
     for j in range(len(grid) - 1):
         if hs[j] * hs[j + 1] < 0:
             roots.append(optimize.brentq(lambda a: parts(a)[2], grid[j], grid[j + 1], xtol=1e-16, rtol=1e-15))

@@ -211,7 +211,7 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
     click.echo(f"wrote {folder / 'steady.png'}")
     if al:
         ss = steady_state(model, np.asarray(al))
-        for a, F, C in zip(ss.alpha, ss.Fy, ss.C):
+        for a, F, C in zip(ss.alpha, ss.Fy, ss.C, strict=True):
             click.echo(f"α = {a:+.6g} rad: F̂ = [{F[0]:.6g}, {F[1]:.6g}] N, C̃ = [{C[0]:.6g}, {C[1]:.6g}] N/rad")
 
 

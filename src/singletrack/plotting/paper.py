@@ -39,7 +39,7 @@ def plot_spectra(d: dict):
     panels = [("50_open", "50 m/s, open loop"), ("50_closed_delay", "50 m/s, paper gain, 0.02 s delay"),
               ("1_open", "1 m/s, open loop"), ("1_closed", "1 m/s, poles −5, −7.5, no delay")]
     fig, axs = plt.subplots(2, 2, figsize=(11, 8))
-    for ax, (key, title) in zip(axs.ravel(), panels):
+    for ax, (key, title) in zip(axs.ravel(), panels, strict=True):
         ev = np.array([complex(*e) for e in c[key]["eigenvalues"]])
         red = np.array([complex(*e) for e in c[key]["reduced_eigenvalues"]])
         if key == "50_closed_delay":
@@ -127,7 +127,7 @@ def plot_pde(d: dict):
 
 
 def _norm_plot(ax, runs, labels):
-    for (key, run), lab in zip(runs.items(), labels):
+    for (_key, run), lab in zip(runs.items(), labels, strict=True):
         n = np.asarray(run["norm"])
         ax.semilogy(np.asarray(run["t"]), np.maximum(n, 1e-16), label=lab)
     ax.set_xlabel("time t [s]")

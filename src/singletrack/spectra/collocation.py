@@ -99,7 +99,7 @@ def collocation_matrix(rows, A1, G1, Kx, Kd, delay: float, n: int, m: int) -> np
     State ordering: :math:`[\delta X (2),\ z_1(\xi_1..\xi_n),\ z_2(\xi_1..\xi_n),\
     w_\beta(\theta_1..\theta_m),\ w_r(\theta_1..\theta_m)]`; ``m = 0``: no delay line.
     """
-    c, a, ell, rowf, col, falpha = (np.asarray(v, dtype=float) for v in zip(*rows))
+    c, a, ell, rowf, col, falpha = (np.asarray(v, dtype=float) for v in zip(*rows, strict=True))
     Dn = cheb_grid(n).D
     Dm = cheb_grid(m).D if m else np.zeros((1, 1))
     return _assemble(int(n), int(m), c, a, ell, rowf, col, falpha, np.asarray(A1, dtype=float),
