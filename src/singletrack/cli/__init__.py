@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from . import (  # noqa: F401 - they register commands
     cmd_basin,
+    cmd_branches,
     cmd_chart,
     cmd_frequency,
     cmd_maneuver,

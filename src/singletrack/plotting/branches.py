@@ -22,26 +22,46 @@ def _segments(x, y, stable):
         yield x[a:min(b + 1, len(x))], y[a:min(b + 1, len(x))], bool(stable[a])
 
 
+_STABLE = {True: ("-", "#1f77b4", "stable (reduced model)"), False: ("--", "#d62728", "unstable")}
+
+
 def _draw(ax, branches, fx, fy):
-    done = {True: False, False: False}
+    """Every branch, stable solid and unstable dashed; one legend entry per kind (stable first)."""
+    handles = {}
     for b in branches:
         for xs, ys, st in _segments(fx(b), fy(b), b.stable):
-            ax.plot(xs, ys, "-" if st else "--", color="#1f77b4" if st else "#d62728", lw=1.8,
-                    label=("stable (reduced model)" if st else "unstable") if not done[st] else None)
-            done[st] = True
+            ls, color, label = _STABLE[st]
+            (handles[st],) = ax.plot(xs, ys, ls, color=color, lw=1.8, label=label)
+    return [handles[k] for k in (True, False) if k in handles]
+
+
+def _mark_folds(ax, folds, fx, fy, handles):
+    """The changes of type (folds among them) as diamonds, with a legend entry."""
+    if folds:
+        (h,) = ax.plot([fx(f) for f in folds], [fy(f) for f in folds], "D", color="#e6b422", mec="k", ms=6,
+                       linestyle="none", label="change of type")
+        handles.append(h)
+    if handles:
+        ax.legend(handles=handles)
+
+
+def _speed(branches) -> str:
+    return f"$v_x$ = {branches.branches[0].vx[0]:g} m/s" if branches.branches else ""
 
 
 def plot_handling(branches, title: str | None = None):
-    """The handling diagram: front steering δ₁ [deg] against lateral acceleration a_y [m/s²]."""
+    """The handling diagram: front steering δ₁ [deg] against lateral acceleration a_y [m/s²].
+
+    For ``delta1`` or ``lateral_acceleration`` branches (one speed); the changes of type are marked.
+    """
     plt = style()
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
-    _draw(ax, branches.branches, lambda b: b.ay, lambda b: np.degrees(b.delta1))
+    handles = _draw(ax, branches.branches, lambda b: b.ay, lambda b: np.degrees(b.delta1))
     ax.set_xlabel("lateral acceleration $a_y = v_x r^*$ [m/s²]")
     ax.set_ylabel("front steering angle δ₁ [deg]")
-    vx = branches.branches[0].vx[0] if branches.branches else float("nan")
-    ax.set_title(title or f"Handling diagram (understeer characteristic), v_x = {vx:g} m/s")
+    ax.set_title(title or f"Handling diagram (understeer characteristic), {_speed(branches)}")
     ax.axhline(0, color="k", lw=0.6)
-    ax.legend()
+    _mark_folds(ax, branches.folds, lambda f: f["ay"], lambda f: np.degrees(f["delta1"]), handles)
     return fig
 
 
@@ -50,19 +70,16 @@ def plot_bifurcation(branches, title: str | None = None):
     plt = style()
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
     if branches.parameter == "vx":
-        _draw(ax, branches.branches, lambda b: b.vx, lambda b: np.degrees(b.beta))
+        handles = _draw(ax, branches.branches, lambda b: b.vx, lambda b: np.degrees(b.beta))
         ax.set_xlabel("longitudinal speed $v_x$ [m/s]")
         t = f"Bifurcation diagram in the speed, δ₁ = {np.degrees(branches.branches[0].delta1[0]):.3g}°" \
             if branches.branches else "Bifurcation diagram in the speed"
     else:
-        _draw(ax, branches.branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta))
+        handles = _draw(ax, branches.branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta))
         ax.set_xlabel("front steering angle δ₁ [deg]")
-        vx = branches.branches[0].vx[0] if branches.branches else float("nan")
-        t = f"Bifurcation diagram in the steering, v_x = {vx:g} m/s"
+        t = f"Bifurcation diagram in the steering, {_speed(branches)}"
     ax.set_ylabel("equilibrium sideslip β* [deg]")
     ax.set_title(title or t)
-    for f in branches.folds:
-        x = f["vx"] if branches.parameter == "vx" else np.degrees(f["delta1"])
-        ax.plot(x, np.degrees(f["beta"]), "D", color="#e6b422", mec="k", ms=6, linestyle="none")
-    ax.legend()
+    _mark_folds(ax, branches.folds, (lambda f: f["vx"]) if branches.parameter == "vx" else
+                (lambda f: np.degrees(f["delta1"])), lambda f: np.degrees(f["beta"]), handles)
     return fig

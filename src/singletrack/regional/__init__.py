@@ -15,10 +15,10 @@ from __future__ import annotations
 
 from .attraction import BasinResult, basin, load_basin, parse_state_axis, ray_threshold
 from .certificate import Certificate, certify
-from .continuation import Branch, EquilibriumBranches, equilibrium_branches
+from .continuation import Branch, EquilibriumBranches, equilibrium_branches, load_branches
 from .portrait import PhasePortrait, phase_portrait
 from .search import TYPES, EquilibriumPoint, EquilibriumSet, equilibria, planar_type
 
 __all__ = ["equilibria", "EquilibriumPoint", "EquilibriumSet", "TYPES", "planar_type", "basin", "BasinResult",
            "load_basin", "parse_state_axis", "ray_threshold", "Certificate", "certify",
-           "phase_portrait", "PhasePortrait", "equilibrium_branches", "EquilibriumBranches", "Branch"]
+           "phase_portrait", "PhasePortrait", "equilibrium_branches", "EquilibriumBranches", "Branch", "load_branches"]

@@ -21,12 +21,19 @@ is that of the reduced model (eigenvalues of Ã₁(α*), ``eq:A1tilde``): the ty
 **In the speed (``vx``).** At fixed steering the equilibria are found at every speed of a
 grid by :func:`~singletrack.regional.search.equilibria` and joined into branches by
 nearest neighbour in (β, r) from one speed to the next.
+
+**Output.** :meth:`EquilibriumBranches.to_xarray` is one dataset (``branches.nc``): the
+branches concatenated along a ``point`` dimension with a ``branch`` index, the type and
+stability at each point, and the changes of type along the ``fold`` dimension;
+:func:`load_branches` reads it back into an :class:`EquilibriumBranches`.
 """
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -35,10 +42,51 @@ from ..model import SingleTrack
 from ._outcome import Outcome
 from .search import planar_type, reduced_jacobian
 
-__all__ = ["equilibrium_branches", "EquilibriumBranches", "Branch", "PARAMETERS"]
+__all__ = ["equilibrium_branches", "EquilibriumBranches", "Branch", "PARAMETERS", "load_branches",
+           "check_parameter", "check_speeds", "check_alpha_max"]
 
 #: continuation parameters
 PARAMETERS = ("delta1", "lateral_acceleration", "vx")
+
+#: units and long names of the per-point variables of ``branches.nc`` (the fields of :class:`Branch`)
+_VARS = {"delta1": ("rad", "front steering angle δ1"), "beta": ("rad", "equilibrium sideslip β*"),
+         "r": ("rad/s", "equilibrium yaw rate r*"), "ay": ("m/s^2", "lateral acceleration a_y = v_x r*"),
+         "vx": ("m/s", "longitudinal speed v_x")}
+
+
+def check_parameter(parameter, path: str = "parameter") -> str:
+    """``parameter`` if it is one of :data:`PARAMETERS`, else a :class:`ConfigError` naming ``path``."""
+    if parameter not in PARAMETERS:
+        raise ConfigError(path, parameter, "one of " + ", ".join(repr(p) for p in PARAMETERS))
+    return parameter
+
+
+def check_speeds(values, path: str = "values") -> np.ndarray:
+    """The speeds of a ``vx`` continuation, sorted: at least two finite speeds > 0 [m/s].
+
+    Raises
+    ------
+    ConfigError
+        Naming ``path``, for None, fewer than two values, or a value that is not finite and > 0.
+    """
+    allowed = "at least two finite speeds > 0 [m/s]"
+    if values is None:
+        raise ConfigError(path, None, allowed, "A vx continuation needs the speeds it runs through.")
+    try:
+        vals = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ConfigError(path, values, allowed) from None
+    if vals.size < 2 or not np.all(np.isfinite(vals)) or np.any(vals <= 0):
+        raise ConfigError(path, np.asarray(values).tolist(), allowed)
+    return np.sort(vals)
+
+
+def check_alpha_max(alpha_max, path: str = "alpha_max") -> float:
+    """The rear-slip range of the ``delta1`` branches: a number in (0, π/2] [rad], the range of the
+    equilibrium search (``RANGES["equilibria.alpha_max"]``)."""
+    from ..checks import check_key
+
+    return check_key(alpha_max, "equilibria.alpha_max", path)
 
 
 @dataclass(frozen=True)
@@ -87,18 +135,148 @@ class EquilibriumBranches(Outcome):
         One of :data:`PARAMETERS`.
     branches : tuple of Branch
     folds : list of dict
-        Points where the stability changes along a branch (``delta1``, ``beta``, ``r``, ``ay``,
-        ``vx``, from and to types).
+        Points where the type changes along a branch: ``branch`` (its index), ``index`` (the
+        last point of the old type), ``delta1``, ``beta``, ``r``, ``ay``, ``vx`` at that point,
+        ``from`` and ``to`` (the types) and ``stability_changes`` (stable on one side only).
+        A fold in δ₁ (two equilibria merge) is such a point: a real eigenvalue of Ã₁ crosses 0.
+    settings : dict
+        The arguments of the continuation (``alpha_max``, ``n``, ``delta1``, ``delta2``, ``values``).
+    config_toml : str
+        The vehicle and tire parameters as TOML.
     status, message
     """
 
     parameter: str
     branches: tuple
     folds: list
+    settings: dict = field(default_factory=dict)
+    config_toml: str = ""
 
     def to_dict(self) -> dict:
         return {"parameter": self.parameter, "status": self.status, "message": self.message,
                 "branches": [b.to_dict() for b in self.branches], "folds": self.folds}
+
+    def summary(self) -> dict:
+        """Per branch its points, ranges and the runs of types along it, and the changes of type.
+
+        Returns
+        -------
+        dict
+            ``parameter``, ``status``, ``message``, ``settings``, ``branches`` (per branch:
+            ``branch``, ``points``, ``delta1``, ``ay``, ``beta``, ``vx`` as [min, max] in SI
+            units, ``types``: the types in the order met along it, ``stable_points``), ``folds``
+            (as the attribute, each with ``next``: ``delta1``, ``beta``, ``r``, ``ay``, ``vx`` at the
+            first point of the new type) and ``stability_changes`` (the folds where stability changes).
+        """
+        def span(a):
+            return [float(np.min(a)), float(np.max(a))]
+
+        out = []
+        for i, b in enumerate(self.branches):
+            t = b.types.astype(str)
+            runs = [str(t[0])] + [str(x) for k, x in enumerate(t[1:], 1) if x != t[k - 1]] if t.size else []
+            out.append({"branch": i, "points": int(t.size), "delta1": span(b.delta1), "ay": span(b.ay),
+                        "beta": span(b.beta), "vx": span(b.vx), "types": runs, "stable_points": int(b.stable.sum())})
+        folds = []
+        for f in self.folds:
+            b, k = self.branches[f["branch"]], f["index"] + 1
+            folds.append({**f, "next": {n: float(getattr(b, n)[k]) for n in _VARS}})
+        return {"parameter": self.parameter, "status": self.status, "message": self.message,
+                "settings": self.settings, "branches": out, "folds": folds,
+                "stability_changes": [f for f in folds if f["stability_changes"]]}
+
+    def to_xarray(self):
+        """One dataset (``branches.nc``): the branches along ``point``, the changes of type along ``fold``.
+
+        Per point: ``branch`` (coordinate: the branch index), ``delta1``, ``beta``, ``r``, ``ay``,
+        ``vx``, ``alpha`` (on ``axle``), ``type`` and ``stable`` (1 where the reduced model is
+        stable, ``eq:A1tilde``). Per fold: ``fold_branch``, ``fold_index`` (the point within its
+        branch), ``fold_delta1``, …, ``fold_from``, ``fold_to``, ``fold_stability_changes``.
+        Attributes: ``parameter``, ``status``, ``message``, ``settings`` (JSON), ``config``
+        (TOML), ``version``.
+        """
+        import xarray as xr
+
+        from .. import __version__
+
+        bs = self.branches
+        idx = np.concatenate([np.full(len(b.delta1), i) for i, b in enumerate(bs)]) if bs else np.zeros(0, int)
+
+        def cat(name):
+            return np.concatenate([np.asarray(getattr(b, name), dtype=float) for b in bs]) if bs else np.zeros(0)
+
+        data = {k: ("point", cat(k), {"units": u, "long_name": ln}) for k, (u, ln) in _VARS.items()}
+        alpha = np.concatenate([np.asarray(b.alpha, dtype=float) for b in bs]) if bs else np.zeros((0, 2))
+        data["alpha"] = (("point", "axle"), alpha, {"units": "rad", "long_name": "equilibrium slip angles α*"})
+        types = np.concatenate([b.types.astype(str) for b in bs]) if bs else np.zeros(0, dtype=str)
+        data["type"] = ("point", types.astype(str), {"long_name": "planar type of the reduced model (eq:A1tilde)"})
+        data["stable"] = ("point", np.char.startswith(types.astype(str), "stable").astype(np.int8),
+                          {"long_name": "reduced model stable (eq:A1tilde)", "flag_meanings": "1 stable, 0 not"})
+        F = self.folds
+        data["fold_branch"] = ("fold", np.array([f["branch"] for f in F], dtype=np.int64),
+                               {"long_name": "branch of the change of type"})
+        data["fold_index"] = ("fold", np.array([f["index"] for f in F], dtype=np.int64),
+                              {"long_name": "last point of the old type, counted along its branch"})
+        for k, (u, ln) in _VARS.items():
+            data[f"fold_{k}"] = ("fold", np.array([f[k] for f in F], dtype=float),
+                                 {"units": u, "long_name": f"{ln} at the change of type"})
+        for k in ("from", "to"):
+            data[f"fold_{k}"] = ("fold", np.array([f[k] for f in F], dtype=str),
+                                 {"long_name": f"type {'before' if k == 'from' else 'after'} the change"})
+        data["fold_stability_changes"] = ("fold", np.array([f["stability_changes"] for f in F], dtype=np.int8),
+                                          {"long_name": "stable on one side of the change only"})
+        return xr.Dataset(
+            data, coords={"branch": ("point", idx.astype(np.int64), {"long_name": "branch index"}),
+                          "axle": ["front", "rear"]},
+            attrs={"title": "singletrack equilibrium branches", "version": __version__,
+                   "parameter": self.parameter, "status": int(self.status), "message": self.message,
+                   "branches": len(bs), "settings": json.dumps(self.settings), "config": self.config_toml})
+
+    def save(self, path) -> Path:
+        """Write ``branches.nc`` (netCDF, atomically)."""
+        from ..charts.result import save_dataset
+
+        return save_dataset(self.to_xarray(), path)
+
+    @classmethod
+    def from_xarray(cls, ds) -> "EquilibriumBranches":
+        """The result of a dataset written by :meth:`to_xarray` (the inverse, to round-off: exact)."""
+        idx = ds["branch"].values
+        branches = []
+        for i in range(int(ds.attrs["branches"])):
+            sel = idx == i
+            branches.append(Branch(*(ds[k].values[sel] for k in _VARS), ds["alpha"].values[sel],
+                                   ds["type"].values[sel].astype(str).astype(object)))
+        folds = []
+        for j in range(ds.sizes.get("fold", 0)):
+            f = {"branch": int(ds["fold_branch"].values[j]), "index": int(ds["fold_index"].values[j])}
+            f.update({k: float(ds[f"fold_{k}"].values[j]) for k in _VARS})
+            f.update({"from": str(ds["fold_from"].values[j]), "to": str(ds["fold_to"].values[j]),
+                      "stability_changes": bool(ds["fold_stability_changes"].values[j])})
+            folds.append(f)
+        return cls(str(ds.attrs["parameter"]), tuple(branches), folds, settings=json.loads(ds.attrs["settings"]),
+                   config_toml=str(ds.attrs.get("config", "")), status=int(ds.attrs["status"]),
+                   message=str(ds.attrs["message"]))
+
+
+def load_branches(path) -> EquilibriumBranches:
+    """Read a ``branches.nc`` written by :meth:`EquilibriumBranches.save`.
+
+    Raises
+    ------
+    ConfigError
+        For a file that does not exist or is not a dataset of equilibrium branches.
+    """
+    import xarray as xr
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("path", str(path), "an existing branches.nc file")
+    with xr.open_dataset(path) as ds:
+        if ds.attrs.get("title") != "singletrack equilibrium branches":
+            raise ConfigError("path", str(path), "a branches.nc written by `singletrack branches`",
+                              f"Its title is {ds.attrs.get('title')!r}.")
+        return EquilibriumBranches.from_xarray(ds.load())
 
 
 def _types_along(model, alpha):
@@ -113,11 +291,12 @@ def _types_along(model, alpha):
 
 def _folds(branches):
     out = []
-    for b in branches:
-        t = b.types
+    for i, b in enumerate(branches):
+        t, st = b.types, b.stable
         for k in np.nonzero(t[1:] != t[:-1])[0]:
-            out.append({"delta1": float(b.delta1[k]), "beta": float(b.beta[k]), "r": float(b.r[k]),
-                        "ay": float(b.ay[k]), "vx": float(b.vx[k]), "from": str(t[k]), "to": str(t[k + 1])})
+            out.append({"branch": i, "index": int(k), "delta1": float(b.delta1[k]), "beta": float(b.beta[k]),
+                        "r": float(b.r[k]), "ay": float(b.ay[k]), "vx": float(b.vx[k]), "from": str(t[k]),
+                        "to": str(t[k + 1]), "stability_changes": bool(st[k] != st[k + 1])})
     return out
 
 
@@ -241,22 +420,28 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
     delta1_range, ay_range : (lo, hi), optional
         Keep the part of the branches inside these ranges [rad], [m/s²].
     """
-    from ..checks import check_number
+    import tomli_w
 
-    if parameter not in PARAMETERS:
-        raise ConfigError("parameter", parameter, "one of " + ", ".join(repr(p) for p in PARAMETERS))
+    from ..checks import check_key, check_number
+    from ..config import params_to_dict
+    from ..results import _toml_clean
+
+    check_parameter(parameter)
+    delta1, delta2 = check_key(delta1, "input.delta1", "delta1"), check_key(delta2, "input.delta2", "delta2")
     if parameter == "vx":
-        if values is None:
-            raise ConfigError("values", None, "the speeds [m/s] of a vx continuation")
-        vals = np.asarray(values, dtype=float).ravel()
-        if vals.size < 2 or not np.all(np.isfinite(vals)) or np.any(vals <= 0):
-            raise ConfigError("values", np.asarray(values).tolist(), "at least two finite speeds > 0 [m/s]")
-        br = _in_speed(model.params, np.sort(vals), (float(delta1), float(delta2)))
+        vals = check_speeds(values)
+        settings = {"values": vals.tolist(), "delta1": float(delta1), "delta2": float(delta2)}
+        br = _in_speed(model.params, vals, (float(delta1), float(delta2)))
     else:
-        alpha_max = check_number(alpha_max, "alpha_max", lo=0.0, hi=math.pi / 2, lo_open=True, unit="rad")
+        alpha_max = check_alpha_max(alpha_max)
         n = int(check_number(n, "n", lo=11, hi=100001, integer=True))
+        settings = {"alpha_max": alpha_max, "n": n, "delta2": float(delta2)}
+        settings.update({k: [float(x) for x in v] for k, v in (("delta1_range", delta1_range),
+                                                                 ("ay_range", ay_range)) if v is not None})
         br = _in_slip(model, alpha_max, n, float(delta2), delta1_range, ay_range)
     folds = _folds(br)
-    msg = f"{len(br)} branches, {len(folds)} changes of type along them"
-    return EquilibriumBranches(parameter, tuple(br), folds, status=0 if br else -1,
-                               message=msg if br else "no branch found")
+    msg = (f"{len(br)} branch{'' if len(br) == 1 else 'es'}, {len(folds)} change{'' if len(folds) == 1 else 's'} "
+           "of type along them")
+    return EquilibriumBranches(parameter, tuple(br), folds, settings=settings,
+                               config_toml=tomli_w.dumps(_toml_clean(params_to_dict(model.params))),
+                               status=0 if br else -1, message=msg if br else "no branch found")
