@@ -35,14 +35,76 @@ def _draw(ax, branches, fx, fy):
     return [handles[k] for k in (True, False) if k in handles]
 
 
-def _mark_folds(ax, folds, fx, fy, handles):
-    """The changes of type (folds among them) as diamonds, with a legend entry."""
-    if folds:
-        (h,) = ax.plot([fx(f) for f in folds], [fy(f) for f in folds], "D", color="#e6b422", mec="k", ms=6,
-                       linestyle="none", label="change of type")
-        handles.append(h)
-    if handles:
-        ax.legend(handles=handles)
+def _mark_folds(ax, folds, fx, fy) -> list:
+    """The changes of type as diamonds: filled where stability changes (a fold in δ₁ among them),
+    hollow where only the type does (node ↔ focus); their legend handles."""
+    out = []
+    for changes, face, label in ((False, "white", "change of type, same stability"),
+                                 (True, "#e6b422", "change of stability")):  # the stability changes on top
+        fs = [f for f in folds if f["stability_changes"] == changes]
+        if fs:
+            (h,) = ax.plot([fx(f) for f in fs], [fy(f) for f in fs], "D", mfc=face, mec="k", ms=6,
+                           linestyle="none", label=label, zorder=3 + changes)
+            out.insert(0, h)
+    return out
+
+
+#: a stable part narrower than this fraction of the axes, in x or in y, gets a zoomed inset
+_ZOOM_BELOW = 0.05
+
+#: corners of the axes (fractions) where the inset can go
+#: (clear of the main tick labels on the left and of the inset's title at the top)
+_CORNERS = {"lower right": (0.6, 0.07), "upper left": (0.12, 0.54), "lower left": (0.12, 0.07),
+            "upper right": (0.6, 0.54)}
+_BOX = (0.36, 0.36)
+
+
+def _diagram(ax, branches, fx, fy, gx, gy):
+    """Branches and changes of type on ``ax``; a zoomed inset where the stable part is tiny; the legend
+    below the axes.
+
+    ``fx``, ``fy`` map a branch to its x and y arrays, ``gx``, ``gy`` a change of type to its point.
+    """
+    bs = branches.branches
+    handles = _draw(ax, bs, fx, fy)
+    handles += _mark_folds(ax, branches.folds, gx, gy)
+    if bs:
+        x = np.concatenate([fx(b) for b in bs])
+        y = np.concatenate([fy(b) for b in bs])
+        st = np.concatenate([b.stable for b in bs])
+        if st.any() and not st.all():
+            xs, ys = x[st], y[st]
+            if np.ptp(xs) < _ZOOM_BELOW * np.ptp(x) or np.ptp(ys) < _ZOOM_BELOW * np.ptp(y):
+                _inset(ax, branches, fx, fy, gx, gy, x, y, (xs.min(), xs.max()), _emptiest(ax, x, y))
+    if handles:  # below the axes: it never hides a branch or the inset
+        ax.figure.legend(handles=handles, loc="outside lower center", ncols=2)
+
+
+def _emptiest(ax, x, y) -> str:
+    """The corner of :data:`_CORNERS` with the fewest data points."""
+    ax.autoscale_view()
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    u, v = (x - x0) / (x1 - x0), (y - y0) / (y1 - y0)
+    count = {k: int(np.sum((u >= a) & (u <= a + _BOX[0]) & (v >= b) & (v <= b + _BOX[1])))
+             for k, (a, b) in _CORNERS.items()}
+    return min(_CORNERS, key=lambda k: count[k])
+
+
+def _inset(ax, branches, fx, fy, gx, gy, x, y, xr, corner):
+    """An inset around the stable part ``xr`` (twice its width), the lines and marks redrawn."""
+    w = max(xr[1] - xr[0], 1e-12 * max(1.0, float(np.max(np.abs(x)))))
+    lo, hi = xr[0] - 0.5 * w, xr[1] + 0.5 * w
+    inside = (x >= lo) & (x <= hi)
+    ylo, yhi = float(y[inside].min()), float(y[inside].max())
+    pad = 0.1 * max(yhi - ylo, 1e-12 * max(1.0, abs(yhi)))
+    axi = ax.inset_axes([*_CORNERS[corner], *_BOX])
+    _draw(axi, branches.branches, fx, fy)
+    _mark_folds(axi, branches.folds, gx, gy)
+    axi.set_xlim(lo, hi)
+    axi.set_ylim(ylo - pad, yhi + pad)
+    axi.tick_params(labelsize=8)
+    axi.set_title("stable part, enlarged", fontsize=9)
+    ax.indicate_inset_zoom(axi, edgecolor="0.4")
 
 
 def _speed(branches) -> str:
@@ -52,34 +114,38 @@ def _speed(branches) -> str:
 def plot_handling(branches, title: str | None = None):
     """The handling diagram: front steering δ₁ [deg] against lateral acceleration a_y [m/s²].
 
-    For ``delta1`` or ``lateral_acceleration`` branches (one speed); the changes of type are marked.
+    For ``delta1`` or ``lateral_acceleration`` branches (one speed); the changes of type are marked,
+    and a stable part too small to see gets an enlarged inset.
     """
     plt = style()
-    fig, ax = plt.subplots(figsize=(7.0, 5.0))
-    handles = _draw(ax, branches.branches, lambda b: b.ay, lambda b: np.degrees(b.delta1))
+    fig, ax = plt.subplots(figsize=(7.0, 5.6))
+    ax.axhline(0, color="k", lw=0.6)
+    _diagram(ax, branches, lambda b: b.ay, lambda b: np.degrees(b.delta1),
+             lambda f: f["ay"], lambda f: np.degrees(f["delta1"]))
     ax.set_xlabel("lateral acceleration $a_y = v_x r^*$ [m/s²]")
     ax.set_ylabel("front steering angle δ₁ [deg]")
     ax.set_title(title or f"Handling diagram (understeer characteristic), {_speed(branches)}")
-    ax.axhline(0, color="k", lw=0.6)
-    _mark_folds(ax, branches.folds, lambda f: f["ay"], lambda f: np.degrees(f["delta1"]), handles)
     return fig
 
 
 def plot_bifurcation(branches, title: str | None = None):
-    """β* [deg] against δ₁ [deg] (``delta1`` branches) or v_x [m/s] (``vx`` branches)."""
+    """β* [deg] against δ₁ [deg] (``delta1`` branches) or v_x [m/s] (``vx`` branches).
+
+    The changes of type are marked; a stable part too small to see gets an enlarged inset.
+    """
     plt = style()
-    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    fig, ax = plt.subplots(figsize=(7.0, 5.6))
     if branches.parameter == "vx":
-        handles = _draw(ax, branches.branches, lambda b: b.vx, lambda b: np.degrees(b.beta))
+        _diagram(ax, branches, lambda b: b.vx, lambda b: np.degrees(b.beta),
+                 lambda f: f["vx"], lambda f: np.degrees(f["beta"]))
         ax.set_xlabel("longitudinal speed $v_x$ [m/s]")
         t = f"Bifurcation diagram in the speed, δ₁ = {np.degrees(branches.branches[0].delta1[0]):.3g}°" \
             if branches.branches else "Bifurcation diagram in the speed"
     else:
-        handles = _draw(ax, branches.branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta))
+        _diagram(ax, branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta),
+                 lambda f: np.degrees(f["delta1"]), lambda f: np.degrees(f["beta"]))
         ax.set_xlabel("front steering angle δ₁ [deg]")
         t = f"Bifurcation diagram in the steering, {_speed(branches)}"
     ax.set_ylabel("equilibrium sideslip β* [deg]")
     ax.set_title(title or t)
-    _mark_folds(ax, branches.folds, (lambda f: f["vx"]) if branches.parameter == "vx" else
-                (lambda f: np.degrees(f["delta1"])), lambda f: np.degrees(f["beta"]), handles)
     return fig
