@@ -108,7 +108,7 @@ def _inset(ax, branches, fx, fy, gx, gy, x, y, xr, corner):
 
 
 def _speed(branches) -> str:
-    return f"$v_x$ = {branches.branches[0].vx[0]:g} m/s" if branches.branches else ""
+    return f", $v_x$ = {branches.branches[0].vx[0]:g} m/s" if branches.branches else ""
 
 
 def plot_handling(branches, title: str | None = None):
@@ -124,7 +124,7 @@ def plot_handling(branches, title: str | None = None):
              lambda f: f["ay"], lambda f: np.degrees(f["delta1"]))
     ax.set_xlabel("lateral acceleration $a_y = v_x r^*$ [m/s²]")
     ax.set_ylabel("front steering angle δ₁ [deg]")
-    ax.set_title(title or f"Handling diagram (understeer characteristic), {_speed(branches)}")
+    ax.set_title(title or f"Handling diagram (understeer characteristic){_speed(branches)}")
     return fig
 
 
@@ -145,7 +145,7 @@ def plot_bifurcation(branches, title: str | None = None):
         _diagram(ax, branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta),
                  lambda f: np.degrees(f["delta1"]), lambda f: np.degrees(f["beta"]))
         ax.set_xlabel("front steering angle δ₁ [deg]")
-        t = f"Bifurcation diagram in the steering, {_speed(branches)}"
+        t = f"Bifurcation diagram in the steering{_speed(branches)}"
     ax.set_ylabel("equilibrium sideslip β* [deg]")
     ax.set_title(title or t)
     return fig
