@@ -85,6 +85,28 @@ def test_steering_text_names_each_fold(tmp_path, api_steering):
     assert not (tmp_path / "t" / "handling.png").exists() and (tmp_path / "t" / "branches.nc").exists()
 
 
+def legend_and_insets(fig):
+    import matplotlib.pyplot as plt
+
+    ax = fig.axes[0]
+    out = [t.get_text() for t in fig.legends[0].get_texts()], len(ax.child_axes)
+    plt.close(fig)
+    return out
+
+
+def test_figures_legend_and_an_inset_only_where_the_stable_part_is_too_small(api_steering):
+    from singletrack.plotting.branches import plot_bifurcation, plot_handling
+
+    m20 = SingleTrack(paper().with_vx(20.0))
+    legend = ["stable (reduced model)", "unstable", "change of stability"]
+    # 50 m/s: the stable node lives within |δ1| < 0.016°, too small to see without the inset
+    assert legend_and_insets(plot_bifurcation(api_steering)) == (legend, 1)
+    assert legend_and_insets(plot_handling(api_steering)) == (legend, 1)
+    assert legend_and_insets(plot_handling(equilibrium_branches(m20, "delta1", alpha_max=0.3))) == (legend, 0)
+    V = equilibrium_branches(SingleTrack(paper()), "vx", values=[40.0, 50.0, 60.0])
+    assert legend_and_insets(plot_bifurcation(V)) == (legend, 0)   # stable along a line: nothing to enlarge
+
+
 def test_speed_command_writes_the_api_branches(tmp_path):
     from singletrack.reduced import critical_speed_of
 

@@ -75,7 +75,9 @@ def _diagram(ax, branches, fx, fy, gx, gy):
         if st.any() and not st.all():
             xs, ys = x[st], y[st]
             if np.ptp(xs) < _ZOOM_BELOW * np.ptp(x) or np.ptp(ys) < _ZOOM_BELOW * np.ptp(y):
-                _inset(ax, branches, fx, fy, gx, gy, x, y, (xs.min(), xs.max()), _emptiest(ax, x, y))
+                box = _window(x, y, xs)
+                if box[1] - box[0] < 0.5 * np.ptp(x) or box[3] - box[2] < 0.5 * np.ptp(y):  # it enlarges
+                    _inset(ax, branches, fx, fy, gx, gy, box, _emptiest(ax, x, y))
     if handles:  # below the axes: it never hides a branch or the inset
         ax.figure.legend(handles=handles, loc="outside lower center", ncols=2)
 
@@ -90,18 +92,24 @@ def _emptiest(ax, x, y) -> str:
     return min(_CORNERS, key=lambda k: count[k])
 
 
-def _inset(ax, branches, fx, fy, gx, gy, x, y, xr, corner):
-    """An inset around the stable part ``xr`` (twice its width), the lines and marks redrawn."""
-    w = max(xr[1] - xr[0], 1e-12 * max(1.0, float(np.max(np.abs(x)))))
-    lo, hi = xr[0] - 0.5 * w, xr[1] + 0.5 * w
+def _window(x, y, xs):
+    """(x0, x1, y0, y1): twice the x-range of the stable points ``xs``, and the y-range of the
+    branch points inside it, padded by a tenth."""
+    w = max(np.ptp(xs), 1e-12 * max(1.0, float(np.max(np.abs(x)))))
+    lo, hi = xs.min() - 0.5 * w, xs.max() + 0.5 * w
     inside = (x >= lo) & (x <= hi)
     ylo, yhi = float(y[inside].min()), float(y[inside].max())
     pad = 0.1 * max(yhi - ylo, 1e-12 * max(1.0, abs(yhi)))
+    return lo, hi, ylo - pad, yhi + pad
+
+
+def _inset(ax, branches, fx, fy, gx, gy, box, corner):
+    """An inset showing ``box`` (x0, x1, y0, y1), the lines and marks redrawn."""
     axi = ax.inset_axes([*_CORNERS[corner], *_BOX])
     _draw(axi, branches.branches, fx, fy)
     _mark_folds(axi, branches.folds, gx, gy)
-    axi.set_xlim(lo, hi)
-    axi.set_ylim(ylo - pad, yhi + pad)
+    axi.set_xlim(box[0], box[1])
+    axi.set_ylim(box[2], box[3])
     axi.tick_params(labelsize=8)
     axi.set_title("stable part, enlarged", fontsize=9)
     ax.indicate_inset_zoom(axi, edgecolor="0.4")

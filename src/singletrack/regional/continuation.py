@@ -419,6 +419,18 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
         Points in α₂.
     delta1_range, ay_range : (lo, hi), optional
         Keep the part of the branches inside these ranges [rad], [m/s²].
+
+    Returns
+    -------
+    EquilibriumBranches
+        ``status`` −1 when no branch is found; ``settings`` and ``config_toml`` record the inputs.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown ``parameter`` (:func:`check_parameter`), ``vx`` without two speeds > 0
+        (:func:`check_speeds`), ``alpha_max`` outside (0, π/2] (:func:`check_alpha_max`), a
+        steering outside ±π/2 rad or ``n`` outside [11, 100001].
     """
     import tomli_w
 
