@@ -908,11 +908,13 @@ def _runner(scheduler, scheduler_file, workers, retries, connect_timeout, auto_p
             raise e
 
     def prestart():
-        """Start the local cluster in a background thread (its boot overlaps the reduced pass)."""
+        """Start the local cluster in a background thread (its boot overlaps the reduced pass);
+        whether it is booting."""
         if scheduler in (None, "local") and scheduler_file is None and state["client"] is None \
                 and state["thread"] is None:
             state["thread"] = threading.Thread(target=_open, args=("local",), name="basin-cluster", daemon=True)
             state["thread"].start()
+        return state["thread"] is not None
 
     def run(spec, todo, finish):
         sched = scheduler
@@ -1049,13 +1051,17 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
     try:
         want = spec.settings["models"]
         quad = bool(refine) and min(nx, ny) >= 3 * refine
+        booting = False
         if "full" in want:
             first = (len(_coarse(ny, refine)) * len(_coarse(nx, refine))) if quad else spec.size
             if first > FULL_CHUNK:
-                runner.prestart()   # the local cluster boots while the reduced pass runs here
-        from .._warm import OUTPUT_MODULES, warm_imports
+                booting = runner.prestart()   # the local cluster boots while the reduced pass runs here
+        if not booting:
+            # the output libraries load while the compiled reduced pass runs (one background
+            # thread at a time: the cluster's boot imports distributed itself)
+            from .._warm import OUTPUT_MODULES, warm_imports
 
-        warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
+            warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
         if "reduced" in want:
             stage("reduced", ["reduced"])
         if "full" in want:

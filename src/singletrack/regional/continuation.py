@@ -453,7 +453,7 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
         br = _in_slip(model, alpha_max, n, float(delta2), delta1_range, ay_range)
     folds = _folds(br)
     msg = (f"{len(br)} branch{'' if len(br) == 1 else 'es'}, {len(folds)} change{'' if len(folds) == 1 else 's'} "
-           "of type along them")
+           f"of type along {'it' if len(br) == 1 else 'them'}")
     return EquilibriumBranches(parameter, tuple(br), folds, settings=settings,
                                config_toml=tomli_w.dumps(_toml_clean(params_to_dict(model.params))),
                                status=0 if br else -1, message=msg if br else "no branch found")
