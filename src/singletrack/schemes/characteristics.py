@@ -49,21 +49,34 @@ from numba import njit
 from ..control import laws as _laws
 from ..errors import SchemeError
 from ._jit import run_kernel
+from ._lattice import (
+    fault,
+    fill_record,
+    forces_nonfinite,
+    lattice_done,
+    output_row,
+    rk4_stage,
+    rk4_update,
+    row_free,
+    step_window,
+    stop,
+    take_events,
+    vehicle_fault,
+    vehicle_norm2,
+    write_row,
+    z_fault,
+    zout_row,
+)
 from ._physics import axle_terms, is_python_pressure, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 from .layout import (
     AX,
     AX_C,
-    BOUND_BETA,
-    BOUND_R,
-    BOUND_Z,
     BRK_JUMP,
     BRK_KINK,
     BRK_NONE,
-    CT_BETA_STAR,
     CT_DELAY,
     CT_ON,
-    CT_R_STAR,
     DOT_DP,
     DOT_DPZ,
     DOT_P,
@@ -75,8 +88,6 @@ from .layout import (
     EV_OUTPUT,
     EV_SPLIT,
     EV_ZOUT,
-    FAULT_TIME,
-    FAULT_VALUE,
     FUN_PDPZ,
     FUN_PZ,
     FUN_Z1,
@@ -86,33 +97,14 @@ from .layout import (
     NRING,
     NTERM,
     NW,
-    OUT_COUNT,
-    OUT_STOPPED,
-    QTY_BETA,
-    QTY_FORCE,
-    QTY_R,
     QTY_Z1,
-    REC_ALPHA1,
-    REC_ALPHA2,
-    REC_BETA,
-    REC_DELTA1,
-    REC_DELTA2,
-    REC_FY1,
-    REC_FY2,
     REC_NORM,
-    REC_R,
-    REC_Z1_FRONT,
-    REC_Z1_REAR,
     RING_BREAK,
     RING_HEAD,
     RING_TAIL,
-    ST_CODE,
     ST_IRREGULAR,
     ST_STEPS,
-    ST_WHAT,
-    STATUS_BOUND,
     STATUS_COMPLETED,
-    STATUS_NONFINITE,
     STATUS_WINDOW,
     TERM_A,
     TERM_FY,
@@ -122,7 +114,6 @@ from .layout import (
     W_GEOM,
     W_P,
     W_Z1,
-    ZOUT_COUNT,
 )
 
 __all__ = ["Characteristics", "cells_for_rtol", "MOCState", "MOCLattice"]
@@ -468,7 +459,7 @@ def _fun_from(d, rho, sig, fun, i):
 @njit(cache=True, error_model="numpy")
 def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur, zh):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
-    nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
+    nrm = vehicle_norm2(X, ctrl)
     for i in range(2):
         c = ph[AX * i + AX_C]
         if regular[i]:
@@ -523,21 +514,14 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
     (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
      Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
     tol = 1e-9 * h
-    nev = ev_t.shape[0]
     ie = 0
     n = n0
     last_rec = -1e300
-    while True:
-        if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
-            break
-        t_a = t_end if n == nfinal else n * h
-        t_b = t_end if n + 1 >= nfinal else (n + 1) * h
+    while not lattice_done(n, n1, nfinal):
+        t_a, t_b = step_window(n, h, nfinal, t_end)
         cur = t_a
         while True:
-            fl = 0
-            while ie < nev and ev_t[ie] <= cur + tol:
-                fl |= ev_f[ie]
-                ie += 1
+            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
             # --- a break entering at cur: mark (lattice) or insert (off-lattice) a bristle
             if fl & EV_BREAK:
                 for i in range(2):
@@ -555,9 +539,6 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         Z[i, hh] = 0.0
                         brk[i, hh] = BRK_KINK
                         ring[i, RING_BREAK] = hh
-            nxt = t_b
-            if ie < nev and ev_t[ie] < t_b - tol:
-                nxt = ev_t[ie]
             final = n == nfinal
             full = (not final) and abs(cur - t_a) <= tol and abs(nxt - t_b) <= tol and abs((t_b - t_a) - h) <= tol
             for i in range(2):
@@ -576,9 +557,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
-                            status[ST_CODE] = STATUS_WINDOW
-                            status[ST_WHAT] = QTY_Z1 + i
-                            fstat[FAULT_TIME] = times[s]
+                            fault(status, fstat, STATUS_WINDOW, QTY_Z1 + i, times[s])
                             return
             # --- stage 1 at cur (right limit)
             for i in range(2):
@@ -588,22 +567,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                     _dots_irr(Z[i], ring[i, RING_HEAD], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
                 _fun_from(d, 1.0, 0.0, fun, i)
             _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, fun, U, al, terms, k1)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, TERM_FY])
-                    and math.isfinite(terms[1, TERM_FY])):
-                status[ST_CODE] = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_FORCE
-                fstat[FAULT_TIME] = cur
+            if forces_nonfinite(k1, terms[0, TERM_FY], terms[1, TERM_FY], status, fstat, cur):
                 return
-            rec[REC_BETA] = X[0]
-            rec[REC_R] = X[1]
-            rec[REC_DELTA1] = U[0]
-            rec[REC_DELTA2] = U[1]
-            rec[REC_FY1] = terms[0, TERM_FY]
-            rec[REC_FY2] = terms[1, TERM_FY]
-            rec[REC_ALPHA1] = al[0]
-            rec[REC_ALPHA2] = al[1]
-            rec[REC_Z1_FRONT] = fun[0, FUN_Z1]
-            rec[REC_Z1_REAR] = fun[1, FUN_Z1]
+            fill_record(rec, X, U, terms[0, TERM_FY], terms[1, TERM_FY], al, fun[0, FUN_Z1], fun[1, FUN_Z1])
             for i in range(2):
                 kamp[i] = terms[i, TERM_K]
                 a1[i] = terms[i, TERM_A]
@@ -616,16 +582,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
             if fl & (EV_OUTPUT | EV_ZOUT) or final:
                 rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                              kamp, a1, cur, zh))
-                if (fl & EV_OUTPUT or final) and oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
-                    last_rec = cur
-                if fl & EV_ZOUT and zinfo[ZOUT_COUNT] < zt.shape[0]:
-                    r = zinfo[ZOUT_COUNT]
-                    zt[r] = cur
+                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = zout_row(zt, zinfo, cur) if fl & EV_ZOUT else -1
+                if r >= 0:
                     nxo = xi_out.shape[0]
                     for i in range(2):
                         if regular[i]:
@@ -640,7 +599,6 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         else:
                             _profile(ph, i, tau[i], Z[i], brk[i], ring[i, RING_TAIL], ring[i, RING_HEAD], cur, q,
                                      xs[2, i], segs, vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i], pb)
-                    zinfo[ZOUT_COUNT] = r + 1
             if final:
                 return
             # --- Lawson-RK4 step cur -> nxt
@@ -655,8 +613,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[2, i] = Eh[i]
                 sig[2, i] = Eh[i] * 0.5 * hp * mu[1, i]
             # stage 2
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k1[j]
+            rk4_stage(Xs, X, 0.5 * hp, k1)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -672,8 +629,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[3, i] = Eh[i] + 0.5 * hp * nu[2, i]
                 sig[3, i] = 0.5 * hp * mu[2, i]
             # stage 3
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k2[j]
+            rk4_stage(Xs, X, 0.5 * hp, k2)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -692,8 +648,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[4, i] = Ef[i] + hp * Eh[i] * nu[3, i]
                 sig[4, i] = hp * Eh[i] * mu[3, i]
             # stage 4 at nxt (left limit)
-            for j in range(2):
-                Xs[j] = X[j] + hp * k3[j]
+            rk4_stage(Xs, X, hp, k3)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 2, d)
@@ -708,21 +663,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 mu[4, i] = -c * da * sig[4, i] + c * terms[i, TERM_GAMMA]
                 R[i] = Ef[i] + hp / 6.0 * (Ef[i] * nu[1, i] + 2.0 * Eh[i] * (nu[2, i] + nu[3, i]) + nu[4, i])
                 S[i] = hp / 6.0 * (Ef[i] * mu[1, i] + 2.0 * Eh[i] * (mu[2, i] + mu[3, i]) + mu[4, i])
-            for j in range(2):
-                Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            rk4_update(Xn, X, hp, k1, k2, k3, k4)
             # --- checks before committing
-            bad = STATUS_COMPLETED
-            if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_BETA if not math.isfinite(Xn[0]) else QTY_R
-            elif abs(Xn[0]) > bounds[BOUND_BETA]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_BETA
-                fstat[FAULT_VALUE] = Xn[0]
-            elif abs(Xn[1]) > bounds[BOUND_R]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_R
-                fstat[FAULT_VALUE] = Xn[1]
+            bad = vehicle_fault(Xn, bounds, status, fstat)
             if bad == STATUS_COMPLETED:
                 for i in range(2):
                     zmax = 0.0
@@ -731,28 +674,16 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         v = abs(R[i] * Z[i, sidx] + S[i])
                         if v > zmax:
                             zmax = v
-                    if not fin or not math.isfinite(zmax):
-                        bad = STATUS_NONFINITE
-                        status[ST_WHAT] = QTY_Z1 + i
-                        break
-                    if zmax > bounds[BOUND_Z]:
-                        bad = STATUS_BOUND
-                        status[ST_WHAT] = QTY_Z1 + i
-                        fstat[FAULT_VALUE] = zmax
+                    bad = z_fault(zmax if fin else math.inf, i, bounds, status, fstat)
+                    if bad != STATUS_COMPLETED:
                         break
             if bad != STATUS_COMPLETED:
-                status[ST_CODE] = bad
-                fstat[FAULT_TIME] = nxt
+                stop(status, fstat, bad, nxt)
                 # keep the last good point in the time series
-                if oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                if row_free(out_t, oinfo, cur, last_rec):
                     rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                                  kamp, a1, cur, zh))
-                    r = oinfo[OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
-                    oinfo[OUT_STOPPED] = 1
+                    write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]

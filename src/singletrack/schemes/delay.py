@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import SchemeError
 from . import layout
+from ._lattice import fill_record
 from .base import Grid, Scheme, Stepper
 
 __all__ = ["DelayReduction"]
@@ -213,7 +214,7 @@ class _DDEStepper(Stepper):
         nrm = float(np.sum((y[:2] - self.xs) ** 2))
         for i, ax in enumerate(self.ax):
             edges = sorted({0.0, min(1.0, ax.c * t), 1.0})
-            for lo, hi in zip(edges[:-1], edges[1:]):
+            for lo, hi in zip(edges[:-1], edges[1:], strict=True):
                 if hi <= lo:
                     continue
                 xx = lo + (hi - lo) * 0.5 * (xg + 1)
@@ -223,17 +224,8 @@ class _DDEStepper(Stepper):
             r = b.info[layout.OUT_COUNT]
             b.t[r] = t
             row = np.zeros(layout.NREC)
-            row[layout.REC_BETA] = y[0]
-            row[layout.REC_R] = y[1]
-            row[layout.REC_DELTA1] = U[0]
-            row[layout.REC_DELTA2] = U[1]
-            row[layout.REC_FY1] = Fy[0]
-            row[layout.REC_FY2] = Fy[1]
-            row[layout.REC_ALPHA1] = al[0]
-            row[layout.REC_ALPHA2] = al[1]
+            fill_record(row, y, U, Fy[0], Fy[1], al, z1[0], z1[1])
             row[layout.REC_NORM] = math.sqrt(nrm)
-            row[layout.REC_Z1_FRONT] = z1[0]
-            row[layout.REC_Z1_REAR] = z1[1]
             b.rows[r, :] = row
             b.info[layout.OUT_COUNT] = r + 1
         if flags & layout.EV_ZOUT and b.z_info[layout.ZOUT_COUNT] < b.z_t.size:

@@ -53,6 +53,22 @@ from ..control import laws as _laws
 from ..errors import SchemeError
 from . import _physics, layout
 from ._jit import run_kernel
+from ._lattice import (
+    fill_record,
+    forces_nonfinite,
+    lattice_done,
+    output_row,
+    rk4_stage,
+    rk4_update,
+    row_free,
+    step_window,
+    stop,
+    take_events,
+    vehicle_fault,
+    vehicle_norm2,
+    write_row,
+    zout_row,
+)
 from ._physics import law_value, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 
@@ -217,6 +233,13 @@ def _ka(ph, i, alpha):
 
 
 @njit(cache=True, error_model="numpy")
+def _z1(ph, i, alpha):
+    """ẑ(1, α) of axle i: the trailing-edge deflection of the steady profile."""
+    kk, aa = _ka(ph, i, alpha)
+    return steady_z(kk, aa, 1.0)
+
+
+@njit(cache=True, error_model="numpy")
 def _stage(kin_ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, t, side, tol, X, U, al, fy, Xd):
     """U(t) by the shared control machinery, then Ẋ of the reduced model."""
     _laws.control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, U)
@@ -256,110 +279,55 @@ def qs_run(kin, hist, out, clock, X, table, work, n0, n1, ev_t, ev_f):
     h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     (U, Ul, al, fy, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
-    nev = ev_t.shape[0]
     ie = 0
     n = n0
     last_rec = -1e300
-    while True:
-        if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
-            break
-        t_a = t_end if n == nfinal else n * h
-        t_b = t_end if n + 1 >= nfinal else (n + 1) * h
+    while not lattice_done(n, n1, nfinal):
+        t_a, t_b = step_window(n, h, nfinal, t_end)
         cur = t_a
         while True:
-            fl = 0
-            while ie < nev and ev_t[ie] <= cur + tol:
-                fl |= ev_f[ie]
-                ie += 1
-            nxt = t_b
-            if ie < nev and ev_t[ie] < t_b - tol:
-                nxt = ev_t[ie]
+            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
             final = n == nfinal
             hp = nxt - cur
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 0, tol, X, U, al, fy, k1)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(fy[0])
-                    and math.isfinite(fy[1])):
-                status[layout.ST_CODE] = layout.STATUS_NONFINITE
-                status[layout.ST_WHAT] = layout.QTY_FORCE
-                fstat[layout.FAULT_TIME] = cur
+            if forces_nonfinite(k1, fy[0], fy[1], status, fstat, cur):
                 return
-            rec[layout.REC_BETA] = X[0]
-            rec[layout.REC_R] = X[1]
-            rec[layout.REC_DELTA1] = U[0]
-            rec[layout.REC_DELTA2] = U[1]
-            rec[layout.REC_FY1] = fy[0]
-            rec[layout.REC_FY2] = fy[1]
-            rec[layout.REC_ALPHA1] = al[0]
-            rec[layout.REC_ALPHA2] = al[1]
-            for i in range(2):
-                kk, aa = _ka(ph, i, al[i])
-                rec[layout.REC_Z1_FRONT + i] = steady_z(kk, aa, 1.0)
+            fill_record(rec, X, U, fy[0], fy[1], al, _z1(ph, 0, al[0]), _z1(ph, 1, al[1]))
             if fl & layout.EV_JUMP:
                 _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 1, tol, X, Ul, Xs, Xn, kl)
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
             if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final:
-                rec[layout.REC_NORM] = math.sqrt((X[0] - ctrl[layout.CT_BETA_STAR]) ** 2
-                                                 + (X[1] - ctrl[layout.CT_R_STAR]) ** 2)
-                if (fl & layout.EV_OUTPUT or final) and oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[layout.OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(layout.NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[layout.OUT_COUNT] = r + 1
-                    last_rec = cur
-                if fl & layout.EV_ZOUT and zinfo[layout.ZOUT_COUNT] < zt.shape[0]:
-                    r = zinfo[layout.ZOUT_COUNT]
-                    zt[r] = cur
+                rec[layout.REC_NORM] = math.sqrt(vehicle_norm2(X, ctrl))
+                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
+                if r >= 0:
                     for i in range(2):
                         kk, aa = _ka(ph, i, al[i])
                         for m in range(xi_out.shape[0]):
                             zz[r, i, m] = steady_z(kk, aa, xi_out[m])
                             zd[r, i, m] = 0.0
-                    zinfo[layout.ZOUT_COUNT] = r + 1
             if final:
                 return
             # classical RK4
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k1[j]
+            rk4_stage(Xs, X, 0.5 * hp, k1)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * hp, 0, tol, Xs, U, al,
                    fy, k2)
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k2[j]
+            rk4_stage(Xs, X, 0.5 * hp, k2)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * hp, 0, tol, Xs, U, al,
                    fy, k3)
-            for j in range(2):
-                Xs[j] = X[j] + hp * k3[j]
+            rk4_stage(Xs, X, hp, k3)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, nxt, 1, tol, Xs, U, al, fy, k4)
-            for j in range(2):
-                Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            bad = layout.STATUS_COMPLETED
-            if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = layout.STATUS_NONFINITE
-                status[layout.ST_WHAT] = layout.QTY_BETA if not math.isfinite(Xn[0]) else layout.QTY_R
-            elif abs(Xn[0]) > bounds[layout.BOUND_BETA]:
-                bad = layout.STATUS_BOUND
-                status[layout.ST_WHAT] = layout.QTY_BETA
-                fstat[layout.FAULT_VALUE] = Xn[0]
-            elif abs(Xn[1]) > bounds[layout.BOUND_R]:
-                bad = layout.STATUS_BOUND
-                status[layout.ST_WHAT] = layout.QTY_R
-                fstat[layout.FAULT_VALUE] = Xn[1]
+            rk4_update(Xn, X, hp, k1, k2, k3, k4)
+            bad = vehicle_fault(Xn, bounds, status, fstat)
             if bad != layout.STATUS_COMPLETED:
-                status[layout.ST_CODE] = bad
-                fstat[layout.FAULT_TIME] = nxt
-                if oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                stop(status, fstat, bad, nxt)
+                if row_free(out_t, oinfo, cur, last_rec):
                     _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 0, tol, X, U, al, fy,
                            k1)
-                    rec[layout.REC_NORM] = math.sqrt((X[0] - ctrl[layout.CT_BETA_STAR]) ** 2
-                                                     + (X[1] - ctrl[layout.CT_R_STAR]) ** 2)
-                    r = oinfo[layout.OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(layout.NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[layout.OUT_COUNT] = r + 1
-                    oinfo[layout.OUT_STOPPED] = 1
+                    rec[layout.REC_NORM] = math.sqrt(vehicle_norm2(X, ctrl))
+                    write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
@@ -546,19 +514,15 @@ def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, d
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * h * k1[j]
+            rk4_stage(Xs, X, 0.5 * h, k1)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * h, 0, tol, Xs, U, al, fy,
                    k2)
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * h * k2[j]
+            rk4_stage(Xs, X, 0.5 * h, k2)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * h, 0, tol, Xs, U, al, fy,
                    k3)
-            for j in range(2):
-                Xs[j] = X[j] + h * k3[j]
+            rk4_stage(Xs, X, h, k3)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + h, 1, tol, Xs, U, al, fy, k4)
-            for j in range(2):
-                X[j] = X[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            rk4_update(X, X, h, k1, k2, k3, k4)
             n += 1
             if not (math.isfinite(X[0]) and math.isfinite(X[1])):
                 code = BASIN_NONFINITE

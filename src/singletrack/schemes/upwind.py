@@ -34,6 +34,23 @@ from ..control import laws as _laws
 from ..errors import SchemeError
 from . import layout
 from ._jit import run_kernel
+from ._lattice import (
+    fill_record,
+    forces_nonfinite,
+    lattice_done,
+    output_row,
+    rk4_stage,
+    rk4_update,
+    row_free,
+    step_window,
+    stop,
+    take_events,
+    vehicle_fault,
+    vehicle_norm2,
+    write_row,
+    z_fault,
+    zout_row,
+)
 from ._physics import axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 
@@ -125,6 +142,26 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, Zs, 
             K[i, j] = -inv * (Zs[i, j] - Zs[i, j - 1]) + c * (g - a * Zs[i, j])
 
 
+@njit(cache=True, error_model="numpy")
+def _norm2(X, Z, ctrl, terms, xg, wg, N):
+    """Squared ‖(X − X*, z − ẑ(·, α))‖_𝒳 by the trapezoid rule on the nodes (ẑ from ``terms[i, TERM_K/A]``)."""
+    nrm = vehicle_norm2(X, ctrl)
+    for i in range(2):
+        for j in range(N + 1):
+            dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
+            nrm += wg[i, j] * dd * dd
+    return nrm
+
+
+@njit(cache=True, error_model="numpy")
+def _stage(Xs, Zs, X, Z, f, k, K, N):
+    """RK4 stage values Xs = X + f k, Zs = Z + f K (f = h/2 or h)."""
+    rk4_stage(Xs, X, f, k)
+    for i in range(2):
+        for j in range(N + 1):
+            Zs[i, j] = Z[i, j] + f * K[i, j]
+
+
 @run_kernel
 def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
     """Advance lattice steps [n0, n1) (and the final point when n1 == clock.nsteps).
@@ -160,100 +197,51 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
     h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     (fun, U, Ul, al, terms, termsl, K1, K2, K3, K4, Kl, Zs, Zn, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
-    nev = ev_t.shape[0]
     ie = 0
     n = n0
     last_rec = -1e300
-    while True:
-        if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
-            break
-        t_a = t_end if n == nfinal else n * h
-        t_b = t_end if n + 1 >= nfinal else (n + 1) * h
+    while not lattice_done(n, n1, nfinal):
+        t_a, t_b = step_window(n, h, nfinal, t_end)
         cur = t_a
         while True:
-            fl = 0
-            while ie < nev and ev_t[ie] <= cur + tol:
-                fl |= ev_f[ie]
-                ie += 1
-            nxt = t_b
-            if ie < nev and ev_t[ie] < t_b - tol:
-                nxt = ev_t[ie]
+            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
             final = n == nfinal
             hp = nxt - cur
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al, terms, k1,
                    K1, dxi)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, layout.TERM_FY])
-                    and math.isfinite(terms[1, layout.TERM_FY])):
-                status[layout.ST_CODE] = layout.STATUS_NONFINITE
-                status[layout.ST_WHAT] = layout.QTY_FORCE
-                fstat[layout.FAULT_TIME] = cur
+            if forces_nonfinite(k1, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], status, fstat, cur):
                 return
-            rec[layout.REC_BETA] = X[0]
-            rec[layout.REC_R] = X[1]
-            rec[layout.REC_DELTA1] = U[0]
-            rec[layout.REC_DELTA2] = U[1]
-            rec[layout.REC_FY1] = terms[0, layout.TERM_FY]
-            rec[layout.REC_FY2] = terms[1, layout.TERM_FY]
-            rec[layout.REC_ALPHA1] = al[0]
-            rec[layout.REC_ALPHA2] = al[1]
-            rec[layout.REC_Z1_FRONT] = fun[0, layout.FUN_Z1]
-            rec[layout.REC_Z1_REAR] = fun[1, layout.FUN_Z1]
+            fill_record(rec, X, U, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], al, fun[0, layout.FUN_Z1],
+                        fun[1, layout.FUN_Z1])
             if fl & layout.EV_JUMP:
                 _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                        cur, 1, tol, X, Z, wp, wd, N, fun, Ul, al, termsl, kl, Kl, dxi)
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
-            if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final or False:
-                nrm = (X[0] - ctrl[layout.CT_BETA_STAR]) ** 2 + (X[1] - ctrl[layout.CT_R_STAR]) ** 2
-                for i in range(2):
-                    for j in range(N + 1):
-                        dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
-                        nrm += wg[i, j] * dd * dd
-                rec[layout.REC_NORM] = math.sqrt(nrm)
-                if (fl & layout.EV_OUTPUT or final) and oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[layout.OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(layout.NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[layout.OUT_COUNT] = r + 1
-                    last_rec = cur
-                if fl & layout.EV_ZOUT and zinfo[layout.ZOUT_COUNT] < zt.shape[0]:
-                    r = zinfo[layout.ZOUT_COUNT]
-                    zt[r] = cur
+            if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final:
+                rec[layout.REC_NORM] = math.sqrt(_norm2(X, Z, ctrl, terms, xg, wg, N))
+                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
+                if r >= 0:
                     for i in range(2):
                         for m in range(xi_out.shape[0]):
                             v = _interp_uniform(xi_out[m], N, Z, i)
                             zz[r, i, m] = v
                             zd[r, i, m] = v - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xi_out[m])
-                    zinfo[layout.ZOUT_COUNT] = r + 1
             if final:
                 return
             # classical RK4 (ode4)
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k1[j]
-            for i in range(2):
-                for j in range(N + 1):
-                    Zs[i, j] = Z[i, j] + 0.5 * hp * K1[i, j]
+            _stage(Xs, Zs, X, Z, 0.5 * hp, k1, K1, N)
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                    cur + 0.5 * hp, 0, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k2, K2, dxi)
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k2[j]
-            for i in range(2):
-                for j in range(N + 1):
-                    Zs[i, j] = Z[i, j] + 0.5 * hp * K2[i, j]
+            _stage(Xs, Zs, X, Z, 0.5 * hp, k2, K2, N)
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                    cur + 0.5 * hp, 0, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k3, K3, dxi)
-            for j in range(2):
-                Xs[j] = X[j] + hp * k3[j]
-            for i in range(2):
-                for j in range(N + 1):
-                    Zs[i, j] = Z[i, j] + hp * K3[i, j]
+            _stage(Xs, Zs, X, Z, hp, k3, K3, N)
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                    nxt, 1, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k4, K4, dxi)
-            for j in range(2):
-                Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            bad = layout.STATUS_COMPLETED
+            rk4_update(Xn, X, hp, k1, k2, k3, k4)
             zmax = 0.0
             zq = 0
             for i in range(2):
@@ -267,42 +255,16 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
                         else:
                             zmax = abs(v)
                             zq = i
-            if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = layout.STATUS_NONFINITE
-                status[layout.ST_WHAT] = layout.QTY_BETA if not math.isfinite(Xn[0]) else layout.QTY_R
-            elif abs(Xn[0]) > bounds[layout.BOUND_BETA]:
-                bad = layout.STATUS_BOUND
-                status[layout.ST_WHAT] = layout.QTY_BETA
-                fstat[layout.FAULT_VALUE] = Xn[0]
-            elif abs(Xn[1]) > bounds[layout.BOUND_R]:
-                bad = layout.STATUS_BOUND
-                status[layout.ST_WHAT] = layout.QTY_R
-                fstat[layout.FAULT_VALUE] = Xn[1]
-            elif not math.isfinite(zmax):
-                bad = layout.STATUS_NONFINITE
-                status[layout.ST_WHAT] = layout.QTY_Z1 + zq
-            elif zmax > bounds[layout.BOUND_Z]:
-                bad = layout.STATUS_BOUND
-                status[layout.ST_WHAT] = layout.QTY_Z1 + zq
-                fstat[layout.FAULT_VALUE] = zmax
+            bad = vehicle_fault(Xn, bounds, status, fstat)
+            if bad == layout.STATUS_COMPLETED:
+                bad = z_fault(zmax, zq, bounds, status, fstat)
             if bad != layout.STATUS_COMPLETED:
-                status[layout.ST_CODE] = bad
-                fstat[layout.FAULT_TIME] = nxt
-                if oinfo[layout.OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    nrm = (X[0] - ctrl[layout.CT_BETA_STAR]) ** 2 + (X[1] - ctrl[layout.CT_R_STAR]) ** 2
+                stop(status, fstat, bad, nxt)
+                if row_free(out_t, oinfo, cur, last_rec):
                     _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al,
                            terms, k1, K1, dxi)
-                    for i in range(2):
-                        for j in range(N + 1):
-                            dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
-                            nrm += wg[i, j] * dd * dd
-                    rec[layout.REC_NORM] = math.sqrt(nrm)
-                    r = oinfo[layout.OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(layout.NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[layout.OUT_COUNT] = r + 1
-                    oinfo[layout.OUT_STOPPED] = 1
+                    rec[layout.REC_NORM] = math.sqrt(_norm2(X, Z, ctrl, terms, xg, wg, N))
+                    write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
