@@ -236,7 +236,7 @@ def write_row(out_t, out_v, oinfo, t, rec, stopped):
         oinfo[OUT_STOPPED] = 1
 
 
-@njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS, inline="always")
 def output_row(out_t, out_v, oinfo, t, rec, fl, final, last_rec):
     """Save the sample at ``t`` if an output event (or the final point) falls there; the new ``last_rec``."""
     if (fl & EV_OUTPUT or final) and row_free(out_t, oinfo, t, last_rec):

@@ -53,14 +53,11 @@ from ._lattice import (
     fault,
     fill_record,
     forces_nonfinite,
-    lattice_done,
     output_row,
     rk4_stage,
     rk4_update,
     row_free,
-    step_window,
     stop,
-    take_events,
     vehicle_fault,
     vehicle_norm2,
     write_row,
@@ -514,14 +511,25 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
     (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
      Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
     tol = 1e-9 * h
+    nev = ev_t.shape[0]
     ie = 0
     n = n0
     last_rec = -1e300
-    while not lattice_done(n, n1, nfinal):
-        t_a, t_b = step_window(n, h, nfinal, t_end)
+    # The step window and the event flags are written out here, not taken from _lattice
+    # (lattice_done, step_window, take_events, which upwind_run and qs_run call): in this large
+    # kernel, calling them changed LLVM's inlining of hist_push and _eval and made the default
+    # scheme 3-5 % slower (docs/schemes.md, "Speed and memory"). Keep these lines identical to them.
+    while True:
+        if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
+            break
+        t_a = t_end if n == nfinal else n * h
+        t_b = t_end if n + 1 >= nfinal else (n + 1) * h
         cur = t_a
         while True:
-            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
+            fl = 0
+            while ie < nev and ev_t[ie] <= cur + tol:
+                fl |= ev_f[ie]
+                ie += 1
             # --- a break entering at cur: mark (lattice) or insert (off-lattice) a bristle
             if fl & EV_BREAK:
                 for i in range(2):
@@ -539,6 +547,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         Z[i, hh] = 0.0
                         brk[i, hh] = BRK_KINK
                         ring[i, RING_BREAK] = hh
+            nxt = t_b
+            if ie < nev and ev_t[ie] < t_b - tol:
+                nxt = ev_t[ie]
             final = n == nfinal
             full = (not final) and abs(cur - t_a) <= tol and abs(nxt - t_b) <= tol and abs((t_b - t_a) - h) <= tol
             for i in range(2):

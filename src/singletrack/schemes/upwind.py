@@ -153,9 +153,9 @@ def _norm2(X, Z, ctrl, terms, xg, wg, N):
     return nrm
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stage(Xs, Zs, X, Z, f, k, K, N):
-    """RK4 stage values Xs = X + f k, Zs = Z + f K (f = h/2 or h)."""
+    """RK4 stage values Xs = X + f k, Zs = Z + f K (f = h/2 or h; inlined: the node loop is the hot loop)."""
     rk4_stage(Xs, X, f, k)
     for i in range(2):
         for j in range(N + 1):
