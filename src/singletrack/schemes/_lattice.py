@@ -21,7 +21,25 @@ once:
 * :func:`rk4_stage`, :func:`rk4_update`: the vehicle part of a classical RK4 step
   (stage values X + c h k and X + h/6 (k₁ + 2k₂ + 2k₃ + k₄)).
 
-The helpers take flat arrays and scalars, as the kernels' other helpers do: passing the named
+Run-kernel arguments
+--------------------
+Every run kernel is called as ``run(kin, hist, out, clock, <state>, <grid>, work, n0, n1, ev_t, ev_f)``:
+
+* ``kin`` (:class:`~singletrack.schemes.base.KernelInputs`): physics, inputs, control vector
+  and bounds (read only);
+* ``hist`` (:class:`~singletrack.schemes.base.History`): the delay history, appended at every
+  window start by ``hist_push``;
+* ``out`` (:class:`~singletrack.schemes.base.Records`): time series, profiles and status
+  (written);
+* ``clock`` (:class:`~singletrack.schemes.base.Clock`): lattice step, number of steps, t_end;
+* the scheme's state (advanced in place) and grid or weights, and ``work``, its scratch
+  arrays (allocated by the stepper: the kernel does not allocate);
+* ``n0, n1``: the lattice steps ``[n0, n1)`` to take (and the final point when
+  ``n1 == clock.nsteps``); ``ev_t, ev_f``: the event times and flags (``EV_*``) within them,
+  sorted.
+
+:func:`kernel_arrays` unpacks the first four once. The helpers take flat arrays and scalars, as
+the kernels' other helpers do: passing the named
 tuples down costs speed (``docs/schemes.md``, "Speed and memory"). They do not allocate, so the
 kernels stay free of NRT reference counting (:mod:`singletrack.schemes._jit`). The dde scheme
 (:mod:`singletrack.schemes.delay`, Python) fills its record rows with :func:`fill_record` too.
@@ -68,14 +86,29 @@ from .layout import (
     ZOUT_COUNT,
 )
 
-__all__ = ["lattice_done", "step_window", "take_events", "forces_nonfinite", "vehicle_fault", "z_fault", "fault",
-           "stop", "fill_record", "vehicle_norm2", "output_row", "write_row", "row_free", "zout_row", "rk4_stage",
-           "rk4_update"]
+__all__ = ["kernel_arrays", "lattice_done", "step_window", "take_events", "forces_nonfinite", "vehicle_fault",
+           "z_fault", "fault", "stop", "fill_record", "vehicle_norm2", "output_row", "write_row", "row_free",
+           "zout_row", "rk4_stage", "rk4_update"]
 
 
 # ------------------------------------------------------------------------------------------
 # the lattice and its event windows
 # ------------------------------------------------------------------------------------------
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def kernel_arrays(kin, hist, out, clock):
+    """The flat arrays and scalars of ``kin, hist, out, clock``, in this order.
+
+    ``phys, inp, table_t, table_u, ctrl, bounds`` (``kin``), ``t, X, dleft, dright, info``
+    (``hist``), ``t, rows, info, xi, z_t, z, z_delta, z_info, status, fault`` (``out``),
+    ``dt, nsteps, t_end`` (``clock``). Inlined into the kernel (numba IR), so that the tuple
+    costs nothing and takes no references.
+    """
+    return (kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds,
+            hist.t, hist.X, hist.dleft, hist.dright, hist.info,
+            out.t, out.rows, out.info, out.xi, out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault,
+            clock.dt, clock.nsteps, clock.t_end)
 
 
 @njit(**JIT_OPTIONS)

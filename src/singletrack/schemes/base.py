@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..errors import SchemeError
 from .layout import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
@@ -197,6 +198,15 @@ class Problem:
                 mu_min = min(float(ax.g.lower_bound), float(ax.mu.lower_bound))
                 best = max(best, ax.sb0 * math.sqrt(al[i] ** 2 + ax.eps) / mu_min)
         return best
+
+    def check_step_delay(self, h: float, scheme: str) -> None:
+        """Refuse a fixed step ``h`` [s] above the input delay (a scheme that interpolates the
+        delayed state from completed steps needs Δt ≤ δ_U)."""
+        if self.feedback is not None and self.delay > 0 and h > self.delay * (1 + 1e-12):
+            raise SchemeError(
+                f"`simulation.dt` = {h:g} s is larger than the input delay controller.delay = {self.delay:g} s; "
+                f"scheme '{scheme}' interpolates the delayed state from completed steps, so it needs "
+                f"dt ≤ {self.delay:g} s")
 
     def align(self, h_target: float, exact: bool = False) -> float:
         """Lattice step ≤ h_target that divides the delay and, when possible, the sampling interval."""

@@ -48,22 +48,8 @@ from numba import njit
 # __init__; the compiled code looks the functions up when it is compiled
 from ..control import laws as _laws
 from ..errors import SchemeError
+from . import _lattice
 from ._jit import run_kernel
-from ._lattice import (
-    fault,
-    fill_record,
-    forces_nonfinite,
-    output_row,
-    rk4_stage,
-    rk4_update,
-    row_free,
-    stop,
-    vehicle_fault,
-    vehicle_norm2,
-    write_row,
-    z_fault,
-    zout_row,
-)
 from ._physics import axle_terms, is_python_pressure, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 from .layout import (
@@ -456,7 +442,7 @@ def _fun_from(d, rho, sig, fun, i):
 @njit(cache=True, error_model="numpy")
 def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur, zh):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
-    nrm = vehicle_norm2(X, ctrl)
+    nrm = _lattice.vehicle_norm2(X, ctrl)
     for i in range(2):
         c = ph[AX * i + AX_C]
         if regular[i]:
@@ -480,33 +466,22 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
 
     Parameters
     ----------
-    kin : KernelInputs
-        Physics, inputs, control vector and bounds (read only).
-    hist : History
-        Delay history (appended at every step start).
-    out : Records
-        Time series, profiles and status (written).
-    clock : Clock
-        Lattice step, number of steps, t_end.
+    kin, hist, out, clock : KernelInputs, History, Records, Clock
+        The run-kernel arguments (:mod:`singletrack.schemes._lattice`).
     state : MOCState
         X and the bristle rings (advanced in place).
     lattice : MOCLattice
         Regular-lattice weights and the quadrature rule.
     work : tuple
         Scratch arrays (:func:`_work_arrays`; the kernel does not allocate).
-    n0, n1 : int
-        Lattice steps to take.
-    ev_t, ev_f : ndarray
-        Event times and flags (EV_*) within the steps, sorted.
+    n0, n1, ev_t, ev_f : int, int, ndarray, ndarray
+        Lattice steps [n0, n1) and their events (:mod:`singletrack.schemes._lattice`).
     """
     # flat arrays for the helpers: passing the named tuples down costs ~10 % (docs/schemes.md)
-    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
-    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    (ph, inp, tt, tu, ctrl, bounds, ht, hX, hdl, hdr, hinfo, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo, status,
+     fstat, h, nfinal, t_end) = _lattice.kernel_arrays(kin, hist, out, clock)
     X, tau, Z, brk, ring = state.X, state.tau, state.Z, state.brk, state.ring
     Wreg, Sreg, Preg, Nw, q, glx, glw = lattice.W, lattice.S, lattice.P, lattice.Nw, lattice.q, lattice.glx, lattice.glw
-    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
-    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
-    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     cap = tau.shape[1]
     (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
      Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
@@ -568,7 +543,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
-                            fault(status, fstat, STATUS_WINDOW, QTY_Z1 + i, times[s])
+                            _lattice.fault(status, fstat, STATUS_WINDOW, QTY_Z1 + i, times[s])
                             return
             # --- stage 1 at cur (right limit)
             for i in range(2):
@@ -578,9 +553,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                     _dots_irr(Z[i], ring[i, RING_HEAD], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
                 _fun_from(d, 1.0, 0.0, fun, i)
             _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, fun, U, al, terms, k1)
-            if forces_nonfinite(k1, terms[0, TERM_FY], terms[1, TERM_FY], status, fstat, cur):
+            if _lattice.forces_nonfinite(k1, terms[0, TERM_FY], terms[1, TERM_FY], status, fstat, cur):
                 return
-            fill_record(rec, X, U, terms[0, TERM_FY], terms[1, TERM_FY], al, fun[0, FUN_Z1], fun[1, FUN_Z1])
+            _lattice.fill_record(rec, X, U, terms[0, TERM_FY], terms[1, TERM_FY], al, fun[0, FUN_Z1], fun[1, FUN_Z1])
             for i in range(2):
                 kamp[i] = terms[i, TERM_K]
                 a1[i] = terms[i, TERM_A]
@@ -593,8 +568,8 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
             if fl & (EV_OUTPUT | EV_ZOUT) or final:
                 rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                              kamp, a1, cur, zh))
-                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
-                r = zout_row(zt, zinfo, cur) if fl & EV_ZOUT else -1
+                last_rec = _lattice.output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = _lattice.zout_row(zt, zinfo, cur) if fl & EV_ZOUT else -1
                 if r >= 0:
                     nxo = xi_out.shape[0]
                     for i in range(2):
@@ -624,7 +599,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[2, i] = Eh[i]
                 sig[2, i] = Eh[i] * 0.5 * hp * mu[1, i]
             # stage 2
-            rk4_stage(Xs, X, 0.5 * hp, k1)
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k1)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -640,7 +615,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[3, i] = Eh[i] + 0.5 * hp * nu[2, i]
                 sig[3, i] = 0.5 * hp * mu[2, i]
             # stage 3
-            rk4_stage(Xs, X, 0.5 * hp, k2)
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k2)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -659,7 +634,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[4, i] = Ef[i] + hp * Eh[i] * nu[3, i]
                 sig[4, i] = hp * Eh[i] * mu[3, i]
             # stage 4 at nxt (left limit)
-            rk4_stage(Xs, X, hp, k3)
+            _lattice.rk4_stage(Xs, X, hp, k3)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 2, d)
@@ -674,9 +649,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 mu[4, i] = -c * da * sig[4, i] + c * terms[i, TERM_GAMMA]
                 R[i] = Ef[i] + hp / 6.0 * (Ef[i] * nu[1, i] + 2.0 * Eh[i] * (nu[2, i] + nu[3, i]) + nu[4, i])
                 S[i] = hp / 6.0 * (Ef[i] * mu[1, i] + 2.0 * Eh[i] * (mu[2, i] + mu[3, i]) + mu[4, i])
-            rk4_update(Xn, X, hp, k1, k2, k3, k4)
+            _lattice.rk4_update(Xn, X, hp, k1, k2, k3, k4)
             # --- checks before committing
-            bad = vehicle_fault(Xn, bounds, status, fstat)
+            bad = _lattice.vehicle_fault(Xn, bounds, status, fstat)
             if bad == STATUS_COMPLETED:
                 for i in range(2):
                     zmax = 0.0
@@ -685,16 +660,16 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         v = abs(R[i] * Z[i, sidx] + S[i])
                         if v > zmax:
                             zmax = v
-                    bad = z_fault(zmax if fin else math.inf, i, bounds, status, fstat)
+                    bad = _lattice.z_fault(zmax if fin else math.inf, i, bounds, status, fstat)
                     if bad != STATUS_COMPLETED:
                         break
             if bad != STATUS_COMPLETED:
-                stop(status, fstat, bad, nxt)
+                _lattice.stop(status, fstat, bad, nxt)
                 # keep the last good point in the time series
-                if row_free(out_t, oinfo, cur, last_rec):
+                if _lattice.row_free(out_t, oinfo, cur, last_rec):
                     rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                                  kamp, a1, cur, zh))
-                    write_row(out_t, out_v, oinfo, cur, rec, True)
+                    _lattice.write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
@@ -894,11 +869,7 @@ class Characteristics(Scheme):
                     f"`simulation.dt` = {h:g} s is above the stability limit of scheme '{self.name}': "
                     f"Δt ≤ {hstab:.3g} s (explicit carcass and tire-vehicle coupling, RK4 bound 2.78/λ); "
                     "use a smaller dt or dt = \"auto\"")
-            if problem.delay > 0 and h > problem.delay * (1 + 1e-12):
-                raise SchemeError(
-                    f"`simulation.dt` = {h:g} s is larger than the input delay controller.delay = {problem.delay:g} s; "
-                    f"scheme '{self.name}' interpolates the delayed state from completed steps, so it needs "
-                    f"dt ≤ {problem.delay:g} s")
+            problem.check_step_delay(h, self.name)
             how = "dt"
         else:
             if nxi:

@@ -50,25 +50,8 @@ import numpy as np
 from numba import njit, objmode
 
 from ..control import laws as _laws
-from ..errors import SchemeError
-from . import _physics, layout
+from . import _lattice, _physics, layout
 from ._jit import run_kernel
-from ._lattice import (
-    fill_record,
-    forces_nonfinite,
-    lattice_done,
-    output_row,
-    rk4_stage,
-    rk4_update,
-    row_free,
-    step_window,
-    stop,
-    take_events,
-    vehicle_fault,
-    vehicle_norm2,
-    write_row,
-    zout_row,
-)
 from ._physics import law_value, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 
@@ -252,56 +235,46 @@ def qs_run(kin, hist, out, clock, X, table, work, n0, n1, ev_t, ev_f):
 
     Parameters
     ----------
-    kin : KernelInputs
-        Physics, inputs, control vector and bounds (read only).
-    hist : History
-        Delay history (appended at every step start with ``hist_push``).
-    out : Records
-        Time series, steady profiles and status (written).
-    clock : Clock
-        Lattice step, number of steps, t_end.
+    kin, hist, out, clock : KernelInputs, History, Records, Clock
+        The run-kernel arguments (:mod:`singletrack.schemes._lattice`); ``out`` gets the steady
+        profiles.
     X : ndarray (2,)
         β, r (advanced in place).
     table : ForceTable
         The steady-force table.
     work : tuple
         Scratch arrays (allocated by the stepper).
-    n0, n1 : int
-        Lattice steps to take.
-    ev_t, ev_f : ndarray
-        Event times and flags (EV_*) within the steps, sorted.
+    n0, n1, ev_t, ev_f : int, int, ndarray, ndarray
+        Lattice steps [n0, n1) and their events (:mod:`singletrack.schemes._lattice`).
     """
-    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
-    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    (ph, inp, tt, tu, ctrl, bounds, ht, hX, hdl, hdr, hinfo, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo, status,
+     fstat, h, nfinal, t_end) = _lattice.kernel_arrays(kin, hist, out, clock)
     F, dF, meta = table.F, table.dF, table.meta
-    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
-    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
-    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     (U, Ul, al, fy, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
     ie = 0
     n = n0
     last_rec = -1e300
-    while not lattice_done(n, n1, nfinal):
-        t_a, t_b = step_window(n, h, nfinal, t_end)
+    while not _lattice.lattice_done(n, n1, nfinal):
+        t_a, t_b = _lattice.step_window(n, h, nfinal, t_end)
         cur = t_a
         while True:
-            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
+            fl, ie, nxt = _lattice.take_events(ev_t, ev_f, ie, cur, t_b, tol)
             final = n == nfinal
             hp = nxt - cur
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 0, tol, X, U, al, fy, k1)
-            if forces_nonfinite(k1, fy[0], fy[1], status, fstat, cur):
+            if _lattice.forces_nonfinite(k1, fy[0], fy[1], status, fstat, cur):
                 return
-            fill_record(rec, X, U, fy[0], fy[1], al, _z1(ph, 0, al[0]), _z1(ph, 1, al[1]))
+            _lattice.fill_record(rec, X, U, fy[0], fy[1], al, _z1(ph, 0, al[0]), _z1(ph, 1, al[1]))
             if fl & layout.EV_JUMP:
                 _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 1, tol, X, Ul, Xs, Xn, kl)
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
             if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final:
-                rec[layout.REC_NORM] = math.sqrt(vehicle_norm2(X, ctrl))
-                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
-                r = zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
+                rec[layout.REC_NORM] = math.sqrt(_lattice.vehicle_norm2(X, ctrl))
+                last_rec = _lattice.output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = _lattice.zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
                 if r >= 0:
                     for i in range(2):
                         kk, aa = _ka(ph, i, al[i])
@@ -311,23 +284,23 @@ def qs_run(kin, hist, out, clock, X, table, work, n0, n1, ev_t, ev_f):
             if final:
                 return
             # classical RK4
-            rk4_stage(Xs, X, 0.5 * hp, k1)
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k1)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * hp, 0, tol, Xs, U, al,
                    fy, k2)
-            rk4_stage(Xs, X, 0.5 * hp, k2)
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k2)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * hp, 0, tol, Xs, U, al,
                    fy, k3)
-            rk4_stage(Xs, X, hp, k3)
+            _lattice.rk4_stage(Xs, X, hp, k3)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, nxt, 1, tol, Xs, U, al, fy, k4)
-            rk4_update(Xn, X, hp, k1, k2, k3, k4)
-            bad = vehicle_fault(Xn, bounds, status, fstat)
+            _lattice.rk4_update(Xn, X, hp, k1, k2, k3, k4)
+            bad = _lattice.vehicle_fault(Xn, bounds, status, fstat)
             if bad != layout.STATUS_COMPLETED:
-                stop(status, fstat, bad, nxt)
-                if row_free(out_t, oinfo, cur, last_rec):
+                _lattice.stop(status, fstat, bad, nxt)
+                if _lattice.row_free(out_t, oinfo, cur, last_rec):
                     _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur, 0, tol, X, U, al, fy,
                            k1)
-                    rec[layout.REC_NORM] = math.sqrt(vehicle_norm2(X, ctrl))
-                    write_row(out_t, out_v, oinfo, cur, rec, True)
+                    rec[layout.REC_NORM] = math.sqrt(_lattice.vehicle_norm2(X, ctrl))
+                    _lattice.write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
@@ -383,11 +356,7 @@ class QuasiStatic(Scheme):
     def grid(self, problem, dt, nxi, rtol):
         if dt is not None:
             h = float(dt)
-            if problem.feedback is not None and problem.delay > 0 and h > problem.delay * (1 + 1e-12):
-                raise SchemeError(
-                    f"`simulation.dt` = {h:g} s is larger than the input delay controller.delay = {problem.delay:g} s; "
-                    f"scheme '{self.name}' interpolates the delayed state from completed steps, so it needs "
-                    f"dt ≤ {problem.delay:g} s")
+            problem.check_step_delay(h, self.name)
             how = "dt"
         else:
             h = problem.h_physics(rtol)
@@ -514,15 +483,15 @@ def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, d
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, kl, k1)
             else:
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
-            rk4_stage(Xs, X, 0.5 * h, k1)
+            _lattice.rk4_stage(Xs, X, 0.5 * h, k1)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * h, 0, tol, Xs, U, al, fy,
                    k2)
-            rk4_stage(Xs, X, 0.5 * h, k2)
+            _lattice.rk4_stage(Xs, X, 0.5 * h, k2)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + 0.5 * h, 0, tol, Xs, U, al, fy,
                    k3)
-            rk4_stage(Xs, X, h, k3)
+            _lattice.rk4_stage(Xs, X, h, k3)
             _stage(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, F, dF, meta, cur + h, 1, tol, Xs, U, al, fy, k4)
-            rk4_update(X, X, h, k1, k2, k3, k4)
+            _lattice.rk4_update(X, X, h, k1, k2, k3, k4)
             n += 1
             if not (math.isfinite(X[0]) and math.isfinite(X[1])):
                 code = BASIN_NONFINITE

@@ -32,25 +32,8 @@ from numba import njit
 # __init__; the compiled code looks the functions up when it is compiled
 from ..control import laws as _laws
 from ..errors import SchemeError
-from . import layout
+from . import _lattice, layout
 from ._jit import run_kernel
-from ._lattice import (
-    fill_record,
-    forces_nonfinite,
-    lattice_done,
-    output_row,
-    rk4_stage,
-    rk4_update,
-    row_free,
-    step_window,
-    stop,
-    take_events,
-    vehicle_fault,
-    vehicle_norm2,
-    write_row,
-    z_fault,
-    zout_row,
-)
 from ._physics import axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 
@@ -145,7 +128,7 @@ def _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, X, Zs, 
 @njit(cache=True, error_model="numpy")
 def _norm2(X, Z, ctrl, terms, xg, wg, N):
     """Squared ‖(X − X*, z − ẑ(·, α))‖_𝒳 by the trapezoid rule on the nodes (ẑ from ``terms[i, TERM_K/A]``)."""
-    nrm = vehicle_norm2(X, ctrl)
+    nrm = _lattice.vehicle_norm2(X, ctrl)
     for i in range(2):
         for j in range(N + 1):
             dd = Z[i, j] - steady_z(terms[i, layout.TERM_K], terms[i, layout.TERM_A], xg[j])
@@ -156,7 +139,7 @@ def _norm2(X, Z, ctrl, terms, xg, wg, N):
 @njit(cache=True, error_model="numpy", inline="always")
 def _stage(Xs, Zs, X, Z, f, k, K, N):
     """RK4 stage values Xs = X + f k, Zs = Z + f K (f = h/2 or h; inlined: the node loop is the hot loop)."""
-    rk4_stage(Xs, X, f, k)
+    _lattice.rk4_stage(Xs, X, f, k)
     for i in range(2):
         for j in range(N + 1):
             Zs[i, j] = Z[i, j] + f * K[i, j]
@@ -168,51 +151,40 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
 
     Parameters
     ----------
-    kin : KernelInputs
-        Physics, inputs, control vector and bounds (read only).
-    hist : History
-        Delay history (appended at every step start).
-    out : Records
-        Time series, profiles and status (written).
-    clock : Clock
-        Lattice step, number of steps, t_end.
+    kin, hist, out, clock : KernelInputs, History, Records, Clock
+        The run-kernel arguments (:mod:`singletrack.schemes._lattice`).
     state : UpwindState
         X and the node values (advanced in place).
     grid : UpwindGrid
         Nodes and quadrature weights.
     work : tuple
         Scratch arrays (allocated by the stepper; the kernel does not allocate).
-    n0, n1 : int
-        Lattice steps to take.
-    ev_t, ev_f : ndarray
-        Event times and flags (EV_*) within the steps, sorted.
+    n0, n1, ev_t, ev_f : int, int, ndarray, ndarray
+        Lattice steps [n0, n1) and their events (:mod:`singletrack.schemes._lattice`).
     """
     # flat arrays for the helpers: passing the named tuples down costs ~10 % (docs/schemes.md)
-    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
-    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    (ph, inp, tt, tu, ctrl, bounds, ht, hX, hdl, hdr, hinfo, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo, status,
+     fstat, h, nfinal, t_end) = _lattice.kernel_arrays(kin, hist, out, clock)
     X, Z = state.X, state.Z
     wp, wd, wg, xg, N, dxi = grid.wp, grid.wd, grid.wg, grid.xg, grid.N, grid.dxi
-    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
-    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
-    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     (fun, U, Ul, al, terms, termsl, K1, K2, K3, K4, Kl, Zs, Zn, k1, k2, k3, k4, kl, Xs, Xn, rec) = work
     tol = 1e-9 * h
     ie = 0
     n = n0
     last_rec = -1e300
-    while not lattice_done(n, n1, nfinal):
-        t_a, t_b = step_window(n, h, nfinal, t_end)
+    while not _lattice.lattice_done(n, n1, nfinal):
+        t_a, t_b = _lattice.step_window(n, h, nfinal, t_end)
         cur = t_a
         while True:
-            fl, ie, nxt = take_events(ev_t, ev_f, ie, cur, t_b, tol)
+            fl, ie, nxt = _lattice.take_events(ev_t, ev_f, ie, cur, t_b, tol)
             final = n == nfinal
             hp = nxt - cur
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al, terms, k1,
                    K1, dxi)
-            if forces_nonfinite(k1, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], status, fstat, cur):
+            if _lattice.forces_nonfinite(k1, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], status, fstat, cur):
                 return
-            fill_record(rec, X, U, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], al, fun[0, layout.FUN_Z1],
-                        fun[1, layout.FUN_Z1])
+            _lattice.fill_record(rec, X, U, terms[0, layout.TERM_FY], terms[1, layout.TERM_FY], al,
+                                 fun[0, layout.FUN_Z1], fun[1, layout.FUN_Z1])
             if fl & layout.EV_JUMP:
                 _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                        cur, 1, tol, X, Z, wp, wd, N, fun, Ul, al, termsl, kl, Kl, dxi)
@@ -221,8 +193,8 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
                 _laws.hist_push(ht, hX, hdl, hdr, hinfo, cur, X, k1, k1)
             if fl & (layout.EV_OUTPUT | layout.EV_ZOUT) or final:
                 rec[layout.REC_NORM] = math.sqrt(_norm2(X, Z, ctrl, terms, xg, wg, N))
-                last_rec = output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
-                r = zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
+                last_rec = _lattice.output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = _lattice.zout_row(zt, zinfo, cur) if fl & layout.EV_ZOUT else -1
                 if r >= 0:
                     for i in range(2):
                         for m in range(xi_out.shape[0]):
@@ -241,7 +213,7 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
             _stage(Xs, Zs, X, Z, hp, k3, K3, N)
             _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo,
                    nxt, 1, tol, Xs, Zs, wp, wd, N, fun, U, al, terms, k4, K4, dxi)
-            rk4_update(Xn, X, hp, k1, k2, k3, k4)
+            _lattice.rk4_update(Xn, X, hp, k1, k2, k3, k4)
             zmax = 0.0
             zq = 0
             for i in range(2):
@@ -255,16 +227,16 @@ def upwind_run(kin, hist, out, clock, state, grid, work, n0, n1, ev_t, ev_f):
                         else:
                             zmax = abs(v)
                             zq = i
-            bad = vehicle_fault(Xn, bounds, status, fstat)
+            bad = _lattice.vehicle_fault(Xn, bounds, status, fstat)
             if bad == layout.STATUS_COMPLETED:
-                bad = z_fault(zmax, zq, bounds, status, fstat)
+                bad = _lattice.z_fault(zmax, zq, bounds, status, fstat)
             if bad != layout.STATUS_COMPLETED:
-                stop(status, fstat, bad, nxt)
-                if row_free(out_t, oinfo, cur, last_rec):
+                _lattice.stop(status, fstat, bad, nxt)
+                if _lattice.row_free(out_t, oinfo, cur, last_rec):
                     _ueval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, Z, wp, wd, N, fun, U, al,
                            terms, k1, K1, dxi)
                     rec[layout.REC_NORM] = math.sqrt(_norm2(X, Z, ctrl, terms, xg, wg, N))
-                    write_row(out_t, out_v, oinfo, cur, rec, True)
+                    _lattice.write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
