@@ -48,22 +48,18 @@ from numba import njit
 # __init__; the compiled code looks the functions up when it is compiled
 from ..control import laws as _laws
 from ..errors import SchemeError
+from . import _lattice
 from ._jit import run_kernel
 from ._physics import axle_terms, is_python_pressure, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper
 from .layout import (
     AX,
     AX_C,
-    BOUND_BETA,
-    BOUND_R,
-    BOUND_Z,
     BRK_JUMP,
     BRK_KINK,
     BRK_NONE,
-    CT_BETA_STAR,
     CT_DELAY,
     CT_ON,
-    CT_R_STAR,
     DOT_DP,
     DOT_DPZ,
     DOT_P,
@@ -75,8 +71,6 @@ from .layout import (
     EV_OUTPUT,
     EV_SPLIT,
     EV_ZOUT,
-    FAULT_TIME,
-    FAULT_VALUE,
     FUN_PDPZ,
     FUN_PZ,
     FUN_Z1,
@@ -86,33 +80,14 @@ from .layout import (
     NRING,
     NTERM,
     NW,
-    OUT_COUNT,
-    OUT_STOPPED,
-    QTY_BETA,
-    QTY_FORCE,
-    QTY_R,
     QTY_Z1,
-    REC_ALPHA1,
-    REC_ALPHA2,
-    REC_BETA,
-    REC_DELTA1,
-    REC_DELTA2,
-    REC_FY1,
-    REC_FY2,
     REC_NORM,
-    REC_R,
-    REC_Z1_FRONT,
-    REC_Z1_REAR,
     RING_BREAK,
     RING_HEAD,
     RING_TAIL,
-    ST_CODE,
     ST_IRREGULAR,
     ST_STEPS,
-    ST_WHAT,
-    STATUS_BOUND,
     STATUS_COMPLETED,
-    STATUS_NONFINITE,
     STATUS_WINDOW,
     TERM_A,
     TERM_FY,
@@ -122,7 +97,6 @@ from .layout import (
     W_GEOM,
     W_P,
     W_Z1,
-    ZOUT_COUNT,
 )
 
 __all__ = ["Characteristics", "cells_for_rtol", "MOCState", "MOCLattice"]
@@ -468,7 +442,7 @@ def _fun_from(d, rho, sig, fun, i):
 @njit(cache=True, error_model="numpy")
 def _norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg, kamp, a1, cur, zh):
     """Squared ‖(X − X*, z − ẑ(·, α(t)))‖_𝒳 at the stage-1 point (weights of slot 0)."""
-    nrm = (X[0] - ctrl[CT_BETA_STAR]) ** 2 + (X[1] - ctrl[CT_R_STAR]) ** 2
+    nrm = _lattice.vehicle_norm2(X, ctrl)
     for i in range(2):
         c = ph[AX * i + AX_C]
         if regular[i]:
@@ -492,33 +466,22 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
 
     Parameters
     ----------
-    kin : KernelInputs
-        Physics, inputs, control vector and bounds (read only).
-    hist : History
-        Delay history (appended at every step start).
-    out : Records
-        Time series, profiles and status (written).
-    clock : Clock
-        Lattice step, number of steps, t_end.
+    kin, hist, out, clock : KernelInputs, History, Records, Clock
+        The run-kernel arguments (:mod:`singletrack.schemes._lattice`).
     state : MOCState
         X and the bristle rings (advanced in place).
     lattice : MOCLattice
         Regular-lattice weights and the quadrature rule.
     work : tuple
         Scratch arrays (:func:`_work_arrays`; the kernel does not allocate).
-    n0, n1 : int
-        Lattice steps to take.
-    ev_t, ev_f : ndarray
-        Event times and flags (EV_*) within the steps, sorted.
+    n0, n1, ev_t, ev_f : int, int, ndarray, ndarray
+        Lattice steps [n0, n1) and their events (:mod:`singletrack.schemes._lattice`).
     """
     # flat arrays for the helpers: passing the named tuples down costs ~10 % (docs/schemes.md)
-    ph, inp, tt, tu, ctrl, bounds = kin.phys, kin.inp, kin.table_t, kin.table_u, kin.ctrl, kin.bounds
-    ht, hX, hdl, hdr, hinfo = hist.t, hist.X, hist.dleft, hist.dright, hist.info
+    (ph, inp, tt, tu, ctrl, bounds, ht, hX, hdl, hdr, hinfo, out_t, out_v, oinfo, xi_out, zt, zz, zd, zinfo, status,
+     fstat, h, nfinal, t_end) = _lattice.kernel_arrays(kin, hist, out, clock)
     X, tau, Z, brk, ring = state.X, state.tau, state.Z, state.brk, state.ring
     Wreg, Sreg, Preg, Nw, q, glx, glw = lattice.W, lattice.S, lattice.P, lattice.Nw, lattice.q, lattice.glx, lattice.glw
-    out_t, out_v, oinfo, xi_out = out.t, out.rows, out.info, out.xi
-    zt, zz, zd, zinfo, status, fstat = out.z_t, out.z, out.z_delta, out.z_info, out.status, out.fault
-    h, nfinal, t_end = clock.dt, clock.nsteps, clock.t_end
     cap = tau.shape[1]
     (xs, wg, wz, wp, wd, pb, segs, vals, offs, nns, regular, d, fun, U, Ul, al, terms, termsl, k1, k2, k3, k4, kl,
      Xs, a1, Eh, Ef, rho, sig, nu, mu, R, S, Xn, rec, kamp, zh, lqs) = work
@@ -527,6 +490,10 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
     ie = 0
     n = n0
     last_rec = -1e300
+    # The step window and the event flags are written out here, not taken from _lattice
+    # (lattice_done, step_window, take_events, which upwind_run and qs_run call): in this large
+    # kernel, calling them changed LLVM's inlining of hist_push and _eval and made the default
+    # scheme 3-5 % slower (docs/schemes.md, "Speed and memory"). Keep these lines identical to them.
     while True:
         if n > nfinal or (n >= n1 and n != nfinal) or (n == nfinal and n1 != nfinal):
             break
@@ -576,9 +543,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         offs[s, i] = o
                         nns[s, i] = nn_
                         if not okz:
-                            status[ST_CODE] = STATUS_WINDOW
-                            status[ST_WHAT] = QTY_Z1 + i
-                            fstat[FAULT_TIME] = times[s]
+                            _lattice.fault(status, fstat, STATUS_WINDOW, QTY_Z1 + i, times[s])
                             return
             # --- stage 1 at cur (right limit)
             for i in range(2):
@@ -588,22 +553,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                     _dots_irr(Z[i], ring[i, RING_HEAD], offs[0, i], nns[0, i], wp[0, i], wd[0, i], wz[0, i], d)
                 _fun_from(d, 1.0, 0.0, fun, i)
             _eval(ph, inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, cur, 0, tol, X, fun, U, al, terms, k1)
-            if not (math.isfinite(k1[0]) and math.isfinite(k1[1]) and math.isfinite(terms[0, TERM_FY])
-                    and math.isfinite(terms[1, TERM_FY])):
-                status[ST_CODE] = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_FORCE
-                fstat[FAULT_TIME] = cur
+            if _lattice.forces_nonfinite(k1, terms[0, TERM_FY], terms[1, TERM_FY], status, fstat, cur):
                 return
-            rec[REC_BETA] = X[0]
-            rec[REC_R] = X[1]
-            rec[REC_DELTA1] = U[0]
-            rec[REC_DELTA2] = U[1]
-            rec[REC_FY1] = terms[0, TERM_FY]
-            rec[REC_FY2] = terms[1, TERM_FY]
-            rec[REC_ALPHA1] = al[0]
-            rec[REC_ALPHA2] = al[1]
-            rec[REC_Z1_FRONT] = fun[0, FUN_Z1]
-            rec[REC_Z1_REAR] = fun[1, FUN_Z1]
+            _lattice.fill_record(rec, X, U, terms[0, TERM_FY], terms[1, TERM_FY], al, fun[0, FUN_Z1], fun[1, FUN_Z1])
             for i in range(2):
                 kamp[i] = terms[i, TERM_K]
                 a1[i] = terms[i, TERM_A]
@@ -616,16 +568,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
             if fl & (EV_OUTPUT | EV_ZOUT) or final:
                 rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                              kamp, a1, cur, zh))
-                if (fl & EV_OUTPUT or final) and oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
-                    r = oinfo[OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
-                    last_rec = cur
-                if fl & EV_ZOUT and zinfo[ZOUT_COUNT] < zt.shape[0]:
-                    r = zinfo[ZOUT_COUNT]
-                    zt[r] = cur
+                last_rec = _lattice.output_row(out_t, out_v, oinfo, cur, rec, fl, final, last_rec)
+                r = _lattice.zout_row(zt, zinfo, cur) if fl & EV_ZOUT else -1
+                if r >= 0:
                     nxo = xi_out.shape[0]
                     for i in range(2):
                         if regular[i]:
@@ -640,7 +585,6 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         else:
                             _profile(ph, i, tau[i], Z[i], brk[i], ring[i, RING_TAIL], ring[i, RING_HEAD], cur, q,
                                      xs[2, i], segs, vals, xi_out, zz[r, i], zd[r, i], kamp[i], a1[i], pb)
-                    zinfo[ZOUT_COUNT] = r + 1
             if final:
                 return
             # --- Lawson-RK4 step cur -> nxt
@@ -655,8 +599,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[2, i] = Eh[i]
                 sig[2, i] = Eh[i] * 0.5 * hp * mu[1, i]
             # stage 2
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k1[j]
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k1)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -672,8 +615,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[3, i] = Eh[i] + 0.5 * hp * nu[2, i]
                 sig[3, i] = 0.5 * hp * mu[2, i]
             # stage 3
-            for j in range(2):
-                Xs[j] = X[j] + 0.5 * hp * k2[j]
+            _lattice.rk4_stage(Xs, X, 0.5 * hp, k2)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 1, d)
@@ -692,8 +634,7 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 rho[4, i] = Ef[i] + hp * Eh[i] * nu[3, i]
                 sig[4, i] = hp * Eh[i] * mu[3, i]
             # stage 4 at nxt (left limit)
-            for j in range(2):
-                Xs[j] = X[j] + hp * k3[j]
+            _lattice.rk4_stage(Xs, X, hp, k3)
             for i in range(2):
                 if regular[i]:
                     _dots_reg(Z, i, ring[i, RING_HEAD], Nw[i], Wreg, Sreg, 2, d)
@@ -708,21 +649,9 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                 mu[4, i] = -c * da * sig[4, i] + c * terms[i, TERM_GAMMA]
                 R[i] = Ef[i] + hp / 6.0 * (Ef[i] * nu[1, i] + 2.0 * Eh[i] * (nu[2, i] + nu[3, i]) + nu[4, i])
                 S[i] = hp / 6.0 * (Ef[i] * mu[1, i] + 2.0 * Eh[i] * (mu[2, i] + mu[3, i]) + mu[4, i])
-            for j in range(2):
-                Xn[j] = X[j] + hp / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            _lattice.rk4_update(Xn, X, hp, k1, k2, k3, k4)
             # --- checks before committing
-            bad = STATUS_COMPLETED
-            if not (math.isfinite(Xn[0]) and math.isfinite(Xn[1])):
-                bad = STATUS_NONFINITE
-                status[ST_WHAT] = QTY_BETA if not math.isfinite(Xn[0]) else QTY_R
-            elif abs(Xn[0]) > bounds[BOUND_BETA]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_BETA
-                fstat[FAULT_VALUE] = Xn[0]
-            elif abs(Xn[1]) > bounds[BOUND_R]:
-                bad = STATUS_BOUND
-                status[ST_WHAT] = QTY_R
-                fstat[FAULT_VALUE] = Xn[1]
+            bad = _lattice.vehicle_fault(Xn, bounds, status, fstat)
             if bad == STATUS_COMPLETED:
                 for i in range(2):
                     zmax = 0.0
@@ -731,28 +660,16 @@ def moc_run(kin, hist, out, clock, state, lattice, work, n0, n1, ev_t, ev_f):
                         v = abs(R[i] * Z[i, sidx] + S[i])
                         if v > zmax:
                             zmax = v
-                    if not fin or not math.isfinite(zmax):
-                        bad = STATUS_NONFINITE
-                        status[ST_WHAT] = QTY_Z1 + i
-                        break
-                    if zmax > bounds[BOUND_Z]:
-                        bad = STATUS_BOUND
-                        status[ST_WHAT] = QTY_Z1 + i
-                        fstat[FAULT_VALUE] = zmax
+                    bad = _lattice.z_fault(zmax if fin else math.inf, i, bounds, status, fstat)
+                    if bad != STATUS_COMPLETED:
                         break
             if bad != STATUS_COMPLETED:
-                status[ST_CODE] = bad
-                fstat[FAULT_TIME] = nxt
+                _lattice.stop(status, fstat, bad, nxt)
                 # keep the last good point in the time series
-                if oinfo[OUT_COUNT] < out_t.shape[0] and cur > last_rec:
+                if _lattice.row_free(out_t, oinfo, cur, last_rec):
                     rec[REC_NORM] = math.sqrt(_norm_all(ph, ctrl, X, tau, Z, ring, regular, Nw, Wreg, offs, nns, xs, wg,
                                                  kamp, a1, cur, zh))
-                    r = oinfo[OUT_COUNT]
-                    out_t[r] = cur
-                    for j in range(NREC):
-                        out_v[r, j] = rec[j]
-                    oinfo[OUT_COUNT] = r + 1
-                    oinfo[OUT_STOPPED] = 1
+                    _lattice.write_row(out_t, out_v, oinfo, cur, rec, True)
                 return
             for j in range(2):
                 X[j] = Xn[j]
@@ -952,11 +869,7 @@ class Characteristics(Scheme):
                     f"`simulation.dt` = {h:g} s is above the stability limit of scheme '{self.name}': "
                     f"Δt ≤ {hstab:.3g} s (explicit carcass and tire-vehicle coupling, RK4 bound 2.78/λ); "
                     "use a smaller dt or dt = \"auto\"")
-            if problem.delay > 0 and h > problem.delay * (1 + 1e-12):
-                raise SchemeError(
-                    f"`simulation.dt` = {h:g} s is larger than the input delay controller.delay = {problem.delay:g} s; "
-                    f"scheme '{self.name}' interpolates the delayed state from completed steps, so it needs "
-                    f"dt ≤ {problem.delay:g} s")
+            problem.check_step_delay(h, self.name)
             how = "dt"
         else:
             if nxi:
