@@ -14,7 +14,7 @@ from singletrack.errors import ConfigError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.regional import basin, load_basin, ray_threshold
-from singletrack.regional.attraction import compute_basin_chunk
+from singletrack.regional.attraction import BasinResult, compute_basin_chunk
 from singletrack.simulation import simulate
 
 from .helpers import kill_after_checkpoints, kill_busy_worker
@@ -236,3 +236,54 @@ def test_cli_basin_writes_files_and_json(tmp_path):
                        (["--t-end", "0"], "t_end"), (["--z0", "warm"], "--z0")):
         r = CliRunner().invoke(main, ["basin", "--models", "reduced", "--serial", "--out", str(out), *args])
         assert r.exit_code == 2 and what in r.output and "Traceback" not in r.output, r.output
+
+
+def test_import_warmup_is_joined_before_the_result_is_used(tmp_path, monkeypatch):
+    """The background importer runs during the reduced pass only: basin() joins it before it saves
+    (matplotlib.use reads sys.modules directly and fails on a half-imported pyplot)."""
+    import singletrack._warm as warm_mod
+
+    class Warmer:
+        joined = False
+
+        def join(self, timeout=None):
+            self.joined = True
+
+    started = []
+
+    def fake_warm(names):
+        started.append((list(names), Warmer()))
+        return started[-1][1]
+
+    joined_at_save = []
+    save = BasinResult.save
+
+    def spy_save(self, path):
+        joined_at_save.append(started[0][1].joined)
+        return save(self, path)
+
+    monkeypatch.setattr(warm_mod, "warm_imports", fake_warm)
+    monkeypatch.setattr(BasinResult, "save", spy_save)
+    res = basin(None, "beta:-0.06:0.06:4", "r:-0.2:0.2:4", models="reduced", scheduler="serial",
+                out=tmp_path / "b", warm=("some.figure.module",))
+    assert res.status >= 0 and len(started) == 1
+    names, _ = started[0]
+    assert "xarray" in names and "netCDF4" in names and names[-1] == "some.figure.module"
+    assert joined_at_save == [True]
+
+
+def test_cli_basin_small_grid_fresh_process(tmp_path):
+    """A reduced pass shorter than the import warm-up (8 × 8) still writes its figure: the race of
+    a half-imported pyplot, seen once in a fresh process, is gone."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "singletrack"
+    for k in range(2):
+        out = tmp_path / f"b{k}"
+        p = subprocess.run([str(exe), "basin", "--x", "beta:-0.08:0.08:8", "--y", "r:-0.3:0.3:8", "--models",
+                            "reduced", "--no-progress", "--out", str(out)], capture_output=True, text=True,
+                           timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert (out / "basin.png").stat().st_size > 5_000

@@ -5,10 +5,16 @@ kernel that releases the GIL, and then imports the libraries that save and draw 
 xarray (with pandas), netCDF4, and dask with distributed, which xarray's ``to_netcdf`` imports
 to choose a write lock whenever they are installed, and matplotlib. Those imports cost about as
 much as the integration. :func:`warm_imports` runs them on a daemon thread started just before
-the kernel, so they overlap with it on a second core; a later ``import`` of the same module in
-the caller's thread waits for the thread's import to finish (the import system's per-module
-lock) and then gets the module. Nothing else changes: a failed import is ignored here and
-raised again, with its own traceback, where the module is imported for real.
+the kernel, so they overlap with it on a second core.
+
+**Join the thread when the kernel returns**, before the caller runs anything else. An
+``import`` statement of a module that the thread is still importing waits for it (the import
+system's per-module lock), but code that reads ``sys.modules`` directly does not:
+``matplotlib.use`` calls ``sys.modules["matplotlib.pyplot"].switch_backend`` and fails on a
+half-imported pyplot. During the overlapped pass the caller's thread runs only the
+package's own code, numpy and the kernel, none of which looks up those modules. A failed
+import is ignored here and raised again, with its own traceback, where the module is
+imported for real.
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ def warm_imports(names) -> threading.Thread | None:
     Returns
     -------
     threading.Thread or None
-        The started thread (joining it is optional).
+        The started thread: join it when the overlapped work ends (module docstring).
     """
     import sys
 

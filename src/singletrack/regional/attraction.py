@@ -1056,14 +1056,18 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
             first = (len(_coarse(ny, refine)) * len(_coarse(nx, refine))) if quad else spec.size
             if first > FULL_CHUNK:
                 booting = runner.prestart()   # the local cluster boots while the reduced pass runs here
-        if not booting:
-            # the output libraries load while the compiled reduced pass runs (one background
-            # thread at a time: the cluster's boot imports distributed itself)
+        if "reduced" in want:
             from .._warm import OUTPUT_MODULES, warm_imports
 
-            warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
-        if "reduced" in want:
-            stage("reduced", ["reduced"])
+            # the output libraries load while the compiled reduced pass runs (not while the
+            # cluster boots: that thread imports distributed itself); joined before anything
+            # else runs, since some libraries read sys.modules directly
+            warmer = None if booting else warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
+            try:
+                stage("reduced", ["reduced"])
+            finally:
+                if warmer is not None:
+                    warmer.join()
         if "full" in want:
             if quad and "reduced" in want:
                 inferred = _seeded(stage, cells, ny, nx, refine)
