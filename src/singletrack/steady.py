@@ -50,9 +50,13 @@ def _integrals(ax: AxleModel, a: np.ndarray):
     level are integrated together.
     """
     out = np.empty((4, a.size))
-    levels = np.array([_grading_level(float(v)) for v in a], dtype=np.int64)
-    for lev in np.unique(levels):
-        sel = np.flatnonzero(levels == lev)
+    levels = [_grading_level(float(v)) for v in a]
+    if all(lev == levels[0] for lev in levels):   # one rule (a scalar call: no grouping)
+        groups = [np.arange(a.size)]
+    else:
+        lv = np.array(levels, dtype=np.int64)
+        groups = [np.flatnonzero(lv == lev) for lev in np.unique(lv)]
+    for sel in groups:
         nodes, w = ax.pressure.quadrature(scale=float(a[sel[0]]))
         x = a[sel, None] * nodes[None, :]
         e = np.exp(-x)
@@ -70,12 +74,17 @@ def steady_profile(ax: AxleModel, alpha: float, xi) -> np.ndarray:
     return float(ax.k(alpha)) * xi * phi1(a * xi)
 
 
+def _full(v, shape) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    return v if v.shape == shape else np.broadcast_to(v, shape)
+
+
 def _forces(ax: AxleModel, alpha) -> tuple[np.ndarray, np.ndarray]:
     """(F̂, C̃) of one axle on a 1-D array of α (module docstring; C̃ analytic)."""
     alpha = np.ascontiguousarray(np.asarray(alpha, dtype=float).ravel())
     vx = ax.vx
-    mu, dmu, g, dg = (np.broadcast_to(np.asarray(v, dtype=float), alpha.shape) for v in (
-        ax.mu.value(alpha, vx), ax.mu.deriv(alpha, vx), ax.g.value(alpha, vx), ax.g.deriv(alpha, vx)))
+    mu, dmu, g, dg = (_full(v, alpha.shape) for v in (ax.mu.value(alpha, vx), ax.mu.deriv(alpha, vx),
+                                                       ax.g.value(alpha, vx), ax.g.deriv(alpha, vx)))
     ae = np.asarray(ax.abs_eps(alpha), dtype=float)
     a = ax.sb0 * ae / g
     k = 2.0 * mu * alpha / g
