@@ -6,7 +6,6 @@ real cells against `observer_cell` called directly, a local cluster against seri
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -18,6 +17,8 @@ import xarray as xr
 
 from singletrack.charts.observer import observer_cell, observer_chart
 from singletrack.params import paper
+
+from .helpers import kill_after_checkpoints
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -69,22 +70,7 @@ def test_resume_after_sigkill(tmp_path, reference):
             f"observer_chart(paper(), VX, Y, cell=toy_cell, scheduler='serial', chunk=2, out={str(out)!r})\n")
     env = _env()
     env["OBS_SLOW_CELL_S"] = "0.05"  # 0.1 s per chunk, 1.5 s in all
-    proc = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
-    ck = out / "checkpoints"
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and proc.poll() is None:
-            if ck.is_dir() and len(list(ck.glob("chunk-*.npz"))) >= 4:
-                break
-            time.sleep(0.01)
-        assert proc.poll() is None, "the chart finished (or died) before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(10)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(10)
-    done = sorted(ck.glob("chunk-*.npz"))
+    done = kill_after_checkpoints(code, env, out / "checkpoints", 4, 60, "chart")
     assert 4 <= len(done) < 15, len(done)
     mtimes = {p.name: p.stat().st_mtime_ns for p in done}
     assert not (out / "chart.nc").exists()
