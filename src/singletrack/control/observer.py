@@ -52,7 +52,7 @@ import numpy as np
 from ..checks import RANGES
 from ..errors import ConfigError, DesignError
 
-__all__ = ["OUTPUTS", "ObserverDesign", "Detectability", "output_matrices", "check_detectability",
+__all__ = ["OUTPUTS", "ObserverDesign", "Detectability", "output_matrices", "output_split", "check_detectability",
            "design_observer", "observer_from_section", "check_outputs"]
 
 #: Measured outputs: name → (description, unit). β is a test-vehicle sensor (optical / GNSS).
@@ -103,21 +103,34 @@ def output_matrices(model, red, outputs) -> tuple[np.ndarray, np.ndarray]:
     C : ndarray (ny, 2), D : ndarray (ny, 2)
         Units: rad, rad/s or m/s² per (rad, rad/s) and per rad of steering.
     """
-    outputs = check_outputs(outputs)
-    m = model.params.vehicle.m
-    Cd = np.diag(np.asarray(red.C, dtype=float))
-    rows_c, rows_d = [], []
-    for o in outputs:
-        if o == "r":
-            rows_c.append([0.0, 1.0])
-            rows_d.append([0.0, 0.0])
-        elif o == "beta":
-            rows_c.append([1.0, 0.0])
-            rows_d.append([0.0, 0.0])
-        else:  # a_y = -(F1 + F2)/m with the steady forces F = C̃ (A2 X + G2 U)
-            rows_c.append(-(np.ones(2) @ Cd @ model.A2) / m)
-            rows_d.append(-(np.ones(2) @ Cd @ model.G2) / m)
-    return np.array(rows_c, dtype=float), np.array(rows_d, dtype=float)
+    CX, CF = output_split(outputs, model.params.vehicle.m)
+    # the reduced model's forces are the steady ones, δF = C̃ (A2 δX + G2 δU)
+    CFd = CF @ np.diag(np.asarray(red.C, dtype=float))
+    return CX + CFd @ np.asarray(model.A2, dtype=float), CFd @ np.asarray(model.G2, dtype=float)
+
+
+def output_split(outputs, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""(C_X, C_F) of the measured outputs: y = C_X X + C_F F_y, the one definition of each output.
+
+    ``beta`` and ``r`` are states; ``ay`` = −(F_y1 + F_y2)/m (module docstring). The reduced
+    model (:func:`output_matrices`) substitutes its steady forces for F_y, the full model's
+    spectrum (:mod:`singletrack.spectra.observed`) its bristle forces.
+
+    Parameters
+    ----------
+    outputs : sequence of str
+        Names from :data:`OUTPUTS`.
+    mass : float
+        Vehicle mass m [kg].
+
+    Returns
+    -------
+    C_X : ndarray (ny, 2), C_F : ndarray (ny, 2)
+    """
+    rows = {"beta": ([1.0, 0.0], [0.0, 0.0]), "r": ([0.0, 1.0], [0.0, 0.0]),
+            "ay": ([0.0, 0.0], [-1.0 / mass, -1.0 / mass])}
+    pairs = [rows[o] for o in check_outputs(outputs)]
+    return np.array([p[0] for p in pairs], dtype=float), np.array([p[1] for p in pairs], dtype=float)
 
 
 @dataclass(frozen=True)

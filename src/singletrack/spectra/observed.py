@@ -83,19 +83,9 @@ class ObservedLoop:
 
     def _output_split(self):
         r"""(C_X, C_F): y = C_X δX + C_F δF on the full model (per output row)."""
-        m = self.lin.model.params.vehicle.m
-        CX, CF = [], []
-        for o in self.observer.outputs:
-            if o == "r":
-                CX.append([0.0, 1.0])
-                CF.append([0.0, 0.0])
-            elif o == "beta":
-                CX.append([1.0, 0.0])
-                CF.append([0.0, 0.0])
-            else:
-                CX.append([0.0, 0.0])
-                CF.append([-1.0 / m, -1.0 / m])
-        return np.array(CX), np.array(CF)
+        from ..control.observer import output_split
+
+        return output_split(self.observer.outputs, self.lin.model.params.vehicle.m)
 
     @property
     def delayed(self) -> bool:
