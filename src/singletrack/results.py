@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .config.loader import toml_clean
 from .schemes.layout import REC_COLUMNS, STATUS_MESSAGES
 
 __all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS", "to_jsonable", "integrate_path"]
@@ -38,21 +39,6 @@ _LONG = {"beta": "sideslip angle β", "r": "yaw rate r", "delta1": "front steeri
          "beta_hat": "observer estimate β̂ (β without an observer)", "r_hat": "observer estimate r̂ (r without one)",
          "error_beta": "estimation error β̂ − β", "error_r": "estimation error r̂ − r"}
 
-
-def _toml_clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _toml_clean(v) for k, v in obj.items() if v is not None}
-    if isinstance(obj, (list, tuple)):
-        return [_toml_clean(v) for v in obj if v is not None]
-    if isinstance(obj, np.ndarray):
-        return _toml_clean(obj.tolist())
-    if isinstance(obj, (np.floating,)):
-        return float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    return obj
 
 
 @dataclass(frozen=True)
@@ -163,7 +149,7 @@ class SimulationResult:
     def config_toml(self) -> str:
         import tomli_w
 
-        return tomli_w.dumps(_toml_clean(self.config))
+        return tomli_w.dumps(toml_clean(self.config))
 
     def summary(self) -> dict:
         """The ``--json`` summary: status, message, t_end, max |δ₁| [deg] and more."""
@@ -210,7 +196,7 @@ class SimulationResult:
             "status": int(self.status),
             "message": self.message,
             "scheme": self.scheme,
-            "grid": json.dumps(_toml_clean(self.grid)),
+            "grid": json.dumps(toml_clean(self.grid)),
             "dt": float(self.grid.get("dt", float("nan"))),
             "t_end": float(self.t_end),
             "x_star": [float(v) for v in self.x_star],

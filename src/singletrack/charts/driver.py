@@ -29,6 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..checks import check_gain, check_number
+from ..config.loader import toml_clean
 from ..errors import ConfigError
 from ..spectra.verdicts import VERDICTS
 from .axes import Axis, parse_axis
@@ -364,15 +365,6 @@ def _warn_unpinned_blas(execution: Sequence[str], omp_seen: set, stacklevel: int
 # ------------------------------------------------------------------------------------------
 
 
-def _tomlable(obj):
-    """``obj`` without None values (TOML has no null), keys as strings, tuples as lists."""
-    if isinstance(obj, dict):
-        return {str(k): _tomlable(v) for k, v in obj.items() if v is not None}
-    if isinstance(obj, (list, tuple)):
-        return [_tomlable(v) for v in obj]
-    return obj
-
-
 def _chart_status(verdict: np.ndarray, cell_status: np.ndarray, messages: np.ndarray, raised: int) -> tuple[int, str]:
     """The chart's ``status`` and ``message`` (see :class:`ChartResult`) from its cells."""
     size = verdict.size
@@ -414,7 +406,7 @@ def assemble_chart(plan: ChartPlan, cells: ChunkCollector, execution: Sequence[s
         verdict=verdict, reduced_verdict=rverdict, ratio_tau_z_tau_X=arrays["ratio_tau_z_tau_X"].reshape(shape),
         critical_speed=arrays["critical_speed"].reshape(shape), cell_status=status_arr,
         cell_message=cells.messages.reshape(shape), settings=spec.settings, kernel=_cell_name(spec.cell),
-        config_toml=tomli_w.dumps(_tomlable(plan.resolved)), chart_key=plan.key, status=status, message=message,
+        config_toml=tomli_w.dumps(toml_clean(plan.resolved)), chart_key=plan.key, status=status, message=message,
         chunks_total=len(plan.chunks), chunks_computed=len(cells.computed), chunks_resumed=resumed,
         computed_chunks=tuple(sorted(cells.computed)), chunk_workers=tuple(cells.workers),
         execution=" + ".join(execution) if execution else "checkpoints", wall_time=0.0,

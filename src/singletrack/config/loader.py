@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomllib
 
 from ..checks import check_samples, range_of
@@ -16,7 +18,25 @@ from ..tire.pressure import Custom, pressure_from_name
 from .schema import SCHEMA, SECTIONS, TIRE_KEYS, VEHICLE_KEYS, Field, _default_tables, _tire_to_dict, _words
 from .tire_data import resolve_tire_data
 
-__all__ = ["Config", "load_config", "params_to_dict"]
+__all__ = ["Config", "load_config", "params_to_dict", "toml_clean"]
+
+
+def toml_clean(obj):
+    """``obj`` for TOML (and JSON): no None values (TOML has no null), string keys, lists for
+    tuples and arrays, Python numbers for numpy ones, non-finite floats as strings."""
+    if isinstance(obj, dict):
+        return {str(k): toml_clean(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [toml_clean(v) for v in obj if v is not None]
+    if isinstance(obj, np.ndarray):
+        return toml_clean(obj.tolist())
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    return obj
 
 
 # ------------------------------------------------------------------------------------------

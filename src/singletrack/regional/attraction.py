@@ -1008,7 +1008,8 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
     """
     import tomli_w
 
-    from ..charts.driver import _log_line, _tomlable
+    from ..charts.driver import _log_line
+    from ..config.loader import toml_clean
 
     t_start = time.perf_counter()
     spec, eqs = validate_basin(cfg, x, y, models=models, z0=z0, t_end=t_end, check_dt=check_dt, gain=gain,
@@ -1135,7 +1136,7 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
         x=spec.x, y=spec.y, full_verdict=fv, reduced_verdict=rv, full_time=A["full_time"],
         reduced_time=A["reduced_time"], cell_message=cells.messages.reshape(shape).astype(str),
         attractors=tuple(spec.settings["attractors"]), equilibria=tuple(eqs), settings=settings,
-        config_toml=tomli_w.dumps(_tomlable(resolved)), basin_key=key, status=status, message=message,
+        config_toml=tomli_w.dumps(toml_clean(resolved)), basin_key=key, status=status, message=message,
         chunks_total=cells.total, chunks_computed=cells.computed, chunks_resumed=cells.resumed,
         execution=" + ".join(labels) if labels else "checkpoints", full_inferred=inferred.reshape(shape))
     _log_line(log_path, f"basin {key}: {cells.computed} chunks computed, {cells.resumed} resumed; {message}")

@@ -436,7 +436,7 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
 
     from ..checks import check_key, check_number
     from ..config import params_to_dict
-    from ..results import _toml_clean
+    from ..config.loader import toml_clean
 
     check_parameter(parameter)
     delta1, delta2 = check_key(delta1, "input.delta1", "delta1"), check_key(delta2, "input.delta2", "delta2")
@@ -455,5 +455,5 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
     msg = (f"{len(br)} branch{'' if len(br) == 1 else 'es'}, {len(folds)} change{'' if len(folds) == 1 else 's'} "
            f"of type along {'it' if len(br) == 1 else 'them'}")
     return EquilibriumBranches(parameter, tuple(br), folds, settings=settings,
-                               config_toml=tomli_w.dumps(_toml_clean(params_to_dict(model.params))),
+                               config_toml=tomli_w.dumps(toml_clean(params_to_dict(model.params))),
                                status=0 if br else -1, message=msg if br else "no branch found")
