@@ -606,12 +606,11 @@ def _config_of(cfg):
     return chart_config(cfg)
 
 
-def _attractors(model, delta, gain, saturation, x_target):
-    """(attractors, equilibria dicts): stable equilibria (open loop) or the target (closed loop)."""
+def _attractors(model, E, gain, saturation, x_target):
+    """(attractors, equilibria dicts) from the equilibrium set ``E``: stable equilibria (open
+    loop) or the target (closed loop)."""
     from .certificate import certify
-    from .search import equilibria
 
-    E = equilibria(model, delta, spectra=False)
     eqs = tuple({"beta": float(p.X[0]), "r": float(p.X[1]), "type": p.type,
                  "reduced_eigenvalues": [[float(e.real), float(e.imag)] for e in p.reduced_eigenvalues]}
                 for p in E)
@@ -684,15 +683,14 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
     else:
         saturation = float(check_key(saturation, "controller.saturation", "saturation"))
     model = SingleTrack(cfg.params)
-    x_target = np.zeros(2)
-    if np.any(d != 0) or g is not None:
-        from .search import equilibria
+    from .search import equilibria
 
-        E = equilibria(model, d, spectra=False)
-        if len(E):
-            st_ = [p for p in E if p.type.startswith("stable")] or list(E)
-            x_target = min(st_, key=lambda p: float(np.linalg.norm(p.X))).X
-    attractors, eqs = _attractors(model, d, None if g is None else np.asarray(g), saturation, x_target)
+    E = equilibria(model, d, spectra=False)
+    x_target = np.zeros(2)
+    if (np.any(d != 0) or g is not None) and len(E):
+        st_ = [p for p in E if p.type.startswith("stable")] or list(E)
+        x_target = min(st_, key=lambda p: float(np.linalg.norm(p.X))).X
+    attractors, eqs = _attractors(model, E, None if g is None else np.asarray(g), saturation, x_target)
     if not attractors:
         raise ConfigError("delta" if g is None else "gain", d.tolist() if g is None else [list(r) for r in g],
                           "a steering (open loop) or a loop (closed loop) with a stable equilibrium to converge to",
