@@ -1,4 +1,4 @@
-"""Named slots of the packed kernel arrays (schemes.layout) and the driver-scheme contract.
+"""Named slots of the packed kernel arrays (layout) and the driver-scheme contract.
 
 * every group of slot names is consistent (distinct, inside its array, records in CSV order);
 * the packers write what the names say (physics vector, control vector);
@@ -19,7 +19,7 @@ from singletrack.errors import SchemeError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.results import CSV_COLUMNS, STATUS_MESSAGES
-from singletrack.schemes import layout as L
+from singletrack import layout as L
 from singletrack.schemes._physics import pack_physics, release_callables
 from singletrack.schemes.base import Grid, KernelInputs, Problem, Scheme
 from singletrack.simulation import simulate

@@ -180,7 +180,7 @@ YAW_ONLY = dict(outputs=["r"], poles=[-20, -25])
 def test_diverging_estimate_stops_the_run(case, scheme):
     # the yaw-rate-only observer at 50 m/s from a state with a bristle offset: its sideslip estimate
     # runs away (to ~1e14 rad in 1 s on the quasi-static model) while the true state stays small
-    from singletrack.schemes import layout
+    from singletrack import layout
 
     m, red, F = case
     from singletrack.config import default_sections
@@ -258,7 +258,7 @@ def test_an_overflow_inside_a_scheme_is_a_status_not_a_traceback():
     # (the dde scheme's exp of a runaway slip) into the non-finite status, keeping the rows
     from types import SimpleNamespace
 
-    from singletrack.schemes import layout
+    from singletrack import layout
     from singletrack.simulation import _run
 
     class Stepper:

@@ -16,7 +16,8 @@ from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.reduced import reduced_rhs
 from singletrack.schemes import SCHEMES
-from singletrack.schemes.quasi_static import TABLE_RTOL, QuasiStatic, force_many, force_table
+from singletrack.schemes.quasi_static import QuasiStatic
+from singletrack.tabulated import TABLE_RTOL, force_many, force_table
 from singletrack.simulation import simulate
 from singletrack.steady import steady_force
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import importlib
 
-__version__ = "0.1.0"
-
 from .assumptions import check_assumptions
 from .config import Config, commented_config, load_config
 from .control.synthesis import Design, design
@@ -21,6 +19,7 @@ from .reduced import ReducedModel, reduce
 from .steady import Equilibrium, SteadyState, cornering_stiffness, equilibrium, steady_force, steady_state
 from .tire.friction import FRICTION_LAWS, CallableLaw, Constant, Stribeck
 from .tire.pressure import PRESSURES, Custom, Exponential, Parabolic, Uniform
+from .version import __version__  # noqa: E402 - first, so the lazy names below can read it
 
 _LAZY = {
     "simulate": ("singletrack.simulation", "simulate"),
@@ -33,10 +32,10 @@ _LAZY = {
     "stability_chart": ("singletrack.charts", "stability_chart"),
     "ChartResult": ("singletrack.charts", "ChartResult"),
     # tires from users' data (docs/vehicle.md)
-    "import_tir": ("singletrack.tire.fitting", "import_tir"),
+    "import_tir": ("singletrack.calibration.fitting", "import_tir"),
     "read_tir": ("singletrack.tire.tir", "read_tir"),
-    "from_physical": ("singletrack.tire.physical", "from_physical"),
-    "static_loads": ("singletrack.tire.physical", "static_loads"),
+    "from_physical": ("singletrack.calibration.physical", "from_physical"),
+    "static_loads": ("singletrack.calibration.physical", "static_loads"),
     "frequency_response": ("singletrack.response.frequency", "frequency_response"),
     "FrequencyResponse": ("singletrack.response.frequency", "FrequencyResponse"),
     "design_observer": ("singletrack.control.observer", "design_observer"),

@@ -2,7 +2,7 @@
 
 numba keys a cached kernel (``cache=True``: ``__pycache__/*.nbi`` index, ``*.nbc`` code) by the
 source file that *defines* it. It does not notice when a function or a module constant the
-kernel uses changes in *another* file: after an edit of ``schemes/layout.py`` (record slots)
+kernel uses changes in *another* file: after an edit of ``layout.py`` (record slots)
 or of ``control/laws.py`` (the input kernel), the compiled schemes would silently load code
 built against the old layout. numba documents this limitation ("Cache invalidation fails to
 recognize changes in functions defined in a different file").

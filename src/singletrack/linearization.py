@@ -56,6 +56,7 @@ from .errors import ConfigError
 from .model import AxleModel, SingleTrack
 from .params import Params
 from .steady import Equilibrium, cornering_stiffness, steady_profile
+from .tire.pressure import Uniform
 
 __all__ = ["AxleLinearization", "LinearizedSystem", "linearize", "zero_equilibrium"]
 
@@ -110,7 +111,6 @@ class AxleLinearization:
     @property
     def uniform(self) -> bool:
         """True for uniform pressure (closed-form transfer function)."""
-        from .tire.pressure import Uniform
 
         return isinstance(self.axle.pressure, Uniform)
 

@@ -39,7 +39,7 @@ from typing import Callable
 
 import numpy as np
 
-from .params import Params, TireParams
+from .params import Params, TireParams, paper
 
 __all__ = ["AxleModel", "SingleTrack", "GeneralForm", "build_model"]
 
@@ -280,6 +280,5 @@ class GeneralForm:
 
 def build_model(params: Params | None = None) -> SingleTrack:
     """The model for ``params`` (the ``paper`` preset when None)."""
-    from .params import paper
 
     return SingleTrack(params if params is not None else paper())

@@ -30,7 +30,9 @@ from .checks import check_key, check_number
 from .errors import ParameterError
 from .tire.carcass import CARCASSES
 from .tire.friction import Constant, FrictionLaw
+from .tire.loads import STANDARD_GRAVITY, static_loads
 from .tire.pressure import Pressure, Uniform
+from .tire.tir import MagicFormulaTire
 
 __all__ = ["VehicleParams", "TireParams", "Params", "paper", "PRESETS", "DEFAULT_PRESET", "PRESET_SECTIONS",
            "CARCASSES", "PAPER_VEHICLE", "PAPER_TIRES", "LBARS", "commonroad_bmw320i", "COMMONROAD_BMW320I",
@@ -336,7 +338,7 @@ def commonroad_bmw320i() -> Params:
       so it follows from the contact length, σ = L/3 (the rigid carcass's; docs/vehicle.md);
     * σ0 = 2K/(F_z L): the model's :math:`\tilde C(0) = F_z\sigma_0L` (``eq:matrixCorn`` at
       α = 0 with ε = 0, g = μ and the normalized pressure) equals the axle's 2K. This is the map
-      of :func:`singletrack.tire.physical.from_physical` in closed form (that function computes
+      of :func:`singletrack.calibration.physical.from_physical` in closed form (that function computes
       :math:`\tilde C` through the model, which this low module must not import).
 
     **Not used.** :math:`p_{Cy1}, p_{Ey1}` shape the Magic Formula curve beyond the linear range
@@ -348,8 +350,6 @@ def commonroad_bmw320i() -> Params:
     :math:`\tilde C_1l_1 = \tilde C_2l_2`: the vehicle is exactly neutral-steer in the linear
     range (no critical speed).
     """
-    from .tire.loads import STANDARD_GRAVITY, static_loads
-    from .tire.tir import MagicFormulaTire
 
     c = COMMONROAD_BMW320I
     m, Iz = c["MASS"] * LBF / FOOT, c["IZZ"] * LBF * FOOT

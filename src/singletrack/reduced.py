@@ -48,7 +48,6 @@ def critical_speed_of(params) -> float:
     """
     from scipy.optimize import brentq
 
-    from .model import SingleTrack
 
     v = params.vehicle
 

@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from .config.loader import toml_clean
-from .schemes.layout import REC_COLUMNS, STATUS_MESSAGES
+from .layout import REC_COLUMNS, STATUS_MESSAGES
+from .plotting.observer import plot_estimate
+from .plotting.simulation import plot_simulation
 
 __all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS", "to_jsonable", "integrate_path"]
 
@@ -67,7 +69,7 @@ class SimulationResult:
         z_i(ξ, t) and z_δ = z − ẑ(ξ, α(X(t), U(t))).
     status : int
         0 completed; < 0 stopped (see :data:`STATUS_MESSAGES`, the summaries of
-        :data:`singletrack.schemes.layout.STATUS`); ``message`` says when and why.
+        :data:`singletrack.layout.STATUS`); ``message`` says when and why.
     """
 
     t: np.ndarray
@@ -239,7 +241,6 @@ class SimulationResult:
         return path
 
     def plot(self):
-        from .plotting.simulation import plot_simulation
 
         return plot_simulation(self)
 
@@ -257,7 +258,6 @@ class SimulationResult:
             plt.close(fig)
             out.append(folder / "simulation.png")
             if "observer" in self.config:  # output feedback: estimate against truth, and the steering
-                from .plotting.observer import plot_estimate
 
                 fig = plot_estimate(self)
                 fig.savefig(folder / "observer.png", dpi=150)

@@ -34,16 +34,22 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import layout
 from .checks import check_key, check_samples
+from .config import Config, default_sections, load_config, params_to_dict
 from .control.laws import Constant, SteeringProfile, as_profile, control_spec, profile_from_config
-from .control.resolve import Loop, resolve_loop
+from .control.observer import ObserverDesign
+from .control.resolve import Loop, resolve_loop, resolve_observer
+from .control.sampled import ObserverLoop, fill_columns, sampled_observer
 from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
+from .params import DEFAULT_PRESET, Params
 from .results import SimulationResult
-from .schemes import get_scheme, layout
+from .schemes import get_scheme
 from .schemes._physics import pack_physics, release_callables
 from .schemes.base import Buffers, Grid, History, KernelInputs, Problem, Records, Scheme, lattice_steps
+from .steady import cornering_stiffness, equilibrium, steady_profile
+from .version import __version__
 
 __all__ = ["simulate", "SimulationError", "Problem"]
 
@@ -72,7 +78,6 @@ class _Initial:
         if isinstance(spec, str):
             if spec != "steady":
                 raise ConfigError("initial.z", spec, '"steady" or [z1, z2] (a number or samples per axle)')
-            from .steady import steady_profile
 
             for i, ax in enumerate(model.axles):
                 self.funcs.append(lambda x, ax=ax, a=float(alpha0[i]): steady_profile(ax, a, x))
@@ -121,16 +126,12 @@ def _short(v):
 @functools.lru_cache(maxsize=1)
 def _default_config():
     """The default preset's config, loaded once (a Config is read, never changed, by the driver)."""
-    from .config import load_config
-    from .params import DEFAULT_PRESET
 
     return load_config(preset=DEFAULT_PRESET)
 
 
 def _sections(model_or_config):
     """(model, sections, resolved base, base dir) from a model, Params, Config, path or None."""
-    from .config import Config, default_sections, load_config, params_to_dict
-    from .params import Params
 
     obj = model_or_config
     if obj is None:
@@ -155,7 +156,6 @@ _C0_CACHE: dict = {}
 
 def _vehicle_time_scale(model, F) -> float:
     """1/|λ|max of the reduced (closed-loop) linearization at α = 0."""
-    from .steady import cornering_stiffness
 
     try:
         C = _C0_CACHE.get(model.params)
@@ -333,7 +333,6 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     if x_star is not None:
         xs = np.asarray(x_star, dtype=float)
     elif np.any(u_star != 0):
-        from .steady import equilibrium
 
         eq = equilibrium(model, U=u_star)
         if not eq.success:
@@ -449,7 +448,6 @@ def _execute(req: _Request, prob: Problem, grid: Grid, progress, obs=None) -> Bu
     stepper = req.scheme.stepper(prob, grid, buf)
     loop = None
     if obs is not None:  # output feedback: one sensor period at a time (control.sampled)
-        from .control.sampled import ObserverLoop
 
         try:
             loop = ObserverLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay,
@@ -465,9 +463,6 @@ def _execute(req: _Request, prob: Problem, grid: Grid, progress, obs=None) -> Bu
 
 def _observer_of(model, req: _Request, secs, observer):
     """The observer of a run (``simulate(observer=...)`` or the ``[observer]`` table), or None."""
-    from .control.observer import ObserverDesign
-    from .control.resolve import resolve_observer
-    from .control.sampled import sampled_observer
 
     if observer is False:
         return None
@@ -608,7 +603,7 @@ def _run(stepper, rec: Records, ev_t, ev_f, nsteps, h, t_end, progress, sampler=
 
 
 def _message(rec: Records, t_end, n_rec_t):
-    """(status code, message) from the run status and the table of :data:`~singletrack.schemes.layout.STATUS`."""
+    """(status code, message) from the run status and the table of :data:`~singletrack.layout.STATUS`."""
     code = int(rec.status[layout.ST_CODE])
     q = layout.QUANTITIES.get(int(rec.status[layout.ST_WHAT]), layout.QTY_UNKNOWN)
     template = layout.STATUS.get(code, layout.STATUS[layout.STATUS_INTERRUPTED]).template
@@ -623,7 +618,6 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
     n = int(rec.info[layout.OUT_COUNT])
     t = rec.t[:n]
     v = rec.rows[:n]
-    from .control.sampled import fill_columns
 
     so = None if obs is None else obs["sampled"]
     fill_columns(v, t, so, *(obs["run"][:2] if obs is not None and "run" in obs else (None, None)))

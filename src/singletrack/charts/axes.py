@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import SCHEMA, TIRE_KEYS, VEHICLE_KEYS
 from ..errors import ConfigError
 
 __all__ = ["Axis", "parse_axis", "chart_keys"]
@@ -53,7 +54,6 @@ def _field_doc(key: str) -> tuple[str, str]:
     """(label, units) of a canonical key, from the config schema's docs."""
     import re
 
-    from ..config import SCHEMA, TIRE_KEYS, VEHICLE_KEYS
 
     if key == "understeer_index":
         return "understeer index C̃₁(0)l₁/(C̃₂(0)l₂)", "1"

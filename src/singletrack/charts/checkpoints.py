@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from .tasks import _ARRAYS, ChartSpec, _cell_name
 
 

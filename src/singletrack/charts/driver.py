@@ -29,8 +29,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..checks import check_gain, check_number
+from ..config import Config, load_config, params_to_dict
 from ..config.loader import toml_clean
 from ..errors import ConfigError
+from ..params import DEFAULT_PRESET, Params
 from ..spectra.verdicts import VERDICTS
 from .axes import Axis, parse_axis
 from .checkpoints import _Chunk, _chunks, _read_checkpoint, _write_checkpoint
@@ -68,8 +70,6 @@ def _default_cell():
 
 def _config_of(cfg_or_params):
     """The :class:`~singletrack.config.Config` of a Config, Params, TOML path or None (preset ``paper``)."""
-    from ..config import Config, load_config, params_to_dict
-    from ..params import DEFAULT_PRESET, Params
 
     if cfg_or_params is None:
         return load_config(preset=DEFAULT_PRESET)

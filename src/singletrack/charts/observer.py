@@ -38,9 +38,19 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..checks import check_delay, check_poles
+from ..checks import check_delay, check_key, check_poles
+from ..config import Config, params_to_dict
+from ..control.observer import design_observer
+from ..control.synthesis import design
 from ..errors import ConfigError, SingletrackError
+from ..model import SingleTrack
+from ..reduced import reduce
+from ..spectra import spectrum
 from ..spectra.verdicts import VERDICTS
+from .checkpoints import _chunks, _read_checkpoint, _write_checkpoint
+from .driver import _log_line
+from .execute import run_chunks
+from .tasks import CELL_RAISED, _pin_blas
 
 __all__ = ["observer_chart", "observer_cell", "compute_observer_chunk", "ObserverChartSpec"]
 
@@ -52,11 +62,6 @@ _ARRAYS = ("max_real", "max_imag", "separation_max_real", "verdict", "status", "
 def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
                   delay: float = 0.0, tol: float = 1e-6) -> dict:
     """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``."""
-    from ..control.observer import design_observer
-    from ..control.synthesis import design
-    from ..model import SingleTrack
-    from ..reduced import reduce
-    from ..spectra import spectrum
 
     out = {"max_real": math.nan, "max_imag": math.nan, "verdict": "unresolved", "separation_max_real": math.nan,
            "status": -1, "message": ""}
@@ -142,7 +147,6 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
         ``messages``), and ``messages``, ``raised``, ``pid``, ``host``, ``seconds``,
         ``cpu_seconds``, ``omp_num_threads`` as :func:`singletrack.charts.tasks.compute_chunk`.
     """
-    from .tasks import CELL_RAISED, _pin_blas
 
     t0, c0 = time.perf_counter(), time.process_time()
     limiter = _pin_blas()
@@ -198,8 +202,6 @@ class _Cells:
         self.raised += int(res["raised"])
 
     def finish(self, ck, res):
-        from .checkpoints import _write_checkpoint
-        from .driver import _log_line
 
         self.store(ck, res)
         self.computed.append(ck.index)
@@ -258,11 +260,6 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
     import xarray as xr
     from tqdm import tqdm
 
-    from ..checks import check_key
-    from ..config import Config, params_to_dict
-    from .checkpoints import _chunks, _read_checkpoint
-    from .driver import _log_line
-    from .execute import run_chunks
 
     if kind not in _KINDS:
         raise ConfigError("kind", kind, "one of " + ", ".join(repr(k) for k in _KINDS))

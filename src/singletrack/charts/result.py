@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..spectra.verdicts import VERDICTS
+from ..version import __version__
 from .axes import Axis
 from .checkpoints import _json_default
 from .tasks import CELL_RAISED, CELL_UNREACHABLE

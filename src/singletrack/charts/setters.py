@@ -19,7 +19,9 @@ The *setter kind* of an axis key says how its value is set:
 from __future__ import annotations
 
 from ..checks import check_number
+from ..config import load_config, params_to_dict
 from ..errors import ConfigError
+from ..tire.friction import Constant
 from .axes import _TIRE_FIELDS, _TIRE_LAWS, Axis
 
 
@@ -64,14 +66,12 @@ def _apply(params, key: str, kind: str, value: float, resolved: dict):
         name = key.split(".")[1]
         return _replace(params, vehicle=_replace(params.vehicle, **{name: value}))
     if kind in ("tire", "law"):
-        from ..tire.friction import Constant
 
         name = key.split(".")[-1]
         v = Constant(value) if kind == "law" else value
         kw = {ax: _replace(getattr(params, ax), **{name: v}) for ax in _axles(key)}
         return _replace(params, **kw)
     if kind == "config":
-        from ..config import load_config, params_to_dict
 
         data = {**resolved, **params_to_dict(params)}
         return load_config(data=data, overrides=[f"{key}={value!r}"]).params
@@ -84,7 +84,6 @@ def _validate_axis(cfg, axis: Axis, kind: str, what: str) -> str:
     The fast setter (:func:`dataclasses.replace` on one field) is compared with the config
     route at LO; where they differ the config route is used for every cell.
     """
-    from ..config import load_config
 
     if kind == "understeer_index":
         return kind

@@ -18,6 +18,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ..reduced import critical_speed
 from ..spectra.verdicts import VERDICT_CODES, VERDICTS
 from .axes import Axis
 from .setters import _apply, _replace
@@ -100,7 +101,6 @@ def cell_params(spec: ChartSpec, iy: Sequence[int], ix: Sequence[int]):
     list of (Params or None, delay, status, message, critical_speed)
         ``None`` with ``status = CELL_UNREACHABLE`` where the understeer index cannot be set.
     """
-    from ..reduced import critical_speed
 
     xs, ys = spec.x.values, spec.y.values
     kx, ky = spec.kinds

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import AxleModel
+from ..steady import cornering_stiffness
 from .setters import _apply, _replace
 
 _C0_CACHE: dict = {}
@@ -26,8 +28,6 @@ _C0_CACHE_MAX = 200_000
 
 
 def _stiffness_exact(tire, vx: float) -> float:
-    from ..model import AxleModel
-    from ..steady import cornering_stiffness
 
     return float(cornering_stiffness(AxleModel(tire, vx), 0.0))
 

@@ -17,8 +17,8 @@ import sys
 
 import click
 
-from .. import __version__
 from ..errors import SingletrackError
+from ..version import __version__
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_options",
            "operating_point", "loop_options"]

@@ -8,8 +8,8 @@ import sys
 import click
 import numpy as np
 
-from .. import __version__
 from ..params import DEFAULT_PRESET
+from ..version import __version__
 from .app import common_options, emit_json, load_from_cli, main, op_options, operating_point
 
 __all__ = ["analysis_dict"]

@@ -34,8 +34,8 @@ def tire_import_cmd(file, load, friction, carcass, vx, out, as_json):
     """Read a .tir FILE and print the per-tire data at --load and the resulting σ0, L, φ and μ."""
     import sys
 
+    from ..calibration.fitting import import_tir
     from ..checks import check_key
-    from ..tire.fitting import import_tir
 
     check_key(vx, "vehicle.vx", "--vx")
     imp = import_tir(file, load, carcass=carcass, law=friction, vx=vx, key="FILE", load_key="--load")

@@ -9,11 +9,14 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..checks import check_gain, check_key, check_poles, range_of
+from ..control import laws
+from ..control.observer import check_outputs
 from ..errors import ConfigError
 from ..params import LBARS, Params, TireParams, VehicleParams
+from ..schemes import SCHEMES
 from ..tire.carcass import CARCASSES
 from ..tire.friction import friction_from_config
-from ..tire.physical import STANDARD_GRAVITY
+from ..tire.loads import STANDARD_GRAVITY
 from ..tire.pressure import PRESSURES
 
 __all__ = ["SCHEMA", "SECTIONS", "TIRE_KEYS", "VEHICLE_KEYS", "Field", "REQUIRED", "UNSET", "default_sections"]
@@ -165,7 +168,6 @@ def _saturation(v, p):
 
 
 def _observer_outputs(v, p):
-    from ..control.observer import check_outputs
 
     return list(check_outputs(v, p))
 
@@ -230,19 +232,16 @@ def _carcasses() -> tuple:
 
 
 def _input_kinds() -> tuple:
-    from ..control import laws
 
     return tuple(laws.INPUT_KINDS)
 
 
 def _delay_initial() -> tuple:
-    from ..control import laws
 
     return laws.DELAY_INITIAL
 
 
 def _schemes() -> tuple:
-    from ..schemes import SCHEMES
 
     return (*SCHEMES, "default")
 

@@ -18,15 +18,18 @@ table (``[tire]`` or ``[tire.front]`` of the file, or both by ``--set``) is a co
 ``tir`` with any of the keys it sets. A key in a higher layer (preset → ``[tire]`` →
 ``[tire.<axle>]`` → ``--set tire.…`` → ``--set tire.<axle>.…``) replaces its partner from a
 lower one. The resolved config holds the
-model's σ0, L, φ and μ; the map is :func:`singletrack.tire.physical.from_physical` and the
-import :func:`singletrack.tire.fitting.import_tir`.
+model's σ0, L, φ and μ; the map is :func:`singletrack.calibration.physical.from_physical` and the
+import :func:`singletrack.calibration.fitting.import_tir`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ..calibration.fitting import import_tir
+from ..calibration.physical import from_physical, model_stiffness
 from ..errors import ConfigError
+from ..tire.loads import static_loads
 from .schema import TIRE_KEYS, VEHICLE_KEYS, _tire_to_dict
 
 __all__ = ["resolve_tire_data", "PHYSICAL_PARTNERS", "TIR_SETS"]
@@ -132,7 +135,6 @@ def _vx(vehicle: dict) -> float:
 
 
 def _static_load(axle: str, vehicle: dict) -> float:
-    from ..tire.physical import static_loads
 
     vals = {}
     for k in ("m", "l1", "l2", "g"):
@@ -147,7 +149,6 @@ def _static_load(axle: str, vehicle: dict) -> float:
 def _from_physical(t: dict, user: dict, prefix: str, build):
     from dataclasses import replace
 
-    from ..tire.physical import from_physical, model_stiffness
 
     rigid = t.get("carcass", TIRE_KEYS["carcass"].default) == "rigid"
     relax = t.get("relaxation_length")
@@ -178,7 +179,6 @@ def _from_physical(t: dict, user: dict, prefix: str, build):
 
 
 def _from_tir(t: dict, user: dict, prefix: str, vehicle: dict, source: str, build):
-    from ..tire.fitting import import_tir
 
     if "Fz" not in t:
         raise ConfigError(f"{prefix}.Fz", None, 'the tire\'s load [N] or "static"',

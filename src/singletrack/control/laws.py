@@ -18,7 +18,7 @@ order of the time integrator.
 Python objects (:class:`Constant`, :class:`Step`, :class:`Sine`, :class:`Ramp`, :class:`Table`,
 :class:`CallableProfile`, :class:`StateFeedback`) describe the inputs; their ``kernel_spec``
 (and :func:`control_spec`) turn them into flat arrays, with the slots named in
-:mod:`singletrack.schemes.layout` (``INP_*``, ``CT_*``), evaluated by the compiled functions
+:mod:`singletrack.layout` (``INP_*``, ``CT_*``), evaluated by the compiled functions
 :func:`open_loop`, :func:`delayed_state` and :func:`control_input`. The delay history is a
 :class:`~singletrack.schemes.base.History` (``HIST_*``).
 """
@@ -33,9 +33,9 @@ from typing import Callable
 import numpy as np
 from numba import njit, objmode
 
-from ..checks import check_delay, check_gain, check_number
+from ..checks import check_delay, check_gain, check_key, check_number
 from ..errors import ConfigError
-from ..schemes.layout import (
+from ..layout import (
     CT_BETA0,
     CT_BETA_STAR,
     CT_DELAY,
@@ -361,7 +361,6 @@ class CallableProfile(SteeringProfile):
 
 
 def _key(v, key):
-    from ..checks import check_key
 
     return check_key(v, key)
 

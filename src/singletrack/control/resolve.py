@@ -31,7 +31,11 @@ import numpy as np
 
 from ..checks import check_delay, check_gain, check_key
 from ..errors import ConfigError
+from ..reduced import reduce
+from ..steady import equilibrium as solve_equilibrium
 from .laws import StateFeedback
+from .observer import observer_from_section
+from .synthesis import design
 
 __all__ = ["Loop", "resolve_loop", "resolve_observer"]
 
@@ -141,11 +145,8 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
     if gain is None and poles is None:
         return Loop(None, sat, "open loop")
     if poles is not None:
-        from ..reduced import reduce
-        from .synthesis import design
 
         if equilibrium is None:
-            from ..steady import equilibrium as solve_equilibrium
 
             equilibrium = solve_equilibrium(model, U=np.zeros(2) if u_star is None else u_star)
         F = design(reduce(model, equilibrium), poles).F
@@ -171,7 +172,6 @@ def resolve_observer(section: Mapping, model, gain, *, open_loop: bool = False, 
     DesignError
         An unobservable (pole placement) or undetectable (Kalman) output set, with the witness.
     """
-    from .observer import observer_from_section
 
     if not section or "outputs" not in section or open_loop:
         return None
@@ -179,10 +179,8 @@ def resolve_observer(section: Mapping, model, gain, *, open_loop: bool = False, 
         raise ConfigError("observer.outputs", list(section["outputs"]), "an observer together with a controller",
                           "An observer feeds its estimate to the state-feedback gain F: give [controller] gain or "
                           "poles (or --gain / --poles), or remove the [observer] outputs.")
-    from ..reduced import reduce
 
     if equilibrium is None:
-        from ..steady import equilibrium as solve_equilibrium
 
         equilibrium = solve_equilibrium(model, U=np.zeros(2) if u_star is None else u_star)
     return observer_from_section(section, model, reduce(model, equilibrium))

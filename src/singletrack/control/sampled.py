@@ -24,7 +24,7 @@ before :math:`t_k - \delta_U` (a digital controller at the sensor rate); before
 
 The driver loop (:func:`singletrack.simulation._run` with an :class:`ObserverLoop`) advances
 the scheme's stepper one sensor period at a time and sets the estimate in the control vector
-(``CT_OBS``, ``CT_XHAT_*`` of :mod:`singletrack.schemes.layout`), which
+(``CT_OBS``, ``CT_XHAT_*`` of :mod:`singletrack.layout`), which
 :func:`singletrack.control.laws.control_input` reads instead of the delayed state. The schemes
 need no change beyond evaluating their feedback with ``control_input`` (compiled schemes) or
 reading the same slots (Python schemes), and recording the rows of the output times.
@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..schemes import layout
+from .. import layout
+from ..errors import ConfigError, SchemeError
 
 __all__ = ["SampledObserver", "sampled_observer", "ObserverLoop"]
 
@@ -156,13 +156,12 @@ class ObserverLoop:
 
     A diverging estimate stops the run like a diverging state: when :math:`|\hat\beta|` or
     :math:`|\hat r|` exceeds ``simulation.bound_beta`` / ``simulation.bound_r`` (or is not
-    finite), the run status is :data:`~singletrack.schemes.layout.STATUS_BOUND` with the
+    finite), the run status is :data:`~singletrack.layout.STATUS_BOUND` with the
     quantity ``beta_hat`` / ``r_hat`` and the sensor time of that estimate; the record keeps the
     rows up to then, fed back with estimates within the bounds.
     """
 
     def __init__(self, obs: SampledObserver, rec, ctrl, h: float, delay: float, hold: bool, bounds):
-        from ..errors import SchemeError
 
         T = obs.period
         if abs(T / h - round(T / h)) > 1e-6 or round(T / h) < 1:

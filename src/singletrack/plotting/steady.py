@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..steady import steady_state
 from ._style import style
 
 __all__ = ["plot_steady"]
@@ -11,7 +12,6 @@ __all__ = ["plot_steady"]
 
 def plot_steady(model, alpha=None, marks=()):
     """Steady axle forces F̂_y(α) and cornering stiffnesses C̃(α) of both axles."""
-    from ..steady import steady_state
 
     plt = style()
     alpha = np.linspace(-0.3, 0.3, 601) if alpha is None else np.asarray(alpha)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..calibration.fitting import per_tire_force
 from ._style import style
 
 __all__ = ["plot_tire_fit"]
@@ -17,18 +18,17 @@ def plot_tire_fit(imp, span: float = 2.0):
     Parameters
     ----------
     imp : TirImport
-        The result of :func:`singletrack.tire.fitting.import_tir`.
+        The result of :func:`singletrack.calibration.fitting.import_tir`.
     span : float
         The slip angles drawn, ``|α| ≤ span·α_peak``.
     """
-    from ..tire.fitting import _per_tire_force
 
     plt = style()
     fit = imp.fit
     a_pk = fit.alpha_peak
     alpha = np.linspace(-span * a_pk, span * a_pk, 401)
     F_mf = imp.mf.force(alpha, imp.load)
-    F_model = _per_tire_force(imp.tire, imp.vx, alpha)
+    F_model = per_tire_force(imp.tire, imp.vx, alpha)
     deg = np.degrees(alpha)
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     ax.axvspan(-math.degrees(a_pk), math.degrees(a_pk), color="0.9", label=r"fit window $|\alpha| \leq \alpha_{peak}$")

@@ -56,10 +56,37 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..checks import check_gain, check_number
+from .. import layout
+from .._warm import OUTPUT_MODULES, warm_imports
+from ..charts.checkpoints import _chunks, _read_checkpoint, _write_checkpoint
+from ..charts.driver import _config_of as chart_config
+from ..charts.driver import _log_line
+from ..charts.execute import _close_client, _open_client, run_chunks
+from ..charts.result import save_dataset
+from ..charts.tasks import _pin_blas, stamp_chunk
+from ..checks import check_gain, check_key, check_number
+from ..config.loader import toml_clean
+from ..control.laws import Constant, StateFeedback, control_spec
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..schemes import _physics, get_scheme
+from ..schemes._physics import release_callables
+from ..schemes.quasi_static import qs_basin_batch
+from ..simulation import (
+    _advance_window,
+    _buffers,
+    _build_problem,
+    _choose_grid,
+    _events,
+    _message,
+    _resolve,
+    _sections,
+    _vehicle_time_scale,
+)
+from ..tabulated import table_with_fallback
+from ..version import __version__
+from .certificate import certify
+from .search import equilibria
 
 __all__ = ["basin", "BasinResult", "BasinSpec", "StateAxis", "parse_state_axis", "compute_basin_chunk",
            "load_basin", "VERDICTS", "ray_threshold", "PAPER_X0", "PAPER_Z0"]
@@ -245,9 +272,6 @@ def reduced_trajectories(params, settings, X0s) -> tuple[np.ndarray, np.ndarray,
     One compiled call (:func:`~singletrack.schemes.quasi_static.qs_basin_batch`), with the
     physics, input and control vectors packed as for a simulation.
     """
-    from ..control.laws import Constant, StateFeedback, control_spec
-    from ..schemes import _physics
-    from ..schemes.quasi_static import qs_basin_batch, table_with_fallback
 
     model = SingleTrack(params)
     gain = settings["gain"]
@@ -258,7 +282,6 @@ def reduced_trajectories(params, settings, X0s) -> tuple[np.ndarray, np.ndarray,
     inp, tt, tu = prof.kernel_spec()
     ctrl = control_spec(fb, settings["saturation"], np.zeros(2), np.asarray(settings["x_target"]))
     table, fid, _ = table_with_fallback(model)
-    from ..simulation import _vehicle_time_scale
 
     h = REDUCED_STEP * _vehicle_time_scale(model, fb.gain if fb else None)
     if delay > 0:
@@ -288,9 +311,6 @@ def full_trajectory(model, secs, settings, X0) -> tuple[int, float, str]:
     events and buffers) and advances the scheme's stepper ``check_dt`` at a time, testing the
     last record (module docstring).
     """
-    from ..schemes import layout
-    from ..schemes._physics import release_callables
-    from ..simulation import _advance_window, _buffers, _build_problem, _choose_grid, _events, _message, _resolve
 
     T = float(settings["t_end"])
     gain = settings["gain"]
@@ -373,8 +393,6 @@ def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
         (index into ``messages``), and ``messages``, ``raised``, ``pid``, ``host``, ``seconds``,
         ``cpu_seconds``, ``omp_num_threads`` as a chart's chunk.
     """
-    from ..charts.tasks import _pin_blas, stamp_chunk
-    from ..simulation import _sections
 
     t0, c0 = time.perf_counter(), time.process_time()
     limiter = _pin_blas()
@@ -554,7 +572,6 @@ class BasinResult:
 
     def save(self, path) -> Path:
         """Write ``basin.nc`` atomically."""
-        from ..charts.result import save_dataset
 
         return save_dataset(self.to_xarray(), path)
 
@@ -599,7 +616,6 @@ def load_basin(path):
 
 
 def _config_of(cfg):
-    from ..charts.driver import _config_of as chart_config
 
     if isinstance(cfg, SingleTrack):
         cfg = cfg.params
@@ -609,7 +625,6 @@ def _config_of(cfg):
 def _attractors(model, E, gain, saturation, x_target):
     """(attractors, equilibria dicts) from the equilibrium set ``E``: stable equilibria (open
     loop) or the target (closed loop)."""
-    from .certificate import certify
 
     eqs = tuple({"beta": float(p.X[0]), "r": float(p.X[1]), "type": p.type,
                  "reduced_eigenvalues": [[float(e.real), float(e.imag)] for e in p.reduced_eigenvalues]}
@@ -643,7 +658,6 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
         horizon ≤ 0, a bad z0, gain, delay, saturation, steering or model list, or no attractor
         at all (no stable equilibrium and open loop).
     """
-    from ..checks import check_key
 
     cfg = _config_of(cfg)
     xa = parse_state_axis(x if x is not None else "beta:-0.08:0.08:50", "--x")
@@ -683,7 +697,6 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
     else:
         saturation = float(check_key(saturation, "controller.saturation", "saturation"))
     model = SingleTrack(cfg.params)
-    from .search import equilibria
 
     E = equilibria(model, d, spectra=False)
     x_target = np.zeros(2)
@@ -704,7 +717,6 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
         bounds = (bb, br)
     else:
         bounds = tuple(float(check_number(v, f"bounds[{i}]", lo=0.0, lo_open=True)) for i, v in enumerate(bounds))
-    from ..schemes import get_scheme
 
     sch = get_scheme(scheme).name
     if "full" in models and getattr(get_scheme(sch), "reduced", False):
@@ -750,8 +762,6 @@ class _Collector:
         self.raised += int(res["raised"])
 
     def finish(self, ck, res):
-        from ..charts.checkpoints import _write_checkpoint
-        from ..charts.driver import _log_line
 
         self.chunk_seconds += float(res["seconds"])
         self.store(ck, res)
@@ -765,8 +775,6 @@ class _Collector:
 
     def run_stage(self, spec, chunk, resume, runner):
         """Plan, resume and compute one stage (a spec over all cells or a subset)."""
-        from ..charts.checkpoints import _chunks, _read_checkpoint
-        from ..charts.driver import _log_line
 
         self.spec = spec
         chunks = tuple(_chunks(spec, chunk))
@@ -886,7 +894,6 @@ def _runner(scheduler, scheduler_file, workers, retries, connect_timeout, auto_p
     cluster (or client) is opened on first need and shared by every stage; ``close()`` ends it."""
     import threading
 
-    from ..charts.execute import _close_client, _open_client, run_chunks
 
     state = {"client": None, "cluster": None, "own": False, "label": None, "thread": None, "error": None}
 
@@ -1006,14 +1013,11 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
     """
     import tomli_w
 
-    from ..charts.driver import _log_line
-    from ..config.loader import toml_clean
 
     t_start = time.perf_counter()
     spec, eqs = validate_basin(cfg, x, y, models=models, z0=z0, t_end=t_end, check_dt=check_dt, gain=gain,
                                delay=delay, saturation=saturation, delta=delta, bounds=bounds, rtol=rtol,
                                scheme=scheme, zeta=zeta, nxi=nxi)
-    from ..checks import check_key
 
     chunk = int(check_key(chunk, "basin.chunk", "chunk"))
     refine = int(check_key(refine, "basin.refine", "refine"))
@@ -1056,7 +1060,6 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
             if first > FULL_CHUNK:
                 booting = runner.prestart()   # the local cluster boots while the reduced pass runs here
         if "reduced" in want:
-            from .._warm import OUTPUT_MODULES, warm_imports
 
             # the output libraries load while the compiled reduced pass runs (not while the
             # cluster boots: that thread imports distributed itself); joined before anything
@@ -1164,7 +1167,6 @@ def ray_threshold(cfg=None, direction=PAPER_X0, z_direction=PAPER_Z0, *, model: 
         if model == "reduced":
             v = int(reduced_trajectories(spec.params, st, X0[None, :])[0][0])
         else:
-            from ..simulation import _sections
 
             m, secs, _, _ = _sections(SingleTrack(spec.params))
             v = full_trajectory(m, secs, st, X0)[0]

@@ -49,6 +49,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from ..steady import cornering_stiffness
+from ..tabulated import force_many
+
 __all__ = ["Certificate", "certify"]
 
 #: the certified level is multiplied by this factor (margin for the sampled minimum and sup)
@@ -97,7 +100,6 @@ class Certificate:
 
 
 def _second_derivative_bound(model, i: int, lo: float, hi: float) -> float:
-    from ..steady import cornering_stiffness
 
     n = int(min(20001, max(41, math.ceil((hi - lo) / 1e-4) + 1)))
     a = np.linspace(lo, hi, n)
@@ -178,7 +180,6 @@ def certify(model, eq, gain=None, saturation=None) -> Certificate:
 
 def _sampled_level(model, eq, F, saturation, P, L, c0) -> float:
     """The largest c with V̇ ≤ −|e|²/2 on a polar grid of {V ≤ c} (module docstring), × SAFETY."""
-    from ..schemes.quasi_static import force_many
 
     xs = np.asarray(eq.X, dtype=float)
     U0 = np.asarray(eq.U, dtype=float)

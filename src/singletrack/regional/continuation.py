@@ -37,10 +37,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..charts.result import save_dataset
+from ..checks import check_key, check_number
+from ..config import params_to_dict
+from ..config.loader import toml_clean
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..steady import steady_state
+from ..tabulated import force_many
+from ..version import __version__
 from ._outcome import Outcome
-from .search import planar_type, reduced_jacobian
+from .search import equilibria, planar_type, reduced_jacobian
 
 __all__ = ["equilibrium_branches", "EquilibriumBranches", "Branch", "PARAMETERS", "load_branches",
            "check_parameter", "check_speeds", "check_alpha_max"]
@@ -84,7 +91,6 @@ def check_speeds(values, path: str = "values") -> np.ndarray:
 def check_alpha_max(alpha_max, path: str = "alpha_max") -> float:
     """The rear-slip range of the ``delta1`` branches: a number in (0, π/2] [rad], the range of the
     equilibrium search (``RANGES["equilibria.alpha_max"]``)."""
-    from ..checks import check_key
 
     return check_key(alpha_max, "equilibria.alpha_max", path)
 
@@ -197,7 +203,6 @@ class EquilibriumBranches(Outcome):
         """
         import xarray as xr
 
-        from .. import __version__
 
         bs = self.branches
         idx = np.concatenate([np.full(len(b.delta1), i) for i, b in enumerate(bs)]) if bs else np.zeros(0, int)
@@ -234,7 +239,6 @@ class EquilibriumBranches(Outcome):
 
     def save(self, path) -> Path:
         """Write ``branches.nc`` (netCDF, atomically)."""
-        from ..charts.result import save_dataset
 
         return save_dataset(self.to_xarray(), path)
 
@@ -280,7 +284,6 @@ def load_branches(path) -> EquilibriumBranches:
 
 
 def _types_along(model, alpha):
-    from ..steady import steady_state
 
     C = steady_state(model, alpha).C
     out = []
@@ -301,7 +304,6 @@ def _folds(branches):
 
 
 def _in_slip(model, alpha_max, n, delta2, delta1_range, ay_range):
-    from ..schemes.quasi_static import force_many
 
     v = model.params.vehicle
     l = v.l1 + v.l2
@@ -353,7 +355,6 @@ def _in_slip(model, alpha_max, n, delta2, delta1_range, ay_range):
 
 
 def _in_speed(params, values, delta):
-    from .search import equilibria
 
     pts = []
     for vx in values:
@@ -434,9 +435,6 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
     """
     import tomli_w
 
-    from ..checks import check_key, check_number
-    from ..config import params_to_dict
-    from ..config.loader import toml_clean
 
     check_parameter(parameter)
     delta1, delta2 = check_key(delta1, "input.delta1", "delta1"), check_key(delta2, "input.delta2", "delta2")

@@ -25,17 +25,20 @@ import numpy as np
 from scipy import optimize
 from scipy.integrate import solve_ivp
 
+from ..checks import check_key, check_number
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..simulation import simulate
+from ..tabulated import force_many
 from ._outcome import Outcome
-from .search import planar_type
+from .attraction import PAPER_X0, _config_of
+from .search import equilibria, planar_type
 
 __all__ = ["phase_portrait", "PhasePortrait", "reduced_field"]
 
 
 def reduced_field(model: SingleTrack, X, delta=(0.0, 0.0), gain=None, x_star=(0.0, 0.0), saturation=None):
     """The delay-free reduced vector field ``eq:X_deltaRed0`` at states X (..., 2) (tabulated F̂)."""
-    from ..schemes.quasi_static import force_many
 
     X = np.asarray(X, dtype=float)
     flat = X.reshape(-1, 2)
@@ -183,9 +186,6 @@ def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_e
     starts : array (k, 2), optional
         Initial states instead of the border points.
     """
-    from ..checks import check_key, check_number
-    from ..simulation import simulate
-    from .attraction import PAPER_X0, _config_of
 
     cfg = _config_of(cfg)
     model = SingleTrack(cfg.params)
@@ -204,7 +204,6 @@ def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_e
         pts = [tuple(map(float, p)) for p in np.asarray(starts, dtype=float).reshape(-1, 2)]
     x_star = np.zeros(2)
     if gain is None:
-        from .search import equilibria
 
         E = equilibria(model, d, spectra=False)
         eqs = [{"beta": float(p.X[0]), "r": float(p.X[1]), "type": p.type, "jacobian": p.jacobian} for p in E]
@@ -213,7 +212,6 @@ def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_e
             x_star = min(st, key=lambda p: float(np.linalg.norm(p.X))).X
     else:
         if np.any(d != 0):
-            from .search import equilibria
 
             E = equilibria(model, d, spectra=False)
             if len(E):

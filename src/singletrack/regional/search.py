@@ -42,7 +42,9 @@ from scipy import optimize
 from ..checks import check_key
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..spectra import spectrum
 from ..steady import Equilibrium, steady_force, steady_state
+from ..tabulated import force_many
 from ._outcome import Outcome
 
 __all__ = ["equilibria", "EquilibriumPoint", "EquilibriumSet", "TYPES", "planar_type", "reduced_jacobian"]
@@ -195,7 +197,6 @@ class _H:
 
     def fast(self, a2: np.ndarray) -> np.ndarray:
         """h on an array, with the tabulated force (exact beyond the table)."""
-        from ..schemes.quasi_static import force_many
 
         F2 = force_many(self.model, 1, a2)
         r = -F2 / self.w2
@@ -248,7 +249,6 @@ def _roots(H: _H, alpha_max: float, npts: int, fold_tol: float):
 
 
 def _full_spectrum(model, eq, n, tol) -> tuple[dict, str]:
-    from ..spectra import spectrum
 
     s = spectrum(model, eq, n=n, throw=False, tol=tol)
     uniform = all(type(ax.pressure).__name__ == "Uniform" for ax in model.axles)

@@ -21,13 +21,22 @@ import math
 
 import numpy as np
 
+from ..charts.observer import observer_chart
+from ..control.distributed import distributed_estimate
+from ..control.observer import design_observer
+from ..control.synthesis import design
+from ..model import SingleTrack
+from ..plotting.observer import plot_distributed_estimate, plot_estimate, plot_observer_chart, plot_observer_spectrum
+from ..reduced import reduce
+from ..simulation import simulate
+from ..spectra import delay_margin, spectrum
+
 KALMAN = {"process_noise": [1e-4, 1e-2], "measurement_noise": [1e-6, 1e-3]}
 R_POLES = [-20.0, -25.0]
 NOISE = {"r": 1e-3 * math.sqrt(1e3), "ay": 0.03 * math.sqrt(1e3)}  # std at 1 kHz of the densities above
 
 
 def _observers(m, red):
-    from ..control.observer import design_observer
 
     sim = lambda outs: {"initial": "equilibrium", "noise": [NOISE[o] for o in outs], "seed": 1}  # noqa: E731
     return {"yaw-rate observer": design_observer(m, red, ["r"], poles=R_POLES, sim=sim(["r"])),
@@ -36,12 +45,6 @@ def _observers(m, red):
 
 def compute(params, gain50, delay50, X0, z0, quick: bool) -> dict:
     """Spectra, margins, simulations and the chart (JSON-ready)."""
-    from ..charts.observer import observer_chart
-    from ..control.synthesis import design
-    from ..model import SingleTrack
-    from ..reduced import reduce
-    from ..simulation import simulate
-    from ..spectra import delay_margin, spectrum
 
     out = {"cases": {}}
     m1 = SingleTrack(params.with_vx(1.0))
@@ -59,7 +62,6 @@ def compute(params, gain50, delay50, X0, z0, quick: bool) -> dict:
             e = res.X_hat - res.X
             late = res.t >= 0.5 * res.t[-1]
             if tag == "50" and name.startswith("(r"):
-                from ..control.distributed import distributed_estimate
 
                 dz = distributed_estimate(res, m)
                 out["distributed"] = {k: dz[k].values for k in ("t_z", "error_observer", "error_quasi_static",
@@ -90,7 +92,6 @@ def figures(d: dict, out, save) -> list:
 
     import xarray as xr
 
-    from ..plotting.observer import plot_estimate, plot_observer_chart, plot_observer_spectrum
 
     figs = []
     for key, c in d["cases"].items():
@@ -125,7 +126,6 @@ def figures(d: dict, out, save) -> list:
             figs.append((stem, f"Full spectrum of the observer-based loop (dots) against the separation "
                                f"prediction (crosses), {key.split('|')[1]} at {tag} m/s."))
     if "distributed" in d:
-        from ..plotting.observer import plot_distributed_estimate
 
         dd = d["distributed"]
         dz = xr.Dataset({k: (("t_z", "axle"), np.asarray(dd[k], dtype=float)) for k in dd if k != "t_z"},

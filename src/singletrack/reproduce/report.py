@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 
 __all__ = ["PAPER_VALUES", "row", "format_eigenvalues", "force_rows", "numbers_rows", "numbers_notes",
            "spectra_rows", "simulation_rows", "simulation_notes", "chart_rows", "SIGMA1_NOTE", "write_report",

@@ -24,12 +24,25 @@ from typing import Callable
 
 import numpy as np
 
-from .. import __version__
+from ..charts import stability_chart
 from ..config import load_config
-from ..control.synthesis import design
+from ..control.synthesis import _place_single, design
 from ..model import SingleTrack
 from ..params import paper
+from ..plotting.basin import plot_basin
+from ..plotting.chart import plot_chart
+from ..plotting.paper import plot_ics, plot_pde, plot_spectra, plot_speeds, plot_states, plot_typical_force, plot_vx1
+from ..plotting.phase import plot_phase
 from ..reduced import reduce
+from ..regional import basin, equilibria, load_basin, phase_portrait, ray_threshold
+from ..regional.attraction import PAPER_X0
+from ..results import to_jsonable
+from ..simulation import simulate
+from ..spectra import delay_margin, spectrum
+from ..steady import steady_state
+from ..tire.pressure import Exponential
+from ..version import __version__
+from . import output_feedback as OF
 from . import report as R
 from .report import PAPER_VALUES
 
@@ -109,7 +122,6 @@ class Cache:
 
 
 def _jsonable(obj):
-    from ..results import to_jsonable
 
     return to_jsonable(obj, nonfinite="string")
 
@@ -131,8 +143,6 @@ def stage_force(ctx) -> StageOutput:
     """F̂_y(α) for uniform and exponential pressure, both axles (``figure:typicalForce``)."""
     import dataclasses
 
-    from ..steady import steady_state
-    from ..tire.pressure import Exponential
 
     decay = 3.0
     inputs = {"decay": decay, "params": ctx.base.resolved}
@@ -150,7 +160,6 @@ def stage_force(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("force", inputs, compute)
-    from ..plotting.paper import plot_typical_force
 
     _save(plot_typical_force(d, decay), ctx.out, "typical_force")
     rows = R.force_rows(d)
@@ -195,7 +204,6 @@ def stage_numbers(ctx) -> StageOutput:
         m50 = SingleTrack(ctx.params)
         A = m50.A1 + m50.G1 @ np.diag(Cg) @ m50.A2
         b = (m50.G1 @ np.diag(Cg) @ m50.G2)[:, 0]
-        from ..control.synthesis import _place_single
 
         out["g98"] = {"Fz": Fz, "tau_X": tX(50.0, Cg), "F": _place_single(A, b, (-10.0, -15.0))}
         return out
@@ -208,7 +216,6 @@ def stage_numbers(ctx) -> StageOutput:
 
 def stage_spectra(ctx) -> StageOutput:
     """Full versus reduced spectra at 50 and 1 m/s, open and closed loop, and the delay margin."""
-    from ..spectra import delay_margin, spectrum
 
     gain50 = ctx.base["controller"]["gain"]
     delay50 = ctx.base["controller"]["delay"]
@@ -226,7 +233,6 @@ def stage_spectra(ctx) -> StageOutput:
         return {"cases": cases, "delay_margin": dm.to_dict(), "gain_1": F1}
 
     d = ctx.cache.get("spectra", inputs, compute)
-    from ..plotting.paper import plot_spectra
 
     _save(plot_spectra(d), ctx.out, "spectra")
     rows = R.spectra_rows(d)
@@ -253,7 +259,6 @@ def _sim_record(r, zfull: bool = False) -> dict:
 
 def stage_simulations(ctx) -> StageOutput:
     """Time histories: open and closed loop at 50 m/s, z_δ(ξ, t), initial conditions, speeds, 1 m/s."""
-    from ..simulation import simulate
 
     c = ctx.base
     X0 = np.array([c["initial"]["beta"], c["initial"]["r"]])
@@ -287,7 +292,6 @@ def stage_simulations(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("simulations", inputs, compute)
-    from ..plotting.paper import plot_ics, plot_pde, plot_speeds, plot_states, plot_vx1
 
     _save(plot_states(d["open"], "Open loop at 50 m/s (F = 0) from X₀ = (0.03, −0.25), z₀ = (0.027, 0.033)"),
           ctx.out, "open_loop")
@@ -324,8 +328,6 @@ def stage_chart(ctx) -> StageOutput:
     The chart driver checkpoints its chunks under ``OUT/chart`` keyed by the resolved config,
     so an unchanged chart is read back, not recomputed (``--force`` recomputes it).
     """
-    from ..charts import stability_chart
-    from ..plotting.chart import plot_chart
 
     nx, ny = (40, 30) if ctx.quick else (ctx.chart_n, ctx.chart_n)
     charts = {}
@@ -363,7 +365,6 @@ def stage_chart(ctx) -> StageOutput:
 
 def stage_output_feedback(ctx) -> StageOutput:
     """Observers on the reduced model, checked on the full model (:mod:`.output_feedback`)."""
-    from . import output_feedback as OF
 
     c = ctx.base
     inputs = {"params": c.resolved, "gain": c["controller"]["gain"], "delay": c["controller"]["delay"],
@@ -386,10 +387,6 @@ def stage_regional(ctx) -> StageOutput:
     The basins run on the chart's Dask machinery with checkpoints under ``OUT/basin_open`` and
     ``OUT/basin_closed`` (a coarse grid: 30 × 30, 12 × 12 with ``quick``).
     """
-    from ..plotting.basin import plot_basin
-    from ..plotting.phase import plot_phase
-    from ..regional import basin, equilibria, phase_portrait, ray_threshold
-    from ..regional.attraction import PAPER_X0
 
     v = ctx.params.vehicle
     gain = [[float(f) for f in row] for row in np.asarray(ctx.base["controller"]["gain"], dtype=float)]
@@ -417,7 +414,6 @@ def stage_regional(ctx) -> StageOutput:
         return out
 
     d = ctx.cache.get("regional", {"params": str(ctx.params), "grids": grids, "t_end": t_end, "gain": gain}, compute)
-    from ..regional import load_basin
 
     figs = []
     for key in ("open", "closed"):

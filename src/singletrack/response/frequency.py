@@ -36,6 +36,11 @@ import numpy as np
 
 from ..checks import check_delay, check_gain
 from ..errors import ConfigError
+from ..linearization import linearize
+from ..model import SingleTrack
+from ..params import Params
+from ..spectra.characteristic import transfer_function
+from ..version import __version__
 
 __all__ = ["FrequencyResponse", "frequency_response", "OUTPUTS", "evaluate_response", "default_omega",
            "check_omega", "read_netcdf"]
@@ -91,7 +96,6 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
     dict
         ``{output: array (2, len(s))}``: row j is the response to input channel j (δ1, δ2).
     """
-    from ..spectra.characteristic import transfer_function
 
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     if reduced:
@@ -204,7 +208,6 @@ class FrequencyResponse:
                                        {"units": unit, "long_name": long + " (reduced, τ_z → 0)"})
             data[f"{name}_steady"] = (("input",), self.steady_full[name], {"units": unit,
                                                                           "long_name": long + " at ω = 0"})
-        from .. import __version__
 
         return xr.Dataset(
             data,
@@ -291,9 +294,6 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     ConfigError
         ω not finite or ≤ 0, an unknown output, a bad gain or delay, a failed equilibrium.
     """
-    from ..linearization import linearize
-    from ..model import SingleTrack
-    from ..params import Params
 
     if isinstance(model, Params):
         model = SingleTrack(model)

@@ -25,8 +25,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.laws import RampStep, RandomSteer, SineWithDwell, SlowlyIncreasing, SweptSine
+from ..control.resolve import resolve_loop
 from ..errors import ConfigError
-from .metrics import FMVSS126_LIMITS, G, sine_with_dwell_metrics, steady_circle_metrics, step_metrics
+from ..linearization import linearize, zero_equilibrium
+from ..model import SingleTrack
+from ..reduced import reduce, reduced_rhs
+from ..results import to_jsonable
+from ..simulation import simulate
+from ..spectra import spectrum
+from ..steady import equilibrium
+from .frequency import evaluate_response, frequency_response
+from .metrics import FMVSS126_LIMITS, G, crossing_time, sine_with_dwell_metrics, steady_circle_metrics, step_metrics
 
 __all__ = ["ManeuverResult", "MANEUVERS", "step_maneuver", "frequency_maneuver", "sine_with_dwell_maneuver",
            "steady_circle_maneuver", "h1_estimate", "fmvss126_amplitudes", "FMVSS126", "ManeuverLoop",
@@ -82,7 +92,6 @@ class ManeuverResult:
         return self.status >= 0
 
     def to_dict(self) -> dict:
-        from ..results import to_jsonable
 
         return to_jsonable({"maneuver": self.name, "status": self.status, "success": self.success,
                             "message": self.message, "metrics": self.metrics, "units": self.units,
@@ -140,8 +149,6 @@ def maneuver_loop(cfg, model, *, open_loop: bool = False, gain=None, poles=None,
     ``frequency`` read it) unless ``open_loop``; ``gain``/``poles``/``delay`` override it
     (:func:`singletrack.control.resolve.resolve_loop`, poles placed at straight running of ``model``).
     """
-    from ..control.resolve import resolve_loop
-    from ..linearization import zero_equilibrium
 
     loop = resolve_loop(cfg["controller"], model, open_loop=open_loop, gain=gain, poles=poles, delay=delay,
                         equilibrium=zero_equilibrium(model))
@@ -172,7 +179,6 @@ def _run_pair(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3):
 
 
 def _sim(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, scheme=None):
-    from ..simulation import simulate
 
     return simulate(model, t_end=t_end, scheme=scheme, x0=(0.0, 0.0), z0=[0.0, 0.0], inputs=profile,
                     controller=None, gain=loop.gain, poles=None, delay=loop.delay,
@@ -203,9 +209,6 @@ def _slowest_time(model, eq=None, key: str = "--lateral-acceleration", value=Non
     Raises ConfigError when either point is unstable (the test has no steady state):
     naming ``vehicle.vx`` for straight running, ``key`` (given ``value``) for the operating point ``eq``.
     """
-    from ..linearization import zero_equilibrium
-    from ..reduced import reduce
-    from ..spectra import spectrum
 
     closed = loop is not None and loop.closed
     points = [("vehicle.vx", model.params.vehicle.vx, zero_equilibrium(model), "straight running")]
@@ -231,7 +234,6 @@ def _slowest_time(model, eq=None, key: str = "--lateral-acceleration", value=Non
 
 
 def _model(cfg, speed):
-    from ..model import SingleTrack
 
     p = cfg.params if speed is None else cfg.params.with_vx(float(speed))
     return SingleTrack(p)
@@ -261,8 +263,6 @@ def _closed_loop_equilibrium(model, U_ol, loop: ManeuverLoop):
     (equilibria of the full and of the reduced model coincide)."""
     from scipy.optimize import root
 
-    from ..reduced import reduced_rhs
-    from ..steady import equilibrium
 
     U_ol = np.asarray(U_ol, dtype=float)
     if not loop.closed:
@@ -295,10 +295,6 @@ def step_maneuver(cfg, *, delta=None, lateral_acceleration: float = 4.0, rise_ti
         The steering loop (:func:`maneuver_loop`); default: the config's ``[controller]``; a dict
         holds :func:`maneuver_loop`'s keywords (``{"open_loop": True}``).
     """
-    from ..control.laws import RampStep
-    from ..linearization import linearize
-    from ..steady import equilibrium
-    from .frequency import evaluate_response
 
     wall = time.perf_counter()
     model = _model(cfg, speed)
@@ -392,8 +388,6 @@ def frequency_maneuver(cfg, *, amplitude: float = 1e-5, kind: str = "random", ba
         the applied steering, which adds the feedback) to the outputs, and compared with the
         closed-loop exact response (``frequency_response(..., gain=F, delay=δ_U)``).
     """
-    from ..control.laws import RandomSteer, SweptSine
-    from .frequency import frequency_response
 
     wall = time.perf_counter()
     model = _model(cfg, speed)
@@ -519,9 +513,6 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         The steering loop (:func:`maneuver_loop`; default the config's ``[controller]``): FMVSS 126
         certifies the vehicle with its stability control active.
     """
-    from ..control.laws import SineWithDwell, SlowlyIncreasing
-    from ..steady import equilibrium
-    from .metrics import crossing_time
 
     wall = time.perf_counter()
     c = FMVSS126
@@ -613,9 +604,6 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
     constant steer angle dδ/da_y = 0, so the understeer gradient is −d(l/R)/da_y (the same
     definition, :func:`~singletrack.response.metrics.steady_circle_metrics`).
     """
-    from ..reduced import reduce
-    from ..spectra import spectrum
-    from ..steady import equilibrium
 
     wall = time.perf_counter()
     base = _model(cfg, speed)

@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from .frequency import evaluate_response
+
 __all__ = ["frequency_metrics", "step_metrics", "sine_with_dwell_metrics", "steady_circle_metrics",
            "G", "FMVSS126_LIMITS", "crossing_time"]
 
@@ -90,7 +92,6 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
         (positive = lag), ``bandwidth_r`` and ``bandwidth_ay`` [Hz] (first frequency where the gain
         falls 3 dB below the steady one; None if not below f_max).
     """
-    from .frequency import evaluate_response
 
     if steering_ratio is None:
         steering_ratio = lin.model.params.vehicle.steering_ratio

@@ -4,7 +4,7 @@ Every compiled run kernel (:func:`~singletrack.schemes.characteristics.moc_run`,
 :func:`~singletrack.schemes.upwind.upwind_run`, :func:`~singletrack.schemes.quasi_static.qs_run`)
 walks the same loop: lattice steps ``[n0, n1)`` of length Δt (the last one ends at ``t_end``),
 each cut into windows at the event times the driver passes in (``ev_t``, flags ``ev_f``: the
-``EV_*`` bits of :mod:`singletrack.schemes.layout`). In each window the kernel evaluates its
+``EV_*`` bits of :mod:`singletrack.layout`). In each window the kernel evaluates its
 right-hand side at the window start, checks the forces, fills the record row, pushes the delay
 history, writes the outputs that fall there, takes one RK4 step (classical or Lawson) and checks
 the new state against the divergence bounds before committing it. The scheme-specific parts
@@ -51,8 +51,7 @@ import math
 
 from numba import njit
 
-from ._jit import JIT_OPTIONS
-from .layout import (
+from ..layout import (
     BOUND_BETA,
     BOUND_R,
     BOUND_Z,
@@ -85,6 +84,7 @@ from .layout import (
     STATUS_NONFINITE,
     ZOUT_COUNT,
 )
+from ._jit import JIT_OPTIONS
 
 __all__ = ["kernel_arrays", "lattice_done", "step_window", "take_events", "forces_nonfinite", "vehicle_fault",
            "z_fault", "fault", "stop", "fill_record", "vehicle_norm2", "output_row", "write_row", "row_free",

@@ -2,7 +2,7 @@ r"""Numba mirror of the per-axle physics of :mod:`singletrack.model` (compiled k
 
 The model (:class:`~singletrack.model.AxleModel`) stays the single source of the equations;
 this module packs its coefficients into a flat ``float64`` array (:func:`pack_physics`, slots
-named in :mod:`singletrack.schemes.layout`) and evaluates the same formulas inside compiled loops:
+named in :mod:`singletrack.layout`) and evaluates the same formulas inside compiled loops:
 
 * friction laws (``LAW_CONSTANT``, ``LAW_STRIBECK``, ``LAW_PYTHON``: a Python callable through
   ``objmode``),
@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit, objmode
 
-from ..special import phi1_scalar
-from .layout import (
+from ..callbacks import CALLABLES, register_callable, release_callables
+from ..layout import (
     AX,
     AX_C,
     AX_EPS,
@@ -68,36 +68,20 @@ from .layout import (
     VEH_M,
     VEH_VX,
 )
+from ..special import phi1_scalar
+from ..tire.pressure import Exponential, Parabolic, Scaled, Uniform
 
 #: the compiled twin of :func:`singletrack.special.phi1` (same source)
 nb_phi1 = njit(cache=True, error_model="numpy", inline="always")(phi1_scalar)
 
 __all__ = ["pack_physics", "NPHYS", "VEH", "register_callable", "release_callables"]
 
-# Python callables reachable from compiled code (objmode); id -> callable
-_PY: dict[int, object] = {}
-_NEXT = [1]
-
-
-def register_callable(fn) -> int:
-    """Register a Python callable for use in compiled kernels; returns its integer id."""
-    i = _NEXT[0]
-    _NEXT[0] += 1
-    _PY[i] = fn
-    return i
-
-
-def release_callables(ids) -> None:
-    for i in ids:
-        _PY.pop(int(i), None)
-
-
 def _call_law(idx, alpha, vx):
-    return float(np.asarray(_PY[idx](alpha, vx), dtype=float))
+    return float(np.asarray(CALLABLES[idx](alpha, vx), dtype=float))
 
 
 def _call_pressure(idx, x, which):
-    pr = _PY[idx]
+    pr = CALLABLES[idx]
     return np.asarray(pr.p(x) if which == 0 else pr.dp(x), dtype=np.float64).reshape(x.shape)
 
 
@@ -118,7 +102,7 @@ def _law_params(law, ids):
 def pack_physics(model, frozen_vehicle: bool = False):
     """Flat coefficient array of a :class:`~singletrack.model.SingleTrack` for the kernels.
 
-    Slots: ``AX_*`` per axle (offset ``AX * i``), ``VEH_*`` (:mod:`singletrack.schemes.layout`).
+    Slots: ``AX_*`` per axle (offset ``AX * i``), ``VEH_*`` (:mod:`singletrack.layout`).
 
     Returns
     -------
@@ -126,7 +110,6 @@ def pack_physics(model, frozen_vehicle: bool = False):
     ids : list of int
         Registered Python callables (release them with :func:`release_callables`).
     """
-    from ..tire.pressure import Exponential, Parabolic, Scaled, Uniform
 
     ph = np.zeros(NPHYS)
     ids: list[int] = []

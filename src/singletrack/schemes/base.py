@@ -13,7 +13,7 @@ complete, frozen :class:`Problem` once, before any scheme sees it, then asks the
 
 Compiled kernels receive the packed arrays as named tuples (:class:`KernelInputs`,
 :class:`History`, :class:`Records`, :class:`Clock`); the slots inside each array are named in
-:mod:`singletrack.schemes.layout`.
+:mod:`singletrack.layout`.
 
 Register a new scheme with :func:`singletrack.schemes.register`; the convergence tests are
 parametrized over the registry, so a new scheme is tested the day it is registered.
@@ -28,8 +28,9 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..control.laws import Constant
 from ..errors import SchemeError
-from .layout import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
+from ..layout import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ..control.laws import StateFeedback, SteeringProfile
@@ -45,7 +46,7 @@ __all__ = ["Scheme", "Stepper", "Grid", "Problem", "Buffers", "KernelInputs", "H
 
 
 class KernelInputs(NamedTuple):
-    """The problem's packed, read-only arrays (slots: :mod:`singletrack.schemes.layout`)."""
+    """The problem's packed, read-only arrays (slots: :mod:`singletrack.layout`)."""
 
     phys: np.ndarray     #: physics vector (AX_*, VEH_*), :func:`~singletrack.schemes._physics.pack_physics`
     inp: np.ndarray      #: open-loop input vector (INP_*)
@@ -175,7 +176,6 @@ class Problem:
     def a_estimate(self) -> float:
         """A priori largest relaxation coefficient a = σ̄0|α|_ε/μ_min: slips at t = 0, when the
         delayed feedback switches on (with X0), and with the input amplitude added."""
-        from ..control.laws import Constant
 
         x0 = np.asarray(self.x0, dtype=float)
         U0 = self.profile.value(0.0)

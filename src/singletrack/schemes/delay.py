@@ -32,8 +32,11 @@ import math
 
 import numpy as np
 
+from .. import layout
+from ..control.laws import StateFeedback  # noqa: F401 - documents the type used
 from ..errors import SchemeError
-from . import layout
+from ..steady import steady_profile
+from ..tire.pressure import Exponential, Parabolic, Scaled, Uniform
 from ._lattice import fill_record
 from .base import Grid, Scheme, Stepper
 
@@ -41,7 +44,6 @@ __all__ = ["DelayReduction"]
 
 
 def _pressure_kind(pr):
-    from ..tire.pressure import Exponential, Parabolic, Scaled, Uniform
 
     fac = 1.0
     if isinstance(pr, Scaled):
@@ -57,7 +59,6 @@ def _pressure_kind(pr):
 
 class _DDEStepper(Stepper):
     def __init__(self, scheme, problem, grid, buf):
-        from ..control.laws import StateFeedback  # noqa: F401 - documents the type used
 
         self.p, self.b, self.s = problem, buf, scheme
         m = problem.model
@@ -205,7 +206,6 @@ class _DDEStepper(Stepper):
         return out
 
     def _record(self, t, y, flags):
-        from ..steady import steady_profile
 
         b = self.b.records
         dy, U, al, Fy = self._rhs_full(t, y, 0)

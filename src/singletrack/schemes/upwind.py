@@ -28,11 +28,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-# the module, not its functions: control.laws imports schemes.layout, which runs this package's
-# __init__; the compiled code looks the functions up when it is compiled
+from .. import layout
+
+# the module, not its functions: the compiled code looks the loop's functions up when it is compiled
 from ..control import laws as _laws
 from ..errors import SchemeError
-from . import _lattice, layout
+from . import _lattice
 from ._jit import run_kernel
 from ._physics import axle_terms, pressure_eval, slip_angles, steady_z, vehicle_rhs
 from .base import Grid, Scheme, Stepper

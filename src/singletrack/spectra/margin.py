@@ -16,6 +16,8 @@ from ..checks import check_gain
 from ..errors import ConfigError
 from ..linearization import LinearizedSystem
 from ..steady import Equilibrium
+from .characteristic import newton_root
+from .observed import observed_loop
 from .roots import _as_linearized, _omega_scale, spectrum
 
 __all__ = ["DelayMargin", "delay_margin"]
@@ -172,7 +174,6 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         the delay (separation principle).
     """
 
-    from .characteristic import characteristic_entire, delay_polynomial, newton_root
 
     F = check_gain(gain)
     if F is None:
@@ -180,7 +181,6 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     lin0 = _as_linearized(model, equilibrium, F, 0.0)
     sp0 = spectrum(lin0, count=2, tol=tol, throw=False, observer=observer)
     if observer is not None:
-        from .observed import observed_loop
 
         ol0 = observed_loop(lin0, observer)
 

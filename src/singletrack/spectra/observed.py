@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.observer import ObserverDesign, output_split
 from ..errors import ConfigError
 from ..linearization import LinearizedSystem
 from .characteristic import axle_terms
@@ -83,7 +84,6 @@ class ObservedLoop:
 
     def _output_split(self):
         r"""(C_X, C_F): y = C_X δX + C_F δF on the full model (per output row)."""
-        from ..control.observer import output_split
 
         return output_split(self.observer.outputs, self.lin.model.params.vehicle.m)
 
@@ -219,7 +219,6 @@ class ObservedLoop:
 
 def observed_loop(lin: LinearizedSystem, observer) -> ObservedLoop:
     """The observer-based loop of a closed-loop linearization; ConfigError without a gain."""
-    from ..control.observer import ObserverDesign
 
     if not isinstance(observer, ObserverDesign):
         raise ConfigError("observer", type(observer).__name__, "a singletrack.control.observer.ObserverDesign")

@@ -30,14 +30,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import __version__
 from ..checks import check_delay, check_gain
 from ..errors import ConfigError, SingletrackError
-from ..linearization import LinearizedSystem, linearize
-from ..model import SingleTrack
-from ..params import Params
+from ..linearization import LinearizedSystem, linearize, linearize_axle
+from ..model import AxleModel, SingleTrack
+from ..params import Params, paper
+from ..params import Params as _P
 from ..steady import Equilibrium
+from ..tire.friction import Constant, Stribeck
+from ..tire.pressure import Uniform
+from ..version import __version__
 from .argument import count_roots_right
+from .characteristic import characteristic_entire, polish_roots
 from .chebyshev import cheb_grid
 from .collocation import (
     _OMEGA_EST,
@@ -47,6 +51,8 @@ from .collocation import (
     discrete_eigenvalues,
     uniform_rows,
 )
+from .kernels import nb_chart_core, nb_count_right, nb_rightmost
+from .observed import observed_loop
 from .verdicts import verdict_of
 
 __all__ = ["SpectrumResult", "spectrum", "chart_cell", "chart_cells"]
@@ -245,7 +251,6 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
     lin = _as_linearized(model, equilibrium, check_gain(gain), check_delay(delay))
     ol = None
     if observer is not None:
-        from .observed import observed_loop
 
         ol = observed_loop(lin, observer)
     disc = (lambda n_, m_: discrete_eigenvalues(lin, n_, m_)) if ol is None else ol.discrete_eigenvalues
@@ -296,7 +301,6 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
     method = "chebyshev"
     scale = _omega_scale(lin, report) if ol is None else ol.scale(report)
     if polish:
-        from .characteristic import polish_roots
 
         with np.errstate(all="ignore"):
             roots, ok = polish_roots(lin, report, scale=1.0, max_move=max(1e3 * rtol, 1e-4),
@@ -309,7 +313,6 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         report, discrete, polished = combined[order], discrete[order], ok[order]
     certified = False
     if certify and polish:
-        from .characteristic import characteristic_entire
 
         top = report[0]
         eta = max(tol, 1e-6 * max(1.0, abs(top)))
@@ -442,21 +445,17 @@ def chart_cell(params: Params, *, gain=None, delay: float = 0.0, n: int | None =
 
 
 def _is_uniform(tire) -> bool:
-    from ..tire.pressure import Uniform
 
     return isinstance(tire.pressure, Uniform)
 
 
 def _cacheable(tire) -> bool:
     """Tires whose equality is their physics (no user callables compared by label only)."""
-    from ..tire.friction import Constant, Stribeck
 
     return all(law is None or type(law) in (Constant, Stribeck) for law in (tire.mu, tire.g))
 
 
 def _axle_row_uncached(tire, vx: float) -> tuple:
-    from ..linearization import linearize_axle
-    from ..model import AxleModel
 
     a = linearize_axle(AxleModel(tire, vx), 0.0, stiffness=False)
     return (a.c, a.a, a.gP, a.g1, a.galpha, a.FP, a.F1, a.Falpha)
@@ -474,7 +473,6 @@ def _axle_row(tire, vx: float) -> tuple:
 
 @functools.lru_cache(maxsize=4096)
 def _vehicle_matrices(vehicle) -> tuple:
-    from ..params import Params as _P
 
     m = SingleTrack(_P(vehicle=vehicle))
     return m.A1, m.G1, m.A2, m.G2
@@ -497,7 +495,6 @@ _ZERO2 = np.zeros((2, 2))
 
 
 def _chart_cell_fast(params, F, d, n, tol):
-    from .kernels import nb_chart_core, nb_rightmost
 
     vx = params.vehicle.vx
     co = np.array([_axle_row(params.front, vx), _axle_row(params.rear, vx)])
@@ -558,8 +555,6 @@ def warmup() -> float:
     Call it once per process before timing or mapping :func:`chart_cell` (a fresh checkout
     compiles for ≈ 15 s; later processes load the cache in well under a second).
     """
-    from ..params import paper
-    from .kernels import nb_count_right, nb_rightmost
 
     t0 = time.perf_counter()
     p = paper()

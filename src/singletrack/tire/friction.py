@@ -18,6 +18,11 @@ import numpy as np
 
 from ..checks import check_key
 from ..errors import ParameterError
+from ..layout import (
+    LAW_CONSTANT,
+    LAW_PYTHON,  # the kernels' code table (loaded with the schemes)
+    LAW_STRIBECK,
+)
 
 __all__ = ["FrictionLaw", "Constant", "Stribeck", "CallableLaw", "FRICTION_LAWS", "friction_from_config"]
 
@@ -38,7 +43,6 @@ class FrictionLaw:
 
     def kernel_params(self) -> tuple[int, float, float, float, float]:
         """(code, p1, p2, p3, p4) for numba kernels; code -1 means 'call Python'."""
-        from ..schemes.layout import LAW_PYTHON  # the kernels' code table (loaded with the schemes)
 
         return (LAW_PYTHON, 0.0, 0.0, 0.0, 0.0)
 
@@ -69,7 +73,6 @@ class Constant(FrictionLaw):
         return 0.0 * np.asarray(alpha, dtype=float)
 
     def kernel_params(self):
-        from ..schemes.layout import LAW_CONSTANT
 
         return (LAW_CONSTANT, float(self.mu), 0.0, 0.0, 0.0)
 
@@ -129,7 +132,6 @@ class Stribeck(FrictionLaw):
         return -(self.mu_s - self.mu_c) * e * dx * (vx / self.v_s) * np.sign(alpha)
 
     def kernel_params(self):
-        from ..schemes.layout import LAW_STRIBECK
 
         return (LAW_STRIBECK, float(self.mu_c), float(self.mu_s), float(self.v_s), float(self.delta))
 

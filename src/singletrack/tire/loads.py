@@ -1,7 +1,7 @@
 r"""Static tire loads from the mass and the axle distances, and the standard gravity they use.
 
 A low module (numbers only, no model imports), so that the parameter presets of
-:mod:`singletrack.params` can use it; :mod:`singletrack.tire.physical` re-exports both names and
+:mod:`singletrack.params` can use it; :mod:`singletrack.calibration.physical` re-exports both names and
 derives the formula in its docstring. The model's :math:`F_{zi}` is the load of *one* tire of axle
 i (the axle force ``eq:Fi`` is twice the tire's):
 

@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import check_key
 from ..errors import ConfigError
 
 __all__ = ["read_tir", "parse_tir", "MagicFormulaTire", "TIR_FORMATS"]
@@ -296,7 +297,6 @@ class MagicFormulaTire:
 
     def check_load(self, Fz, path: str = "load") -> float:
         """``Fz`` as a load > 0 [N] (the range of ``tire.Fz``)."""
-        from ..checks import check_key
 
         return check_key(Fz, "tire.Fz", path)
 

@@ -65,7 +65,15 @@ import numpy as np
 
 from ..checks import check_key
 from ..errors import ConfigError
-from .loads import STANDARD_GRAVITY, static_loads  # re-exported: the static loads live in a low module
+from ..linearization import linearize_axle
+from ..model import AxleModel
+from ..spectra.characteristic import transfer_function
+from ..steady import cornering_stiffness
+from ..tire.friction import Constant
+from ..tire.loads import (  # re-exported: the static loads live in the tire room (numbers only)
+    STANDARD_GRAVITY,
+    static_loads,
+)
 
 __all__ = ["STANDARD_GRAVITY", "static_loads", "model_stiffness", "model_relaxation_length",
            "relaxation_ratio", "from_physical"]
@@ -80,17 +88,12 @@ def model_stiffness(tire, vx: float = _VX_REF) -> float:
 
     Computed by :func:`singletrack.steady.cornering_stiffness` at α = 0.
     """
-    from ..model import AxleModel
-    from ..steady import cornering_stiffness
 
     return float(cornering_stiffness(AxleModel(tire, vx), 0.0))
 
 
 def _taylor01(tire, vx: float) -> tuple[float, float]:
     """H(0) [N/rad] and H'(0) [N s/rad] of the exact tire transfer function at α* = 0."""
-    from ..linearization import linearize_axle
-    from ..model import AxleModel
-    from ..spectra.characteristic import transfer_function
 
     ax = AxleModel(tire, vx)
     lin = linearize_axle(ax, 0.0, stiffness=False)
@@ -160,7 +163,6 @@ def from_physical(tire, *, cornering_stiffness: float, relaxation_length: float 
         For σ1, σ2 or ε ≠ 0, a relaxation length no φ ∈ (0, 1] reaches, a rigid carcass given two
         lengths that disagree, or a σ0 outside its range.
     """
-    from ..tire.friction import Constant
 
     for name in ("sigma1", "sigma2", "eps"):
         if getattr(tire, name) != 0.0:

@@ -3,7 +3,7 @@ r"""A Magic Formula tire as a model tire: the import of a ``.tir`` file and the 
 :func:`import_tir` reads the file (:mod:`singletrack.tire.tir`), evaluates at the given load the
 per-tire cornering stiffness :math:`K = -K_{y\alpha}`, the peak friction :math:`\mu_y`, the
 relaxation length :math:`\sigma_\alpha` and the contact length 2a, and maps them exactly to
-σ0, L, φ (:func:`singletrack.tire.physical.from_physical`). Then :func:`fit_friction` fits the
+σ0, L, φ (:func:`singletrack.calibration.physical.from_physical`). Then :func:`fit_friction` fits the
 model's friction law to the Magic Formula curve: the per-tire steady force
 :math:`\hat F_y(\alpha)/2` (:func:`singletrack.steady.steady_force`; the axle force is twice the
 tire's) against the odd part of :math:`-F_{y0}(\alpha)` on :math:`0 < \alpha \le \alpha_{peak}`
@@ -31,6 +31,12 @@ import numpy as np
 
 from ..checks import RANGES, check_key
 from ..errors import ConfigError
+from ..model import AxleModel
+from ..params import TireParams
+from ..steady import steady_force
+from ..tire.friction import Constant, Stribeck
+from ..tire.tir import read_tir
+from .physical import from_physical, model_relaxation_length
 
 __all__ = ["FrictionFit", "TirImport", "fit_friction", "import_tir", "FIT_LAWS"]
 
@@ -142,9 +148,7 @@ class TirImport:
         }
 
 
-def _per_tire_force(tire, vx, alpha):
-    from ..model import AxleModel
-    from ..steady import steady_force
+def per_tire_force(tire, vx, alpha):
 
     return 0.5 * np.asarray(steady_force(AxleModel(tire, vx), alpha))
 
@@ -165,7 +169,6 @@ def fit_friction(mf, tire, Fz: float, *, law: str = "constant", vx: float = 20.0
     """
     from scipy import optimize
 
-    from .friction import Constant, Stribeck
 
     if law not in FIT_LAWS:
         raise ConfigError("friction", law, "one of " + ", ".join(map(repr, FIT_LAWS)))
@@ -184,7 +187,7 @@ def fit_friction(mf, tire, Fz: float, *, law: str = "constant", vx: float = 20.0
         return replace(tire, mu=Stribeck(*(float(v) for v in x)), g=None)
 
     def resid(x):
-        return (_per_tire_force(model_of(x), vx, alpha) - F_mf) / F_pk
+        return (per_tire_force(model_of(x), vx, alpha) - F_mf) / F_pk
 
     mu0 = mf.peak_mu(Fz)
     status, message = 0, "converged"
@@ -210,7 +213,7 @@ def fit_friction(mf, tire, Fz: float, *, law: str = "constant", vx: float = 20.0
         at_bound = [k for k, v, a, b in zip(keys, x, lo, hi, strict=True)
                     if np.isclose(v, a, rtol=1e-6) or np.isclose(v, b, rtol=1e-6)]
     fitted = model_of(x)
-    F_model = _per_tire_force(fitted, vx, alpha)
+    F_model = per_tire_force(fitted, vx, alpha)
     err = (F_model - F_mf) / F_pk
     rms = 100.0 * float(np.sqrt(np.mean(err ** 2)))
     peak = 100.0 * float((F_model[-1] - F_pk) / F_pk)
@@ -248,11 +251,8 @@ def import_tir(path, load: float, *, tire=None, carcass: str = "flexible", law: 
     ------
     ConfigError
         For the file (:func:`singletrack.tire.tir.read_tir`), a load that is not > 0, or a map
-        that cannot be made (:func:`singletrack.tire.physical.from_physical`).
+        that cannot be made (:func:`singletrack.calibration.physical.from_physical`).
     """
-    from ..params import TireParams
-    from .physical import from_physical, model_relaxation_length
-    from .tir import read_tir
 
     Fz = check_key(load, "tire.Fz", load_key)
     mf = read_tir(path, key)
