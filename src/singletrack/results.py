@@ -21,6 +21,7 @@ from .config.loader import toml_clean
 from .layout import REC_COLUMNS, STATUS_MESSAGES
 from .plotting.observer import plot_estimate
 from .plotting.simulation import plot_simulation
+from .protocol import to_jsonable  # noqa: F401 - the package's one JSON encoder, re-exported
 
 __all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS", "to_jsonable", "integrate_path"]
 
@@ -264,34 +265,6 @@ class SimulationResult:
                 plt.close(fig)
                 out.append(folder / "observer.png")
         return out
-
-
-def to_jsonable(obj, nonfinite: str = "null"):
-    """Convert numpy / complex / non-finite values to JSON-safe Python.
-
-    ``nonfinite="null"`` maps inf and NaN to None (CLI output, strict JSON); ``"string"`` keeps
-    them as "inf", "-inf", "nan" (caches that must round-trip the value).
-    """
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v, nonfinite) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v, nonfinite) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist(), nonfinite)
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [to_jsonable(float(obj.real), nonfinite), to_jsonable(float(obj.imag), nonfinite)]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        if math.isfinite(f):
-            return f
-        if nonfinite == "null":
-            return None
-        return "inf" if f > 0 else "-inf" if f < 0 else "nan"
-    return obj
 
 
 def integrate_path(t, beta, r, vx: float) -> np.ndarray:
