@@ -1,8 +1,10 @@
-"""The cross-file invalidation of numba's cache (singletrack._jitcache)."""
+"""The cross-file invalidation of numba's cache (singletrack.jitcache), checked at the first kernel load."""
 
 import os
+import subprocess
+import sys
 
-from singletrack import _jitcache
+from singletrack import jitcache as _jitcache
 
 
 def _pkg(tmp_path):
@@ -36,7 +38,28 @@ def test_cache_kept_while_sources_unchanged_and_dropped_after_an_edit_elsewhere(
     assert _jitcache.check(root) is False
 
 
-def test_the_package_fingerprint_is_current_after_import():
-    import singletrack  # noqa: F401
+def test_the_package_fingerprint_is_current_after_a_kernel_loads():
+    import singletrack as st
 
+    st.simulate(st.SingleTrack(st.paper()), t_end=0.01)
     assert _jitcache.STAMP.read_text() == _jitcache.fingerprint()
+
+
+PROBE = """
+from singletrack import jitcache
+calls = []
+jitcache.check = lambda *a, **k: calls.append(1) or False   # count the checks, delete nothing
+import singletrack as st
+import singletrack.cli, singletrack.charts, singletrack.regional, singletrack.response, singletrack.simulation
+m = st.SingleTrack(st.paper())           # import and model building load no kernel
+at_import = len(calls)
+st.simulate(m, t_end=0.01)               # the first kernel load runs the check, once
+st.simulate(m, t_end=0.01)
+print(at_import, len(calls))
+"""
+
+
+def test_import_writes_nothing_and_the_first_kernel_load_checks_the_cache():
+    out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "1"]

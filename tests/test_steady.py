@@ -14,7 +14,7 @@ from singletrack.special import dphi1 as dphi_fun
 from singletrack.special import phi1 as phi_fun
 from singletrack.steady import cornering_stiffness, steady_force, steady_profile, steady_state
 from singletrack.tire.friction import Constant, Stribeck
-from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform, _grading_level
+from singletrack.tire.pressure import Custom, Exponential, Parabolic, Uniform, grading_level
 
 
 def _model(**tire_kw):
@@ -221,7 +221,7 @@ def test_uniform_closed_form_on_arrays(carcass):
     al = ALPHAS_ALL_LEVELS[np.abs(ALPHAS_ALL_LEVELS) >= 1e-5]   # below, the closed form itself cancels
     for ax in m.axles:
         a = ax.sb0 * np.abs(al) / 0.9
-        assert len({_grading_level(float(v)) for v in a}) >= 3
+        assert len({grading_level(float(v)) for v in a}) >= 3
         F = 2 * ax.Fz * 0.9 * (1 - (-np.expm1(-a)) / a) * np.sign(al)
         np.testing.assert_allclose(steady_force(ax, al), F, rtol=1e-12, atol=0)
 

@@ -71,10 +71,3 @@ def __getattr__(name):
 
 def __dir__():
     return sorted(__all__)
-
-
-# numba does not see cross-file changes of the kernels: drop a stale cache before any kernel loads
-# (no kernel is loaded while the package imports: the compiled rooms load lazily)
-from . import _jitcache  # noqa: E402
-
-_jitcache.check()

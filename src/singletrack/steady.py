@@ -29,7 +29,7 @@ from scipy import optimize
 from .errors import ParameterError
 from .model import AxleModel, SingleTrack
 from .special import dphi1, phi1
-from .tire.pressure import _grading_level
+from .tire.pressure import grading_level
 
 __all__ = [
     "steady_profile",
@@ -50,7 +50,7 @@ def _integrals(ax: AxleModel, a: np.ndarray):
     level are integrated together.
     """
     out = np.empty((4, a.size))
-    levels = [_grading_level(float(v)) for v in a]
+    levels = [grading_level(float(v)) for v in a]
     if all(lev == levels[0] for lev in levels):   # one rule (a scalar call: no grouping)
         groups = [np.arange(a.size)]
     else:
@@ -292,11 +292,6 @@ class _Inverse:
         if abs(s * _force_and_stiffness(self.ax, s * x)[0] - t) > 1e-9 * t:
             x = optimize.brentq(lambda y: s * steady_force(self.ax, s * y) - t, lo, hi, xtol=1e-16, rtol=1e-15)
         return float(s * x), 0, "ok"
-
-
-def _invert_force(ax: AxleModel, target: float, axle_name: str):
-    """Smallest |α| with F̂(α) = target on the rising branch; (alpha, status, message)."""
-    return _Inverse(ax)(target, axle_name)
 
 
 def equilibrium(model: SingleTrack, U=None, *, yaw_rate=None, lateral_acceleration=None,

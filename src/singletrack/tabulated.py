@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, objmode
 
+from . import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from .callbacks import CALLABLES, register_callable
 from .steady import steady_force, steady_state
 

@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 from numba import njit, objmode
 
+from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from ..checks import check_delay, check_gain, check_key, check_number
 from ..errors import ConfigError
 from ..layout import (

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import DesignError
 from ..reduced import ReducedModel, tau_X
 
-__all__ = ["Design", "design", "controllability_rank"]
+__all__ = ["Design", "design", "controllability_rank", "place_single"]
 
 
 def controllability_rank(A, B, tol: float | None = None) -> tuple[int, float]:
@@ -85,8 +85,21 @@ class Design:
         }
 
 
-def _place_single(A, b, poles):
-    """Ackermann's formula for one input: k with eig(A + b k) = poles."""
+def place_single(A, b, poles):
+    """Ackermann's formula for one input: the row k with eig(A + b k) = poles.
+
+    Parameters
+    ----------
+    A : (2, 2) array
+    b : (2,) array
+        The input column (controllable with A).
+    poles : pair of complex
+        The closed-loop poles [1/s] (a conjugate pair or two reals).
+
+    Returns
+    -------
+    ndarray (2,)
+    """
     Cm = np.column_stack([b, A @ b])
     c = np.real(np.poly(poles))  # s^2 + c1 s + c0
     phiA = A @ A + c[1] * A + c[2] * np.eye(2)
@@ -141,7 +154,7 @@ def design(reduced: ReducedModel, poles=None, *, method: str | None = None, rho:
                 "Assumption ass:stabilizability needs C̃1 > 0 and a vehicle away from this parameter "
                 "combination; change vehicle.vx, vehicle.Iz or the operating point.")
         if chi == 0:
-            k = _place_single(A, B[:, 0], poles)
+            k = place_single(A, B[:, 0], poles)
             F = np.vstack([k, np.zeros(2)])
         else:
             from scipy.signal import place_poles

@@ -26,9 +26,8 @@ import numpy as np
 
 from ..charts import stability_chart
 from ..config import load_config
-from ..control.synthesis import _place_single, design
+from ..control.synthesis import place_single, design
 from ..model import SingleTrack
-from ..params import paper
 from ..plotting.basin import plot_basin
 from ..plotting.chart import plot_chart
 from ..plotting.paper import plot_ics, plot_pde, plot_spectra, plot_speeds, plot_states, plot_typical_force, plot_vx1
@@ -205,7 +204,7 @@ def stage_numbers(ctx) -> StageOutput:
         A = m50.A1 + m50.G1 @ np.diag(Cg) @ m50.A2
         b = (m50.G1 @ np.diag(Cg) @ m50.G2)[:, 0]
 
-        out["g98"] = {"Fz": Fz, "tau_X": tX(50.0, Cg), "F": _place_single(A, b, (-10.0, -15.0))}
+        out["g98"] = {"Fz": Fz, "tau_X": tX(50.0, Cg), "F": place_single(A, b, (-10.0, -15.0))}
         return out
 
     d = ctx.cache.get("numbers", inputs, compute)
@@ -510,6 +509,3 @@ def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: b
     R.write_report(rep, base)
     return rep
 
-
-def _paper_params():  # pragma: no cover - convenience for interactive use
-    return paper()

@@ -247,10 +247,6 @@ def _check_amplitude(delta, saturation, what="the steering amplitude"):
                           "Lower the amplitude (handwheel degrees / vehicle.steering_ratio) or raise the limit.")
 
 
-def _differs(full: dict, red: dict, keys) -> list:
-    return [k for k in keys if k in full and full.get(k) != red.get(k)]
-
-
 # ------------------------------------------------------------------------------------------
 # ISO 7401 step
 # ------------------------------------------------------------------------------------------

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
+
 __all__ = ["JIT_OPTIONS", "NO_NRT", "run_kernel"]
 
 #: options of every compiled function of the schemes

@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit, objmode
 
+from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from ..callbacks import CALLABLES, register_callable, release_callables
 from ..layout import (
     AX,

@@ -20,6 +20,7 @@ import math
 import numba
 import numpy as np
 
+from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from ..linearization import LinearizedSystem
 from .chebyshev import cheb_grid
 

@@ -14,6 +14,7 @@ import cmath
 import numba
 import numpy as np
 
+from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from ..special import phi12_scalar
 from .characteristic import vehicle_det
 

@@ -366,13 +366,6 @@ def _chart_m(delay: float) -> int:
     return int(np.clip(math.ceil(8 + _OMEGA_EST * delay), 8, 64)) if delay > 0 else 0
 
 
-def _eig2(A):
-    tr = A[0, 0] + A[1, 1]
-    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    disc = complex(tr * tr / 4.0 - det) ** 0.5
-    return np.array([tr / 2.0 + disc, tr / 2.0 - disc])
-
-
 def _cell_result(tol, max_real, max_imag, verdict, red_eigs, tau_z, status, message, extra=None):
     red_max = float(max(e.real for e in red_eigs))
     tX = math.inf if red_max == 0 or not math.isfinite(red_max) else 1.0 / abs(red_max)

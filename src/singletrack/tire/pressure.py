@@ -33,6 +33,7 @@ __all__ = [
     "PRESSURES",
     "pressure_from_name",
     "gauss_legendre_panels",
+    "grading_level",
 ]
 
 _GL_N = 32
@@ -53,8 +54,12 @@ def gauss_legendre_panels(breaks: np.ndarray, n: int = _GL_N) -> tuple[np.ndarra
     return nodes, weights
 
 
-def _grading_level(scale: float) -> int:
-    """Number of geometric panels towards 0 needed for exp(-scale*xi) (0 for scale ≤ 8)."""
+def grading_level(scale: float) -> int:
+    """Number of geometric panels towards 0 needed for exp(-scale*xi) (0 for scale ≤ 8).
+
+    The quadrature rule of an integrand exp(−scale·ξ)·… depends on the scale only through this
+    level, so callers group their evaluations by it (the steady force vectorized over α).
+    """
     if not scale > 8.0:
         return 0
     return int(math.ceil(math.log(scale / 2.0, 4.0)))
@@ -63,9 +68,9 @@ def _grading_level(scale: float) -> int:
 def _graded_breaks(scale: float, extra: np.ndarray | None = None) -> np.ndarray:
     """Breakpoints on [0, 1] graded towards 0 for integrands like exp(-scale*xi).
 
-    The panels are 4^-k, k = 1..K, with K from :func:`_grading_level`, so rules can be cached.
+    The panels are 4^-k, k = 1..K, with K from :func:`grading_level`, so rules can be cached.
     """
-    pts = [0.0, 1.0] + [4.0 ** -k for k in range(1, _grading_level(scale) + 1)]
+    pts = [0.0, 1.0] + [4.0 ** -k for k in range(1, grading_level(scale) + 1)]
     if extra is not None:
         pts.extend(np.asarray(extra, dtype=float).tolist())
     return np.unique(np.clip(pts, 0.0, 1.0))
@@ -101,7 +106,7 @@ class Pressure:
 
     def quadrature(self, scale: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Nodes ξ_j and weights w_j·p(ξ_j) so that Σ w_j f(ξ_j) = ∫ p f to round-off (cached)."""
-        key = _grading_level(scale)
+        key = grading_level(scale)
         cache = self.__dict__.setdefault("_qcache", {})  # frozen dataclass: private cache
         hit = cache.get(key)
         if hit is None:

@@ -12,15 +12,26 @@ time, so it costs one ``stat`` per file) and, when the fingerprint differs from 
 beside the cache, deletes the package's ``*.nbi``/``*.nbc`` files before any kernel is loaded.
 The next call of each kernel recompiles it. An installed, unedited package never pays this.
 It is hand-written because numba offers no cross-file invalidation.
+
+**When it runs.** Not at import: importing the package reads and writes nothing. Every module
+that defines cached kernels imports this one, which registers a listener on numba's documented
+event API (``numba.core.event``, event ``"numba:compiler_lock"``). numba takes its compiler lock
+before it looks up a kernel in the on-disk cache, so the listener runs :func:`check` once, at the
+first kernel load of the process, and is a no-op after that (:func:`ensure_fresh`). numba also
+takes that lock once to build its CPU target context, at the first ``@njit`` decoration; this
+module builds the context before it listens, so that only kernel loads are heard.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import threading
 from pathlib import Path
 
-__all__ = ["check", "fingerprint", "STAMP"]
+from numba.core import event as _event
+
+__all__ = ["check", "fingerprint", "ensure_fresh", "STAMP"]
 
 _ROOT = Path(__file__).resolve().parent
 #: the file that holds the fingerprint of the sources the cache was built from
@@ -72,3 +83,42 @@ def check(root: Path = _ROOT, stamp: Path | None = None) -> bool:
     except OSError:  # a read-only install: numba then caches in its user folder, keyed by its own rules
         pass
     return True
+
+
+_state = {"done": False}
+_lock = threading.Lock()
+
+
+def ensure_fresh() -> None:
+    """Run :func:`check` on the package once per process (later calls return at once)."""
+    if _state["done"]:
+        return
+    with _lock:
+        if not _state["done"]:
+            check()
+            _state["done"] = True
+
+
+class _FirstKernelLoad(_event.Listener):
+    """numba's compiler lock is taken before every cache look-up: check the cache the first time."""
+
+    def on_start(self, event):
+        ensure_fresh()
+
+    def on_end(self, event):
+        pass
+
+
+def _arm() -> None:
+    # numba builds its CPU target context under the compiler lock once, at the first @njit
+    # decoration (an import); build it before listening, so that only kernel loads are heard
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context  # noqa: B018 - the property builds the context
+    except (ImportError, AttributeError):  # another numba layout: the check then runs at that first decoration
+        pass
+    _event.register("numba:compiler_lock", _FirstKernelLoad())
+
+
+_arm()
