@@ -122,3 +122,30 @@ def test_no_import_cycle(include_local):
 
 def test_cycle_detector_can_fail():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c"]]
+
+
+#: ``singletrack.__all__`` at 1bf5f6e, before the layers were made true: each name must keep working
+API_BEFORE_LAYERS = (
+    'AxleModel', 'BasinResult', 'CallableLaw', 'ChartResult', 'Config', 'ConfigError', 'Constant', 'Custom', 'Design',
+    'DesignError', 'Equilibrium', 'EquilibriumSet', 'Exponential', 'FRICTION_LAWS', 'FrequencyResponse', 'GeneralForm',
+    'ObserverDesign', 'PRESETS', 'PRESSURES', 'Parabolic', 'ParameterError', 'Params', 'ReducedModel', 'SCHEMES',
+    'SchemeError', 'SimulationResult', 'SingleTrack', 'SingletrackError', 'SpectrumResult', 'SteadyState', 'Stribeck',
+    'TireParams', 'Uniform', 'VehicleParams', '__version__', 'basin', 'build_model', 'check_assumptions',
+    'commented_config', 'cornering_stiffness', 'delay_margin', 'design', 'design_observer', 'equilibria', 'equilibrium',
+    'equilibrium_branches', 'frequency_response', 'from_physical', 'import_tir', 'linearize', 'load_config', 'paper',
+    'phase_portrait', 'read_tir', 'reduce', 'simulate', 'spectrum', 'stability_chart', 'static_loads', 'steady_force',
+    'steady_state',
+)
+
+
+@pytest.mark.parametrize("name", API_BEFORE_LAYERS)
+def test_every_earlier_public_name_still_works(name):
+    assert name in st.__all__
+    value = getattr(st, name)
+    assert not isinstance(value, types.ModuleType)
+    assert value is not None
+
+
+def test_every_public_name_resolves():
+    missing = [n for n in st.__all__ if not hasattr(st, n)]
+    assert missing == []

@@ -23,10 +23,11 @@ __all__ = ["Room", "ROOMS", "LAZY_IMPORTS", "room_of", "render", "write"]
 
 
 class Room(NamedTuple):
-    """One room: its name under :mod:`singletrack`, and its purpose in one line."""
+    """One room: its name under :mod:`singletrack`, its purpose in one line, and the paper's labels it owns."""
 
     name: str
     purpose: str
+    paper: str = ""
 
 
 #: the rooms from the bottom (imports nothing of the package) to the top (the public names)
@@ -40,26 +41,35 @@ ROOMS: tuple[Room, ...] = (
     Room("special", "the φ-functions φ₁(x) = (1 − e⁻ˣ)/x, … with numpy and numba twins side by side"),
     Room("layout", "the compiled kernels' array slots and status codes (loads no scheme)"),
     Room("callbacks", "Python callables reachable from compiled kernels, by integer id"),
-    Room("tire", "registries of physical laws: pressure, friction, carcass; .tir files and static loads as data"),
-    Room("params", "frozen parameter dataclasses (SI units), validation, presets"),
-    Room("model", "the ODE-PDE system per axle and its general state-space form"),
-    Room("steady", "steady profile, steady force, exact cornering stiffness, equilibria"),
-    Room("tabulated", "the steady force as a cubic-Hermite table for compiled kernels"),
-    Room("reduced", "the reduced model (τ_z → 0), its linearization, time scales, critical speed"),
-    Room("linearization", "the linearized ODE-PDE at an equilibrium, open or closed loop, with delay"),
-    Room("control", "steering laws and the delayed saturated feedback, gain and observer design, the loop"),
-    Room("assumptions", "the paper's assumptions checked numerically, with witnesses"),
-    Room("schemes", "semi-discretizations of the tire PDE and their compiled run kernels"),
-    Room("spectra", "the spectrum of the full model: collocation, the exact characteristic function, margins"),
+    Room("tire", "registries of physical laws: pressure, friction, carcass; .tir files and static loads as data",
+         "Parametrizations 1 and 2"),
+    Room("params", "frozen parameter dataclasses (SI units), validation, presets", "tab:parameters2"),
+    Room("model", "the ODE-PDE system per axle and its general state-space form",
+         "eq:originalSystems, eq:rigid, eq:slipAngles, Eq:PDEz, Eq:PDEzFlex, eq:Fi, eq:operatorK"),
+    Room("steady", "steady profile, steady force, exact cornering stiffness, equilibria",
+         "prop:pass, eq:functionPhi, eq:matrixCorn, eq:equilibrium"),
+    Room("tabulated", "the steady force as a cubic-Hermite table for compiled kernels", "eq:functionPhi"),
+    Room("reduced", "the reduced model (τ_z → 0), its linearization, time scales, critical speed",
+         "eq:X_deltaRed0, eq:A1tilde, eq:tau_xOpen"),
+    Room("linearization", "the linearized ODE-PDE at an equilibrium, open or closed loop, with delay",
+         "eq:originalSystems linearized"),
+    Room("control", "steering laws and the delayed saturated feedback, gain and observer design, the loop",
+         "eq:controlLwX, sect:Controllllll, eq:tau_xClosed"),
+    Room("assumptions", "the paper's assumptions checked numerically, with witnesses",
+         "ass:ODEf, ass:ODEf2, ass:differ, ass:stabilizability"),
+    Room("schemes", "semi-discretizations of the tire PDE and their compiled run kernels", "Eq:PDEz, Eq:PDEzFlex"),
+    Room("spectra", "the spectrum of the full model: collocation, the exact characteristic function, margins",
+         "eq:originalSystems linearized, eq:operatorK"),
     Room("calibration", "parameters from users' data: data sheets and .tir files mapped onto σ0, L, φ, μ"),
     Room("config", "TOML ↔ parameters: the schema of every section and key"),
     Room("plotting", "figures drawn from result objects only"),
     Room("results", "the result protocol and SimulationResult; xarray, netCDF, .mat, CSV and JSON writers"),
     Room("simulation", "the run API: prepare, advance, stop on events; simulate is its thin user"),
-    Room("charts", "stability and observer charts on the batch engine"),
-    Room("regional", "equilibria, branches, certificates, phase portraits and basins"),
+    Room("charts", "stability and observer charts on the batch engine", "figureForcePostdocrg"),
+    Room("regional", "equilibria, branches, certificates, phase portraits and basins",
+         "eq:equilibrium, eq:X_deltaRed0"),
     Room("response", "frequency response and the handling-test maneuvers"),
-    Room("reproduce", "the paper's reproduction: stages and report"),
+    Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
     Room("singletrack", "the public names (heavy ones load on first use)"),
 )
@@ -78,10 +88,11 @@ def room_of(module: str) -> str:
 
 def render() -> str:
     """The room list as a Markdown table, bottom room first (the text ``docs/architecture.md`` shows)."""
-    lines = ["| # | room | purpose |", "|---|---|---|"]
+    lines = ["| # | room | purpose | paper |", "|---|---|---|---|"]
     for i, room in enumerate(ROOMS, 1):
         name = "`singletrack` (`__init__.py`)" if room.name == "singletrack" else f"`{room.name}`"
-        lines.append(f"| {i} | {name} | {room.purpose} |")
+        paper = ", ".join(f"`{x.strip()}`" for x in room.paper.split(",")) if room.paper else ""
+        lines.append(f"| {i} | {name} | {room.purpose} | {paper} |")
     return "\n".join(lines)
 
 
