@@ -1,6 +1,15 @@
 site_name: singletrack
 site_description: Single-track vehicle models with distributed tire friction dynamics
 docs_dir: docs
+theme:
+  name: material
+  features:
+    - content.code.copy
+    - navigation.top
+    - navigation.indexes
+    - search.suggest
+    - search.highlight
+    - toc.follow
 strict: true
 validation:
   links:
@@ -63,6 +72,9 @@ plugins:
             merge_init_into_class: true
             docstring_section_style: table
 markdown_extensions:
+  - admonition
   - attr_list
+  - pymdownx.highlight
+  - pymdownx.superfences
   - toc:
       permalink: true
