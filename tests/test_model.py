@@ -137,3 +137,33 @@ def test_sigma_and_h2_match_the_printed_parametrizations():
     for i, (t, Lbi) in enumerate(((m.params.front, 0.11 / Lb), (m.params.rear, 0.09 / Lb))):
         assert gf.Sigma(al)[i, i] == pytest.approx(-(t.sigma0 * t.L) * abs(al[i]) / (Lbi * 1.0), rel=1e-14)
         assert gf.h2(al)[i] == pytest.approx(2 * 0.92 / Lbi * al[i], rel=1e-14)
+
+
+def test_alpha_and_vehicle_rhs_broadcast_a_batch_is_a_loop_of_singles(rng):
+    """α = A2 X + G2 U and Ẋ = A1 X + G1 F over leading dimensions, state by state the same bits as
+    single calls (a stacked matrix-vector product, not X @ A.T, whose rounding differs)."""
+    for case in ("paper", *CASES):
+        m = _model(case) if case != "paper" else SingleTrack(paper())
+        X = rng.normal(scale=[0.05, 0.3], size=(4, 25, 2))
+        U = rng.normal(scale=0.03, size=(4, 25, 2))
+        Fy = rng.normal(scale=3e3, size=(4, 25, 2))
+        al, xd = m.alpha(X, U), m.vehicle_rhs(X, Fy)
+        assert al.shape == xd.shape == X.shape
+        assert np.array_equal(al, np.array([[m.alpha(X[i, j], U[i, j]) for j in range(25)] for i in range(4)]))
+        assert np.array_equal(xd, np.array([[m.vehicle_rhs(X[i, j], Fy[i, j]) for j in range(25)] for i in range(4)]))
+        # one steering for many states, and the single state as before: A2 @ X + G2 @ U
+        u = U[0, 0]
+        assert np.array_equal(m.alpha(X, u), np.array([[m.alpha(x, u) for x in row] for row in X]))
+        x = X[0, 0]
+        assert np.array_equal(m.alpha(x, u), m.A2 @ x + m.G2 @ u)
+        assert np.array_equal(m.vehicle_rhs(x, Fy[0, 0]), m.A1 @ x + m.G1 @ Fy[0, 0])
+        # a non-contiguous batch (every other column of a Fortran array) as well
+        Xf = np.asfortranarray(rng.normal(scale=[0.05, 0.3], size=(30, 2)))[::2]
+        assert np.array_equal(m.alpha(Xf, u), np.array([m.alpha(x_, u) for x_ in Xf]))
+
+
+@pytest.mark.parametrize("X, U, name", [(np.zeros(3), np.zeros(2), "X"), (np.zeros((4, 2)), np.zeros((4, 1)), "U"),
+                                        (0.0, np.zeros(2), "X")])
+def test_alpha_shape_error_names_the_argument(paper_model, X, U, name):
+    with pytest.raises(ValueError, match=f"^{name}: shape"):
+        paper_model.alpha(X, U)

@@ -10,8 +10,9 @@ from singletrack.control.synthesis import design
 from singletrack.errors import DesignError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
-from singletrack.reduced import critical_speed, reduce, reduced_rhs
-from singletrack.steady import equilibrium
+from singletrack.control.laws import feedback_law
+from singletrack.reduced import critical_speed, reduce, reduced_jacobian, reduced_rhs
+from singletrack.steady import equilibrium, steady_state
 from singletrack.tire.friction import Stribeck
 from singletrack.tire.pressure import Exponential
 
@@ -171,3 +172,42 @@ def test_results_to_xarray(paper_model, tmp_path):
         ds.to_netcdf(tmp_path / "x.nc")
     assert float(red.to_xarray().attrs["tau_X"]) == pytest.approx(red.tau_X)
     assert d.to_xarray()["F"].sel(input="delta1", state="r") == pytest.approx(d.F[0, 1])
+
+
+def test_reduced_rhs_broadcasts_over_states(paper_model, rng):
+    """One field for one state or a batch: with the table, a batch is exactly a loop of single
+    calls; with the exact force it is equal to rounding (one quadrature matrix product)."""
+    m = paper_model
+    X = rng.normal(scale=[0.05, 0.3], size=(6, 20, 2))
+    U = rng.normal(scale=0.02, size=(6, 20, 2))
+    for force in ("table", "exact"):
+        f = reduced_rhs(m, X, U, force=force)
+        assert f.shape == X.shape
+        singles = np.array([[reduced_rhs(m, X[i, j], U[i, j], force=force) for j in range(20)] for i in range(6)])
+        if force == "table":
+            assert np.array_equal(f, singles)
+        else:
+            assert np.allclose(f, singles, rtol=1e-13, atol=1e-13 * np.max(np.abs(f)))
+    # the single state: A1 X + G1 F̂(A2 X + G2 U) with the exact steady force, as it always was
+    x, u = X[0, 0], U[0, 0]
+    al = m.alpha(x, u)
+    assert np.array_equal(reduced_rhs(m, x, u), m.vehicle_rhs(x, steady_state(m, al[None, :]).Fy[0]))
+    # the table is the exact force to its interpolation error (TABLE_RTOL × max|F̂|)
+    ex, tab = reduced_rhs(m, X, U), reduced_rhs(m, X, U, force="table")
+    assert np.max(np.abs(tab - ex)) <= 1e-8 * np.max(np.abs(ex))
+    assert np.max(np.abs(tab - ex)) > 0        # two forces, not one
+    with pytest.raises(ValueError, match="^force: 'tabulated' given"):
+        reduced_rhs(m, x, u, force="tabulated")
+
+
+@pytest.mark.parametrize("gain", [None, [[2.038, -0.458], [0.0, 0.0]], [[-0.3, -0.2], [0.1, 0.05]]])
+def test_reduced_jacobian_is_the_closed_loop_fields_jacobian(gain):
+    p = paper().with_vx(30.0)
+    p = dataclasses.replace(p, vehicle=dataclasses.replace(p.vehicle, chi=1))   # both rows of F act
+    m = SingleTrack(p)
+    eq = equilibrium(m, U=np.array([0.01, 0.0]))
+    J = _jacobian(lambda X: reduced_rhs(m, X, feedback_law(eq.U, gain, X, eq.X)), eq.X)
+    A = reduced_jacobian(m, eq.C, gain)
+    assert np.allclose(A, J, rtol=1e-6, atol=1e-6 * np.max(np.abs(J)))
+    if gain is None:
+        assert np.array_equal(A, reduce(m, eq).A)

@@ -200,3 +200,23 @@ def test_separatrix_is_the_basin_boundary(paper_model):
                      bounds=(0.5, 2.0, 50.0)) for sgn in (1.0, -1.0)]
     assert runs[0].success and np.max(np.abs(runs[0].X[-1])) < 1e-3
     assert not runs[1].success or np.max(np.abs(runs[1].X[-1])) > 0.1
+
+
+def test_portrait_field_is_the_reduced_field_under_the_law(paper_model, rng):
+    """portrait.reduced_field = reduced_rhs (table) under feedback_law; a batch equals single states
+    exactly, and an equilibrium's residual is that field's norm."""
+    from singletrack.control.laws import feedback_law
+    from singletrack.reduced import reduced_rhs
+    from singletrack.regional.portrait import reduced_field
+
+    F = np.array([[2.038, -0.458], [0.0, 0.0]])
+    X = rng.normal(scale=[0.1, 0.3], size=(7, 9, 2))
+    for kw in (dict(), dict(delta=(0.01, 0.0)), dict(gain=F, x_star=(0.001, 0.01), saturation=0.02)):
+        f = reduced_field(paper_model, X, **kw)
+        assert np.array_equal(f, np.array([[reduced_field(paper_model, x, **kw) for x in row] for row in X]))
+        U = feedback_law(kw.get("delta", (0.0, 0.0)), kw.get("gain"), X, kw.get("x_star", (0.0, 0.0)),
+                         kw.get("saturation"))
+        assert np.array_equal(f, reduced_rhs(paper_model, X, U, force="table"))
+    E = equilibria(paper_model, (0.01, 0.0), spectra=False)
+    for p in E:
+        assert p.equilibrium.residual == float(np.linalg.norm(reduced_rhs(paper_model, p.X, (0.01, 0.0))))

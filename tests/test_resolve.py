@@ -101,3 +101,17 @@ def test_simulate_and_spectrum_share_the_rule(model):
     assert source == "controller.gain"
     F2, d2, source2 = _loop(cfg, model, zero_equilibrium(model), False, (2.038, -0.458, 0.0, 0.0), None, 0.02)
     assert source2 == "--gain" and d2 == 0.02 and F2[0, 0] == 2.038
+
+
+def test_the_loop_is_the_one_description(model):
+    """resolve_loop's Loop holds every part (gain, delay, delay_initial, saturation, X*, U*); Loop.of
+    builds the same loop from values."""
+    loop = resolve_loop(_table(gain=F_PAPER, delay=0.02), model, saturation=0.05, x_star=[0.001, 0.0],
+                        u_star=[0.01, 0.0], delay_initial="hold")
+    assert loop.delay_initial == "hold" and np.array_equal(loop.x_star, [0.001, 0.0])
+    assert np.array_equal(loop.u_star, [0.01, 0.0]) and loop.saturation == 0.05
+    same = Loop.of(F_PAPER, 0.02, 0.05, "controller.gain", x_star=[0.001, 0.0], delay_initial="hold",
+                   u_star=[0.01, 0.0])
+    X = np.array([[0.02, -0.1], [0.0, 0.3]])
+    assert np.array_equal(loop.law(X), same.law(X)) and loop.describe() == same.describe()
+    assert np.array_equal(resolve_loop(_table(), model).u_star, [0.0, 0.0])

@@ -41,7 +41,34 @@ import numpy as np
 
 from .params import Params, TireParams, paper
 
-__all__ = ["AxleModel", "SingleTrack", "GeneralForm", "build_model"]
+__all__ = ["AxleModel", "SingleTrack", "GeneralForm", "build_model", "matvec"]
+
+
+def matvec(M: np.ndarray, v, name: str = "v") -> np.ndarray:
+    """M v for a 2 × 2 matrix and vectors v of shape (..., 2), over any leading dimensions.
+
+    One state is ``M @ v``; a batch is the same matrix-vector product per state (a stacked
+    ``matmul``), so a batch gives exactly the values of single calls. (``v @ M.T`` on a stack is a
+    matrix-matrix product whose rounding differs from ``M @ v`` in the last bit.)
+
+    Parameters
+    ----------
+    M : ndarray (2, 2)
+    v : array (..., 2)
+    name : str
+        The argument's name in the error message.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, when the last dimension of ``v`` is not 2.
+    """
+    v = np.asarray(v, dtype=float)
+    if v.ndim == 0 or v.shape[-1] != 2:
+        raise ValueError(f"{name}: shape {v.shape} given; allowed: (2,) or (..., 2)")
+    if v.ndim == 1:
+        return M @ v
+    return (M @ np.ascontiguousarray(v)[..., None])[..., 0]
 
 
 class AxleModel:
@@ -147,12 +174,38 @@ class SingleTrack:
         self.tau_z = params.tau_z
 
     def alpha(self, X, U):
-        """Apparent slip angles α = A2 X + G2 U [rad] (``eq:relVel``)."""
-        return self.A2 @ np.asarray(X, dtype=float) + self.G2 @ np.asarray(U, dtype=float)
+        """Apparent slip angles α = A2 X + G2 U [rad] (``eq:relVel``).
+
+        Parameters
+        ----------
+        X : array (..., 2)
+            States (β [rad], r [rad/s]), one or a batch over any leading dimensions.
+        U : array (..., 2)
+            Steering (δ1, δ2) [rad], broadcast against ``X``.
+
+        Returns
+        -------
+        ndarray (..., 2)
+            α per state; a batch gives, state by state, exactly the values of single calls.
+        """
+        return matvec(self.A2, X, "X") + matvec(self.G2, U, "U")
 
     def vehicle_rhs(self, X, Fy):
-        """Ẋ = A1 X + G1 F_y (``eq:rigid``)."""
-        return self.A1 @ np.asarray(X, dtype=float) + self.G1 @ np.asarray(Fy, dtype=float)
+        """Ẋ = A1 X + G1 F_y (``eq:rigid``).
+
+        Parameters
+        ----------
+        X : array (..., 2)
+            States (β [rad], r [rad/s]), one or a batch over any leading dimensions.
+        Fy : array (..., 2)
+            Axle forces [N], broadcast against ``X``.
+
+        Returns
+        -------
+        ndarray (..., 2)
+            Ẋ per state; a batch gives, state by state, exactly the values of single calls.
+        """
+        return matvec(self.A1, X, "X") + matvec(self.G1, Fy, "Fy")
 
     def rhs_from_functionals(self, X, U, Pz, z1, Pdpz):
         """Vehicle derivative, per-axle sources γ_i and forces F_yi from the z-functionals.
@@ -265,7 +318,7 @@ class GeneralForm:
         z1 : ndarray, shape (2,)
             z(1), the trace used by K_5.
         """
-        alpha = self.A2 @ X + self.G2 @ U
+        alpha = matvec(self.A2, X, "X") + matvec(self.G2, U, "U")  # eq:relVel, as SingleTrack.alpha
         S = self.Sigma(alpha)
 
         def op(K):

@@ -14,8 +14,10 @@ import numpy as np
 
 from .model import SingleTrack
 from .steady import Equilibrium, equilibrium, steady_state
+from .tabulated import force_many
 
-__all__ = ["ReducedModel", "reduce", "reduced_rhs", "tau_X", "critical_speed", "critical_speed_of"]
+__all__ = ["ReducedModel", "reduce", "reduced_rhs", "reduced_jacobian", "FORCES", "tau_X", "critical_speed",
+           "critical_speed_of"]
 
 
 def tau_X(eigs) -> float:
@@ -65,7 +67,7 @@ def critical_speed_of(params) -> float:
     def det(vx):
         m = SingleTrack(params.with_vx(vx))
         Cv = C_at(vx)
-        return float(np.linalg.det(m.A1 + m.G1 @ np.diag(Cv) @ m.A2))
+        return float(np.linalg.det(reduced_jacobian(m, Cv)))
 
     grid = np.geomspace(max(1e-3, guess / 50), guess * 50, 120)
     vals = [det(x) for x in grid]
@@ -75,11 +77,67 @@ def critical_speed_of(params) -> float:
     return math.inf
 
 
-def reduced_rhs(model: SingleTrack, X, U) -> np.ndarray:
-    """Right-hand side of the reduced nonlinear ODE ``eq:X_deltaRed0``."""
+#: the steady forces :func:`reduced_rhs` evaluates: ``"exact"`` (:func:`singletrack.steady.steady_state`,
+#: by quadrature) or ``"table"`` (:func:`singletrack.tabulated.force_many`, the compiled kernels' table)
+FORCES = ("exact", "table")
+
+
+def reduced_rhs(model: SingleTrack, X, U, *, force: str = "exact") -> np.ndarray:
+    r"""Right-hand side of the reduced nonlinear ODE ``eq:X_deltaRed0``, :math:`A_1X + G_1\hat F_y(A_2X + G_2U)`.
+
+    The one Python form of the reduced vector field. A loop's field is this field under its law:
+    ``reduced_rhs(model, X, feedback_law(U*, F, X, X*, saturation))``
+    (:func:`singletrack.control.laws.feedback_law`, or :meth:`singletrack.control.resolve.Loop.reduced_field`).
+
+    Parameters
+    ----------
+    model : SingleTrack
+    X : array (..., 2)
+        States (β [rad], r [rad/s]), one or a batch over any leading dimensions.
+    U : array (..., 2)
+        Applied steering (δ1, δ2) [rad], broadcast against ``X``.
+    force : {"exact", "table"}
+        The steady force: exact (by quadrature), or the cubic-Hermite table of the compiled
+        kernels (:mod:`singletrack.tabulated`, interpolation error ≤ 1e-10 × max|F̂|; exact beyond it).
+
+    Returns
+    -------
+    ndarray (..., 2)
+        Ẋ. With ``force="table"`` a batch gives exactly the values of single calls; with
+        ``"exact"`` the quadrature of a batch is one matrix product, equal to single calls to rounding.
+
+    Raises
+    ------
+    ValueError
+        Naming ``force``, or the argument whose last dimension is not 2.
+    """
     al = model.alpha(X, U)
-    Fy = steady_state(model, al[None, :]).Fy[0]
+    if force == "exact":
+        Fy = steady_state(model, al.reshape(-1, 2)).Fy.reshape(al.shape)
+    elif force == "table":
+        Fy = np.stack([force_many(model, 0, al[..., 0]), force_many(model, 1, al[..., 1])], axis=-1)
+    else:
+        raise ValueError(f"force: {force!r} given; allowed: " + " or ".join(repr(f) for f in FORCES))
     return model.vehicle_rhs(X, Fy)
+
+
+def reduced_jacobian(model: SingleTrack, C, gain=None) -> np.ndarray:
+    r"""Jacobian of the reduced field at an equilibrium: :math:`\tilde A_1 = A_1 + G_1\,\mathrm{diag}(\tilde C)A_2`
+    (``eq:A1tilde``), or with the delay-free feedback U = U* + F(X − X*),
+    :math:`A_1 + G_1\,\mathrm{diag}(\tilde C)(A_2 + G_2F)`.
+
+    Parameters
+    ----------
+    model : SingleTrack
+    C : array (2,)
+        :math:`\tilde C(\alpha^*)` [N/rad].
+    gain : array (2, 2), optional
+        F (None: open loop).
+    """
+    Cd = np.diag(np.asarray(C, dtype=float))
+    if gain is None:
+        return model.A1 + model.G1 @ Cd @ model.A2
+    return model.A1 + model.G1 @ Cd @ (model.A2 + model.G2 @ np.asarray(gain, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -170,9 +228,8 @@ def reduce(model: SingleTrack, eq: Equilibrium | None = None) -> ReducedModel:
         eq = equilibrium(model)
     v = model.params.vehicle
     C = np.asarray(eq.C, dtype=float)
-    Cd = np.diag(C)
-    A = model.A1 + model.G1 @ Cd @ model.A2
-    G = model.G1 @ Cd @ model.G2
+    A = reduced_jacobian(model, C)
+    G = model.G1 @ np.diag(C) @ model.G2
     eigs = np.linalg.eigvals(A)
     tX = tau_X(eigs)
     ui = (C[0] * v.l1) / (C[1] * v.l2) if C[1] != 0 else math.inf

@@ -20,7 +20,9 @@ Python objects (:class:`Constant`, :class:`Step`, :class:`Sine`, :class:`Ramp`, 
 (and :func:`control_spec`) turn them into flat arrays, with the slots named in
 :mod:`singletrack.layout` (``INP_*``, ``CT_*``), evaluated by the compiled functions
 :func:`open_loop`, :func:`delayed_state` and :func:`control_input`. The delay history is a
-:class:`~singletrack.schemes.base.History` (``HIST_*``).
+:class:`~singletrack.schemes.base.History` (``HIST_*``). :func:`feedback_law` is the law's one
+Python form (broadcasting over states), the twin of :func:`control_input`'s arithmetic: every
+Python user of sat(U* + F(X − X*)) calls it.
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ from ..layout import (
 )
 
 __all__ = ["SteeringProfile", "Constant", "Step", "Sine", "Ramp", "Table", "CallableProfile",
-           "StateFeedback", "profile_from_config", "as_profile", "control_spec", "NCTRL", "NINP",
+           "StateFeedback", "profile_from_config", "as_profile", "control_spec", "feedback_law", "NCTRL", "NINP",
            "RampStep", "SinePeriod", "SineWithDwell", "SweptSine", "RandomSteer", "TriangularPulse",
            "SlowlyIncreasing"]
 
@@ -1042,3 +1044,69 @@ def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, Xcur
                 out[j] = s
             elif out[j] < -s:
                 out[j] = -s
+
+
+def _pairs(v, name: str) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    if v.ndim == 0 or v.shape[-1] != 2:
+        raise ValueError(f"{name}: shape {v.shape} given; allowed: (2,) or (..., 2)")
+    return v
+
+
+def feedback_law(u_star, gain, X, x_star=(0.0, 0.0), saturation=None) -> np.ndarray:
+    r"""The saturated state-feedback law :math:`U = \operatorname{sat}(U^* + F(X - X^*))` (``eq:controlLwX``).
+
+    The one Python form of the law, the twin of the compiled :func:`control_input`: the same
+    operations in the same order (:math:`e = X - X^*`,
+    :math:`U_j = U^*_j + (F_{j1}e_1 + F_{j2}e_2)`, then :math:`|U_j| \le` ``saturation``), so the
+    two give the same bits. It broadcasts over leading dimensions: one state, or a batch whose
+    rows are exactly the single results. The delay is the caller's: ``X`` is the state the
+    feedback reads (:math:`X(t - \delta_U)` in a delayed loop).
+
+    Parameters
+    ----------
+    u_star : array (..., 2)
+        The operating input :math:`U^*`, or the open-loop steering :math:`U_{ol}(t)` [rad].
+    gain : array (2, 2) or None
+        The gain F [rad per (rad, rad/s)], rows δ1, δ2; None: no feedback, U = sat(U*).
+    X : array (..., 2)
+        States (β [rad], r [rad/s]) the feedback reads.
+    x_star : array (..., 2)
+        The target :math:`X^*` [rad, rad/s].
+    saturation : float or None
+        Steering limit :math:`|\delta_j| \le` saturation [rad]; None or 0: no limit (as
+        :func:`control_spec` packs it).
+
+    Returns
+    -------
+    ndarray (..., 2)
+        U [rad], of the broadcast shape of ``u_star``, ``X`` and ``x_star``.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: an array whose last dimension is not 2, a gain that is not 2 × 2,
+        a saturation that is negative or NaN.
+    """
+    u = _pairs(u_star, "u_star")
+    X = _pairs(X, "X")
+    xs = _pairs(x_star, "x_star")
+    shape = np.broadcast_shapes(u.shape, X.shape, xs.shape)
+    if gain is None:
+        U = np.array(np.broadcast_to(u, shape), dtype=float)
+    else:
+        F = np.asarray(gain, dtype=float)
+        if F.shape != (2, 2):
+            raise ValueError(f"gain: shape {F.shape} given; allowed: (2, 2)")
+        e0 = X[..., 0] - xs[..., 0]
+        e1 = X[..., 1] - xs[..., 1]
+        U = np.empty(shape)
+        U[..., 0] = u[..., 0] + (F[0, 0] * e0 + F[0, 1] * e1)
+        U[..., 1] = u[..., 1] + (F[1, 0] * e0 + F[1, 1] * e1)
+    if saturation is not None:
+        s = float(saturation)
+        if not s >= 0.0:
+            raise ValueError(f"saturation: {saturation!r} given; allowed: None, 0 (no limit) or a limit > 0 [rad]")
+        if s > 0.0:
+            np.clip(U, -s, s, out=U)
+    return U

@@ -20,20 +20,26 @@ has δ_U = 0. The saturation and ``delay_initial`` come from the overrides or th
 Validation of command-line options (their names in messages, the rule "the gain's second row
 must be zero when vehicle.chi = 0" of :func:`singletrack.checks.check_gain`) stays with the
 command that reads them; the values here are checked under their config key paths.
+
+The result, a :class:`Loop`, is the one description of a loop in the package: the gain, the
+delay, ``delay_initial`` and X* (its :class:`~singletrack.control.laws.StateFeedback`), the
+saturation and U*. :meth:`Loop.of` builds one from values (the maneuvers' loop),
+:meth:`Loop.law` is its steering (:func:`~singletrack.control.laws.feedback_law`) and
+:meth:`Loop.reduced_field` its delay-free reduced vector field (:func:`~singletrack.reduced.reduced_rhs`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..checks import check_delay, check_gain, check_key
 from ..errors import ConfigError
-from ..reduced import reduce
+from ..reduced import reduce, reduced_rhs
 from ..steady import equilibrium as solve_equilibrium
-from .laws import StateFeedback
+from .laws import StateFeedback, feedback_law
 from .observer import observer_from_section
 from .synthesis import design
 
@@ -42,7 +48,13 @@ __all__ = ["Loop", "resolve_loop", "resolve_observer"]
 
 @dataclass(frozen=True, eq=False)
 class Loop:
-    """A resolved steering loop.
+    r"""The steering loop: the one object that describes it, :math:`U = \operatorname{sat}(U^* + F(X(t-\delta_U) - X^*))`.
+
+    Its parts: the feedback (:class:`~singletrack.control.laws.StateFeedback`: the gain F, the
+    delay δ_U, the target X* and ``delay_initial``), the saturation and the operating input U*.
+    :func:`resolve_loop` makes it from a ``[controller]`` table, :meth:`of` from values; its law
+    is :func:`~singletrack.control.laws.feedback_law` (:meth:`law`) and its delay-free reduced
+    vector field :func:`~singletrack.reduced.reduced_rhs` under that law (:meth:`reduced_field`).
 
     Attributes
     ----------
@@ -53,11 +65,59 @@ class Loop:
     source : str
         Where the gain came from: ``"open loop"``, ``"feedback"`` (a StateFeedback given),
         ``"gain"``, ``"poles"`` (explicit), ``"controller.gain"``, ``"controller.poles"`` (the table).
+    u_star : ndarray (2,)
+        The operating input U* [rad] (the constant open-loop steering; default 0).
+
+    Raises
+    ------
+    ConfigError
+        A ``feedback`` that is not a StateFeedback, a saturation outside (0, π/2] rad, or a
+        ``u_star`` that is not two finite numbers.
     """
 
-    feedback: StateFeedback | None
-    saturation: float | None
-    source: str
+    feedback: StateFeedback | None = None
+    saturation: float | None = None
+    source: str = "open loop"
+    u_star: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    def __post_init__(self):
+        if self.feedback is not None and not isinstance(self.feedback, StateFeedback):
+            raise ConfigError("controller", self.feedback, "a singletrack.control.laws.StateFeedback")
+        if self.saturation is not None:
+            object.__setattr__(self, "saturation", check_key(self.saturation, "controller.saturation"))
+        us = np.asarray(self.u_star, dtype=float)
+        if us.shape != (2,) or not np.all(np.isfinite(us)):
+            raise ConfigError("u_star", us.tolist(), "two finite steering angles [delta1*, delta2*] in rad")
+        object.__setattr__(self, "u_star", us)
+
+    @classmethod
+    def of(cls, gain=None, delay: float = 0.0, saturation=None, source: str | None = None, *, x_star=None,
+           delay_initial: str = "zero", u_star=None) -> "Loop":
+        """The loop of given values (no table, no pole placement): open when ``gain`` is None.
+
+        Parameters
+        ----------
+        gain : array (2, 2), optional
+            F [rad/rad, rad·s/rad]; None: open loop (``delay`` is then ignored, δ_U = 0).
+        delay : float
+            δ_U ≥ 0 [s].
+        saturation : float or None
+            Steering limit [rad].
+        source : str, optional
+            Where F comes from (default ``"gain"``, or ``"open loop"``).
+        x_star : array (2,), optional
+            Target X* (default 0).
+        delay_initial : {"zero", "hold"}
+            Feedback before t = δ_U.
+        u_star : array (2,), optional
+            Operating input U* [rad] (default 0).
+        """
+        us = np.zeros(2) if u_star is None else u_star
+        if gain is None:
+            return cls(None, saturation, "open loop" if source is None else source, us)
+        fb = StateFeedback(gain=gain, delay=delay, x_star=np.zeros(2) if x_star is None else x_star,
+                           delay_initial=delay_initial)
+        return cls(fb, saturation, "gain" if source is None else source, us)
 
     @property
     def closed(self) -> bool:
@@ -73,6 +133,32 @@ class Loop:
     def delay(self) -> float:
         """The input delay δ_U [s] (0 in open loop)."""
         return 0.0 if self.feedback is None else self.feedback.delay
+
+    @property
+    def delay_initial(self) -> str:
+        """The feedback before t = δ_U: ``"zero"`` or ``"hold"`` (``"zero"`` in open loop)."""
+        return "zero" if self.feedback is None else self.feedback.delay_initial
+
+    @property
+    def x_star(self) -> np.ndarray:
+        """The feedback's target X* [rad, rad/s] (0 in open loop)."""
+        return np.zeros(2) if self.feedback is None else self.feedback.x_star
+
+    def law(self, X, u_star=None) -> np.ndarray:
+        """The steering sat(U* + F(X − X*)) at the states X (..., 2) the feedback reads
+        (:func:`~singletrack.control.laws.feedback_law`); ``u_star`` replaces the loop's U*
+        (an open-loop steering U_ol)."""
+        return feedback_law(self.u_star if u_star is None else u_star, self.gain, X, self.x_star, self.saturation)
+
+    def reduced_field(self, model, X, u_star=None, *, force: str = "table") -> np.ndarray:
+        """The delay-free reduced vector field of the loop at the states X (..., 2):
+        :func:`~singletrack.reduced.reduced_rhs` under :meth:`law` (``force``: ``"table"`` or ``"exact"``)."""
+        return reduced_rhs(model, X, self.law(X, u_star), force=force)
+
+    def describe(self) -> dict:
+        """``loop`` ("open"/"closed"), ``gain``, ``delay``, ``saturation``, ``gain_source``."""
+        return {"loop": "closed" if self.closed else "open", "gain": None if self.gain is None else self.gain.tolist(),
+                "delay": self.delay, "saturation": self.saturation, "gain_source": self.source}
 
 
 def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = None, open_loop: bool = False,
@@ -129,10 +215,11 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
         sat = None
     if sat is not None:
         sat = check_key(sat, "controller.saturation")
+    us = np.zeros(2) if u_star is None else u_star
     if feedback is not None:
         if not isinstance(feedback, StateFeedback):
             raise ConfigError("controller", feedback, "a singletrack.control.laws.StateFeedback")
-        return Loop(feedback, sat, "feedback")
+        return Loop(feedback, sat, "feedback", us)
     if open_loop and (gain is not None or poles is not None):
         raise ConfigError("controller", {"open_loop": True, "gain": gain, "poles": poles},
                           "either the open loop or a gain / poles, not both")
@@ -143,7 +230,7 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
     if gain is not None and poles is not None:
         raise ConfigError("controller.poles", poles, "either `gain` or `poles`, not both")
     if gain is None and poles is None:
-        return Loop(None, sat, "open loop")
+        return Loop(None, sat, "open loop", us)
     if poles is not None:
 
         if equilibrium is None:
@@ -153,7 +240,7 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
     else:
         F = check_gain(gain, "controller.gain", chi=model.params.vehicle.chi)
     xs = np.zeros(2) if x_star is None else x_star
-    return Loop(StateFeedback(gain=F, delay=d, x_star=xs, delay_initial=dinit), sat, source)
+    return Loop(StateFeedback(gain=F, delay=d, x_star=xs, delay_initial=dinit), sat, source, us)
 
 
 def resolve_observer(section: Mapping, model, gain, *, open_loop: bool = False, equilibrium=None, u_star=None):

@@ -49,8 +49,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from ..control.laws import feedback_law
+from ..reduced import reduced_jacobian, reduced_rhs
 from ..steady import cornering_stiffness
-from ..tabulated import force_many
 
 __all__ = ["Certificate", "certify"]
 
@@ -124,7 +125,7 @@ def certify(model, eq, gain=None, saturation=None) -> Certificate:
     xs = np.asarray(eq.X, dtype=float)
     C = np.asarray(eq.C, dtype=float)
     F = np.zeros((2, 2)) if gain is None else np.asarray(gain, dtype=float)
-    A = model.A1 + model.G1 @ np.diag(C) @ (model.A2 + model.G2 @ F)
+    A = reduced_jacobian(model, C, F)
     ev = np.linalg.eigvals(A)
     if not np.all(ev.real < 0):
         return Certificate(xs, np.eye(2), 0.0, np.zeros(2), np.zeros(2), "the reduced loop is not Hurwitz here")
@@ -183,21 +184,17 @@ def _sampled_level(model, eq, F, saturation, P, L, c0) -> float:
 
     xs = np.asarray(eq.X, dtype=float)
     U0 = np.asarray(eq.U, dtype=float)
-    Fy0 = np.asarray(eq.Fy, dtype=float)
     th = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
     s = np.linspace(1.0 / 48, 1.0, 48)
     W = (L @ np.stack([np.cos(th), np.sin(th)])).T            # V(w) = 1
     E1 = (s[:, None, None] * W[None, :, :]).reshape(-1, 2)   # V = s²
 
+    f0 = reduced_rhs(model, xs, feedback_law(U0, F, xs, xs, saturation), force="table")  # ≈ 0 at X*
+
     def ok(c):
         e = math.sqrt(c) * E1
         X = xs + e
-        U = U0 + e @ F.T
-        if saturation is not None:
-            U = np.clip(U, -saturation, saturation)
-        al = X @ model.A2.T + U @ model.G2.T
-        Fy = np.stack([force_many(model, 0, al[:, 0]), force_many(model, 1, al[:, 1])], axis=1)
-        f = e @ model.A1.T + (Fy - Fy0) @ model.G1.T    # A1 X* + G1 F̂(α*) = 0
+        f = reduced_rhs(model, X, feedback_law(U0, F, X, xs, saturation), force="table") - f0
         vd = 2.0 * np.sum((e @ P) * f, axis=1)
         return bool(np.all(vd <= -0.5 * np.sum(e * e, axis=1)))
 

@@ -43,11 +43,12 @@ from ..config import params_to_dict
 from ..config.loader import toml_clean
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..reduced import reduced_jacobian
 from ..steady import steady_state
 from ..tabulated import force_many
 from ..version import __version__
 from ._outcome import Outcome
-from .search import equilibria, planar_type, reduced_jacobian
+from .search import equilibria, planar_type
 
 __all__ = ["equilibrium_branches", "EquilibriumBranches", "Branch", "PARAMETERS", "load_branches",
            "check_parameter", "check_speeds", "check_alpha_max"]

@@ -27,9 +27,10 @@ from scipy.integrate import solve_ivp
 
 from ..checks import check_key, check_number
 from ..errors import ConfigError
+from ..control.laws import feedback_law
 from ..model import SingleTrack
+from ..reduced import reduced_rhs
 from ..simulation import simulate
-from ..tabulated import force_many
 from ._outcome import Outcome
 from .attraction import PAPER_X0, _config_of
 from .search import equilibria, planar_type
@@ -38,19 +39,13 @@ __all__ = ["phase_portrait", "PhasePortrait", "reduced_field"]
 
 
 def reduced_field(model: SingleTrack, X, delta=(0.0, 0.0), gain=None, x_star=(0.0, 0.0), saturation=None):
-    """The delay-free reduced vector field ``eq:X_deltaRed0`` at states X (..., 2) (tabulated F̂)."""
+    """The delay-free reduced vector field ``eq:X_deltaRed0`` of the loop at states X (..., 2) (tabulated F̂).
 
-    X = np.asarray(X, dtype=float)
-    flat = X.reshape(-1, 2)
-    U = np.broadcast_to(np.asarray(delta, float), flat.shape).copy()
-    if gain is not None:
-        U = U + (flat - np.asarray(x_star, float)) @ np.asarray(gain, float).T
-    if saturation is not None:
-        U = np.clip(U, -saturation, saturation)
-    al = flat @ model.A2.T + U @ model.G2.T
-    Fy = np.stack([force_many(model, 0, al[:, 0]), force_many(model, 1, al[:, 1])], axis=1)
-    f = flat @ model.A1.T + Fy @ model.G1.T
-    return f.reshape(X.shape)
+    :func:`singletrack.reduced.reduced_rhs` (``force="table"``) under the law
+    :func:`singletrack.control.laws.feedback_law` ``(delta, gain, X, x_star, saturation)``; a
+    batch gives exactly the values of single states.
+    """
+    return reduced_rhs(model, X, feedback_law(delta, gain, X, x_star, saturation), force="table")
 
 
 @dataclass(frozen=True)

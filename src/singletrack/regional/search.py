@@ -42,6 +42,7 @@ from scipy import optimize
 from ..checks import check_key
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..reduced import reduced_jacobian, reduced_rhs
 from ..spectra import spectrum
 from ..steady import Equilibrium, steady_force, steady_state
 from ..tabulated import force_many
@@ -51,11 +52,6 @@ __all__ = ["equilibria", "EquilibriumPoint", "EquilibriumSet", "TYPES", "planar_
 
 #: planar types, from the eigenvalues of the reduced Jacobian Ã1(α*)
 TYPES = ("stable node", "stable focus", "saddle", "unstable node", "unstable focus", "non-hyperbolic")
-
-
-def reduced_jacobian(model: SingleTrack, C) -> np.ndarray:
-    """:math:`\\tilde A_1 = A_1 + G_1\\,\\mathrm{diag}(\\tilde C)A_2` (``eq:A1tilde``)."""
-    return model.A1 + model.G1 @ np.diag(np.asarray(C, dtype=float)) @ model.A2
 
 
 def planar_type(eigs, tol: float = 1e-9) -> str:
@@ -313,7 +309,7 @@ def equilibria(model: SingleTrack, delta=(0.0, 0.0), *, alpha_max: float = math.
         X = H.state(a2)
         al = model.alpha(X, d)
         ss = steady_state(model, al[None, :])
-        res = float(np.linalg.norm(model.vehicle_rhs(X, ss.Fy[0])))
+        res = float(np.linalg.norm(reduced_rhs(model, X, d)))
         eq = Equilibrium(X, d.copy(), al, ss.Fy[0], ss.C[0], 0, "converged", res)
         J = reduced_jacobian(model, ss.C[0])
         ev = np.linalg.eigvals(J)

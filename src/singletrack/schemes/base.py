@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ..control.laws import Constant
+from ..control.laws import Constant, feedback_law
 from ..errors import SchemeError
 from ..layout import EV_BREAK, EV_JUMP, EV_OUTPUT, EV_SPLIT, EV_ZOUT
 
@@ -179,18 +179,15 @@ class Problem:
 
         x0 = np.asarray(self.x0, dtype=float)
         U0 = self.profile.value(0.0)
-        cands = [U0]
         amp = np.abs(U0)
         if not isinstance(self.profile, Constant):
             for t in np.linspace(0.0, self.t_end, 101):
                 amp = np.maximum(amp, np.abs(self.profile.value(float(t))))
+        cands = [feedback_law(U0, None, x0, saturation=self.saturation)]
         if self.feedback is not None:
-            cands.append(U0 + self.feedback.gain @ (x0 - self.feedback.x_star))
-        sat = self.saturation or 0.0
+            cands.append(feedback_law(U0, self.feedback.gain, x0, self.feedback.x_star, self.saturation))
         best = 0.0
         for U in cands:
-            if sat > 0:
-                U = np.clip(U, -sat, sat)
             al = np.abs(self.model.alpha(x0, U))
             chi = self.model.params.vehicle.chi
             al = np.maximum(al, np.abs(self.model.alpha(x0, np.zeros(2))) + amp * np.array([1.0, chi]))
