@@ -94,8 +94,8 @@ def test_loop_of_values_and_its_parts():
     assert Loop(None, None, "open loop").u_star.tolist() == [0.0, 0.0]
 
 
-@pytest.mark.parametrize("kw, key", [(dict(feedback="F"), "controller"), (dict(saturation=-1.0), "controller.saturation"),
-                                     (dict(u_star=(0.0, np.inf)), "u_star")])
+@pytest.mark.parametrize("kw, key", [(dict(feedback="F"), "controller"), (dict(u_star=(0.0, np.inf)), "u_star"),
+                                     (dict(saturation=-1.0), "controller.saturation")])
 def test_loop_errors_name_the_key(kw, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         Loop(**kw)
@@ -112,3 +112,17 @@ def test_loop_law_and_reduced_field_are_the_engines(rng):
     # the phase portrait's field is the same loop's field
     assert np.array_equal(f, reduced_field(m, X, (0.01, 0.0), F_PAPER, (0.001, 0.01), 0.03))
     assert np.array_equal(lp.reduced_field(m, X, force="exact"), reduced_rhs(m, X, lp.law(X)))
+
+
+def test_initial_input_is_what_the_kernel_applies_at_t0(rng):
+    """U(0+): the law at X0 without delay or with a held state, the bare (clipped) open loop before
+    a zero-initialized delay; bit for bit the compiled driver's value at t = 0 (right limit)."""
+    x0, us = np.array([0.03, -0.25]), np.array([0.01, 0.0])
+    for delay, dinit, sat in ((0.0, "zero", None), (0.02, "hold", 0.04), (0.02, "zero", 0.005)):
+        lp = Loop.of(F_PAPER, delay, sat, x_star=(0.001, 0.0), delay_initial=dinit)
+        inp, tt, tu = Constant(*us).kernel_spec()
+        ctrl = control_spec(lp.feedback, sat, x0, lp.x_star)
+        out = np.zeros(2)
+        control_input(inp, tt, tu, ctrl, *_HIST, 0.0, 0, 0.0, x0, out)
+        assert np.array_equal(lp.initial_input(us, x0), out)
+    assert np.array_equal(Loop.of(None, saturation=0.005).initial_input(us, x0), [0.005, 0.0])

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from singletrack.control.laws import feedback_law
 from singletrack.control.synthesis import design
 from singletrack.errors import DesignError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
-from singletrack.control.laws import feedback_law
 from singletrack.reduced import critical_speed, reduce, reduced_jacobian, reduced_rhs
 from singletrack.steady import equilibrium, steady_state
 from singletrack.tire.friction import Stribeck

@@ -48,9 +48,9 @@ __all__ = ["Loop", "resolve_loop", "resolve_observer"]
 
 @dataclass(frozen=True, eq=False)
 class Loop:
-    r"""The steering loop: the one object that describes it, :math:`U = \operatorname{sat}(U^* + F(X(t-\delta_U) - X^*))`.
+    r"""The steering loop :math:`U = \operatorname{sat}(U^* + F(X(t-\delta_U) - X^*))`, or the open loop.
 
-    Its parts: the feedback (:class:`~singletrack.control.laws.StateFeedback`: the gain F, the
+    The one object that describes a loop. Its parts: the feedback (:class:`~singletrack.control.laws.StateFeedback`: the gain F, the
     delay δ_U, the target X* and ``delay_initial``), the saturation and the operating input U*.
     :func:`resolve_loop` makes it from a ``[controller]`` table, :meth:`of` from values; its law
     is :func:`~singletrack.control.laws.feedback_law` (:meth:`law`) and its delay-free reduced
@@ -149,6 +149,14 @@ class Loop:
         (:func:`~singletrack.control.laws.feedback_law`); ``u_star`` replaces the loop's U*
         (an open-loop steering U_ol)."""
         return feedback_law(self.u_star if u_star is None else u_star, self.gain, X, self.x_star, self.saturation)
+
+    def initial_input(self, u_ol, x0) -> np.ndarray:
+        """The steering U(0+) from the open-loop steering ``u_ol`` = U_ol(0) and the initial state
+        ``x0``: the law at X0 where the feedback acts at t = 0 (no delay, or ``delay_initial =
+        "hold"``), else sat(U_ol(0)) (a zero feedback before δ_U), as the compiled driver applies it."""
+        fb = self.feedback
+        acts = fb is not None and (fb.delay == 0 or fb.delay_initial == "hold")
+        return feedback_law(u_ol, fb.gain if acts else None, x0, self.x_star, self.saturation)
 
     def reduced_field(self, model, X, u_star=None, *, force: str = "table") -> np.ndarray:
         """The delay-free reduced vector field of the loop at the states X (..., 2):

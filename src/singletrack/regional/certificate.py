@@ -31,8 +31,9 @@ spacing 1e-4 rad, each enlarged by 25 %; the result is then shrunk by :data:`SAF
 *Taylor level* :math:`c_T` is small (the bound takes the worst sign of every remainder).
 
 **Sampled level.** The level used for early termination, :math:`c_S \ge c_T`, is the largest c
-for which the exact reduced vector field (saturation included) satisfies
-:math:`\dot V(e) \le -\tfrac12|e|^2` at every point of a polar grid of the set (720 angles ×
+for which the nonlinear reduced vector field, less its value at X* (:func:`singletrack.reduced.reduced_rhs`
+with the tabulated F̂, under the law :func:`singletrack.control.laws.feedback_law`, saturation
+included), satisfies :math:`\dot V(e) \le -\tfrac12|e|^2` at every point of a polar grid of the set (720 angles ×
 48 radii), found by bisection and shrunk by :data:`SAFETY`. The margin :math:`\tfrac12|e|^2`
 (half of what the linearization gives) guards between the samples; the set stays away from the
 saddles, where V̇ = 0. Inside it, V decreases for the reduced model: a trajectory that enters it

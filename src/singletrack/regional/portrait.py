@@ -26,8 +26,8 @@ from scipy import optimize
 from scipy.integrate import solve_ivp
 
 from ..checks import check_key, check_number
-from ..errors import ConfigError
 from ..control.laws import feedback_law
+from ..errors import ConfigError
 from ..model import SingleTrack
 from ..reduced import reduced_rhs
 from ..simulation import simulate
