@@ -2,26 +2,38 @@
 
 :class:`SimulationResult` holds the time series of docs/interfaces.md (t, β, r, δ₁, δ₂, F_y1, F_y2, α₁,
 α₂, ‖(X − X*, z_δ)‖_𝒳), the decimated bristle profiles z(ξ, t) and z_δ = z − ẑ(ξ, α(t)),
-``status``/``message``/``success``, the package version and the resolved config. Writers:
-:meth:`~SimulationResult.to_csv` (``timeseries.csv``), :meth:`~SimulationResult.to_netcdf`
-(``result.nc``), :meth:`~SimulationResult.to_mat` (``result.mat``) and
-:meth:`~SimulationResult.save` (all of them plus ``simulation.png``).
+``status``/``message``/``success`` (:class:`singletrack.protocol.GriddedResult`), the package
+version and the resolved config. :meth:`~SimulationResult.save` writes one netCDF file and
+:meth:`SimulationResult.load` reads it back; :meth:`~SimulationResult.export` writes the folder
+for people: :meth:`~SimulationResult.to_csv` (``timeseries.csv``), the netCDF file
+(``result.nc``), :meth:`~SimulationResult.to_mat` (``result.mat``) and the figures
+(``simulation.png``).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from .config.loader import toml_clean
 from .layout import REC_COLUMNS, STATUS_MESSAGES
 from .plotting.observer import plot_estimate
 from .plotting.simulation import plot_simulation
-from .protocol import to_jsonable  # noqa: F401 - the package's one JSON encoder, re-exported
+from .protocol import (
+    ATTR_CONFIG,
+    ATTR_VERSION,
+    GriddedResult,
+    json_attr,
+    read_attr,
+    read_json_attr,
+    to_jsonable,  # noqa: F401 - the package's one JSON encoder, re-exported
+)
 
 __all__ = ["SimulationResult", "STATUS_MESSAGES", "CSV_COLUMNS", "to_jsonable", "integrate_path"]
 
@@ -45,7 +57,7 @@ _LONG = {"beta": "sideslip angle β", "r": "yaw rate r", "delta1": "front steeri
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(GriddedResult):
     """Outcome of :func:`singletrack.simulation` (never None; check ``success``).
 
     Attributes
@@ -84,8 +96,6 @@ class SimulationResult:
     xi: np.ndarray
     z: np.ndarray
     z_delta: np.ndarray
-    status: int
-    message: str
     t_end: float
     scheme: str
     grid: dict
@@ -109,10 +119,6 @@ class SimulationResult:
         if self.vx is None:
             return np.full((self.t.size, 3), np.nan)
         return integrate_path(self.t, self.X[:, 0], self.X[:, 1], self.vx)
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
 
     @property
     def beta(self) -> np.ndarray:
@@ -154,8 +160,11 @@ class SimulationResult:
 
         return tomli_w.dumps(toml_clean(self.config))
 
+    def _payload(self) -> dict:
+        return self.summary()
+
     def summary(self) -> dict:
-        """The ``--json`` summary: status, message, t_end, max |δ₁| [deg] and more."""
+        """The ``--json`` summary: status, message, t_end, max |δ₁| [deg] and more (:meth:`to_dict`)."""
         def mx(a):
             return float(np.max(np.abs(a))) if a.size else None
 
@@ -182,8 +191,16 @@ class SimulationResult:
         }
 
     # --- xarray / files -------------------------------------------------------------------
+    legacy_title = "singletrack ODE-PDE simulation"
+
     def to_xarray(self):
-        """An :class:`xarray.Dataset`: time series over ``t``, profiles over (``t_z``, ``axle``, ``xi``)."""
+        """An :class:`xarray.Dataset`: time series over ``t``, profiles over (``t_z``, ``axle``, ``xi``).
+
+        Attributes: ``singletrack_version`` (the version that ran it), ``config_toml`` (the
+        resolved config), ``status``, ``message``, ``scheme``, ``grid`` and ``stats`` (JSON),
+        ``t_end``, ``x_star``, ``vx`` (NaN: not recorded) and ``has_estimate`` (1: ``beta_hat``,
+        ``r_hat`` are an observer's estimate; 0: the state itself).
+        """
         import xarray as xr
 
         cols = self.columns()
@@ -191,19 +208,20 @@ class SimulationResult:
         data["z"] = (("t_z", "axle", "xi"), self.z, {"units": "-", "long_name": "bristle deflection z_i(ξ, t)"})
         data["z_delta"] = (("t_z", "axle", "xi"), self.z_delta,
                            {"units": "-", "long_name": "z_δ = z − ẑ(ξ, α(X(t), U(t)))"})
-        import json
-
         attrs = {
-            "title": "singletrack ODE-PDE simulation",
-            "version": self.version,
+            "title": self.legacy_title,
+            ATTR_VERSION: self.version,
             "status": int(self.status),
             "message": self.message,
             "scheme": self.scheme,
-            "grid": json.dumps(toml_clean(self.grid)),
+            "grid": json_attr(self.grid),
             "dt": float(self.grid.get("dt", float("nan"))),
             "t_end": float(self.t_end),
             "x_star": [float(v) for v in self.x_star],
-            "config": self.config_toml(),
+            ATTR_CONFIG: self.config_toml(),
+            "stats": json_attr(self.stats),
+            "vx": float("nan") if self.vx is None else float(self.vx),
+            "has_estimate": int(self.X_hat is not None),
             "norm_definition": "sqrt(|X-X*|^2 + sum_i int_0^1 (z_i - zhat_i(xi, alpha_i(t)))^2 dxi)",
         }
         return xr.Dataset(
@@ -214,17 +232,44 @@ class SimulationResult:
             attrs=attrs,
         )
 
+    @classmethod
+    def from_xarray(cls, ds) -> "SimulationResult":
+        """The inverse of :meth:`to_xarray` (files of earlier versions too: ``version``, ``config``).
+
+        The arrays are the stored ones, bit for bit; the path (:attr:`path`) is integrated
+        again from them and ``vx``.
+        """
+        a = ds.attrs
+
+        def pair(x, y):
+            return np.column_stack([ds[x].values, ds[y].values]) if ds.sizes.get("t", 0) else np.zeros((0, 2))
+
+        vx = float(a.get("vx", float("nan")))
+        has_est = int(a["has_estimate"]) if "has_estimate" in a else int("beta_hat" in ds)
+        return cls(
+            t=np.asarray(ds["t"].values), X=pair("beta", "r"), U=pair("delta1", "delta2"), Fy=pair("Fy1", "Fy2"),
+            alpha=pair("alpha1", "alpha2"), norm=np.asarray(ds["norm"].values), z1=pair("z1_front", "z1_rear"),
+            t_z=np.asarray(ds["t_z"].values), xi=np.asarray(ds["xi"].values), z=np.asarray(ds["z"].values),
+            z_delta=np.asarray(ds["z_delta"].values), t_end=float(a["t_end"]), scheme=str(a["scheme"]),
+            grid=read_json_attr(a["grid"]), x_star=np.asarray(a["x_star"], dtype=float).reshape(2),
+            version=str(read_attr(a, ATTR_VERSION, "")),
+            config=tomllib.loads(str(read_attr(a, ATTR_CONFIG, ""))),
+            stats=read_json_attr(a["stats"]) if "stats" in a else {},
+            vx=None if math.isnan(vx) else vx, X_hat=pair("beta_hat", "r_hat") if has_est else None,
+            status=int(a["status"]), message=str(a["message"]))
+
+    @classmethod
+    def load(cls, path) -> "SimulationResult":
+        """Read a file written by :meth:`save`, or the ``result.nc`` of a folder written by :meth:`export`."""
+        p = Path(path)
+        return super().load(p / "result.nc" if p.is_dir() else p)
+
     def to_csv(self, path) -> Path:
         """``timeseries.csv``: header ``t,beta,r,delta1,delta2,Fy1,Fy2,alpha1,alpha2,norm,...``."""
         path = Path(path)
         cols = self.columns()
         arr = np.column_stack([cols[k] for k in CSV_COLUMNS]) if self.t.size else np.zeros((0, len(CSV_COLUMNS)))
         np.savetxt(path, arr, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g")
-        return path
-
-    def to_netcdf(self, path) -> Path:
-        path = Path(path)
-        self.to_xarray().to_netcdf(path)
         return path
 
     def to_mat(self, path) -> Path:
@@ -245,8 +290,22 @@ class SimulationResult:
 
         return plot_simulation(self)
 
-    def save(self, folder, plot: bool = True) -> list[Path]:
-        """Write timeseries.csv, result.nc, result.mat (and simulation.png) into ``folder``."""
+    def save(self, path, plot=None):
+        """Write the result as one netCDF file at ``path`` (``.nc`` appended when it has no suffix).
+
+        ``save(folder)`` on an existing folder, or with ``plot``, is the folder export of
+        earlier versions: deprecated, it warns and calls :meth:`export`.
+        """
+        if plot is not None or Path(path).is_dir():
+            warnings.warn("SimulationResult.save(folder) writing the CSV, .mat, netCDF and figure files is "
+                          "deprecated: call export(folder) for the folder, save(path) for one netCDF file",
+                          DeprecationWarning, stacklevel=2)
+            return self.export(path, plot=True if plot is None else plot)
+        return super().save(path)
+
+    def export(self, folder, plot: bool = True) -> list[Path]:
+        """Write ``timeseries.csv``, ``result.nc`` (the file of :meth:`save`), ``result.mat`` and,
+        with ``plot``, ``simulation.png`` (and ``observer.png`` with an observer) into ``folder``."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         out = [self.to_csv(folder / "timeseries.csv"), self.to_netcdf(folder / "result.nc"),

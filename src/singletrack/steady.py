@@ -28,6 +28,7 @@ from scipy import optimize
 
 from .errors import ParameterError
 from .model import AxleModel, SingleTrack
+from .protocol import GriddedResult, json_attr, read_json_attr
 from .special import dphi1, phi1
 from .tire.pressure import grading_level
 
@@ -121,48 +122,55 @@ def cornering_stiffness(ax: AxleModel, alpha):
 
 
 @dataclass(frozen=True)
-class SteadyState:
+class SteadyState(GriddedResult):
     """Steady tire forces and stiffnesses at given slip angles.
 
     Attributes
     ----------
-    alpha : ndarray, shape (n,)
-        Slip angles [rad].
+    alpha : ndarray, shape (n,) or (n, 2)
+        Slip angles [rad] (one per point for both axles, or one per point and axle).
     Fy : ndarray, shape (n, 2)
         :math:`\\hat F_{y1}, \\hat F_{y2}` [N].
     C : ndarray, shape (n, 2)
         :math:`\\tilde C_1, \\tilde C_2` [N/rad].
+    status, message
+        0, "ok" (the forces are closed-form quadratures).
     """
 
     alpha: np.ndarray
     Fy: np.ndarray
     C: np.ndarray
-    status: int = 0
-    message: str = "ok"
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
-
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         return {
-            "alpha": self.alpha.tolist(),
-            "Fy_front": self.Fy[:, 0].tolist(),
-            "Fy_rear": self.Fy[:, 1].tolist(),
-            "C_front": self.C[:, 0].tolist(),
-            "C_rear": self.C[:, 1].tolist(),
+            "alpha": self.alpha,
+            "Fy_front": self.Fy[:, 0],
+            "Fy_rear": self.Fy[:, 1],
+            "C_front": self.C[:, 0],
+            "C_rear": self.C[:, 1],
         }
 
     def to_xarray(self):
+        """``Fy`` and ``C`` over (``alpha``, ``axle``); per-axle slip angles over (``point``, ``axle``)."""
         import xarray as xr
 
-        return xr.Dataset(
-            {
-                "Fy": (("alpha", "axle"), self.Fy, {"units": "N", "long_name": "steady axle force"}),
-                "C": (("alpha", "axle"), self.C, {"units": "N/rad", "long_name": "cornering stiffness"}),
-            },
-            coords={"alpha": ("alpha", self.alpha, {"units": "rad"}), "axle": ["front", "rear"]},
-        )
+        per_axle = np.ndim(self.alpha) == 2
+        dims = ("point", "axle") if per_axle else ("alpha", "axle")
+        data = {"Fy": (dims, self.Fy, {"units": "N", "long_name": "steady axle force"}),
+                "C": (dims, self.C, {"units": "N/rad", "long_name": "cornering stiffness"})}
+        coords = {"axle": ["front", "rear"]}
+        if per_axle:
+            data["alpha"] = (dims, self.alpha, {"units": "rad", "long_name": "slip angle per axle"})
+        else:
+            coords["alpha"] = ("alpha", self.alpha, {"units": "rad"})
+        return xr.Dataset(data, coords=coords, attrs={"status": int(self.status), "message": self.message})
+
+    @classmethod
+    def from_xarray(cls, ds) -> "SteadyState":
+        """The inverse of :meth:`to_xarray`."""
+        return cls(alpha=np.asarray(ds["alpha"].values), Fy=np.asarray(ds["Fy"].values),
+                   C=np.asarray(ds["C"].values), status=int(ds.attrs.get("status", 0)),
+                   message=str(ds.attrs.get("message", "ok")))
 
 
 def steady_state(model: SingleTrack, alpha) -> SteadyState:
@@ -187,7 +195,7 @@ def steady_state(model: SingleTrack, alpha) -> SteadyState:
 
 
 @dataclass(frozen=True)
-class Equilibrium:
+class Equilibrium(GriddedResult):
     """An equilibrium ``eq:equilibrium`` with its status.
 
     Attributes
@@ -202,8 +210,13 @@ class Equilibrium:
         :math:`F_y^*` [N].
     C : ndarray (2,)
         :math:`\\tilde C(\\alpha^*)` [N/rad].
+    residual : float
+        :math:`|f(X^*, F_y^*)|` of the vehicle equations.
+    extra : dict
+        What the solver adds (e.g. the operating point asked for).
     status : int
         0 converged, < 0 failure (then the arrays hold the last iterate).
+    message : str
     """
 
     X: np.ndarray
@@ -211,14 +224,9 @@ class Equilibrium:
     alpha: np.ndarray
     Fy: np.ndarray
     C: np.ndarray
-    status: int = 0
-    message: str = "converged"
     residual: float = 0.0
     extra: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
+    message: str = field(default="converged", kw_only=True)
 
     def to_xarray(self):
         """The equilibrium as an :class:`xarray.Dataset` (variables over ``axle``)."""
@@ -228,11 +236,21 @@ class Equilibrium:
             {"U": ("axle", self.U, {"units": "rad"}), "alpha": ("axle", self.alpha, {"units": "rad"}),
              "Fy": ("axle", self.Fy, {"units": "N"}), "C": ("axle", self.C, {"units": "N/rad"})},
             coords={"axle": ["front", "rear"]},
-            attrs={"beta": float(self.X[0]), "r": float(self.X[1]), "status": self.status,
-                   "message": self.message, "residual": self.residual},
+            attrs={"beta": float(self.X[0]), "r": float(self.X[1]), "status": int(self.status),
+                   "message": self.message, "residual": float(self.residual), "extra": json_attr(self.extra)},
         )
 
-    def to_dict(self) -> dict:
+    @classmethod
+    def from_xarray(cls, ds) -> "Equilibrium":
+        """The inverse of :meth:`to_xarray`."""
+        a = ds.attrs
+        return cls(X=np.array([float(a["beta"]), float(a["r"])]), U=np.asarray(ds["U"].values),
+                   alpha=np.asarray(ds["alpha"].values), Fy=np.asarray(ds["Fy"].values),
+                   C=np.asarray(ds["C"].values), residual=float(a.get("residual", 0.0)),
+                   extra=read_json_attr(a["extra"]) if "extra" in a else {}, status=int(a["status"]),
+                   message=str(a["message"]))
+
+    def _payload(self) -> dict:
         return {
             "status": self.status,
             "success": self.success,
@@ -241,9 +259,9 @@ class Equilibrium:
             "r": float(self.X[1]),
             "delta1": float(self.U[0]),
             "delta2": float(self.U[1]),
-            "alpha": self.alpha.tolist(),
-            "Fy": self.Fy.tolist(),
-            "C": self.C.tolist(),
+            "alpha": self.alpha,
+            "Fy": self.Fy,
+            "C": self.C,
             "residual": self.residual,
         }
 
@@ -253,7 +271,8 @@ def _pack(model, X, U, status, message, **extra):
     ss = steady_state(model, al[None, :])
     Fy, C = ss.Fy[0], ss.C[0]
     res = float(np.linalg.norm(model.vehicle_rhs(X, Fy)))
-    return Equilibrium(np.asarray(X, float), np.asarray(U, float), al, Fy, C, status, message, res, extra)
+    return Equilibrium(np.asarray(X, float), np.asarray(U, float), al, Fy, C, res, extra, status=status,
+                       message=message)
 
 
 class _Inverse:

@@ -33,6 +33,7 @@ from ..checks import RANGES, check_key
 from ..errors import ConfigError
 from ..model import AxleModel
 from ..params import TireParams
+from ..protocol import Result
 from ..steady import steady_force
 from ..tire.friction import Constant, Stribeck
 from ..tire.tir import read_tir
@@ -46,7 +47,7 @@ _N_FIT = 80
 
 
 @dataclass(frozen=True)
-class FrictionFit:
+class FrictionFit(Result):
     """The fitted friction law and how well the model's steady force matches the Magic Formula.
 
     Attributes
@@ -73,14 +74,9 @@ class FrictionFit:
     alpha_peak: float
     rms_percent: float
     peak_error_percent: float
-    status: int = 0
-    message: str = "converged"
+    message: str = field(default="converged", kw_only=True)
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
-
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         return {"law": self.law.to_config(), "alpha_peak": self.alpha_peak,
                 "alpha_peak_deg": math.degrees(self.alpha_peak),
                 "rms_percent": self.rms_percent, "peak_error_percent": self.peak_error_percent,
@@ -88,7 +84,7 @@ class FrictionFit:
 
 
 @dataclass(frozen=True)
-class TirImport:
+class TirImport(Result):
     """What a ``.tir`` file gives at one load, and the model tire made from it.
 
     Attributes
@@ -111,6 +107,10 @@ class TirImport:
     model_relaxation_length : float
         The model tire's own σ [m] (equal to the file's for a flexible carcass).
     mf : MagicFormulaTire
+    vx : float
+        Speed of the Stribeck fit's sliding speed [m/s].
+    status, message
+        Those of the fit unless given.
     """
 
     format: str
@@ -124,16 +124,16 @@ class TirImport:
     model_relaxation_length: float
     mf: object = field(repr=False)
     vx: float = 20.0
+    status: int | None = field(default=None, kw_only=True)
+    message: str | None = field(default=None, kw_only=True)
 
-    @property
-    def status(self) -> int:
-        return self.fit.status
+    def __post_init__(self):
+        if self.status is None:
+            object.__setattr__(self, "status", self.fit.status)
+        if self.message is None:
+            object.__setattr__(self, "message", self.fit.message)
 
-    @property
-    def message(self) -> str:
-        return self.fit.message
-
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         t = self.tire
         return {
             "file": self.mf.path, "format": self.format, "load": self.load,
@@ -222,7 +222,7 @@ def fit_friction(mf, tire, Fz: float, *, law: str = "constant", vx: float = 20.0
                    f"peak-force error {peak:+.3g} % of the Magic Formula peak {F_pk:.6g} N")
         if law == "stribeck" and at_bound:
             message += "; at a bound of the fit: " + ", ".join(at_bound)
-    return FrictionFit(fitted.mu, alpha, F_mf, F_model, a_pk, rms, peak, status, message)
+    return FrictionFit(fitted.mu, alpha, F_mf, F_model, a_pk, rms, peak, status=status, message=message)
 
 
 def import_tir(path, load: float, *, tire=None, carcass: str = "flexible", law: str = "constant",

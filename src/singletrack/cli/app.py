@@ -26,7 +26,7 @@ __all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_o
 
 def emit_json(obj) -> None:
     """Print ``obj`` as strict JSON (non-finite numbers as null) on stdout."""
-    from ..results import to_jsonable  # lazily: the results room loads the compiled schemes
+    from ..protocol import to_jsonable  # the package's one JSON encoder
 
     click.echo(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
 

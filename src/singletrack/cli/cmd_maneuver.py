@@ -35,15 +35,15 @@ def save_maneuver(res, folder, plot: bool = True) -> list[str]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     files = []
-    (folder / "metrics.json").write_text(json.dumps(res.to_dict(), indent=2, allow_nan=False))
+    (folder / "metrics.json").write_text(res.to_json(indent=2))
     files.append(str(folder / "metrics.json"))
     if res.name == "step":
-        files += [str(p) for p in res.runs[0].save(folder / "full", plot=plot)]
-        files += [str(p) for p in res.reduced_runs[0].save(folder / "reduced", plot=False)]
+        files += [str(p) for p in res.runs[0].export(folder / "full", plot=plot)]
+        files += [str(p) for p in res.reduced_runs[0].export(folder / "reduced", plot=False)]
         if plot:
             files.append(_save_fig(pm.plot_step(res), folder / "step.png"))
     elif res.name == "frequency":
-        files += [str(p) for p in res.runs[0].save(folder / "full", plot=False)]
+        files += [str(p) for p in res.runs[0].export(folder / "full", plot=False)]
         files.append(str(res.data["exact"].to_netcdf(folder / "frequency.nc")))
         if plot:
             files.append(_save_fig(pm.plot_frequency_check(res), folder / "frequency_check.png"))
@@ -79,6 +79,9 @@ def _series_netcdf(res, path):
     import numpy as np
     import xarray as xr
 
+    from ..protocol import ATTR_VERSION, save_dataset
+    from ..version import __version__
+
     runs, reds = res.runs, res.reduced_runs
     longest = max([*runs, *reds], key=lambda r: r.t.size)
     t = longest.t
@@ -101,9 +104,9 @@ def _series_netcdf(res, path):
          "r_reduced": (("amplitude", "t"), stack(lambda k: reds[k].r), {"units": "rad/s"}),
          "y_reduced": (("amplitude", "t"), stack(lambda k: reds[k].path[:, 2]), {"units": "m"})},
         coords={"amplitude": ("amplitude", amp, {"units": "deg (handwheel)"}), "t": ("t", t, {"units": "s"})},
-        attrs={"title": "FMVSS 126 sine-with-dwell series", "A_deg": res.metrics["A_deg"], "status": res.status,
-               "message": res.message, "metrics": json.dumps(res.to_dict()["metrics"])})
-    ds.to_netcdf(path)
+        attrs={"title": "FMVSS 126 sine-with-dwell series", ATTR_VERSION: __version__, "A_deg": res.metrics["A_deg"],
+               "status": res.status, "message": res.message, "metrics": json.dumps(res.to_dict()["metrics"])})
+    save_dataset(ds, path)
     return str(path)
 
 

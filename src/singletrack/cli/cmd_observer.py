@@ -138,7 +138,7 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
         fig.savefig(folder / "chart.png", dpi=150)
         files["chart.png"] = str(folder / "chart.png")
     st = ds["status"].values
-    d = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
+    d = dict(ds.attrs)  # numpy values: emit_json's to_jsonable converts them
     d.update({"cells": int(st.size), "cells_failed": int((st < 0).sum()), "cells_uncertified": int((st > 0).sum()),
               "unstable": int((ds["max_real"].values > 0).sum()), "files": files,
               "vx": ds["vx"].values.tolist(), "y": ds["y"].values.tolist(),

@@ -5,7 +5,6 @@ Registered on :data:`singletrack.cli.main` when :mod:`singletrack.cli` imports t
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -59,10 +58,7 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, clos
     folder.mkdir(parents=True, exist_ok=True)
     fig = plot_phase(P)
     fig.savefig(folder / "phase.png", dpi=150)
-    d = P.to_dict()
-    from ..results import to_jsonable
-
-    (folder / "phase.json").write_text(json.dumps(to_jsonable(d)))
+    (folder / "phase.json").write_text(P.to_json())
     summary = {"status": P.status, "message": P.message, "equilibria": P.equilibria, "loop": P.loop,
                "trajectories": {"reduced": len(P.reduced), "full": len(P.full)},
                "separatrices": len(P.separatrices),

@@ -28,7 +28,7 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
 
     cfg = load_from_cli(config, preset, sets)
     res = simulate(cfg, progress=False if quiet else None)
-    files = res.save(out, plot=not no_plot)
+    files = res.export(out, plot=not no_plot)
     summary = res.summary()
     summary["files"] = [str(f) for f in files]
     if as_json:

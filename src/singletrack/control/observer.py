@@ -51,6 +51,7 @@ import numpy as np
 
 from ..checks import RANGES
 from ..errors import ConfigError, DesignError
+from ..protocol import Result
 
 __all__ = ["OUTPUTS", "ObserverDesign", "Detectability", "output_matrices", "output_split", "check_detectability",
            "design_observer", "observer_from_section", "check_outputs"]
@@ -189,7 +190,7 @@ def check_detectability(A, C, tol: float = _PBH_TOL) -> Detectability:
 
 
 @dataclass(frozen=True)
-class ObserverDesign:
+class ObserverDesign(Result):
     r"""An observer :math:`\dot{\hat x} = A\hat x + Bu + L(y - C\hat x - Du)` of the reduced model.
 
     Attributes
@@ -209,6 +210,10 @@ class ObserverDesign:
         Kalman: the steady error covariance P.
     process_noise, measurement_noise : tuple or None
         Kalman intensities.
+    status, message
+        0 and "ok" for a design (a design that cannot be made raises :class:`DesignError`).
+    sim : dict
+        Options of the sampled observer of a simulation (noise, bias, sample rate, seed, initial).
     """
 
     L: np.ndarray
@@ -224,29 +229,19 @@ class ObserverDesign:
     poles: tuple | None = None
     process_noise: tuple | None = None
     measurement_noise: tuple | None = None
-    status: int = 0
-    message: str = "ok"
     sim: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
 
     @property
     def error_matrix(self) -> np.ndarray:
         r""":math:`\tilde A_1 - LC_y`: the reduced estimation-error dynamics."""
         return self.A - self.L @ self.C
 
-    def to_dict(self) -> dict:
-        ev = sorted(self.eigenvalues, key=lambda e: (-e.real, -e.imag))
+    def _payload(self) -> dict:
         return {
-            "outputs": list(self.outputs), "method": self.method, "L": self.L.tolist(),
-            "C": self.C.tolist(), "D": self.D.tolist(),
-            "eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
-            "poles": None if self.poles is None else list(self.poles),
-            "process_noise": None if self.process_noise is None else list(self.process_noise),
-            "measurement_noise": None if self.measurement_noise is None else list(self.measurement_noise),
-            "covariance": None if self.covariance is None else self.covariance.tolist(),
+            "outputs": list(self.outputs), "method": self.method, "L": self.L, "C": self.C, "D": self.D,
+            "eigenvalues": np.asarray(sorted(self.eigenvalues, key=lambda e: (-e.real, -e.imag)), dtype=complex),
+            "poles": self.poles, "process_noise": self.process_noise, "measurement_noise": self.measurement_noise,
+            "covariance": self.covariance,
             "detectability": self.detectability.to_dict(), "status": self.status, "message": self.message,
         }
 

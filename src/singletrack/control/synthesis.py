@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
+from ..protocol import GriddedResult
 from ..reduced import ReducedModel, tau_X
 
 __all__ = ["Design", "design", "controllability_rank", "place_single"]
@@ -32,7 +33,7 @@ def controllability_rank(A, B, tol: float | None = None) -> tuple[int, float]:
 
 
 @dataclass(frozen=True)
-class Design:
+class Design(GriddedResult):
     """A designed gain and the reduced closed loop it gives.
 
     Attributes
@@ -45,6 +46,8 @@ class Design:
     ratio_closed : float
         :math:`\\tau_z/\\tau_X^*`.
     method : str
+    status, message
+        0 and "ok" for a design (a design that cannot be made raises :class:`DesignError`).
     """
 
     F: np.ndarray
@@ -52,15 +55,9 @@ class Design:
     tau_X_closed: float
     ratio_closed: float
     method: str
-    status: int = 0
-    message: str = "ok"
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
 
     def to_xarray(self):
-        """The gain and the reduced closed-loop eigenvalues as an :class:`xarray.Dataset`."""
+        """The gain and the reduced closed-loop eigenvalues (rightmost first) as an :class:`xarray.Dataset`."""
         import xarray as xr
 
         ev = np.asarray(sorted(self.closed_loop_eigenvalues, key=lambda e: -e.real))
@@ -72,11 +69,20 @@ class Design:
                    self.ratio_closed, "status": self.status, "message": self.message},
         )
 
-    def to_dict(self) -> dict:
+    @classmethod
+    def from_xarray(cls, ds) -> "Design":
+        """The inverse of :meth:`to_xarray` (the eigenvalues in its order: rightmost first)."""
+        a = ds.attrs
+        ev = np.asarray(ds["eigenvalue_real"].values) + 1j * np.asarray(ds["eigenvalue_imag"].values)
+        return cls(F=np.asarray(ds["F"].values), closed_loop_eigenvalues=ev, tau_X_closed=float(a["tau_X_closed"]),
+                   ratio_closed=float(a["ratio_tau_z_tau_X_closed"]), method=str(a["method"]),
+                   status=int(a["status"]), message=str(a["message"]))
+
+    def _payload(self) -> dict:
         return {
-            "F": self.F.tolist(),
-            "closed_loop_eigenvalues": [[float(e.real), float(e.imag)]
-                                        for e in sorted(self.closed_loop_eigenvalues, key=lambda e: -e.real)],
+            "F": self.F,
+            "closed_loop_eigenvalues": np.asarray(sorted(self.closed_loop_eigenvalues, key=lambda e: -e.real),
+                                                  dtype=complex),
             "tau_X_closed": self.tau_X_closed if math.isfinite(self.tau_X_closed) else None,
             "ratio_tau_z_tau_X_closed": self.ratio_closed,
             "method": self.method,

@@ -1,22 +1,18 @@
-"""The status fields shared by the results of :mod:`singletrack.regional`."""
+"""The base of the results of :mod:`singletrack.regional`: the result protocol plus ``extra``."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..protocol import Result
+
 
 @dataclass(frozen=True)
-class Outcome:
-    """``status`` (≥ 0 success; < 0 failure, said in ``message``), ``message`` and ``extra``.
+class Outcome(Result):
+    """:class:`singletrack.protocol.Result` (``status``, ``message``, ``success``, ``to_dict``) with ``extra``.
 
-    The fields are keyword-only, so that a result dataclass deriving from this one keeps its
-    own fields first.
+    ``extra`` (what a search or a run adds: timings, notes) is keyword-only like ``status`` and
+    ``message``, so that a result dataclass deriving from this one keeps its own fields first.
     """
 
-    status: int = field(default=0, kw_only=True)
-    message: str = field(default="ok", kw_only=True)
     extra: dict = field(default_factory=dict, kw_only=True)
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0

@@ -53,6 +53,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from ..control.laws import feedback_law
 from ..reduced import reduced_jacobian, reduced_rhs
 from ..steady import cornering_stiffness
+from ._outcome import Outcome
 
 __all__ = ["Certificate", "certify"]
 
@@ -61,7 +62,7 @@ SAFETY = 0.8
 
 
 @dataclass(frozen=True)
-class Certificate:
+class Certificate(Outcome):
     """A certified sub-level set {V(X − X*) ≤ c} of V(e) = eᵀPe.
 
     Attributes
@@ -76,7 +77,11 @@ class Certificate:
         Bounds of |F̂_i''| used [N/rad²].
     radius : ndarray (2,)
         Half-widths of the set in β [rad] and r [rad/s].
+    status : int
+        0 a set certified (c > 0); −1 none: the reduced loop is not Hurwitz at X*; −2 none: the
+        steering is saturated at X*.
     message : str
+        The certified inequality, or why there is no set.
     """
 
     x_star: np.ndarray
@@ -84,7 +89,6 @@ class Certificate:
     c: float
     M: np.ndarray
     radius: np.ndarray
-    message: str = ""
     c_taylor: float = 0.0
 
     def value(self, X) -> np.ndarray:
@@ -95,10 +99,9 @@ class Certificate:
     def inside(self, X, level: float = 1.0) -> np.ndarray:
         return self.value(X) <= level * self.c
 
-    def to_dict(self) -> dict:
-        return {"x_star": self.x_star.tolist(), "P": self.P.tolist(), "c": self.c, "c_taylor": self.c_taylor,
-                "M": self.M.tolist(),
-                "radius": self.radius.tolist(), "message": self.message}
+    def _payload(self) -> dict:
+        return {"x_star": self.x_star, "P": self.P, "c": self.c, "c_taylor": self.c_taylor, "M": self.M,
+                "radius": self.radius, "message": self.message}
 
 
 def _second_derivative_bound(model, i: int, lo: float, hi: float) -> float:
@@ -129,7 +132,8 @@ def certify(model, eq, gain=None, saturation=None) -> Certificate:
     A = reduced_jacobian(model, C, F)
     ev = np.linalg.eigvals(A)
     if not np.all(ev.real < 0):
-        return Certificate(xs, np.eye(2), 0.0, np.zeros(2), np.zeros(2), "the reduced loop is not Hurwitz here")
+        return Certificate(xs, np.eye(2), 0.0, np.zeros(2), np.zeros(2), status=-1,
+                           message="the reduced loop is not Hurwitz here")
     P = solve_continuous_lyapunov(A.T, -np.eye(2))
     P = 0.5 * (P + P.T)
     Pinv = np.linalg.inv(P)
@@ -150,7 +154,8 @@ def certify(model, eq, gain=None, saturation=None) -> Certificate:
             if np.any(f != 0):
                 room = float(saturation) - abs(U0[j])
                 if room <= 0:
-                    return Certificate(xs, P, 0.0, np.zeros(2), np.zeros(2), "the steering is saturated at X*")
+                    return Certificate(xs, P, 0.0, np.zeros(2), np.zeros(2), status=-2,
+                                       message="the steering is saturated at X*")
                 c_sat = min(c_sat, room * room / float(f @ Pinv @ f))
 
     def bound(c):
@@ -175,9 +180,8 @@ def certify(model, eq, gain=None, saturation=None) -> Certificate:
     c_s = _sampled_level(model, eq, F, saturation, P, L, max(lo, 1e-16))
     c = max(c_t, c_s)
     radius = np.sqrt(c * np.diag(Pinv))
-    return Certificate(xs, P, float(c), M, radius,
-                       f"V̇ ≤ −|e|²/2 on V ≤ {c:.4g} (sampled; Taylor-certified V ≤ {c_t:.4g}), reduced loop",
-                       float(c_t))
+    return Certificate(xs, P, float(c), M, radius, float(c_t), status=0,
+                       message=f"V̇ ≤ −|e|²/2 on V ≤ {c:.4g} (sampled; Taylor-certified V ≤ {c_t:.4g}), reduced loop")
 
 
 def _sampled_level(model, eq, F, saturation, P, L, c0) -> float:

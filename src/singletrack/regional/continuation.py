@@ -30,19 +30,17 @@ stability at each point, and the changes of type along the ``fold`` dimension;
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from ..charts.result import save_dataset
 from ..checks import check_key, check_number
 from ..config import params_to_dict
 from ..config.loader import toml_clean
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..protocol import ATTR_CONFIG, ATTR_VERSION, GriddedResult, json_attr, read_attr, read_json_attr
 from ..reduced import reduced_jacobian
 from ..steady import steady_state
 from ..tabulated import force_many
@@ -133,7 +131,7 @@ class Branch:
 
 
 @dataclass(frozen=True)
-class EquilibriumBranches(Outcome):
+class EquilibriumBranches(Outcome, GriddedResult):
     """Branches of equilibria in one parameter.
 
     Attributes
@@ -150,7 +148,7 @@ class EquilibriumBranches(Outcome):
         The arguments of the continuation (``alpha_max``, ``n``, ``delta1``, ``delta2``, ``values``).
     config_toml : str
         The vehicle and tire parameters as TOML.
-    status, message
+    status, message, extra
     """
 
     parameter: str
@@ -159,7 +157,10 @@ class EquilibriumBranches(Outcome):
     settings: dict = field(default_factory=dict)
     config_toml: str = ""
 
-    def to_dict(self) -> dict:
+    legacy_title = "singletrack equilibrium branches"
+    file_description = "a branches.nc written by `singletrack branches`"
+
+    def _payload(self) -> dict:
         return {"parameter": self.parameter, "status": self.status, "message": self.message,
                 "branches": [b.to_dict() for b in self.branches], "folds": self.folds}
 
@@ -199,11 +200,11 @@ class EquilibriumBranches(Outcome):
         ``vx``, ``alpha`` (on ``axle``), ``type`` and ``stable`` (1 where the reduced model is
         stable, ``eq:A1tilde``). Per fold: ``fold_branch``, ``fold_index`` (the point within its
         branch), ``fold_delta1``, …, ``fold_from``, ``fold_to``, ``fold_stability_changes``.
-        Attributes: ``parameter``, ``status``, ``message``, ``settings`` (JSON), ``config``
-        (TOML), ``version``.
+        Attributes: ``parameter``, ``status``, ``message``, ``settings`` and ``extra`` (JSON),
+        ``config_toml`` (:data:`~singletrack.protocol.ATTR_CONFIG`: TOML) and
+        ``singletrack_version``.
         """
         import xarray as xr
-
 
         bs = self.branches
         idx = np.concatenate([np.full(len(b.delta1), i) for i, b in enumerate(bs)]) if bs else np.zeros(0, int)
@@ -234,14 +235,10 @@ class EquilibriumBranches(Outcome):
         return xr.Dataset(
             data, coords={"branch": ("point", idx.astype(np.int64), {"long_name": "branch index"}),
                           "axle": ["front", "rear"]},
-            attrs={"title": "singletrack equilibrium branches", "version": __version__,
+            attrs={"title": self.legacy_title, ATTR_VERSION: __version__,
                    "parameter": self.parameter, "status": int(self.status), "message": self.message,
-                   "branches": len(bs), "settings": json.dumps(self.settings), "config": self.config_toml})
-
-    def save(self, path) -> Path:
-        """Write ``branches.nc`` (netCDF, atomically)."""
-
-        return save_dataset(self.to_xarray(), path)
+                   "branches": len(bs), "settings": json_attr(self.settings), ATTR_CONFIG: self.config_toml,
+                   "extra": json_attr(self.extra)})
 
     @classmethod
     def from_xarray(cls, ds) -> "EquilibriumBranches":
@@ -259,29 +256,21 @@ class EquilibriumBranches(Outcome):
             f.update({"from": str(ds["fold_from"].values[j]), "to": str(ds["fold_to"].values[j]),
                       "stability_changes": bool(ds["fold_stability_changes"].values[j])})
             folds.append(f)
-        return cls(str(ds.attrs["parameter"]), tuple(branches), folds, settings=json.loads(ds.attrs["settings"]),
-                   config_toml=str(ds.attrs.get("config", "")), status=int(ds.attrs["status"]),
-                   message=str(ds.attrs["message"]))
+        a = ds.attrs
+        return cls(str(a["parameter"]), tuple(branches), folds, settings=read_json_attr(a["settings"]),
+                   config_toml=str(read_attr(a, ATTR_CONFIG, "")), status=int(a["status"]),
+                   message=str(a["message"]), extra=read_json_attr(a["extra"]) if "extra" in a else {})
 
 
 def load_branches(path) -> EquilibriumBranches:
-    """Read a ``branches.nc`` written by :meth:`EquilibriumBranches.save`.
+    """Read a ``branches.nc``: :meth:`EquilibriumBranches.load` (kept for its callers).
 
     Raises
     ------
     ConfigError
         For a file that does not exist or is not a dataset of equilibrium branches.
     """
-    import xarray as xr
-
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("path", str(path), "an existing branches.nc file")
-    with xr.open_dataset(path) as ds:
-        if ds.attrs.get("title") != "singletrack equilibrium branches":
-            raise ConfigError("path", str(path), "a branches.nc written by `singletrack branches`",
-                              f"Its title is {ds.attrs.get('title')!r}.")
-        return EquilibriumBranches.from_xarray(ds.load())
+    return EquilibriumBranches.load(path)
 
 
 def _types_along(model, alpha):

@@ -74,14 +74,10 @@ class PhasePortrait(Outcome):
     separatrices: list
     loop: dict
 
-    def to_dict(self) -> dict:
-        def tr(d):
-            return {k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
-
+    def _payload(self) -> dict:
         return {"status": self.status, "message": self.message, "box": self.box, "loop": self.loop,
-                "equilibria": self.equilibria, "reduced": [tr(d) for d in self.reduced],
-                "full": [tr(d) for d in self.full], "separatrices": [tr(d) for d in self.separatrices],
-                "extra": dict(self.extra)}
+                "equilibria": self.equilibria, "reduced": self.reduced, "full": self.full,
+                "separatrices": self.separatrices, "extra": dict(self.extra)}
 
 
 def _range(v, path):

@@ -42,6 +42,7 @@ from scipy import optimize
 from ..checks import check_key
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..protocol import to_jsonable
 from ..reduced import reduced_jacobian, reduced_rhs
 from ..spectra import spectrum
 from ..steady import Equilibrium, steady_force, steady_state
@@ -110,15 +111,16 @@ class EquilibriumPoint:
         return red and (self.full is None or self.full["verdict"] == "stable")
 
     def to_dict(self) -> dict:
-        d = self.equilibrium.to_dict()
-        ev = sorted(self.reduced_eigenvalues, key=lambda e: -e.real)
-        d.update({"type": self.type, "fold": self.fold, "stable": self.stable,
-                  "reduced_eigenvalues": [[float(e.real), float(e.imag)] for e in ev], "note": self.note})
+        """The equilibrium's :meth:`~singletrack.steady.Equilibrium.to_dict` with the type, the
+        reduced eigenvalues ([re, im], rightmost first) and the full spectrum, JSON-safe but for
+        non-finite floats (kept: the caller's encoder decides)."""
+        d = self.equilibrium.to_dict("keep")
+        red = np.asarray(sorted(self.reduced_eigenvalues, key=lambda e: -e.real), dtype=complex)
+        d.update({"type": self.type, "fold": self.fold, "stable": self.stable, "reduced_eigenvalues": red,
+                  "note": self.note})
         if self.full is not None:
-            f = dict(self.full)
-            f["eigenvalues"] = [[float(e.real), float(e.imag)] for e in f["eigenvalues"]]
-            d["full"] = f
-        return d
+            d["full"] = {**self.full, "eigenvalues": np.asarray(self.full["eigenvalues"], dtype=complex)}
+        return to_jsonable(d, nonfinite="keep")
 
 
 @dataclass(frozen=True)
@@ -154,9 +156,9 @@ class EquilibriumSet(Outcome):
         """The points whose type starts with ``kind`` ("stable", "saddle", "unstable", ...)."""
         return [p for p in self.points if p.type.startswith(kind)]
 
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         return {"status": self.status, "success": self.success, "message": self.message,
-                "delta": self.delta.tolist(), "domain": self.domain,
+                "delta": self.delta, "domain": self.domain,
                 "equilibria": [p.to_dict() for p in self.points]}
 
 
@@ -310,7 +312,7 @@ def equilibria(model: SingleTrack, delta=(0.0, 0.0), *, alpha_max: float = math.
         al = model.alpha(X, d)
         ss = steady_state(model, al[None, :])
         res = float(np.linalg.norm(reduced_rhs(model, X, d)))
-        eq = Equilibrium(X, d.copy(), al, ss.Fy[0], ss.C[0], 0, "converged", res)
+        eq = Equilibrium(X, d.copy(), al, ss.Fy[0], ss.C[0], res, status=0, message="converged")
         J = reduced_jacobian(model, ss.C[0])
         ev = np.linalg.eigvals(J)
         kind = "non-hyperbolic" if fold else planar_type(ev)

@@ -67,10 +67,10 @@ def compute(params, gain50, delay50, X0, z0, quick: bool) -> dict:
                 out["distributed"] = {k: dz[k].values for k in ("t_z", "error_observer", "error_quasi_static",
                                                                   "Fy", "Fy_hat")}
             out["cases"][f"{tag}|{name}"] = {
-                "vx": vx, "delay": dl, "gain": F, "observer": ob.to_dict(), "spectrum": sp.to_dict(),
+                "vx": vx, "delay": dl, "gain": F, "observer": ob.to_dict("keep"), "spectrum": sp.to_dict("keep"),
                 "compensator_eigenvalues": np.linalg.eigvals(ob.A + ob.B @ F - ob.L @ ob.C),
                 "sf_spectrum_max_real": sf_sp.max_real,
-                "delay_margin": None if dm is None else dm.to_dict(),
+                "delay_margin": None if dm is None else dm.to_dict("keep"),
                 "sim": {"t": res.t[::10], "beta": res.beta[::10], "r": res.r[::10],
                         "beta_hat": res.X_hat[::10, 0], "r_hat": res.X_hat[::10, 1],
                         "delta1": res.U[::10, 0], "status": res.status, "message": res.message,

@@ -32,10 +32,10 @@ from ..plotting.basin import plot_basin
 from ..plotting.chart import plot_chart
 from ..plotting.paper import plot_ics, plot_pde, plot_spectra, plot_speeds, plot_states, plot_typical_force, plot_vx1
 from ..plotting.phase import plot_phase
+from ..protocol import Result, to_jsonable
 from ..reduced import reduce
 from ..regional import basin, equilibria, load_basin, phase_portrait, ray_threshold
 from ..regional.attraction import PAPER_X0
-from ..results import to_jsonable
 from ..simulation import simulate
 from ..spectra import delay_margin, spectrum
 from ..steady import steady_state
@@ -61,19 +61,23 @@ class StageOutput:
 
 
 @dataclass(frozen=True)
-class Reproduction:
-    """Result of :func:`reproduce`: where everything is, and how each stage went."""
+class Reproduction(Result):
+    """Result of :func:`reproduce`: where everything is, and how each stage went.
+
+    Attributes
+    ----------
+    out : Path
+        The output folder (report, figures, cache).
+    stages : tuple of StageOutput
+    status : int
+        0 every stage succeeded; −1 some failed (``message`` names them, the others ran).
+    message : str
+    """
 
     out: Path
     stages: tuple
-    status: int
-    message: str
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
-
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         return {
             "out": str(self.out), "status": self.status, "message": self.message, "version": __version__,
             "stages": [{"name": s.name, "status": s.status, "message": s.message,
@@ -96,7 +100,8 @@ class Cache:
         self.hits: list[str] = []
 
     def key(self, name: str, inputs) -> str:
-        blob = json.dumps({"stage": name, "inputs": inputs, "version": __version__}, sort_keys=True, default=str)
+        blob = json.dumps(to_jsonable({"stage": name, "inputs": inputs, "version": __version__}, default=str),
+                          sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def get(self, name: str, inputs, compute: Callable[[], dict]) -> dict:
@@ -115,14 +120,9 @@ class Cache:
         data = compute()
         data["_wall_s"] = time.perf_counter() - t0
         tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(_jsonable(data)))
+        tmp.write_text(json.dumps(to_jsonable(data, nonfinite="string")))
         tmp.replace(path)
         return json.loads(path.read_text())
-
-
-def _jsonable(obj):
-
-    return to_jsonable(obj, nonfinite="string")
 
 
 def _save(fig, out: Path, stem: str) -> None:
@@ -227,9 +227,9 @@ def stage_spectra(ctx) -> StageOutput:
                 ("50_closed_delay", 50.0, gain50, delay50), ("1_open", 1.0, None, 0.0), ("1_closed", 1.0, F1, 0.0)]
         for key, vx, F, dl in plan:
             r = spectrum(SingleTrack(ctx.params.with_vx(vx)), gain=F, delay=dl, count=40)
-            cases[key] = {**r.to_dict(), "label": key}
+            cases[key] = {**r.to_dict("keep"), "label": key}
         dm = delay_margin(SingleTrack(ctx.params), gain=np.asarray(gain50))
-        return {"cases": cases, "delay_margin": dm.to_dict(), "gain_1": F1}
+        return {"cases": cases, "delay_margin": dm.to_dict("keep"), "gain_1": F1}
 
     d = ctx.cache.get("spectra", inputs, compute)
 
@@ -397,7 +397,7 @@ def stage_regional(ctx) -> StageOutput:
     def compute():
         E = equilibria(SingleTrack(ctx.params), (0.0, 0.0))
         ks = {m: ray_threshold(ctx.base, model=m, tol=2e-4, t_end=40.0) for m in ("full", "reduced")}
-        out = {"equilibria": E.to_dict(), "k_star": ks, "gain": gain, "delay": delay, "saturation": sat}
+        out = {"equilibria": E.to_dict("keep"), "k_star": ks, "gain": gain, "delay": delay, "saturation": sat}
         for key, kw in (("open", {}), ("closed", {"gain": gain, "delay": delay, "saturation": sat})):
             res = basin(ctx.base, *grids[key], t_end=t_end, out=ctx.out / f"basin_{key}", progress=False,
                         resume=not ctx.cache.force, **kw)
@@ -409,7 +409,7 @@ def stage_regional(ctx) -> StageOutput:
             out[f"basin_{key}"] = d
             P = phase_portrait(ctx.base, beta=(-0.1, 0.1), r=(-0.3, 0.3), n=4 if ctx.quick else 6,
                                t_end=4.0 if ctx.quick else 6.0, **kw)
-            out[f"phase_{key}"] = P.to_dict()
+            out[f"phase_{key}"] = P.to_dict("keep")
         return out
 
     d = ctx.cache.get("regional", {"params": str(ctx.params), "grids": grids, "t_end": t_end, "gain": gain}, compute)
@@ -505,7 +505,7 @@ def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: b
     status = -1 if failed else 0
     msg = "all stages succeeded" if not failed else "failed stages: " + "; ".join(
         f"{s.name} ({s.message})" for s in failed)
-    rep = Reproduction(out, tuple(results), status, msg)
+    rep = Reproduction(out, tuple(results), status=status, message=msg)
     R.write_report(rep, base)
     return rep
 

@@ -39,7 +39,9 @@ from ..errors import ConfigError
 from ..linearization import linearize
 from ..model import SingleTrack
 from ..params import Params
+from ..protocol import ATTR_VERSION, GriddedResult, json_attr, open_dataset, read_json_attr
 from ..spectra.characteristic import transfer_function
+from ..steady import Equilibrium
 from ..version import __version__
 
 __all__ = ["FrequencyResponse", "frequency_response", "OUTPUTS", "evaluate_response", "default_omega",
@@ -127,7 +129,7 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
 
 
 @dataclass(frozen=True)
-class FrequencyResponse:
+class FrequencyResponse(GriddedResult):
     """The exact frequency response of the full model and of the reduced one.
 
     Attributes
@@ -153,6 +155,8 @@ class FrequencyResponse:
         0 success; -1 a non-finite value (a pole of the loop on the imaginary axis: the values there
         are NaN and the others are kept).
     message : str
+    linearization : LinearizedSystem or None
+        The loop it was computed on (:meth:`evaluate` needs it; None for a loaded result).
     """
 
     omega: np.ndarray
@@ -167,13 +171,7 @@ class FrequencyResponse:
     equilibrium: object = field(repr=False)
     vx: float = 0.0
     tau_z: float = 0.0
-    status: int = 0
-    message: str = "ok"
     linearization: object = field(default=None, repr=False, compare=False)
-
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
 
     @property
     def frequency(self) -> np.ndarray:
@@ -193,11 +191,19 @@ class FrequencyResponse:
 
     def evaluate(self, omega, *, reduced: bool = False) -> dict[str, np.ndarray]:
         """The responses at other frequencies ω [rad/s] (same loop and equilibrium)."""
+        if self.linearization is None:
+            raise ConfigError("linearization", None, "the linearized loop of the response",
+                              "A response read from a file has none: compute it with frequency_response().")
         w = check_omega(omega)
         return evaluate_response(self.linearization, 1j * w, reduced=reduced)
 
     def to_xarray(self):
-        """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate."""
+        """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate.
+
+        Per output ``v``: ``v_full``, ``v_reduced`` and the steady gains ``v_steady``,
+        ``v_steady_reduced``; the equilibrium's variables prefixed ``equilibrium_`` (over
+        ``equilibrium_axle``) and its attributes as ``equilibrium_beta``, ``equilibrium_r``, …
+        """
         import xarray as xr
 
         data = {}
@@ -208,58 +214,64 @@ class FrequencyResponse:
                                        {"units": unit, "long_name": long + " (reduced, τ_z → 0)"})
             data[f"{name}_steady"] = (("input",), self.steady_full[name], {"units": unit,
                                                                           "long_name": long + " at ω = 0"})
+            data[f"{name}_steady_reduced"] = (("input",), self.steady_reduced[name],
+                                              {"units": unit, "long_name": long + " at ω = 0 (reduced)"})
+        eq = self.equilibrium.to_xarray()
+        for k, v in eq.data_vars.items():
+            data[f"equilibrium_{k}"] = (("equilibrium_axle",), v.values, dict(v.attrs))
 
         return xr.Dataset(
             data,
             coords={"omega": ("omega", self.omega, {"units": "rad/s", "long_name": "angular frequency ω"}),
                     "f": ("omega", self.frequency, {"units": "Hz", "long_name": "frequency f = ω/2π"}),
                     "input": list(self.inputs)},
-            attrs={"title": "singletrack exact frequency response", "version": __version__,
+            attrs={"title": "singletrack exact frequency response", ATTR_VERSION: __version__,
                    "status": int(self.status), "message": self.message, "vx": self.vx, "tau_z": self.tau_z,
+                   "outputs": json_attr(list(self.outputs)),
                    "loop": "open" if self.gain is None else "closed", "delay": self.delay,
                    "gain": [] if self.gain is None else np.asarray(self.gain).ravel().tolist(),
                    "equilibrium_beta": float(self.equilibrium.X[0]), "equilibrium_r": float(self.equilibrium.X[1]),
                    "equilibrium_delta1": float(self.equilibrium.U[0]),
-                   "equilibrium_delta2": float(self.equilibrium.U[1])},
+                   "equilibrium_delta2": float(self.equilibrium.U[1]),
+                   **{f"equilibrium_{k}": v for k, v in eq.attrs.items() if k not in ("beta", "r")}},
         )
 
-    def to_netcdf(self, path):
-        """Write :meth:`to_xarray` as netCDF-4: each complex variable ``v`` as ``v_real`` and ``v_imag``.
+    @classmethod
+    def from_xarray(cls, ds) -> "FrequencyResponse":
+        """The inverse of :meth:`to_xarray` (``linearization`` is None: :meth:`evaluate` needs a new one)."""
+        import xarray as xr
 
-        Classic netCDF has no complex type; :func:`read_netcdf` joins the pairs again.
-        """
-        from pathlib import Path
+        a = ds.attrs
+        outputs = tuple(read_json_attr(a["outputs"]))
+        gain = np.asarray(a["gain"], dtype=float).ravel()
+        eq = xr.Dataset({k[len("equilibrium_"):]: ("axle", ds[k].values, dict(ds[k].attrs)) for k in ds.data_vars
+                         if k.startswith("equilibrium_")}, coords={"axle": ["front", "rear"]},
+                        attrs={"beta": a["equilibrium_beta"], "r": a["equilibrium_r"],
+                               **{k[len("equilibrium_"):]: v for k, v in a.items() if k.startswith("equilibrium_")}})
 
-        path = Path(path)
-        ds = self.to_xarray()
-        out = ds.copy()
-        for name, var in ds.data_vars.items():
-            if np.iscomplexobj(var.values):
-                attrs = dict(var.attrs)
-                out = out.drop_vars(name)
-                out[f"{name}_real"] = var.real.assign_attrs({**attrs, "part": "real"})
-                out[f"{name}_imag"] = var.imag.assign_attrs({**attrs, "part": "imaginary"})
-        out.attrs["complex_storage"] = "each complex variable v is stored as v_real and v_imag"
-        out.to_netcdf(path)
-        return path
+        def col(suffix):
+            return {o: np.asarray(ds[f"{o}{suffix}"].values) for o in outputs}
 
-    def to_dict(self) -> dict:
+        return cls(omega=np.asarray(ds["omega"].values), full=col("_full"), reduced=col("_reduced"), outputs=outputs,
+                   inputs=tuple(str(i) for i in ds["input"].values), steady_full=col("_steady"),
+                   steady_reduced=col("_steady_reduced"), gain=gain.reshape(2, -1) if gain.size else None,
+                   delay=float(a["delay"]), equilibrium=Equilibrium.from_xarray(eq), vx=float(a["vx"]),
+                   tau_z=float(a["tau_z"]), status=int(a["status"]), message=str(a["message"]))
+
+    def _payload(self) -> dict:
         """The CLI's JSON: ``omega``, ``f`` and ``outputs.<name>.full`` / ``.reduced`` as [re, im] lists (δ1)."""
-        def pairs(a):
-            return [[float(v.real), float(v.imag)] for v in a]
-
         out = {
             "status": self.status, "success": self.success, "message": self.message,
-            "omega": self.omega.tolist(), "f": self.frequency.tolist(), "inputs": list(self.inputs),
-            "outputs": {n: {"full": pairs(self.full[n][0]), "reduced": pairs(self.reduced[n][0]),
-                            "steady": pairs(self.steady_full[n][:1])[0], "unit": OUTPUTS[n][0]}
+            "omega": self.omega, "f": self.frequency, "inputs": list(self.inputs),
+            "outputs": {n: {"full": self.full[n][0], "reduced": self.reduced[n][0],
+                            "steady": self.steady_full[n][0], "unit": OUTPUTS[n][0]}
                         for n in self.outputs},
             "vx": self.vx, "tau_z": self.tau_z, "loop": "open" if self.gain is None else "closed",
-            "gain": None if self.gain is None else np.asarray(self.gain).tolist(), "delay": self.delay,
+            "gain": self.gain, "delay": self.delay,
             "equilibrium": self.equilibrium.to_dict(),
         }
         if "delta2" in self.inputs:
-            out["outputs_delta2"] = {n: {"full": pairs(self.full[n][1]), "reduced": pairs(self.reduced[n][1])}
+            out["outputs_delta2"] = {n: {"full": self.full[n][1], "reduced": self.reduced[n][1]}
                                      for n in self.outputs}
         return out
 
@@ -335,16 +347,7 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
 
 
 def read_netcdf(path):
-    """A ``frequency.nc`` written by :meth:`FrequencyResponse.to_netcdf`, complex variables joined again."""
-    import xarray as xr
-
-    with xr.open_dataset(path) as ds:
-        ds = ds.load()
-    out = ds.copy()
-    for name in list(ds.data_vars):
-        if name.endswith("_real") and name[:-5] + "_imag" in ds:
-            base = name[:-5]
-            attrs = {k: v for k, v in ds[name].attrs.items() if k != "part"}
-            out = out.drop_vars([name, base + "_imag"])
-            out[base] = (ds[name] + 1j * ds[base + "_imag"]).assign_attrs(attrs)
-    return out
+    """A ``frequency.nc`` (of :meth:`FrequencyResponse.save`, or of an earlier version) as a dataset,
+    complex variables joined again (:func:`singletrack.protocol.open_dataset`); the result object
+    itself is :meth:`FrequencyResponse.load`."""
+    return open_dataset(path)

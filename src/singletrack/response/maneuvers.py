@@ -25,13 +25,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.laws import RampStep, RandomSteer, SineWithDwell, SlowlyIncreasing, SweptSine
+from ..control.laws import RampStep, RandomSteer, SineWithDwell, SlowlyIncreasing, SweptSine, profile_from_config
 from ..control.resolve import resolve_loop
 from ..errors import ConfigError
 from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
+from ..protocol import GriddedResult, json_attr, read_json_attr, tree_from_dataset, tree_to_dataset
 from ..reduced import reduce, reduced_rhs
-from ..results import to_jsonable
 from ..simulation import simulate
 from ..spectra import spectrum
 from ..steady import equilibrium
@@ -53,8 +53,8 @@ FMVSS126 = {"speed": 80.0 / 3.6, "sis_rate_deg": 13.5, "frequency": 0.7, "dwell"
 SWEPT_REST = 0.5
 
 
-@dataclass(frozen=True)
-class ManeuverResult:
+@dataclass(frozen=True, init=False)
+class ManeuverResult(GriddedResult):
     """Outcome of one maneuver: metrics of the full and the reduced model, and the runs.
 
     Attributes
@@ -71,9 +71,21 @@ class ManeuverResult:
     reduced_runs : list
         The reduced model's :class:`~singletrack.results.SimulationResult` (scheme ``quasi-static``).
     data : dict
-        Arrays of the maneuver (e.g. the H1 estimate, the steady-circle sweep).
+        Arrays of the maneuver (e.g. the H1 estimate, the steady-circle sweep), the exact
+        response, the SIS runs and the steering ``profile``.
     status : int
         0 success; < 0 a run failed (``message`` says which; the metrics computed are kept).
+    message : str
+    wall_time : float
+        [s].
+
+    Notes
+    -----
+    Unlike the other results, ``status``, ``message`` and ``wall_time`` may also be given by
+    position (after ``units``), as the maneuver drivers do. :meth:`save` writes everything in
+    one netCDF file (:func:`~singletrack.protocol.tree_to_dataset`: the runs and the exact
+    response as their own variables) and :meth:`load` rebuilds it, the runs, the exact response
+    and the profile included (a loaded exact response has no ``linearization``).
     """
 
     name: str
@@ -83,19 +95,46 @@ class ManeuverResult:
     reduced_runs: list = field(default_factory=list, repr=False)
     data: dict = field(default_factory=dict, repr=False)
     units: dict = field(default_factory=dict)
-    status: int = 0
-    message: str = "ok"
     wall_time: float = 0.0
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
+    def __init__(self, name, metrics, verdict_differs, runs=None, reduced_runs=None, data=None, units=None,
+                 status: int = 0, message: str = "ok", wall_time: float = 0.0):
+        given = {"name": name, "metrics": metrics, "verdict_differs": verdict_differs,
+                 "runs": [] if runs is None else runs, "reduced_runs": [] if reduced_runs is None else reduced_runs,
+                 "data": {} if data is None else data, "units": {} if units is None else units,
+                 "status": status, "message": message, "wall_time": wall_time}
+        for k, v in given.items():
+            object.__setattr__(self, k, v)
 
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
+        return {"maneuver": self.name, "status": self.status, "success": self.success,
+                "message": self.message, "metrics": self.metrics, "units": self.units,
+                "verdict_differs": self.verdict_differs, "wall_time": self.wall_time}
 
-        return to_jsonable({"maneuver": self.name, "status": self.status, "success": self.success,
-                            "message": self.message, "metrics": self.metrics, "units": self.units,
-                            "verdict_differs": self.verdict_differs, "wall_time": self.wall_time})
+    def to_xarray(self):
+        """One dataset: the metrics, runs and data as a tree (:func:`~singletrack.protocol.tree_to_dataset`).
+
+        Attributes: ``maneuver``, ``status``, ``message``, ``wall_time`` and ``profile`` (the
+        steering profile's description, JSON; absent without one).
+        """
+        data = {k: v for k, v in self.data.items() if k != "profile"}
+        attrs = {"title": "singletrack handling maneuver", "maneuver": self.name, "status": int(self.status),
+                 "message": self.message, "wall_time": float(self.wall_time)}
+        if self.data.get("profile") is not None:
+            attrs["profile"] = json_attr(self.data["profile"].describe())
+        return tree_to_dataset({"metrics": self.metrics, "verdict_differs": self.verdict_differs, "runs": self.runs,
+                                "reduced_runs": self.reduced_runs, "data": data, "units": self.units}, attrs)
+
+    @classmethod
+    def from_xarray(cls, ds) -> "ManeuverResult":
+        """The inverse of :meth:`to_xarray` (arrays as numpy arrays, the profile rebuilt from its description)."""
+        a = ds.attrs
+        t = tree_from_dataset(ds)
+        data = dict(t["data"])
+        if "profile" in a:
+            data["profile"] = profile_from_config(read_json_attr(a["profile"]), "profile")
+        return cls(str(a["maneuver"]), t["metrics"], t["verdict_differs"], t["runs"], t["reduced_runs"], data,
+                   t["units"], int(a["status"]), str(a["message"]), float(a["wall_time"]))
 
 
 # ------------------------------------------------------------------------------------------

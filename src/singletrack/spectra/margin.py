@@ -15,8 +15,9 @@ import numpy as np
 from ..checks import check_gain
 from ..errors import ConfigError
 from ..linearization import LinearizedSystem
+from ..protocol import Result
 from ..steady import Equilibrium
-from .characteristic import newton_root
+from .characteristic import characteristic_entire, delay_polynomial, newton_root
 from .observed import observed_loop
 from .roots import _as_linearized, _omega_scale, spectrum
 
@@ -24,7 +25,7 @@ __all__ = ["DelayMargin", "delay_margin"]
 
 
 @dataclass(frozen=True)
-class DelayMargin:
+class DelayMargin(Result):
     """Smallest input delay at which the closed loop loses stability.
 
     Attributes
@@ -45,6 +46,10 @@ class DelayMargin:
         Rightmost real parts at δ*(1 ∓ ε).
     crossing_speed : float
         :math:`d\\,\\mathrm{Re}\\,s/d\\delta` at δ* (> 0: the root enters the right half-plane).
+    status : int
+        0 found and verified; 1 found with a remark (not polished, not confirmed, or 0 because the
+        loop is not stable without delay); < 0 the spectrum without delay failed.
+    message : str
     """
 
     delay_margin: float
@@ -54,21 +59,15 @@ class DelayMargin:
     max_real_below: float
     max_real_above: float
     crossing_speed: float
-    status: int
-    message: str
     reduced_delay_margin: float = math.nan
     method: str = "crossing frequencies: |z(ω)| = 1 for χ(iω; z) = 0, z = e^{-iωδ}"
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
-
-    def to_dict(self) -> dict:
+    def _payload(self) -> dict:
         return {
             "delay_margin": self.delay_margin if math.isfinite(self.delay_margin) else None,
             "delay_margin_infinite": not math.isfinite(self.delay_margin),
             "crossing_frequency": self.crossing_frequency,
-            "crossings": [[float(w), float(d)] for w, d in self.crossings],
+            "crossings": self.crossings,
             "verified": self.verified,
             "max_real_below": self.max_real_below,
             "max_real_above": self.max_real_above,
@@ -180,24 +179,24 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         raise ConfigError("gain", None, "a 2×2 gain: the delay margin is a closed-loop property")
     lin0 = _as_linearized(model, equilibrium, F, 0.0)
     sp0 = spectrum(lin0, count=2, tol=tol, throw=False, observer=observer)
+    poly, chi = delay_polynomial, characteristic_entire  # the state-feedback loop's
     if observer is not None:
-
         ol0 = observed_loop(lin0, observer)
 
-        def delay_polynomial(lin_, s):  # noqa: F811 - the observer-based loop's
+        def poly(lin_, s):  # the observer-based loop's
             return ol0.delay_polynomial(s)
 
-        def characteristic_entire(lin_, s):  # noqa: F811
+        def chi(lin_, s):
             return observed_loop(lin_, observer).chi(s)
     nan = math.nan
     if sp0.verdict != "stable":
-        return DelayMargin(0.0, nan, [], False, sp0.max_real, sp0.max_real, nan, 1 if sp0.success else -1,
-                           f"the closed loop is {sp0.verdict} without delay (max Re λ = {sp0.max_real:.6g}); "
+        return DelayMargin(0.0, nan, [], False, sp0.max_real, sp0.max_real, nan, status=1 if sp0.success else -1,
+                           message=f"the closed loop is {sp0.verdict} without delay (max Re λ = {sp0.max_real:.6g}); "
                            "the delay margin is 0")
     lin1 = lin0.with_delay(1.0)  # any δ > 0: the coefficients c_k do not depend on it
 
     def zfun(w):
-        c0, c1, c2 = delay_polynomial(lin1, 1j * np.asarray(w, dtype=float))
+        c0, c1, c2 = poly(lin1, 1j * np.asarray(w, dtype=float))
         return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
 
     scale = _omega_scale(lin0, sp0.eigenvalues)
@@ -206,7 +205,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         wmax = 4.0 * scale
         for _ in range(60):
             ws = wmax * np.geomspace(1.0, 64.0, 33)
-            c0, c1, c2 = delay_polynomial(lin1, 1j * ws)
+            c0, c1, c2 = poly(lin1, 1j * ws)
             if np.all(np.abs(c0) > 4.0 * (np.abs(c1) + np.abs(c2))):
                 break
             wmax *= 2.0
@@ -223,18 +222,17 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     crossings = _crossings(zfun, grid, Z)
     reduced_margin = _reduced_delay_margin(lin0, grid)
     if not crossings:
-        return DelayMargin(math.inf, nan, [], True, sp0.max_real, sp0.max_real, nan, 0,
-                           f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay",
-                           reduced_margin)
+        return DelayMargin(math.inf, nan, [], True, sp0.max_real, sp0.max_real, nan, reduced_margin, status=0,
+                           message=f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay")
     wc, dstar = crossings[0]
     # polish the imaginary-axis root at δ* and measure the crossing speed dRe s/dδ
     ld = lin0.with_delay(dstar)
-    root, conv, _ = newton_root(lambda s: characteristic_entire(ld, s), np.array([1j * wc]), scale=1.0)
+    root, conv, _ = newton_root(lambda s: chi(ld, s), np.array([1j * wc]), scale=1.0)
     h = 1e-6 * dstar
     speeds = []
     for sgn in (1, -1):
         lh = lin0.with_delay(dstar + sgn * h)
-        r, c, _ = newton_root(lambda s, lh=lh: characteristic_entire(lh, s), root, scale=1.0)
+        r, c, _ = newton_root(lambda s, lh=lh: chi(lh, s), root, scale=1.0)
         speeds.append(r[0])
     speed = float(((speeds[0] - speeds[1]) / (2 * h)).real)
     status, notes = 0, []
@@ -254,4 +252,4 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
             status = 1
             notes.append(f"route 1 does not confirm the crossing (max Re λ = {below:.3g} below, {above:.3g} above)")
     msg = "; ".join(notes) if notes else (f"root crosses at s = ±{wc:.10g}i rad/s with dRe s/dδ = {speed:.4g} 1/s²")
-    return DelayMargin(dstar, wc, crossings, verified, below, above, speed, status, msg, reduced_margin)
+    return DelayMargin(dstar, wc, crossings, verified, below, above, speed, reduced_margin, status=status, message=msg)

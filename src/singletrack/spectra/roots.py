@@ -36,6 +36,7 @@ from ..linearization import LinearizedSystem, linearize, linearize_axle
 from ..model import AxleModel, SingleTrack
 from ..params import Params, paper
 from ..params import Params as _P
+from ..protocol import ATTR_VERSION, GriddedResult, json_attr, read_json_attr
 from ..steady import Equilibrium
 from ..tire.friction import Constant, Stribeck
 from ..tire.pressure import Uniform
@@ -75,7 +76,7 @@ def _match(ev1, ev2, rtol):
 
 
 @dataclass(frozen=True)
-class SpectrumResult:
+class SpectrumResult(GriddedResult):
     """Rightmost eigenvalues of the full linearized ODE-PDE and the stability verdict.
 
     Attributes
@@ -109,8 +110,6 @@ class SpectrumResult:
     polished: np.ndarray
     verdict: str
     method: str
-    status: int
-    message: str
     dropped: int
     max_real: float
     max_imag: float
@@ -129,19 +128,13 @@ class SpectrumResult:
         """True only for the verdict ``stable``."""
         return self.verdict == "stable"
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
-
-    def to_dict(self) -> dict:
-        def pairs(ev):
-            return [[float(e.real), float(e.imag)] for e in ev]
-
-        red = sorted(self.reduced_eigenvalues, key=lambda e: (-e.real, -e.imag))
+    def _payload(self) -> dict:
+        # eigenvalues as [re, im] pairs, also where numpy returned a real array
+        red = np.asarray(sorted(self.reduced_eigenvalues, key=lambda e: (-e.real, -e.imag)), dtype=complex)
         return {
-            "eigenvalues": pairs(self.eigenvalues),
-            "eigenvalues_discrete": pairs(self.discrete),
-            "polished": [bool(b) for b in self.polished],
+            "eigenvalues": np.asarray(self.eigenvalues, dtype=complex),
+            "eigenvalues_discrete": np.asarray(self.discrete, dtype=complex),
+            "polished": self.polished,
             "stable": self.stable,
             "verdict": self.verdict,
             "method": self.method,
@@ -153,9 +146,9 @@ class SpectrumResult:
             "tolerance": self.tolerance,
             "certified": self.certified,
             "resolution": dict(self.resolution),
-            "reduced_eigenvalues": pairs(red),
-            "reduced_stable": bool(all(e.real < 0 for e in red)),
-            "gain": None if self.gain is None else self.gain.tolist(),
+            "reduced_eigenvalues": red,
+            "reduced_stable": bool(np.all(red.real < 0)),
+            "gain": self.gain,
             "delay": self.delay,
             "vx": self.vx,
             "elapsed_s": self.elapsed,
@@ -164,6 +157,12 @@ class SpectrumResult:
         }
 
     def to_xarray(self):
+        """Eigenvalues over ``mode`` (real and imaginary parts), the reduced ones over ``reduced_mode``.
+
+        Attributes: the verdict and its numbers, the resolution (``n``, ``n_check``, ``m``, and
+        all of it as JSON in ``resolution``), ``gain`` (JSON, "null": open loop), ``delay``, ``vx``,
+        ``elapsed``, ``extra`` (JSON) and ``singletrack_version``.
+        """
         import xarray as xr
 
         k = np.arange(self.eigenvalues.size)
@@ -182,10 +181,28 @@ class SpectrumResult:
                    "message": self.message, "dropped": self.dropped, "max_real": self.max_real,
                    "max_imag": self.max_imag, "tolerance": self.tolerance, "certified": int(self.certified),
                    "n": self.resolution.get("n", 0), "n_check": self.resolution.get("n_check", 0),
-                   "m": self.resolution.get("m", 0), "delay": self.delay, "vx": self.vx,
-                   "gain": "none" if self.gain is None else str(self.gain.tolist()),
-                   "singletrack_version": __version__},
+                   "m": self.resolution.get("m", 0), "resolution": json_attr(self.resolution),
+                   "delay": self.delay, "vx": self.vx, "gain": json_attr(self.gain), "elapsed": self.elapsed,
+                   "extra": json_attr(self.extra), ATTR_VERSION: __version__},
         )
+
+    @classmethod
+    def from_xarray(cls, ds) -> "SpectrumResult":
+        """The inverse of :meth:`to_xarray`."""
+        a = ds.attrs
+
+        def cx(name):
+            return np.asarray(ds[f"{name}_real"].values) + 1j * np.asarray(ds[f"{name}_imag"].values)
+
+        gain = read_json_attr(a["gain"])
+        return cls(eigenvalues=cx("eigenvalue"), discrete=cx("discrete"),
+                   polished=np.asarray(ds["polished"].values).astype(bool), verdict=str(a["verdict"]),
+                   method=str(a["method"]), dropped=int(a["dropped"]), max_real=float(a["max_real"]),
+                   max_imag=float(a["max_imag"]), tolerance=float(a["tolerance"]), certified=bool(a["certified"]),
+                   resolution=read_json_attr(a["resolution"]), reduced_eigenvalues=cx("reduced"),
+                   gain=None if gain is None else np.asarray(gain, dtype=float), delay=float(a["delay"]),
+                   vx=float(a["vx"]), elapsed=float(a["elapsed"]), extra=read_json_attr(a["extra"]),
+                   status=int(a["status"]), message=str(a["message"]))
 
 
 def _as_linearized(model, equilibrium, gain, delay) -> LinearizedSystem:
@@ -283,9 +300,9 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         if throw:
             raise SingletrackError(msg)
         return SpectrumResult(np.array([], complex), np.array([], complex), np.array([], bool), "unresolved",
-                              "chebyshev", -1, msg, int(ev1.size), math.nan, math.nan, tol, False, res,
+                              "chebyshev", int(ev1.size), math.nan, math.nan, tol, False, res,
                               red_eigs, lin.gain, lin.delay, lin.model.vx,
-                              time.perf_counter() - t0, extra)
+                              time.perf_counter() - t0, extra, status=-1, message=msg)
     kept = ev1[conv]
     # one representative per conjugate pair (Im ≥ 0 first), rightmost first
     kept = kept[np.lexsort((-kept.imag, -kept.real))]
