@@ -216,7 +216,8 @@ def test_cli_simulate_writes_everything(tmp_path):
     from scipy.io import loadmat
 
     ds = xr.open_dataset(out / "result.nc")
-    assert ds.attrs["version"] and "[vehicle]" in ds.attrs["config"] and ds.attrs["scheme"] == "characteristics"
+    assert ds.attrs["singletrack_version"] and "[vehicle]" in ds.attrs["config_toml"]
+    assert ds.attrs["scheme"] == "characteristics" and ds.attrs["singletrack_result"] == "SimulationResult"
     assert ds["z"].dims == ("t_z", "axle", "xi") and ds["beta"].size == 51
     ds.close()
     mat = loadmat(out / "result.mat")
