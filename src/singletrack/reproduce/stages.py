@@ -26,7 +26,7 @@ import numpy as np
 
 from ..charts import stability_chart
 from ..config import load_config
-from ..control.synthesis import place_single, design
+from ..control.synthesis import design, place_single
 from ..model import SingleTrack
 from ..plotting.basin import plot_basin
 from ..plotting.chart import plot_chart
