@@ -43,7 +43,7 @@ from .errors import ConfigError
 from .version import __version__
 
 __all__ = ["Result", "GriddedResult", "to_jsonable", "json_attr", "read_json_attr", "read_attr",
-           "save_dataset", "open_dataset", "nc_path", "tree_to_dataset", "tree_from_dataset",
+           "save_dataset", "open_dataset", "nc_path", "tree_to_dataset", "tree_from_dataset", "TREE_LAYOUT",
            "ATTR_KIND", "ATTR_VERSION", "ATTR_CONFIG", "ATTR_STATUS", "ATTR_MESSAGE", "LEGACY_ATTRS"]
 
 #: netCDF attribute names, the same in every file the package writes
