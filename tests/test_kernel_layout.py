@@ -79,7 +79,9 @@ def test_records_in_csv_order_and_groups():
 def test_status_table_covers_every_code_and_events_are_bits():
     codes = _group("STATUS_")
     assert set(codes.values()) == set(L.STATUS) and L.STATUS_COMPLETED == 0
-    assert all(c < 0 for n, c in codes.items() if n != "STATUS_COMPLETED")
+    # failures are negative; the one positive code is a success with a note (a stop rule ended the run)
+    assert all(c < 0 for n, c in codes.items() if n not in ("STATUS_COMPLETED", "STATUS_STOPPED"))
+    assert L.STATUS_STOPPED > 0
     assert STATUS_MESSAGES is L.STATUS_MESSAGES
     assert STATUS_MESSAGES == {c: s.summary for c, s in L.STATUS.items()}
     assert set(_group("QTY_").values()) == set(L.QUANTITIES)

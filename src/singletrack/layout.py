@@ -219,6 +219,8 @@ FAULT_TIME = 0     #: time of the failure [s]
 FAULT_VALUE = 1    #: value that crossed its bound
 
 STATUS_COMPLETED = 0
+#: success with a note: a stop rule of the run API ended the run before t_end (never set by a kernel)
+STATUS_STOPPED = 1
 STATUS_NONFINITE = -1
 STATUS_BOUND = -2
 STATUS_WINDOW = -3
@@ -228,18 +230,24 @@ STATUS_INTERRUPTED = -4
 class Status(NamedTuple):
     """One status code: a short summary and the message template the driver formats.
 
-    The template's fields are ``t_end`` [s], ``t`` (time of the failure) [s], ``last`` (last
-    good step) [s], ``value`` (the value that crossed its bound), ``name``, ``what`` and
-    ``key`` (of the quantity, :data:`QUANTITIES`).
+    The template's fields are ``t_end`` [s], ``t`` (time of the failure or of the stop) [s],
+    ``last`` (last good step) [s], ``value`` (the value that crossed its bound), ``name``,
+    ``what`` and ``key`` (of the quantity, :data:`QUANTITIES`), and ``rule`` (the name of the
+    stop rule that ended the run).
     """
 
     summary: str
     template: str
 
 
-#: status code -> (summary, message template); success is code >= 0 (scipy style)
+#: status code -> (summary, message template); success is code >= 0 (scipy style: > 0 is success
+#: with a note)
 STATUS = {
     STATUS_COMPLETED: Status("completed", "completed: t_end = {t_end:g} s reached"),
+    STATUS_STOPPED: Status(
+        "stopped by a stop rule",
+        "stopped at t = {t:.6g} s by the stop rule {rule!r} (t_end = {t_end:g} s not reached); results are "
+        "kept up to that time"),
     STATUS_NONFINITE: Status(
         "stopped: non-finite value",
         "stopped at t = {t:.6g} s: {what} became non-finite (NaN or inf); results are kept up to the last "

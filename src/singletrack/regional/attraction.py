@@ -38,8 +38,8 @@ The machinery is the stability chart's (:mod:`singletrack.charts`): chunk keys
 (:func:`~singletrack.charts.checkpoints._chunks`), atomic checkpoints, resume after a kill,
 serial / local-cluster / remote execution with retries (:func:`~singletrack.charts.execute.run_chunks`).
 The reduced model runs a whole chunk in one compiled call
-(:func:`~singletrack.schemes.quasi_static.qs_basin_batch`); the full model calls the scheme's
-compiled stepper per cell between tests, without the overhead of a complete ``simulate``.
+(:func:`~singletrack.simulation.reduced_batch`); the full model is one run of the run API per
+cell with stop rules (:func:`~singletrack.simulation.prepare_run`, :meth:`~singletrack.simulation.Run.until`).
 """
 
 from __future__ import annotations
@@ -56,7 +56,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import layout
 from .._warm import OUTPUT_MODULES, warm_imports
 from ..charts.checkpoints import _chunks, _read_checkpoint, _write_checkpoint
 from ..charts.driver import _config_of as chart_config
@@ -66,24 +65,18 @@ from ..charts.result import save_dataset
 from ..charts.tasks import _pin_blas, stamp_chunk
 from ..checks import check_gain, check_key, check_number
 from ..config.loader import toml_clean
-from ..control.laws import Constant, StateFeedback, control_spec
 from ..errors import ConfigError
 from ..model import SingleTrack
-from ..schemes import _physics, get_scheme
-from ..schemes._physics import release_callables
-from ..schemes.quasi_static import qs_basin_batch
+from ..schemes import get_scheme
 from ..simulation import (
-    _advance_window,
-    _buffers,
-    _build_problem,
-    _choose_grid,
-    _events,
-    _message,
-    _resolve,
-    _sections,
-    _vehicle_time_scale,
+    Attractors,
+    Converged,
+    Diverged,
+    NonFinite,
+    prepare_run,
+    reduced_batch,
+    vehicle_time_scale,
 )
-from ..tabulated import table_with_fallback
 from ..version import __version__
 from .certificate import certify
 from .search import equilibria
@@ -253,15 +246,13 @@ def _z0_of(settings, X0):
     return [float(z[0]), float(z[1])]
 
 
-def _attr_arrays(settings):
-    at = settings["attractors"]
-    xs = np.array([a["x_star"] for a in at], dtype=float).reshape(-1, 2)
-    P = np.array([a["P"] for a in at], dtype=float).reshape(-1, 2, 2)
-    c = np.array([a["c"] for a in at], dtype=float)
-    return xs, P, c
+def _attr_arrays(settings) -> Attractors:
+    """The attractors' certified sets of ``settings`` (:class:`~singletrack.simulation.Attractors`)."""
+    return Attractors.of(settings["attractors"])
 
 
 def _dwell(settings) -> float:
+    """The dwell of the convergence test [s]: max(4 δ_U, 0.5 s) with an input delay, else 0."""
     d = settings["delay"] if settings["gain"] is not None else 0.0
     return max(4.0 * d, 0.5) if d > 0 else 0.0
 
@@ -269,117 +260,54 @@ def _dwell(settings) -> float:
 def reduced_trajectories(params, settings, X0s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Verdict codes, decision times and final states of the reduced model from ``X0s`` (n, 2).
 
-    One compiled call (:func:`~singletrack.schemes.quasi_static.qs_basin_batch`), with the
-    physics, input and control vectors packed as for a simulation.
+    One compiled call of the reduced batch (:func:`singletrack.simulation.reduced_batch`) with
+    the RK4 step :data:`REDUCED_STEP` × the vehicle time scale
+    (:func:`~singletrack.simulation.vehicle_time_scale`), made to divide the delay.
     """
 
     model = SingleTrack(params)
     gain = settings["gain"]
     delay = float(settings["delay"]) if gain is not None else 0.0
-    fb = None if gain is None else StateFeedback(np.asarray(gain, float), delay, np.asarray(settings["x_target"]))
-    ph, ids = _physics.pack_physics(model)
-    prof = Constant(*settings["delta"])
-    inp, tt, tu = prof.kernel_spec()
-    ctrl = control_spec(fb, settings["saturation"], np.zeros(2), np.asarray(settings["x_target"]))
-    table, fid, _ = table_with_fallback(model)
-
-    h = REDUCED_STEP * _vehicle_time_scale(model, fb.gain if fb else None)
+    h = REDUCED_STEP * vehicle_time_scale(model, None if gain is None else np.asarray(gain, float))
     if delay > 0:
         h = delay / math.ceil(delay / h)
-    check = max(1, int(round(settings["check_dt"] / h)))
-    nsteps = int(math.ceil(settings["t_end"] / h))
-    dwell = int(math.ceil(_dwell(settings) / h))
-    cap = int(math.ceil(delay / h)) + 16 if delay > 0 else 8
-    xs, P, c = _attr_arrays(settings)
-    n = X0s.shape[0]
-    verdict = np.zeros(n, dtype=np.int64)
-    t_dec = np.zeros(n)
-    X_end = np.zeros((n, 2))
-    try:
-        qs_basin_batch(ph, inp, tt, tu, ctrl, table.F, table.dF, table.meta, np.ascontiguousarray(X0s, float), h,
-                       nsteps, check, dwell, xs, P, c, np.asarray(settings["bounds"], float), cap, verdict, t_dec,
-                       X_end)
-    finally:
-        _physics.release_callables([*ids, fid])
-    return verdict, t_dec, X_end
+    res = reduced_batch(model, np.asarray(X0s, float).reshape(-1, 2), attractors=_attr_arrays(settings),
+                        t_end=float(settings["t_end"]), check_dt=settings["check_dt"], dwell=_dwell(settings),
+                        bounds=tuple(settings["bounds"]), inputs=tuple(settings["delta"]),
+                        gain=None if gain is None else np.asarray(gain, float),
+                        delay=delay if gain is not None else None,
+                        saturation="none" if settings["saturation"] is None else settings["saturation"],
+                        x_star=np.asarray(settings["x_target"], float), dt=h)
+    return res.verdict, res.t, res.X
 
 
-def full_trajectory(model, secs, settings, X0) -> tuple[int, float, str]:
+def full_trajectory(model, settings, X0) -> tuple[int, float, str]:
     """Verdict code, decision time [s] and message of one full-model trajectory from ``X0``.
 
-    Builds the run as :func:`singletrack.simulation.simulate` does (its resolve, problem, grid,
-    events and buffers) and advances the scheme's stepper ``check_dt`` at a time, testing the
-    last record (module docstring).
+    A run of the run API (:func:`singletrack.simulation.prepare_run`) with the stop rules of
+    the module docstring, tested every ``check_dt`` on the last sample
+    (:meth:`~singletrack.simulation.Run.until`): :class:`~singletrack.simulation.Diverged` at
+    ``bounds``, :class:`~singletrack.simulation.NonFinite`, and
+    :class:`~singletrack.simulation.Converged` on the sets shrunk by 1/2 with the bristle bound
+    ``zeta``, held over two consecutive tests and the dwell. The run's own bounds are twice
+    ``bounds``. The verdict is :meth:`~singletrack.simulation.Run.outcome`.
     """
 
     T = float(settings["t_end"])
     gain = settings["gain"]
     b = settings["bounds"]
-    req = _resolve(model, secs, None, t_end=T, scheme=settings["scheme"], x0=np.asarray(X0, float),
-                   z0=_z0_of(settings, X0), inputs=tuple(settings["delta"]), controller=None,
-                   gain=None if gain is None else np.asarray(gain, float),
-                   poles=None, delay=settings["delay"] if gain is not None else None, delay_initial=None,
-                   saturation=settings["saturation"] if settings["saturation"] is not None else "none",
-                   x_star=np.asarray(settings["x_target"]), dt=None, nxi=settings.get("nxi") or None,
-                   rtol=settings["rtol"],
-                   output_dt=settings["check_dt"], z_output_dt=T, nxi_out=2,
-                   bounds=(2.0 * b[0], 2.0 * b[1], secs["simulation"]["bound_z"]), frozen_vehicle=False)
-    ids: list = []
-    xs, P, c = _attr_arrays(settings)
-    zeta = float(settings["zeta"])
-    dwell = _dwell(settings)
-    try:
-        prob = _build_problem(model, req, ids)
-        grid = _choose_grid(req, prob)
-        ev_t, ev_f = _events(prob, req.scheme, grid)
-        buf = _buffers(prob, grid.dt, ev_t, 2)
-        stepper = req.scheme.stepper(prob, grid, buf)
-        rec = buf.records
-        h, nsteps = grid.dt, grid.nsteps
-        per = max(1, int(round(settings["check_dt"] / h)))
-        tol = 1e-9 * h
-        n0 = 0
-        inside, since_t, prev_t = -1, 0.0, 0.0
-        try:
-            while True:
-                n1 = min(nsteps, n0 + per)
-                tb = _advance_window(stepper, ev_t, ev_f, n0, n1, nsteps, h, T, tol)
-                code = int(rec.status[layout.ST_CODE])
-                if code != layout.STATUS_COMPLETED:
-                    if code == layout.STATUS_BOUND:
-                        return -1, tb, ""
-                    k = int(rec.info[layout.OUT_COUNT])
-                    return -3, tb, _message(rec, T, rec.t[k - 1] if k else None)[1]
-                k = int(rec.info[layout.OUT_COUNT]) - 1
-                row = rec.rows[k]
-                X = row[layout.REC_X]
-                t_now = float(rec.t[k])
-                if abs(X[0]) > b[0] or abs(X[1]) > b[1]:
-                    return -1, t_now, ""
-                if not (np.isfinite(X[0]) and np.isfinite(X[1])):
-                    return -3, t_now, "non-finite state"
-                zd2 = row[layout.REC_NORM] ** 2 - float(np.sum((X - prob.x_star) ** 2))
-                now = -1
-                if zd2 <= zeta * zeta:
-                    for j in range(xs.shape[0]):
-                        e = X - xs[j]
-                        if e @ P[j] @ e <= 0.5 * c[j]:
-                            now = j
-                            break
-                if now >= 0 and now == inside:
-                    since_t += t_now - prev_t
-                    if since_t >= dwell - 1e-12:
-                        return now, t_now, ""
-                else:
-                    since_t = 0.0
-                inside, prev_t = now, t_now
-                if n1 >= nsteps:
-                    return -2, T, ""
-                n0 = n1
-        finally:
-            stepper.close()
-    finally:
-        release_callables(ids)
+    rules = [Diverged(b), NonFinite(),
+             Converged(_attr_arrays(settings), _dwell(settings), scale=0.5, zeta=float(settings["zeta"]),
+                       min_checks=2)]
+    with prepare_run(model, t_end=T, scheme=settings["scheme"], x0=np.asarray(X0, float), z0=_z0_of(settings, X0),
+                     inputs=tuple(settings["delta"]), gain=None if gain is None else np.asarray(gain, float),
+                     delay=settings["delay"] if gain is not None else None,
+                     saturation=settings["saturation"] if settings["saturation"] is not None else "none",
+                     x_star=np.asarray(settings["x_target"]), nxi=settings.get("nxi") or None, rtol=settings["rtol"],
+                     output_dt=settings["check_dt"], z_output_dt=T, nxi_out=2,
+                     bounds=(2.0 * b[0], 2.0 * b[1], None), observer=False) as run:
+        run.until(rules, every=settings["check_dt"])
+        return tuple(run.outcome())
 
 
 def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
@@ -414,10 +342,10 @@ def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
             res["reduced_verdict"][:] = v
             res["reduced_time"][:] = t
         if "full" in st["models"]:
-            model, secs, _, _ = _sections(SingleTrack(spec.params))
+            model = SingleTrack(spec.params)
             for j in range(m):
                 try:
-                    v, t, msg = full_trajectory(model, secs, st, X0s[j])
+                    v, t, msg = full_trajectory(model, st, X0s[j])
                 except Exception as e:  # noqa: BLE001 - recorded per cell, the chunk is not checkpointed
                     raised += 1
                     v, t, msg = -3, math.nan, f"the run raised {type(e).__name__}: {e}"
@@ -1167,9 +1095,7 @@ def ray_threshold(cfg=None, direction=PAPER_X0, z_direction=PAPER_Z0, *, model: 
         if model == "reduced":
             v = int(reduced_trajectories(spec.params, st, X0[None, :])[0][0])
         else:
-
-            m, secs, _, _ = _sections(SingleTrack(spec.params))
-            v = full_trajectory(m, secs, st, X0)[0]
+            v = full_trajectory(SingleTrack(spec.params), st, X0)[0]
         return v
 
     lo, hi = 0.0, float(k_max)

@@ -9,9 +9,11 @@ r"""The handling maneuvers: a whole test per call, full ODE-PDE beside the reduc
 * :func:`steady_circle_maneuver`: ISO 4138 constant-speed or constant-radius steady cornering from
   the equilibrium solver, with the stability of each equilibrium (full spectrum and reduced).
 
-Both models are simulated by :func:`singletrack.simulation.simulate` with the same steering
-and loop: the full ODE-PDE by the default scheme, the reduced model (τ_z → 0, ``eq:X_deltaRed0``)
-by the registered ``quasi-static`` scheme. The loop (:func:`maneuver_loop`) is the config's
+Both models are runs of the run API (:func:`singletrack.simulation.prepare_run`) with the same
+steering and loop: the full ODE-PDE by the default scheme, the reduced model (τ_z → 0,
+``eq:X_deltaRed0``) by the registered ``quasi-static`` scheme. A run that only has to reach a
+level (the slowly increasing steer of FMVSS 126, read where a_y first reaches 0.3 g) stops there
+by a stop rule (:meth:`~singletrack.simulation.Run.until`). The loop (:func:`maneuver_loop`) is the config's
 ``[controller]`` unless the caller asks for the open loop: the maneuver is the driver's steering
 U_ol(t) and the controller adds its feedback, U = U_ol + F X(t − δ_U) (``eq:controlLwX``), as in
 ``simulate``, ``spectrum`` and ``frequency``. Each driver returns a :class:`ManeuverResult`.
@@ -32,7 +34,7 @@ from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
 from ..reduced import reduce, reduced_rhs
 from ..results import to_jsonable
-from ..simulation import simulate
+from ..simulation import StopRule, prepare_run
 from ..spectra import spectrum
 from ..steady import equilibrium
 from .frequency import evaluate_response, frequency_response
@@ -104,8 +106,23 @@ class ManeuverResult:
 
 
 def _ay(model, Fy):
-    """a_y = v_x(β' + r) = −(F_y1 + F_y2)/m (``eq:rigid``) [m/s²]."""
-    return -(Fy[:, 0] + Fy[:, 1]) / model.params.vehicle.m
+    """a_y = v_x(β' + r) = −(F_y1 + F_y2)/m (``eq:rigid``) [m/s²], of axle forces (..., 2)."""
+    Fy = np.asarray(Fy)
+    return -(Fy[..., 0] + Fy[..., 1]) / model.params.vehicle.m
+
+
+class _LateralAccelerationReaches(StopRule):
+    """Stop rule: a_y (:func:`_ay`) has reached ``level`` [m/s²] (from below for a level > 0), the
+    test of :func:`~singletrack.response.metrics.crossing_time`."""
+
+    name = "lateral acceleration reached"
+
+    def __init__(self, model, level: float):
+        self.model, self.level = model, float(level)
+        self.sign = np.sign(self.level) if self.level != 0 else 1.0
+
+    def __call__(self, record) -> bool:
+        return bool(self.sign * _ay(self.model, record.Fy) >= self.sign * self.level)
 
 
 @dataclass(frozen=True)
@@ -164,25 +181,31 @@ def _loop_of(cfg, model, loop):
     return maneuver_loop(cfg, model, **(loop or {}))
 
 
-def _run_pair(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3):
+def _run_pair(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, stop=None):
     """The full ODE-PDE and the reduced model (scheme ``quasi-static``) under the same steering and loop.
 
-    Both are :func:`singletrack.simulation.simulate` runs from rest (X = 0, z = 0): the default
-    scheme for the full model, the registered ``quasi-static`` scheme (``eq:X_deltaRed0``, τ_z → 0,
-    the steady force F̂(α(t))) for the reduced one, with the same input, feedback, delay and
-    saturation. A run whose |β| passes ``simulation.bound_beta`` (the vehicle spins) stops there
-    with a status and keeps what it computed.
+    Both are runs from rest (X = 0, z = 0) of :func:`singletrack.simulation.prepare_run`: the
+    default scheme for the full model, the registered ``quasi-static`` scheme (``eq:X_deltaRed0``,
+    τ_z → 0, the steady force F̂(α(t))) for the reduced one, with the same input, feedback, delay
+    and saturation. A run whose |β| passes ``simulation.bound_beta`` (the vehicle spins) stops
+    there with a status and keeps what it computed. ``stop``: a function of the model giving a
+    stop rule (:class:`~singletrack.simulation.StopRule`), a new one per run, tested on every sample.
     """
-    full = _sim(model, profile, t_end, loop, output_dt)
-    red = _sim(model, profile, t_end, loop, output_dt, scheme="quasi-static")
+    full = _sim(model, profile, t_end, loop, output_dt, stop=stop)
+    red = _sim(model, profile, t_end, loop, output_dt, scheme="quasi-static", stop=stop)
     return full, red
 
 
-def _sim(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, scheme=None):
-
-    return simulate(model, t_end=t_end, scheme=scheme, x0=(0.0, 0.0), z0=[0.0, 0.0], inputs=profile,
-                    controller=None, gain=loop.gain, poles=None, delay=loop.delay,
-                    saturation="none" if loop.saturation is None else loop.saturation, output_dt=output_dt)
+def _sim(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, scheme=None, stop=None):
+    """One run of the maneuver (:func:`_run_pair`): to ``t_end``, or until the rule ``stop(model)`` holds."""
+    with prepare_run(model, t_end=t_end, scheme=scheme, x0=(0.0, 0.0), z0=[0.0, 0.0], inputs=profile,
+                     controller=None, gain=loop.gain, poles=None, delay=loop.delay,
+                     saturation="none" if loop.saturation is None else loop.saturation, output_dt=output_dt) as run:
+        if stop is None:
+            run.advance()
+        else:
+            run.until(stop(model))
+    return run.result()
 
 
 def _driver_steering(profile, t):
@@ -526,7 +549,9 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
     rate = math.radians(c["sis_rate_deg"]) / ratio
     d_max = 2.0 * abs(d_A)
     sis = SlowlyIncreasing(d_max, 0.0, rate, t0)
-    sis_run, sis_red = _run_pair(model, sis, t0 + d_max / rate, lp, 1e-2)
+    # each run ends at the first sample with a_y ≥ 0.3 g: the crossing A is read at lies before it
+    sis_run, sis_red = _run_pair(model, sis, t0 + d_max / rate, lp, 1e-2,
+                                 stop=lambda m: _LateralAccelerationReaches(m, 0.3 * G))
 
     def a_sis(run):
         t03 = crossing_time(run.t, _ay(model, run.Fy), 0.3 * G)

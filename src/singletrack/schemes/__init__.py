@@ -4,11 +4,15 @@
 ``"default"``, a :class:`~singletrack.schemes.base.Scheme` subclass or an instance. Unknown
 names fail with the list of registered ones. The CLI (``singletrack schemes``), the TOML key
 ``simulation.scheme`` and the tests read this registry.
+
+:func:`pack_physics` (the physics vector of the compiled kernels, from
+:mod:`singletrack.schemes._physics`) is the public path for the driver and for batch engines.
 """
 
 from __future__ import annotations
 
 from ..errors import SchemeError
+from ._physics import pack_physics
 from .base import Grid, Scheme, Stepper
 from .characteristics import Characteristics
 from .delay import DelayReduction
@@ -16,7 +20,7 @@ from .quasi_static import QuasiStatic
 from .upwind import Upwind
 
 __all__ = ["SCHEMES", "DEFAULT_SCHEME", "get_scheme", "register", "Scheme", "Stepper", "Grid",
-           "Characteristics", "Upwind", "DelayReduction", "QuasiStatic"]
+           "Characteristics", "Upwind", "DelayReduction", "QuasiStatic", "pack_physics"]
 
 #: registered schemes, name -> class
 SCHEMES: dict[str, type[Scheme]] = {}

@@ -37,7 +37,9 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ..model import SingleTrack
 
 __all__ = ["Scheme", "Stepper", "Grid", "Problem", "Buffers", "KernelInputs", "History", "Records", "Clock",
-           "lattice_steps", "EV_OUTPUT", "EV_ZOUT", "EV_BREAK", "EV_SPLIT", "EV_JUMP"]
+           "lattice_steps", "EV_OUTPUT", "EV_ZOUT", "EV_BREAK", "EV_SPLIT", "EV_JUMP",
+           "Verdict", "TRAJECTORY_VERDICTS", "VERDICT_DIVERGED", "VERDICT_UNDECIDED", "VERDICT_FAILED",
+           "verdict_name"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -92,6 +94,53 @@ class Clock(NamedTuple):
 def lattice_steps(t_end: float, dt: float) -> int:
     """Number of lattice steps of [0, t_end] with step dt (the last one may be shorter)."""
     return max(1, int(math.ceil(t_end / dt - 1e-9)))
+
+
+# ------------------------------------------------------------------------------------------
+# the verdicts of a trajectory with stop rules
+# ------------------------------------------------------------------------------------------
+
+
+class Verdict(NamedTuple):
+    """One verdict code of a trajectory run with stop rules: its name and what it means."""
+
+    name: str
+    meaning: str
+
+
+#: diverged: |β| or |r| beyond the divergence bounds
+VERDICT_DIVERGED = -1
+#: undecided: neither converged nor diverged by the horizon t_end
+VERDICT_UNDECIDED = -2
+#: failed: the state became non-finite (NaN or inf), or the run failed otherwise (its message says how)
+VERDICT_FAILED = -3
+
+#: verdict code -> :class:`Verdict`, for the compiled batch of the reduced model
+#: (:func:`~singletrack.schemes.quasi_static.qs_batch`) and for single runs with stop rules
+#: (:meth:`singletrack.simulation.Run.verdict`); a code j ≥ 0 means "converged to attractor j"
+#: (:func:`verdict_name`). The one table of these codes (scipy's ``MESSAGES``, diffrax's ``RESULTS``).
+TRAJECTORY_VERDICTS = {
+    VERDICT_DIVERGED: Verdict("diverged", "|β| or |r| passed the divergence bounds"),
+    VERDICT_UNDECIDED: Verdict("undecided", "neither converged nor diverged by t_end"),
+    VERDICT_FAILED: Verdict("failed", "the state became non-finite (NaN or inf) or the run failed"),
+}
+
+
+def verdict_name(code: int) -> str:
+    """The name of a verdict code: ``converged:j`` for j ≥ 0, else the name in :data:`TRAJECTORY_VERDICTS`.
+
+    Raises
+    ------
+    ValueError
+        For a negative code that is not in the table.
+    """
+    code = int(code)
+    if code >= 0:
+        return f"converged:{code}"
+    if code not in TRAJECTORY_VERDICTS:
+        raise ValueError(f"unknown verdict code {code}: expected j >= 0 (converged to attractor j) or one of "
+                         + ", ".join(f"{c} ({v.name})" for c, v in TRAJECTORY_VERDICTS.items()))
+    return TRAJECTORY_VERDICTS[code].name
 
 
 # ------------------------------------------------------------------------------------------

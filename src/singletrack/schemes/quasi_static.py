@@ -56,9 +56,9 @@ from ..tabulated import (  # noqa: F401 - re-exported: the scheme's table lives 
 from . import _lattice
 from ._jit import run_kernel
 from ._physics import law_value, slip_angles, steady_z, vehicle_rhs
-from .base import Grid, Scheme, Stepper
+from .base import VERDICT_DIVERGED, VERDICT_FAILED, VERDICT_UNDECIDED, Grid, Scheme, Stepper
 
-__all__ = ["QuasiStatic", "ForceTable", "force_table", "TABLE_RTOL", "ALPHA_TABLE", "qs_rhs", "qs_run"]
+__all__ = ["QuasiStatic", "ForceTable", "force_table", "TABLE_RTOL", "ALPHA_TABLE", "qs_rhs", "qs_run", "qs_batch"]
 
 @njit(cache=True, error_model="numpy")
 def qs_rhs(ph, F, dF, meta, X, U, al, fy, Xd):
@@ -238,29 +238,32 @@ class QuasiStatic(Scheme):
         return _QuasiStaticStepper(problem, grid, buffers)
 
 
-#: verdict codes of :func:`qs_basin_batch` (j ≥ 0: converged to attractor j)
-BASIN_DIVERGED = -1
-BASIN_UNDECIDED = -2
-BASIN_NONFINITE = -3
-
-
 @njit(cache=True, error_model="numpy", nogil=True)
-def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, dwell, xs, P, c, bounds, cap,
-                   verdict, t_dec, X_end):
-    """Reduced-model trajectories from many initial states, with early termination (basins).
+def qs_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, dwell, xs, P, c, bounds, cap,
+             verdict, t_dec, X_end):
+    """Reduced-model trajectories from many initial states, each stopped by its verdict: the compiled batch.
 
-    Releases the GIL (``nogil``): other threads run while it integrates.
+    The engine of :func:`singletrack.simulation.reduced_batch` (which packs its arguments; call
+    that). Releases the GIL (``nogil``): other threads run while it integrates.
 
     The same steps as :func:`qs_run` (classical RK4; ``control_input`` at every stage,
     ``hist_push`` at every step start, the left derivative at t = δ_U where the delayed feedback
-    switches on) for a constant open-loop input, without records. Every ``check`` steps the
-    state is tested: inside {(X − xs_j)ᵀP_j(X − xs_j) ≤ c_j} for ``dwell`` consecutive steps →
-    converged to j; |β| or |r| beyond ``bounds`` (BOUND_BETA, BOUND_R) → diverged.
+    switches on) for an input without breakpoints, without records, over ``nsteps`` full steps
+    of ``h``. The stop rules, with the codes of
+    :data:`~singletrack.schemes.base.TRAJECTORY_VERDICTS`:
+
+    * after every step, a non-finite β or r → ``VERDICT_FAILED``; |β| > ``bounds[BOUND_BETA]``
+      or |r| > ``bounds[BOUND_R]`` → ``VERDICT_DIVERGED``;
+    * every ``check`` steps, inside the first set j with
+      (X − xs_j)ᵀP_j(X − xs_j) ≤ c_j, and in that same set at every test for at least ``dwell``
+      steps → converged, code j (the stop rule
+      :class:`singletrack.simulation.Converged` with ``min_checks=1``);
+    * otherwise ``VERDICT_UNDECIDED`` after ``nsteps`` steps.
 
     Parameters
     ----------
     ph, inp, tt, tu, ctrl0 : ndarray
-        Physics, open-loop input, table and control vector (CT_BETA0/CT_R0 are set per cell).
+        Physics, open-loop input, table and control vector (CT_BETA0/CT_R0 are set per state).
     F, dF, meta : ndarray
         The force table (:class:`ForceTable`).
     X0s : ndarray (n, 2)
@@ -270,13 +273,13 @@ def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, d
     nsteps, check, dwell : int
         Horizon, test interval and dwell, in steps.
     xs, P, c : ndarray (k, 2), (k, 2, 2), (k,)
-        The attractors' certified sets.
-    bounds : ndarray (2,)
-        Divergence bounds |β|, |r|.
+        The attractors' sets.
+    bounds : ndarray
+        Divergence bounds (slots BOUND_BETA, BOUND_R).
     cap : int
         Delay-history capacity.
     verdict, t_dec, X_end : ndarray (n,), (n,), (n, 2)
-        Output: verdict code (j ≥ 0, BASIN_*), decision time [s], final state.
+        Output: verdict code, decision time n·h [s], final state.
     """
     ctrl = ctrl0.copy()
     ht = np.zeros(cap)
@@ -307,7 +310,7 @@ def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, d
         hinfo[layout.HIST_COUNT] = 0
         hinfo[layout.HIST_CAP] = cap
         hinfo[layout.HIST_LAST] = 0
-        code = BASIN_UNDECIDED
+        code = VERDICT_UNDECIDED
         inside = -1
         since = 0
         n = 0
@@ -330,10 +333,10 @@ def qs_basin_batch(ph, inp, tt, tu, ctrl0, F, dF, meta, X0s, h, nsteps, check, d
             _lattice.rk4_update(X, X, h, k1, k2, k3, k4)
             n += 1
             if not (math.isfinite(X[0]) and math.isfinite(X[1])):
-                code = BASIN_NONFINITE
+                code = VERDICT_FAILED
                 break
             if abs(X[0]) > bounds[layout.BOUND_BETA] or abs(X[1]) > bounds[layout.BOUND_R]:
-                code = BASIN_DIVERGED
+                code = VERDICT_DIVERGED
                 break
             if n % check == 0:
                 now = -1
