@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from singletrack import layout
 from singletrack.cli import main
 from singletrack.config import load_config
 from singletrack.control import laws as L
@@ -16,7 +17,7 @@ from singletrack.params import paper
 from singletrack.reduced import reduced_rhs
 from singletrack.response import maneuvers as mv
 from singletrack.response.frequency import frequency_response
-from singletrack.response.metrics import G, sine_with_dwell_metrics, steady_circle_metrics
+from singletrack.response.metrics import G, crossing_time, sine_with_dwell_metrics, steady_circle_metrics
 from singletrack.results import integrate_path
 from singletrack.simulation import simulate
 from singletrack.steady import equilibrium
@@ -290,6 +291,27 @@ def test_cli_sine_with_dwell_writes_a_figure_per_amplitude(tmp_path, loop_args):
     assert m["A_slowly_increasing_deg"] > m["A_deg"]          # the ramp lags the steady state
     for f, red in zip(m["full"]["runs"], m["reduced"]["runs"], strict=True):
         assert f["ratio_1_00"] == pytest.approx(red["ratio_1_00"], abs=5e-3)
+
+
+@pytest.mark.parametrize("open_loop", [True, False], ids=["open", "closed"])
+def test_slowly_increasing_steer_stops_at_0_3_g_and_reads_the_same_A(open_loop):
+    """The FMVSS 126 slowly increasing steer runs until a_y reaches 0.3 g (a stop rule of the run
+    API): each run is the uninterrupted run's prefix up to that sample, so A reads the same."""
+    cfg = load_config(preset="paper", overrides=[f"vehicle.vx={80 / 3.6}"])
+    model = SingleTrack(cfg.params)
+    lp = mv.maneuver_loop(cfg, model, open_loop=open_loop)
+    d_max = 2.0 * abs(float(equilibrium(model, lateral_acceleration=0.3 * G).U[0]))
+    rate = math.radians(mv.FMVSS126["sis_rate_deg"]) / model.params.vehicle.steering_ratio
+    sis = L.SlowlyIncreasing(d_max, 0.0, rate, 0.2)
+    t_end = 0.2 + d_max / rate
+    stopped = mv._run_pair(model, sis, t_end, lp, 1e-2, stop=lambda m: mv._LateralAccelerationReaches(m, 0.3 * G))
+    whole = mv._run_pair(model, sis, t_end, lp, 1e-2)
+    for s, w in zip(stopped, whole, strict=True):
+        assert s.scheme == w.scheme and w.status == 0 and s.status == layout.STATUS_STOPPED and s.success
+        ay_s, ay_w = mv._ay(model, s.Fy), mv._ay(model, w.Fy)
+        assert ay_s[-1] >= 0.3 * G > np.max(ay_s[:-1]) and s.t[-1] < 0.8 * w.t[-1]
+        np.testing.assert_array_equal(s.X, w.X[:s.t.size])
+        assert crossing_time(s.t, ay_s, 0.3 * G) == crossing_time(w.t, ay_w, 0.3 * G)
 
 
 def test_steady_circle_gradient_and_fold(model20):

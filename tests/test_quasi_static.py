@@ -17,9 +17,9 @@ from singletrack.params import paper
 from singletrack.reduced import reduced_rhs
 from singletrack.schemes import SCHEMES
 from singletrack.schemes.quasi_static import QuasiStatic
-from singletrack.tabulated import TABLE_RTOL, force_many, force_table
 from singletrack.simulation import simulate
 from singletrack.steady import steady_force
+from singletrack.tabulated import TABLE_RTOL, force_many, force_table
 
 X_IN = (0.006, -0.02)   # inside the open-loop basin at 50 m/s (the saddles are at |β| ≈ 0.039 rad)
 GAIN = np.array([[2.038, -0.458], [0.0, 0.0]])

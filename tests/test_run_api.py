@@ -87,8 +87,16 @@ def test_stepping_in_pieces_equals_one_simulate_call(model, scheme):
         assert run.until(lambda r: False, every=0.013) is None   # tested, never fires: to t_end
         assert run.done and run.step == run.nsteps and run.t == run.t_end and run.event is None
         assert run.outcome() == (VERDICT_UNDECIDED, run.t_end, "")
-    _same(run.result(), ref)
-    assert run.result() is run.result()
+    res = run.result()
+    assert res is run.result()
+    if scheme == "dde":
+        # the Python reference restarts DOP853 at every window end (as at simulate's own chunk
+        # ends): pieces agree to its tolerance (rtol 1e-7), not bit for bit
+        assert res.status == ref.status and res.t.shape == ref.t.shape
+        np.testing.assert_allclose(res.X, ref.X, rtol=0, atol=1e-6 * np.max(np.abs(ref.X)))
+        assert not np.array_equal(res.X, ref.X)
+        return
+    _same(res, ref)
 
 
 def test_the_last_record_is_the_newest_sample(model):
@@ -138,6 +146,8 @@ def test_a_stop_rule_stops_at_the_first_sample_where_it_holds(model, scheme):
 
     with prepare_run(model, **kw) as run:
         ev = run.until([Diverged((1.0, 5.0)), settled])     # every sample is tested (every = output_dt)
+        with pytest.raises(RunError, match="done"):
+            run.advance()
     res = run.result()
     assert ev.name == "settled" and ev.index == 1 and ev.rule is settled
     assert ev.t == full.t[first] and res.t[-1] == full.t[first]
@@ -146,8 +156,6 @@ def test_a_stop_rule_stops_at_the_first_sample_where_it_holds(model, scheme):
     assert "'settled'" in res.message and f"{full.t[first]:.6g} s" in res.message
     assert res.stats["stop"] == {"rule": "settled", "index": 1, "t": full.t[first]}
     assert run.outcome() == (VERDICT_UNDECIDED, full.t[first], "")    # a plain callable has no verdict
-    with pytest.raises(RunError, match="done"):
-        run.advance()
 
 
 def test_a_coarser_check_interval_fires_at_its_first_check_where_the_rule_holds(model):
@@ -209,7 +217,8 @@ def test_stop_by_hand_and_the_result_of_an_unfinished_run(model):
 def test_the_context_manager_releases_the_registered_callables(model):
     law = CallableLaw(func=lambda a, v: 1.0 + 0.0 * np.asarray(a))
     p = paper()
-    m = SingleTrack(dataclasses.replace(p, **{k: dataclasses.replace(getattr(p, k), mu=law) for k in ("front", "rear")}))
+    tires = {k: dataclasses.replace(getattr(p, k), mu=law) for k in ("front", "rear")}
+    m = SingleTrack(dataclasses.replace(p, **tires))
     before = set(callbacks.CALLABLES)
     with prepare_run(m, t_end=0.01, scheme="quasi-static") as run:
         assert set(callbacks.CALLABLES) - before                             # registered for the kernels
@@ -238,19 +247,19 @@ def _run_verdicts(model, X0s, res, att, dwell, **kw):
 
 @pytest.mark.parametrize("loop", ["open", "delayed"])
 def test_reduced_batch_equals_per_trajectory_quasi_static_runs(model, loop):
-    b, r = np.meshgrid(np.linspace(-0.06, 0.06, 7), np.linspace(-0.2, 0.2, 6))
-    X0s = np.stack([b.ravel(), r.ravel()], axis=1)
     kw = dict(t_end=4.0, inputs=(0.0, 0.0), x_star=(0.0, 0.0))
-    dwell = 0.0
-    if loop == "delayed":
-        kw.update(gain=GAIN, delay=0.02)
-        dwell = 0.08
+    span, dwell = (0.06, 0.2), 0.0
+    if loop == "delayed":   # saturated: the states far out diverge
+        kw.update(gain=GAIN, delay=0.02, saturation=0.01)
+        span, dwell = (0.2, 0.6), 0.08
+    b, r = np.meshgrid(np.linspace(-span[0], span[0], 7), np.linspace(-span[1], span[1], 6))
+    X0s = np.stack([b.ravel(), r.ravel()], axis=1)
     res = reduced_batch(model, X0s, attractors=ORIGIN, check_dt=0.04, dwell=dwell, bounds=(0.3, 1.0),
                         dt=0.005, **kw)
     assert res.success and res.verdict.dtype == np.int64 and res.X.shape == (X0s.shape[0], 2)
     v, t = _run_verdicts(model, X0s, res, ORIGIN, dwell, bounds=(0.3, 1.0, None), **kw)
     np.testing.assert_array_equal(res.verdict, v)
-    assert {0, VERDICT_DIVERGED} <= set(v.tolist())                       # both outcomes are tested
+    assert {0, VERDICT_DIVERGED, VERDICT_UNDECIDED} <= set(v.tolist())    # converged, diverged and undecided all occur
     start_outside = np.array([ORIGIN.index(X) < 0 for X in X0s])
     conv = (v >= 0) & start_outside
     assert conv.any()
@@ -260,11 +269,10 @@ def test_reduced_batch_equals_per_trajectory_quasi_static_runs(model, loop):
 
 
 def test_reduced_batch_default_step_is_the_scheme_step(model):
-    X0 = np.array([[0.01, -0.05]])
-    res = reduced_batch(model, X0, attractors=ORIGIN, t_end=2.0, check_dt=0.05, rtol=1e-6)
-    with prepare_run(model, scheme="quasi-static", t_end=2.0, output_dt=0.05, rtol=1e-6) as run:
+    res = reduced_batch(model, [0.01, -0.05], attractors=ORIGIN, t_end=10.0, check_dt=0.05, rtol=1e-6)
+    with prepare_run(model, scheme="quasi-static", t_end=10.0, output_dt=0.05, rtol=1e-6) as run:
         assert res.dt == run.dt
-    assert res.verdict[0] == 0 and 0 < res.t[0] < 2.0
+    assert res.verdict[0] == 0 and 0 < res.t[0] < 10.0
 
 
 def test_verdict_table_is_one_fact():

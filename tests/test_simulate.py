@@ -9,6 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from singletrack.cli import main
+from singletrack.config import default_sections
 from singletrack.control.laws import CallableProfile, Constant, Ramp, Sine, Step, Table
 from singletrack.errors import ConfigError, SchemeError
 from singletrack.model import SingleTrack
@@ -107,6 +108,18 @@ def test_divergence_stops_with_status_and_keeps_results():
     with pytest.raises(SimulationError) as e:
         simulate(SingleTrack(paper()), t_end=1.0, bounds=(0.06, 20.0, 50.0), throw=True)
     assert e.value.result.status == -2
+
+
+def test_a_bound_given_as_none_is_the_configs_and_three_bounds_are_required():
+    m = SingleTrack(paper())
+    ss = default_sections(("simulation",))["simulation"]      # a model runs on the schema's defaults
+    a = simulate(m, t_end=1.0, bounds=(0.06, None, None))
+    b = simulate(m, t_end=1.0, bounds=(0.06, ss["bound_r"], ss["bound_z"]))
+    assert a.status == -2 and np.array_equal(a.X, b.X) and a.message == b.message
+    assert a.config["simulation"]["bound_r"] == ss["bound_r"]
+    for bad in ((0.06, 20.0), 0.06, (0.06, 20.0, 50.0, 1.0)):
+        with pytest.raises(ConfigError, match="`bounds`"):
+            simulate(m, t_end=1.0, bounds=bad)
 
 
 def test_non_finite_values_are_reported_never_success():

@@ -708,6 +708,11 @@ class Run:
     step that starts at its time is taken, so after advancing to t_n the newest sample is the
     last output time before t_n (t_end itself once the run is finished).
 
+    Advancing in pieces gives the bits of one call (:func:`simulate`) for the compiled lattice
+    schemes (``characteristics``, ``upwind``, ``quasi-static``); the Python reference ``dde``
+    restarts its DOP853 integrator at the end of every call (as at the driver's own chunk ends,
+    :data:`CHUNK_STEPS`), so its pieces agree to its tolerance.
+
     Examples
     --------
     >>> with prepare_run(model, t_end=5.0, x0=(0.02, 0.1)) as run:    # doctest: +SKIP
