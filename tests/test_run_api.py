@@ -309,7 +309,7 @@ def test_bad_until_and_rule_arguments_name_the_argument(model):
         for every in (0.0, -1.0, "often"):
             with pytest.raises(ConfigError, match="`every`"):
                 run.until(NonFinite(), every=every)
-    for bad, name in ((lambda: Diverged((1.0,)), "bounds"), (lambda: Diverged((1.0, -2.0)), r"bounds\[1\]"),
+    for bad, name in ((lambda: Diverged((1.0,)), "bounds"), (lambda: Diverged((1.0, -2.0)), "bounds.r_max"),
                       (lambda: Converged(ORIGIN, dwell=-1.0), "dwell"),
                       (lambda: Converged(ORIGIN, min_checks=0), "min_checks"),
                       (lambda: Attractors.of([{"x_star": [0, 0], "P": [[1, 0], [0, 1]]}]), "attractors"),
@@ -322,7 +322,7 @@ def test_bad_until_and_rule_arguments_name_the_argument(model):
 @pytest.mark.parametrize("kw, name", [
     (dict(X0=np.zeros((3, 3))), "X0"), (dict(X0=[[0.0, np.nan]]), "X0"), (dict(X0=None), "X0"),
     (dict(attractors=[{"x_star": [0, 0]}]), "attractors"), (dict(check_dt=9.0), "check_dt"),
-    (dict(dwell=-0.1), "dwell"), (dict(bounds=(1.0,)), "bounds"), (dict(bounds=(1.0, float("inf"))), r"bounds\[1\]"),
+    (dict(dwell=-0.1), "dwell"), (dict(bounds=(1.0,)), "bounds"), (dict(bounds=(1.0, float("inf"))), "bounds.r_max"),
     (dict(inputs=Step(0.01, 0.0, 0.5)), "inputs"), (dict(gain=GAIN, delay=0.02, dt=0.003), "dt"),
 ])
 def test_bad_batch_arguments_name_the_argument(model, kw, name):

@@ -426,7 +426,7 @@ class StopRule:
 
 
 class Diverged(StopRule):
-    """Fires when |β| > ``bounds[0]`` or |r| > ``bounds[1]`` (verdict ``VERDICT_DIVERGED``).
+    """Fires when |β| > beta_max or |r| > r_max (verdict ``VERDICT_DIVERGED``).
 
     Parameters
     ----------
@@ -437,11 +437,9 @@ class Diverged(StopRule):
     verdict = VERDICT_DIVERGED
 
     def __init__(self, bounds):
-        b = list(bounds) if isinstance(bounds, (list, tuple, np.ndarray)) else None
-        if b is None or len(b) != 2:
-            raise ConfigError("bounds", _short(bounds), "two divergence bounds (|β| [rad], |r| [rad/s])")
-        self.bounds = [check_number(b[0], "bounds[0]", lo=0.0, lo_open=True, unit="rad"),
-                       check_number(b[1], "bounds[1]", lo=0.0, lo_open=True, unit="rad/s")]
+        beta_max, r_max = _two_bounds(bounds)
+        self.bounds = [check_number(beta_max, "bounds.beta_max", lo=0.0, lo_open=True, unit="rad"),
+                       check_number(r_max, "bounds.r_max", lo=0.0, lo_open=True, unit="rad/s")]
 
     def __call__(self, record: RunRecord) -> bool:
         X, b = record.X, self.bounds
@@ -449,6 +447,14 @@ class Diverged(StopRule):
 
     def __repr__(self) -> str:
         return f"Diverged({self.bounds})"
+
+
+def _two_bounds(bounds):
+    """(beta_max, r_max) of ``bounds``; ConfigError naming ``bounds`` unless it holds two values."""
+    if not isinstance(bounds, (list, tuple, np.ndarray)) or len(bounds) != 2:
+        raise ConfigError("bounds", _short(bounds), "two divergence bounds (beta_max [rad], r_max [rad/s])")
+    beta_max, r_max = bounds
+    return beta_max, r_max
 
 
 class NonFinite(StopRule):
@@ -1136,7 +1142,7 @@ def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, chec
     (:meth:`Run.until`) compiled in (:func:`~singletrack.schemes.quasi_static.qs_batch`, no
     Python in the loop, the GIL released):
 
-    * every step: |β| > ``bounds[0]`` or |r| > ``bounds[1]`` → ``VERDICT_DIVERGED``, a non-finite
+    * every step: |β| > beta_max or |r| > r_max (``bounds``) → ``VERDICT_DIVERGED``, a non-finite
       state → ``VERDICT_FAILED`` (a run's own bounds and its non-finite status);
     * every ``check_dt``: :class:`Converged` (``attractors``, ``dwell``, ``min_checks=1``) → j;
     * otherwise ``VERDICT_UNDECIDED`` at the horizon.
@@ -1181,11 +1187,9 @@ def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, chec
     att = Attractors.of(attractors)
     dwell = check_number(dwell, "dwell", lo=0.0, unit="s")
     if bounds is not None:
-        b = list(bounds) if isinstance(bounds, (list, tuple, np.ndarray)) else None
-        if b is None or len(b) != 2:
-            raise ConfigError("bounds", _short(bounds), "two divergence bounds (|β| [rad], |r| [rad/s])")
-        bounds = (check_key(b[0], "simulation.bound_beta", "bounds[0]"),
-                  check_key(b[1], "simulation.bound_r", "bounds[1]"), None)
+        beta_max, r_max = _two_bounds(bounds)
+        bounds = (check_key(beta_max, "simulation.bound_beta", "bounds.beta_max"),
+                  check_key(r_max, "simulation.bound_r", "bounds.r_max"), None)
     if check_dt is not None:
         check_dt = check_key(check_dt, "simulation.output_dt", "check_dt")
     model, secs, _, base_dir = _sections(model_or_config)
