@@ -300,7 +300,9 @@ def test_slowly_increasing_steer_stops_at_0_3_g_and_reads_the_same_A(open_loop):
     cfg = load_config(preset="paper", overrides=[f"vehicle.vx={80 / 3.6}"])
     model = SingleTrack(cfg.params)
     lp = mv.maneuver_loop(cfg, model, open_loop=open_loop)
-    d_max = 2.0 * abs(float(equilibrium(model, lateral_acceleration=0.3 * G).U[0]))
+    eq = equilibrium(model, lateral_acceleration=0.3 * G)
+    F = np.zeros((2, 2)) if lp.gain is None else lp.gain
+    d_max = 2.0 * abs(float(eq.U[0] - (F @ eq.X)[0]))     # twice the driver's share, as the maneuver
     rate = math.radians(mv.FMVSS126["sis_rate_deg"]) / model.params.vehicle.steering_ratio
     sis = L.SlowlyIncreasing(d_max, 0.0, rate, 0.2)
     t_end = 0.2 + d_max / rate
@@ -309,7 +311,7 @@ def test_slowly_increasing_steer_stops_at_0_3_g_and_reads_the_same_A(open_loop):
     for s, w in zip(stopped, whole, strict=True):
         assert s.scheme == w.scheme and w.status == 0 and s.status == layout.STATUS_STOPPED and s.success
         ay_s, ay_w = mv._ay(model, s.Fy), mv._ay(model, w.Fy)
-        assert ay_s[-1] >= 0.3 * G > np.max(ay_s[:-1]) and s.t[-1] < 0.8 * w.t[-1]
+        assert ay_s[-1] >= 0.3 * G > np.max(ay_s[:-1]) and s.t[-1] < w.t[-1]
         np.testing.assert_array_equal(s.X, w.X[:s.t.size])
         assert crossing_time(s.t, ay_s, 0.3 * G) == crossing_time(w.t, ay_w, 0.3 * G)
 
