@@ -1,9 +1,11 @@
 """The driver-scheme contract: the problem, the buffers, the grid and the scheme interface.
 
-The driver (:func:`singletrack.simulation.simulate`) owns the time lattice, the inputs, the
+The driver (:func:`singletrack.simulation.prepare_run` and its :class:`~singletrack.simulation.Run`,
+which :func:`~singletrack.simulation.simulate` uses) owns the time lattice, the inputs, the
 delay history, the events (outputs, input discontinuities) and the saved results. It builds a
 complete, frozen :class:`Problem` once, before any scheme sees it, then asks the scheme for a
-:class:`Grid`, allocates the :class:`Buffers` and runs the scheme's :class:`Stepper`. A scheme
+:class:`Grid`, allocates the :class:`Buffers` and runs the scheme's :class:`Stepper` over
+windows of lattice steps (a stepper keeps its state between calls). A scheme
 
 * declares what it is: ``name``, ``order`` (None for spectral), ``reference``;
 * checks that it can run a problem and that the step is stable (:meth:`Scheme.grid`),
@@ -17,6 +19,10 @@ Compiled kernels receive the packed arrays as named tuples (:class:`KernelInputs
 
 Register a new scheme with :func:`singletrack.schemes.register`; the convergence tests are
 parametrized over the registry, so a new scheme is tested the day it is registered.
+
+The verdict codes of a trajectory run with stop rules (:data:`TRAJECTORY_VERDICTS`) live here,
+once: the compiled reduced batch (:func:`~singletrack.schemes.quasi_static.qs_batch`) writes them
+and the driver's :meth:`~singletrack.simulation.Run.outcome` returns them.
 """
 
 from __future__ import annotations
@@ -152,7 +158,7 @@ def verdict_name(code: int) -> str:
 class Problem:
     """Everything a scheme needs, resolved and validated by the driver before the scheme sees it.
 
-    The arrays are read-only. Built once by :func:`singletrack.simulation.simulate`.
+    The arrays are read-only. Built once per run by :func:`singletrack.simulation.prepare_run`.
 
     Attributes
     ----------
