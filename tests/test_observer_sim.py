@@ -251,29 +251,3 @@ def test_quasi_static_estimation_error_decays_at_the_separation_prediction(case)
         assert np.min(np.abs(pred - lam)) < 1e-8 * abs(lam)
     errs = np.array(errs)
     assert np.all(errs[0] < 0.05) and np.all(errs[1] < errs[0] / 2), errs
-
-
-def test_an_overflow_inside_a_scheme_is_a_status_not_a_traceback():
-    # the driver loop (shared by state and output feedback) turns a Python scheme's OverflowError
-    # (the dde scheme's exp of a runaway slip) into the non-finite status, keeping the rows
-    from types import SimpleNamespace
-
-    from singletrack import layout
-    from singletrack.simulation import _run
-
-    class Stepper:
-        closed = False
-
-        def advance(self, n0, n1, t, f):
-            raise OverflowError("math range error")
-
-        def close(self):
-            self.closed = True
-
-    rec = SimpleNamespace(status=np.zeros(layout.NSTATUS, dtype=np.int64), fault=np.zeros(layout.NFAULT),
-                          t=np.array([0.0, 0.5]), info=np.zeros(layout.NOUT, dtype=np.int64))
-    rec.info[layout.OUT_COUNT] = 2
-    s = Stepper()
-    _run(s, rec, np.zeros(0), np.zeros(0, dtype=np.int64), 10, 0.1, 1.0, False)
-    assert rec.status[layout.ST_CODE] == layout.STATUS_NONFINITE and rec.fault[layout.FAULT_TIME] == 0.5
-    assert s.closed

@@ -20,7 +20,15 @@ from singletrack.errors import ConfigError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.schemes import SCHEMES
-from singletrack.schemes.base import TRAJECTORY_VERDICTS, VERDICT_DIVERGED, VERDICT_FAILED, VERDICT_UNDECIDED
+from singletrack.schemes.base import (
+    TRAJECTORY_VERDICTS,
+    VERDICT_DIVERGED,
+    VERDICT_FAILED,
+    VERDICT_UNDECIDED,
+    Grid,
+    Scheme,
+    Stepper,
+)
 from singletrack.simulation import (
     Attractors,
     Converged,
@@ -227,6 +235,49 @@ def test_the_context_manager_releases_the_registered_callables(model):
     assert run.result().success
     with pytest.raises(RunError, match="closed"):
         run.stop()
+
+
+class _Overflowing(Scheme):
+    """A scheme whose stepper records t = 0 and t = 0.5, then overflows (a Python scheme's exp of a
+    runaway slip, as the dde scheme can)."""
+
+    name = "overflowing"
+
+    def __init__(self):
+        self.closed = []
+
+    def grid(self, problem, dt, nxi, rtol):
+        return Grid(dt=0.5, cells=(0, 0), dxi=(0.0, 0.0))
+
+    def stepper(self, problem, grid, buffers):
+        rec, closed = buffers.records, self.closed
+
+        class _S(Stepper):
+            def advance(self, n0, n1, ev_t, ev_f):
+                for n in range(n0, n1):
+                    if n == 2:
+                        raise OverflowError("math range error")
+                    rec.t[n] = 0.5 * n
+                    rec.info[layout.OUT_COUNT] = n + 1
+
+            def close(self):
+                closed.append(True)
+
+        return _S()
+
+
+def test_an_overflow_inside_a_scheme_is_a_status_not_a_traceback(model):
+    """The driver loop (state and output feedback alike) turns a Python scheme's OverflowError into
+    the non-finite status, keeping the rows recorded so far."""
+    scheme = _Overflowing()
+    with prepare_run(model, t_end=2.0, scheme=scheme, output_dt=0.5) as run:
+        run.advance(steps=1)
+        assert run.status == 0
+        run.advance()
+        assert run.status == layout.STATUS_NONFINITE and run.done and not scheme.closed
+    assert scheme.closed == [True]
+    res = run.result()
+    assert not res.success and np.array_equal(res.t, [0.0, 0.5]) and "t = 0.5 s" in res.message
 
 
 # ------------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ the equilibrium: :math:`(\beta^*, r^*, a_y^* = v_xr^*)`. The feedback over
 before :math:`t_k - \delta_U` (a digital controller at the sensor rate); before
 :math:`\delta_U` it is zero (``delay_initial = "zero"``) or uses :math:`\hat x_0` (``"hold"``).
 
-The driver loop (:func:`singletrack.simulation._run` with an :class:`ObserverLoop`) advances
+The driver loop (:class:`singletrack.simulation.Run` with an :class:`ObserverLoop`) advances
 the scheme's stepper one sensor period at a time and sets the estimate in the control vector
 (``CT_OBS``, ``CT_XHAT_*`` of :mod:`singletrack.layout`), which
 :func:`singletrack.control.laws.control_input` reads instead of the delayed state. The schemes
@@ -149,7 +149,7 @@ def sampled_observer(design, *, model, output_dt: float, x0, x_star, u_star) -> 
 class ObserverLoop:
     r"""The observer's part of the driver loop: one sensor period per chunk of lattice steps.
 
-    The driver (:func:`singletrack.simulation._run`, the one loop of every run) advances the
+    The driver (:class:`singletrack.simulation.Run`, the one loop of every run) advances the
     stepper :attr:`span` lattice steps (one sensor period T) at a time and calls
     :meth:`sample` between chunks; this reads the sensors at :math:`t_k`, updates the estimate
     to :math:`\hat x_{k+1}` and sets the (delayed) estimate the next chunk feeds back.
