@@ -1051,8 +1051,10 @@ class Run:
         from tqdm import tqdm
 
         t1 = self.t_end if n_target >= self.nsteps else n_target * self.dt
-        return tqdm(total=round(t1 - self.t, 9), unit="s", unit_scale=False, file=sys.stderr, desc="simulate",
-                    bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+        bar = tqdm(total=round(t1 - self.t, 9), unit="s", unit_scale=False, file=sys.stderr, desc="simulate",
+                   bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+        bar.t_start = self.t
+        return bar
 
     def _advance_to(self, n_target: int, bar=None) -> None:
         """Advance the stepper to lattice step ``n_target`` in compiled calls of at most
@@ -1070,8 +1072,8 @@ class Run:
                 n1 = min(n_target, (n0 // span + 1) * span)
                 tb = _advance_window(p.stepper, p.ev_t, p.ev_f, n0, n1, nsteps, h, t_end, tol)
                 self._n = n1
-                if bar is not None:
-                    bar.update(round(tb - n0 * h, 9))
+                if bar is not None:   # the bar shows the time reached since it opened (no rounding drift)
+                    bar.update(min(bar.total, round(tb - bar.t_start, 9)) - bar.n)
                 if rec.status[layout.ST_CODE] != layout.STATUS_COMPLETED or n1 >= nsteps:
                     break
                 if sampler is not None and n1 % span == 0:
