@@ -1,9 +1,11 @@
 """The driver-scheme contract: the problem, the buffers, the grid and the scheme interface.
 
-The driver (:func:`singletrack.simulation.simulate`) owns the time lattice, the inputs, the
+The driver (:func:`singletrack.simulation.prepare_run` and its :class:`~singletrack.simulation.Run`,
+which :func:`~singletrack.simulation.simulate` uses) owns the time lattice, the inputs, the
 delay history, the events (outputs, input discontinuities) and the saved results. It builds a
 complete, frozen :class:`Problem` once, before any scheme sees it, then asks the scheme for a
-:class:`Grid`, allocates the :class:`Buffers` and runs the scheme's :class:`Stepper`. A scheme
+:class:`Grid`, allocates the :class:`Buffers` and runs the scheme's :class:`Stepper` over
+windows of lattice steps (a stepper keeps its state between calls). A scheme
 
 * declares what it is: ``name``, ``order`` (None for spectral), ``reference``;
 * checks that it can run a problem and that the step is stable (:meth:`Scheme.grid`),
@@ -17,6 +19,10 @@ Compiled kernels receive the packed arrays as named tuples (:class:`KernelInputs
 
 Register a new scheme with :func:`singletrack.schemes.register`; the convergence tests are
 parametrized over the registry, so a new scheme is tested the day it is registered.
+
+The verdict codes of a trajectory run with stop rules (:data:`TRAJECTORY_VERDICTS`) live here,
+once: the compiled reduced batch (:func:`~singletrack.schemes.quasi_static.qs_batch`) writes them
+and the driver's :meth:`~singletrack.simulation.Run.outcome` returns them.
 """
 
 from __future__ import annotations
@@ -37,7 +43,9 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from ..model import SingleTrack
 
 __all__ = ["Scheme", "Stepper", "Grid", "Problem", "Buffers", "KernelInputs", "History", "Records", "Clock",
-           "lattice_steps", "EV_OUTPUT", "EV_ZOUT", "EV_BREAK", "EV_SPLIT", "EV_JUMP"]
+           "lattice_steps", "EV_OUTPUT", "EV_ZOUT", "EV_BREAK", "EV_SPLIT", "EV_JUMP",
+           "Verdict", "TRAJECTORY_VERDICTS", "VERDICT_DIVERGED", "VERDICT_UNDECIDED", "VERDICT_FAILED",
+           "verdict_name"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -95,6 +103,53 @@ def lattice_steps(t_end: float, dt: float) -> int:
 
 
 # ------------------------------------------------------------------------------------------
+# the verdicts of a trajectory with stop rules
+# ------------------------------------------------------------------------------------------
+
+
+class Verdict(NamedTuple):
+    """One verdict code of a trajectory run with stop rules: its name and what it means."""
+
+    name: str
+    meaning: str
+
+
+#: diverged: |β| or |r| beyond the divergence bounds
+VERDICT_DIVERGED = -1
+#: undecided: neither converged nor diverged by the horizon t_end
+VERDICT_UNDECIDED = -2
+#: failed: the state became non-finite (NaN or inf), or the run failed otherwise (its message says how)
+VERDICT_FAILED = -3
+
+#: verdict code -> :class:`Verdict`, for the compiled batch of the reduced model
+#: (:func:`~singletrack.schemes.quasi_static.qs_batch`) and for single runs with stop rules
+#: (:meth:`singletrack.simulation.Run.verdict`); a code j ≥ 0 means "converged to attractor j"
+#: (:func:`verdict_name`). The one table of these codes (scipy's ``MESSAGES``, diffrax's ``RESULTS``).
+TRAJECTORY_VERDICTS = {
+    VERDICT_DIVERGED: Verdict("diverged", "|β| or |r| passed the divergence bounds"),
+    VERDICT_UNDECIDED: Verdict("undecided", "neither converged nor diverged by t_end"),
+    VERDICT_FAILED: Verdict("failed", "the state became non-finite (NaN or inf) or the run failed"),
+}
+
+
+def verdict_name(code: int) -> str:
+    """The name of a verdict code: ``converged:j`` for j ≥ 0, else the name in :data:`TRAJECTORY_VERDICTS`.
+
+    Raises
+    ------
+    ValueError
+        For a negative code that is not in the table.
+    """
+    code = int(code)
+    if code >= 0:
+        return f"converged:{code}"
+    if code not in TRAJECTORY_VERDICTS:
+        raise ValueError(f"unknown verdict code {code}: expected j >= 0 (converged to attractor j) or one of "
+                         + ", ".join(f"{c} ({v.name})" for c, v in TRAJECTORY_VERDICTS.items()))
+    return TRAJECTORY_VERDICTS[code].name
+
+
+# ------------------------------------------------------------------------------------------
 # the problem
 # ------------------------------------------------------------------------------------------
 
@@ -103,7 +158,7 @@ def lattice_steps(t_end: float, dt: float) -> int:
 class Problem:
     """Everything a scheme needs, resolved and validated by the driver before the scheme sees it.
 
-    The arrays are read-only. Built once by :func:`singletrack.simulation.simulate`.
+    The arrays are read-only. Built once per run by :func:`singletrack.simulation.prepare_run`.
 
     Attributes
     ----------
