@@ -157,6 +157,8 @@ FACTORIES = {
     "Certificate": lambda: certify(_model(), _equilibrium()),
     "TirImport": _tir,
     "FrictionFit": lambda: _tir().fit,
+    "TrajectoryBatch": lambda: st.reduced_batch(_model(), np.array([[0.0, 0.0], [0.3, -0.2]]), t_end=2.0,
+                                                attractors=[{"x_star": (0.0, 0.0), "P": np.eye(2), "c": 1e-4}]),
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,

@@ -36,7 +36,7 @@ _LAZY = {
     "Attractors": ("singletrack.simulation", "Attractors"),
     "Outcome": ("singletrack.simulation", "Outcome"),
     "reduced_batch": ("singletrack.simulation", "reduced_batch"),
-    "BatchResult": ("singletrack.simulation", "BatchResult"),
+    "TrajectoryBatch": ("singletrack.simulation", "TrajectoryBatch"),
     "TRAJECTORY_VERDICTS": ("singletrack.simulation", "TRAJECTORY_VERDICTS"),
     "vehicle_time_scale": ("singletrack.simulation", "vehicle_time_scale"),
     "verdict_name": ("singletrack.simulation", "verdict_name"),

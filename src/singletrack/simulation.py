@@ -96,7 +96,7 @@ from .tabulated import table_with_fallback
 from .version import __version__
 
 __all__ = ["simulate", "SimulationError", "Problem", "prepare_run", "Run", "RunError", "RunRecord", "StopEvent",
-           "StopRule", "Converged", "Diverged", "NonFinite", "Attractors", "Outcome", "reduced_batch", "BatchResult",
+           "StopRule", "Converged", "Diverged", "NonFinite", "Attractors", "Outcome", "reduced_batch", "TrajectoryBatch",
            "vehicle_time_scale", "TRAJECTORY_VERDICTS", "VERDICT_DIVERGED", "VERDICT_UNDECIDED", "VERDICT_FAILED",
            "verdict_name"]
 
@@ -1098,7 +1098,7 @@ class Run:
 
 
 @dataclass(frozen=True)
-class BatchResult(Result):
+class TrajectoryBatch(Result):
     """Verdicts of a batch of trajectories (:func:`reduced_batch`).
 
     Attributes
@@ -1136,7 +1136,7 @@ class BatchResult(Result):
 
 def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, check_dt=None, dwell: float = 0.0,
                   bounds=None, inputs=None, controller=None, gain=None, poles=None, delay=None, delay_initial=None,
-                  saturation=None, x_star=None, dt=None, rtol=None) -> BatchResult:
+                  saturation=None, x_star=None, dt=None, rtol=None) -> TrajectoryBatch:
     """Reduced-model trajectories from many initial states, each stopped by its verdict, in one compiled call.
 
     The trajectories of the ``quasi-static`` scheme (``eq:X_deltaRed0``, classical RK4 with the
@@ -1172,7 +1172,7 @@ def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, chec
 
     Returns
     -------
-    BatchResult
+    TrajectoryBatch
 
     Raises
     ------
@@ -1238,7 +1238,7 @@ def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, chec
     for v in verdict:
         counts[verdict_name(v)] = counts.get(verdict_name(v), 0) + 1
     msg = f"{n} trajectories: " + (", ".join(f"{c} {name}" for name, c in sorted(counts.items())) or "none")
-    return BatchResult(verdict=verdict, t=t_dec, X=X_end, dt=float(h), nsteps=nsteps, check=check, dwell=dwell_steps,
+    return TrajectoryBatch(verdict=verdict, t=t_dec, X=X_end, dt=float(h), nsteps=nsteps, check=check, dwell=dwell_steps,
                        message=msg)
 
 
