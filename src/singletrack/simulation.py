@@ -1352,12 +1352,8 @@ def _build_problem(model, req: _Request, ids: list) -> Problem:
     if fb is not None and 0 < fb.delay < req.t_end:
         breaks.append((fb.delay, "jump" if fb.delay_initial == "zero" else "kink"))
     breaks.sort()
-    # U(0+) for the steady initial profile
-    U0 = profile.value(0.0).copy()
-    if fb is not None and (fb.delay == 0 or fb.delay_initial == "hold"):
-        U0 = U0 + fb.gain @ (x0 - xs)
-    if sat is not None:
-        U0 = np.clip(U0, -sat, sat)
+    # U(0+) for the steady initial profile: the loop's law at X0, as the compiled driver applies it
+    U0 = req.loop.initial_input(profile.value(0.0), x0)
     initial = _Initial(req.z0, model, model.alpha(x0, U0))
     phys, pids = pack_physics(model, req.frozen_vehicle)
     ids.extend(pids)

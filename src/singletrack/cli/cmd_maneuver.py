@@ -148,6 +148,7 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, ay,
     Example: singletrack maneuver sine-with-dwell --preset paper --out swd
     """
     from ..checks import check_key
+    from ..control.resolve import Loop
     from ..response import maneuvers as mv
 
     cfg = load_from_cli(config, preset, sets)
@@ -161,9 +162,8 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, ay,
         v = speed if speed is not None else (mv.FMVSS126["speed"] if name == "sine-with-dwell" else None)
         model = mv._model(cfg, v)
         F, d, source = _loop(cfg, model, zero_equilibrium(model), open_loop, gain, poles, delay)
-        loop = mv.ManeuverLoop(None if F is None else F, float(d) if F is not None else 0.0,
-                               mv.maneuver_loop(cfg, model, open_loop=True).saturation,
-                               "open loop" if F is None else source)
+        loop = Loop.of(F, float(d) if F is not None else 0.0, mv.maneuver_loop(cfg, model, open_loop=True).saturation,
+                       "open loop" if F is None else source)
     elif open_loop or gain is not None or poles is not None or delay is not None:
         raise ConfigError("--gain/--poles/--open-loop/--delay", "given", "no loop options for steady-circle",
                           "steady-circle reports the equilibria and their open-loop stability; the loop "

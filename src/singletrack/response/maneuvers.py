@@ -23,12 +23,21 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..control.laws import RampStep, RandomSteer, SineWithDwell, SlowlyIncreasing, SweptSine, profile_from_config
-from ..control.resolve import resolve_loop
+from ..control.laws import (
+    RampStep,
+    RandomSteer,
+    SineWithDwell,
+    SlowlyIncreasing,
+    SweptSine,
+    feedback_law,
+    profile_from_config,
+)
+from ..control.resolve import Loop, resolve_loop
 from ..errors import ConfigError
 from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
@@ -164,43 +173,26 @@ class _LateralAccelerationReaches(StopRule):
         return bool(self.sign * _ay(self.model, record.Fy) >= self.sign * self.level)
 
 
-@dataclass(frozen=True)
-class ManeuverLoop:
-    r"""The steering loop of a maneuver: the open-loop maneuver plus the state feedback, if any.
+class ManeuverLoop(Loop):
+    r"""Deprecated: the loop of a maneuver is a :class:`singletrack.control.resolve.Loop`.
 
+    ``ManeuverLoop(gain, delay, saturation, source)`` is ``Loop.of(gain, delay, saturation, source)``
+    (with a :class:`DeprecationWarning`); :func:`maneuver_loop` returns a ``Loop``.
     :func:`singletrack.simulation.simulate` applies
     :math:`U(t) = U_{ol}(t) + F\,(X(t - \delta_U) - X^*)` (``eq:controlLwX``) with X* = 0 (a
     maneuver profile is not a constant U*), so the driver's steering U_ol is the maneuver and the
-    controller adds its feedback; the exact responses compared are the closed-loop ones
-    (:func:`~singletrack.response.frequency.frequency_response` with ``gain``, ``delay``).
-
-    Attributes
-    ----------
-    gain : ndarray (2, 2) or None
-        F [rad/rad, rad·s/rad]; None: open loop.
-    delay : float
-        δ_U [s] (0 in open loop).
-    saturation : float or None
-        Steering limit [rad] (``controller.saturation``).
-    source : str
-        Where F comes from (``open loop``, ``controller.gain``, ``controller.poles``, ``gain``, ``poles``).
+    controller adds its feedback.
     """
 
-    gain: np.ndarray | None = None
-    delay: float = 0.0
-    saturation: float | None = None
-    source: str = "open loop"
-
-    @property
-    def closed(self) -> bool:
-        return self.gain is not None
-
-    def describe(self) -> dict:
-        return {"loop": "closed" if self.closed else "open", "gain": None if self.gain is None else self.gain.tolist(),
-                "delay": self.delay, "saturation": self.saturation, "gain_source": self.source}
+    def __init__(self, gain=None, delay: float = 0.0, saturation=None, source: str = "open loop"):
+        warnings.warn("ManeuverLoop is deprecated; use singletrack.control.resolve.Loop.of(gain, delay, saturation, "
+                      "source)", DeprecationWarning, stacklevel=2)
+        base = Loop.of(None if gain is None else np.asarray(gain, dtype=float), delay, saturation, source)
+        for f in fields(Loop):
+            object.__setattr__(self, f.name, getattr(base, f.name))
 
 
-def maneuver_loop(cfg, model, *, open_loop: bool = False, gain=None, poles=None, delay=None) -> ManeuverLoop:
+def maneuver_loop(cfg, model, *, open_loop: bool = False, gain=None, poles=None, delay=None) -> Loop:
     """The loop of a maneuver: the config's ``[controller]`` (as ``simulate``, ``spectrum`` and
     ``frequency`` read it) unless ``open_loop``; ``gain``/``poles``/``delay`` override it
     (:func:`singletrack.control.resolve.resolve_loop`, poles placed at straight running of ``model``).
@@ -208,19 +200,18 @@ def maneuver_loop(cfg, model, *, open_loop: bool = False, gain=None, poles=None,
 
     loop = resolve_loop(cfg["controller"], model, open_loop=open_loop, gain=gain, poles=poles, delay=delay,
                         equilibrium=zero_equilibrium(model))
-    if not loop.closed:
-        return ManeuverLoop(None, 0.0, loop.saturation, "open loop")
-    return ManeuverLoop(np.asarray(loop.gain, dtype=float), float(loop.delay), loop.saturation, str(loop.source))
+    return Loop.of(loop.gain, loop.delay, loop.saturation, loop.source)
 
 
 def _loop_of(cfg, model, loop):
-    """A :class:`ManeuverLoop` from ``loop``: None → :func:`maneuver_loop` of the config, a dict → its keywords."""
-    if isinstance(loop, ManeuverLoop):
+    """A :class:`~singletrack.control.resolve.Loop` from ``loop``: None → :func:`maneuver_loop` of the
+    config, a dict → its keywords."""
+    if isinstance(loop, Loop):
         return loop
     return maneuver_loop(cfg, model, **(loop or {}))
 
 
-def _run_pair(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, stop=None):
+def _run_pair(model, profile, t_end, loop: Loop, output_dt=1e-3, stop=None):
     """The full ODE-PDE and the reduced model (scheme ``quasi-static``) under the same steering and loop.
 
     Both are runs from rest (X = 0, z = 0) of :func:`singletrack.simulation.prepare_run`: the
@@ -235,7 +226,7 @@ def _run_pair(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, stop=No
     return full, red
 
 
-def _sim(model, profile, t_end, loop: ManeuverLoop, output_dt=1e-3, scheme=None, stop=None):
+def _sim(model, profile, t_end, loop: Loop, output_dt=1e-3, scheme=None, stop=None):
     """One run of the maneuver (:func:`_run_pair`): to ``t_end``, or until the rule ``stop(model)`` holds."""
     with prepare_run(model, t_end=t_end, scheme=scheme, x0=(0.0, 0.0), z0=[0.0, 0.0], inputs=profile,
                      controller=None, gain=loop.gain, poles=None, delay=loop.delay,
@@ -262,7 +253,7 @@ def _status(*runs):
 
 
 def _slowest_time(model, eq=None, key: str = "--lateral-acceleration", value=None,
-                  loop: ManeuverLoop | None = None) -> float:
+                  loop: Loop | None = None) -> float:
     """1/|Re λ| of the slowest eigenvalue at α = 0 (and at ``eq``) [s]: the settling time scale.
 
     Open loop: the reduced eigenvalues (:func:`singletrack.reduced.reduce`). Closed loop: the
@@ -314,7 +305,7 @@ def _check_amplitude(delta, saturation, what="the steering amplitude"):
 # ------------------------------------------------------------------------------------------
 
 
-def _closed_loop_equilibrium(model, U_ol, loop: ManeuverLoop):
+def _closed_loop_equilibrium(model, U_ol, loop: Loop):
     """The steady state of the loop under a constant driver steering U_ol, X* = 0 feedback target:
     the equilibrium (:func:`singletrack.steady.equilibrium`) of the applied steering U_ol + F X, with X
     the root (:func:`scipy.optimize.root`) of the reduced right-hand side ``eq:X_deltaRed0``
@@ -325,8 +316,9 @@ def _closed_loop_equilibrium(model, U_ol, loop: ManeuverLoop):
     U_ol = np.asarray(U_ol, dtype=float)
     if not loop.closed:
         return equilibrium(model, U=U_ol)
-    sol = root(lambda X: reduced_rhs(model, X, U_ol + loop.gain @ X), np.zeros(2), method="hybr", tol=1e-14)
-    return equilibrium(model, U=U_ol + loop.gain @ sol.x)
+    sol = root(lambda X: reduced_rhs(model, X, feedback_law(U_ol, loop.gain, X)), np.zeros(2), method="hybr",
+               tol=1e-14)
+    return equilibrium(model, U=feedback_law(U_ol, loop.gain, sol.x))
 
 
 def step_maneuver(cfg, *, delta=None, lateral_acceleration: float = 4.0, rise_time: float = 0.1, t0: float = 0.2,
@@ -349,7 +341,7 @@ def step_maneuver(cfg, *, delta=None, lateral_acceleration: float = 4.0, rise_ti
         to e⁻¹⁴ ≈ 1e-6).
     speed : float, optional
         v_x [m/s] (default the config's).
-    loop : ManeuverLoop or dict, optional
+    loop : Loop or dict, optional
         The steering loop (:func:`maneuver_loop`); default: the config's ``[controller]``; a dict
         holds :func:`maneuver_loop`'s keywords (``{"open_loop": True}``).
     """
@@ -440,7 +432,7 @@ def frequency_maneuver(cfg, *, amplitude: float = 1e-5, kind: str = "random", ba
         ⌈12 τ_slowest / period⌉ + 1 periods (fade-in included), and one period fades out.
     f_max : float
         Highest frequency compared [Hz] (ISO 7401 asks for at least 2 Hz).
-    loop : ManeuverLoop or dict, optional
+    loop : Loop or dict, optional
         The steering loop (:func:`maneuver_loop`; default the config's ``[controller]``). In
         closed loop the estimate is taken from the driver's steering U_ol(t) (the maneuver, not
         the applied steering, which adds the feedback) to the outputs, and compared with the
@@ -567,7 +559,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         Handwheel amplitudes [°] instead of the standard's series.
     max_runs : int, optional
         Stop the series after this many runs.
-    loop : ManeuverLoop or dict, optional
+    loop : Loop or dict, optional
         The steering loop (:func:`maneuver_loop`; default the config's ``[controller]``): FMVSS 126
         certifies the vehicle with its stability control active.
     """
