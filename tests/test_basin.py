@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from singletrack.batch import ExecutionOptions
 from singletrack.errors import ConfigError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
@@ -22,6 +23,8 @@ from .helpers import kill_after_checkpoints, kill_busy_worker
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 XB, YR = "beta:-0.06:0.06:8", "r:-0.2:0.2:8"
+#: in this process
+SERIAL = ExecutionOptions(scheduler="serial")
 
 
 def slow_task(spec, start, stop):
@@ -32,7 +35,7 @@ def slow_task(spec, start, stop):
 
 @pytest.fixture(scope="module")
 def reduced_ref():
-    return basin(None, XB, YR, models="reduced", scheduler="serial", chunk=8)
+    return basin(None, XB, YR, models="reduced", execution=SERIAL.replace(chunk=8))
 
 
 def _same(a, b):
@@ -75,7 +78,7 @@ def test_reduced_verdicts_equal_brute_force(reduced_ref):
 
 
 def test_full_verdicts_equal_brute_force_and_disagreement_map():
-    res = basin(None, "beta:-0.05:0.05:4", "r:-0.16:0.16:4", scheduler="serial", chunk=16)
+    res = basin(None, "beta:-0.05:0.05:4", "r:-0.16:0.16:4", execution=SERIAL.replace(chunk=16))
     assert set(np.unique(res.full_verdict)) <= {0, -1, -2}
     m = SingleTrack(paper())
     b = res.settings["bounds"]
@@ -92,7 +95,7 @@ def test_full_verdicts_equal_brute_force_and_disagreement_map():
 def test_seeded_refinement_equals_every_cell_run():
     """The full model's verdicts with the refinement seeded by the reduced basin equal a run that
     simulates every cell, except at most one cell from the boundary."""
-    kw = dict(scheduler="serial", chunk=64, t_end=12.0)
+    kw = dict(execution=SERIAL.replace(chunk=64), t_end=12.0)
     grid = ("beta:-0.07:0.07:8", "r:-0.28:0.28:8")
     ref = basin(None, *grid, models="full", refine=0, **kw)
     res = basin(None, *grid, refine=2, **kw)
@@ -113,7 +116,7 @@ def test_ray_k_star_and_basin_cells_on_the_right_side():
         kstar = r["k_star"]
         for kk in k:
             v = basin(None, f"beta:{0.03 * kk}:{0.03 * kk + 1e-3}:2", f"r:{-0.25 * kk}:{-0.25 * kk + 1e-3}:2",
-                      models=m, z0="scaled", scheduler="serial", t_end=40.0)
+                      models=m, z0="scaled", t_end=40.0, execution=SERIAL)
             cell = (v.full_verdict if m == "full" else v.reduced_verdict)[0, 0]
             if kk < 0.95 * kstar:
                 assert cell == 0, (m, kk, kstar)
@@ -124,19 +127,19 @@ def test_ray_k_star_and_basin_cells_on_the_right_side():
 def test_closed_loop_basin_covers_the_open_loop_one(reduced_ref):
     """The paper's gain with 0.02 s delay and |δ1| ≤ 10°: every cell of the grid converges."""
     g = [[2.038, -0.458], [0.0, 0.0]]
-    cl = basin(None, XB, YR, models="reduced", scheduler="serial", gain=g, delay=0.02, saturation=np.deg2rad(10))
+    cl = basin(None, XB, YR, models="reduced", gain=g, delay=0.02, saturation=np.deg2rad(10), execution=SERIAL)
     assert cl.attractors[0]["type"] == "closed-loop target"
     assert np.all(cl.reduced_verdict == 0)
     assert np.any(reduced_ref.reduced_verdict == -1) and cl.area("reduced") > reduced_ref.area("reduced")
 
 
 def test_basin_nc_round_trip(tmp_path, reduced_ref):
-    res = basin(None, XB, YR, models="reduced", scheduler="serial", chunk=8, out=tmp_path)
+    res = basin(None, XB, YR, models="reduced", execution=SERIAL.replace(chunk=8, out=tmp_path))
     ds = load_basin(tmp_path / "basin.nc")
     np.testing.assert_array_equal(ds["reduced_verdict"].values, reduced_ref.reduced_verdict)
     assert ds["beta"].attrs["units"] == "rad" and ds["r"].attrs["units"] == "rad/s"
     assert set(np.unique(ds["reduced_verdict_name"].values)) <= {"converged:0", "diverged", "undecided"}
-    again = basin(None, XB, YR, models="reduced", scheduler="serial", chunk=8, out=tmp_path)
+    again = basin(None, XB, YR, models="reduced", execution=SERIAL.replace(chunk=8, out=tmp_path))
     assert again.chunks_resumed == res.chunks_total and again.chunks_computed == 0
     _same(res, again)
 
@@ -154,7 +157,7 @@ def test_basin_nc_round_trip(tmp_path, reduced_ref):
 def test_bad_input_is_a_clear_error(kw, match):
     args = {"x": XB, "y": YR, **kw}
     with pytest.raises(ConfigError, match=match):
-        basin(None, args.pop("x"), args.pop("y"), scheduler="serial", **args)
+        basin(None, args.pop("x"), args.pop("y"), execution=SERIAL, **args)
 
 
 def _env():
@@ -167,15 +170,17 @@ def test_resume_after_sigkill(tmp_path, reduced_ref):
     out = tmp_path / "basin"
     code = (f"import sys; sys.path[:0] = [{str(ROOT / 'src')!r}, {str(ROOT)!r}]\n"
             "from tests.test_basin import slow_task, XB, YR\n"
+            "from singletrack.batch import ExecutionOptions\n"
             "from singletrack.regional import basin\n"
-            f"basin(None, XB, YR, models='reduced', scheduler='serial', chunk=4, out={str(out)!r}, task=slow_task)\n")
+            f"ex = ExecutionOptions(scheduler='serial', chunk=4, out={str(out)!r})\n"
+            "basin(None, XB, YR, models='reduced', execution=ex, task=slow_task)\n")
     env = _env()
     env["SLOW_TASK_S"] = "0.2"  # 16 chunks, ~3 s in all
     done = kill_after_checkpoints(code, env, out / "checkpoints", 4, 120, "basin")
     assert 4 <= len(done) < 16, len(done)
     mtimes = {p.name: p.stat().st_mtime_ns for p in done}
     assert not (out / "basin.nc").exists()
-    res = basin(None, XB, YR, models="reduced", scheduler="serial", chunk=4, out=out)
+    res = basin(None, XB, YR, models="reduced", execution=SERIAL.replace(chunk=4, out=out))
     assert res.chunks_resumed == len(done) and res.chunks_computed == 16 - len(done)
     assert {p.name: p.stat().st_mtime_ns for p in done} == mtimes  # finished chunks are not rewritten
     _same(reduced_ref, res)
@@ -203,8 +208,8 @@ def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reduced_ref):
 
     def run():
         try:
-            box["res"] = basin(None, XB, YR, models="reduced", scheduler=c.client, chunk=4, out=tmp_path,
-                               task=slow_task)
+            box["res"] = basin(None, XB, YR, models="reduced", task=slow_task,
+                               execution=ExecutionOptions(scheduler=c.client, chunk=4, out=tmp_path))
         except BaseException as e:  # noqa: BLE001 - re-raised below
             box["err"] = e
 
@@ -238,38 +243,69 @@ def test_cli_basin_writes_files_and_json(tmp_path):
         assert r.exit_code == 2 and what in r.output and "Traceback" not in r.output, r.output
 
 
-def test_import_warmup_is_joined_before_the_result_is_used(tmp_path, monkeypatch):
-    """The background importer runs during the reduced pass only: basin() joins it before it saves
-    (matplotlib.use reads sys.modules directly and fails on a half-imported pyplot)."""
-    import singletrack._warm as warm_mod
-
-    class Warmer:
-        joined = False
-
-        def join(self, timeout=None):
-            self.joined = True
-
+def test_warm_is_deprecated_and_no_import_thread_runs(tmp_path, monkeypatch):
+    """``basin(warm=...)`` warns and is ignored: no background thread imports anything while the
+    reduced pass runs (the old importer raced matplotlib.use on a half-imported pyplot)."""
     started = []
+    real_start = threading.Thread.start
 
-    def fake_warm(names):
-        started.append((list(names), Warmer()))
-        return started[-1][1]
+    def spy_start(self):
+        started.append(self.name)
+        return real_start(self)
 
-    joined_at_save = []
-    save = BasinResult.save
+    monkeypatch.setattr(threading.Thread, "start", spy_start)
+    with pytest.warns(DeprecationWarning, match="warm"):
+        res = basin(None, "beta:-0.06:0.06:4", "r:-0.2:0.2:4", models="reduced", warm=("some.figure.module",),
+                    execution=SERIAL.replace(out=tmp_path / "b"))
+    assert res.status >= 0 and (tmp_path / "b" / "basin.nc").is_file()
+    assert started == [], started
+    import singletrack
+    assert not (Path(singletrack.__file__).parent / "_warm.py").exists()
 
-    def spy_save(self, path):
-        joined_at_save.append(started[0][1].joined)
-        return save(self, path)
 
-    monkeypatch.setattr(warm_mod, "warm_imports", fake_warm)
-    monkeypatch.setattr(BasinResult, "save", spy_save)
-    res = basin(None, "beta:-0.06:0.06:4", "r:-0.2:0.2:4", models="reduced", scheduler="serial",
-                out=tmp_path / "b", warm=("some.figure.module",))
-    assert res.status >= 0 and len(started) == 1
-    names, _ = started[0]
-    assert "xarray" in names and "netCDF4" in names and names[-1] == "some.figure.module"
-    assert joined_at_save == [True]
+def test_deprecated_execution_keywords_still_work(reduced_ref):
+    with pytest.warns(DeprecationWarning, match=r"basin\(\): the keywords scheduler=, chunk= are deprecated"):
+        res = basin(None, XB, YR, models="reduced", scheduler="serial", chunk=8)
+    _same(reduced_ref, res)
+    with pytest.raises(TypeError, match="not both"):
+        basin(None, XB, YR, models="reduced", execution=SERIAL, chunk=8)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'chunks'"):
+        basin(None, XB, YR, models="reduced", chunks=8)
+
+
+def test_area_of_a_model_not_run_is_an_error(reduced_ref):
+    with pytest.raises(ValueError, match="the full model was not run"):
+        reduced_ref.area("full")
+    with pytest.raises(ValueError, match="'full' or 'reduced'"):
+        reduced_ref.area("mid")
+    with pytest.raises(ValueError, match="attractor = 3"):
+        reduced_ref.area("reduced", 3)
+    assert reduced_ref.area("reduced") == np.sum(reduced_ref.reduced_verdict == 0) * reduced_ref.cell_area > 0
+    assert set(reduced_ref.to_dict()["areas"]) == {"reduced"}
+
+
+def test_result_protocol_save_and_load(tmp_path, reduced_ref):
+    import xarray as xr
+
+    from singletrack.protocol import ATTR_CONFIG, ATTR_KIND, ATTR_VERSION
+
+    path = reduced_ref.save(tmp_path / "b")  # no suffix: .nc appended
+    assert path == tmp_path / "b.nc" and path.is_file() and not (tmp_path / "b").exists()
+    ds = xr.load_dataset(path)
+    assert ds.attrs[ATTR_KIND] == "BasinResult" and ds.attrs[ATTR_VERSION] and "[vehicle]" in ds.attrs[ATTR_CONFIG]
+    back = BasinResult.load(tmp_path / "b")
+    _same(reduced_ref, back)
+    np.testing.assert_array_equal(back.reduced_time, reduced_ref.reduced_time)
+    assert (back.x, back.y, back.basin_key, back.status, back.message) == (
+        reduced_ref.x, reduced_ref.y, reduced_ref.basin_key, reduced_ref.status, reduced_ref.message)
+    assert (back.chunks_total, back.execution) == (reduced_ref.chunks_total, "serial")
+    assert back.area("reduced") == reduced_ref.area("reduced")
+    # the file as before the protocol, for one release
+    with pytest.warns(DeprecationWarning, match="legacy"):
+        old = reduced_ref.save(tmp_path / "old", legacy=True)
+    assert old == tmp_path / "old"
+    attrs = xr.load_dataset(old).attrs
+    assert "version" in attrs and "config" in attrs and ATTR_KIND not in attrs and ATTR_CONFIG not in attrs
 
 
 def test_cli_basin_small_grid_fresh_process(tmp_path):

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 import tomllib
 
+from singletrack.batch import ExecutionOptions
 from singletrack.charts import (
     CELL_RAISED,
     CELL_UNREACHABLE,
@@ -46,6 +47,10 @@ X = "vx:0.2:60:20"
 Y = "understeer_index:0.4:1.6:15"
 #: counts calls of the test cells in this process
 CALLS = {"n": 0}
+#: the toy charts' execution: in this process, 20 cells per chunk, no progress bar
+SERIAL = ExecutionOptions(scheduler="serial", chunk=20, progress=False)
+#: no progress bar, the rest the defaults
+QUIET = ExecutionOptions(progress=False)
 
 
 # ------------------------------------------------------------------------------------------
@@ -116,7 +121,7 @@ def _same(a, b):
 @pytest.fixture(scope="module")
 def reference():
     """The uninterrupted serial chart (toy cell), no checkpoints."""
-    return stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, progress=False)
+    return stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL)
 
 
 # ------------------------------------------------------------------------------------------
@@ -162,14 +167,14 @@ def test_bad_axes_are_named(text, words):
 
 def test_axis_values_are_validated_through_the_config():
     with pytest.raises(ConfigError) as e:
-        stability_chart(paper(), "vx:-1:60:5", Y, cell=toy_cell, scheduler="serial", progress=False)
+        stability_chart(paper(), "vx:-1:60:5", Y, cell=toy_cell, execution=SERIAL.replace(chunk=None))
     assert "vehicle.vx" in str(e.value) and "> 0" in str(e.value)
     with pytest.raises(ConfigError, match="tire.front.phi"):
-        stability_chart(paper(), "tire.front.phi:0.5:1.5:5", Y, cell=toy_cell, scheduler="serial", progress=False)
+        stability_chart(paper(), "tire.front.phi:0.5:1.5:5", Y, cell=toy_cell, execution=SERIAL.replace(chunk=None))
     with pytest.raises(ConfigError, match="sets σ0_2 itself"):
-        stability_chart(paper(), "tire.rear.sigma0:100:200:5", Y, cell=toy_cell, progress=False)
+        stability_chart(paper(), "tire.rear.sigma0:100:200:5", Y, cell=toy_cell, execution=QUIET)
     with pytest.raises(ConfigError, match="closed-loop"):
-        stability_chart(paper(), "controller.delay:0:0.1:5", Y, cell=toy_cell, progress=False)
+        stability_chart(paper(), "controller.delay:0:0.1:5", Y, cell=toy_cell, execution=QUIET)
 
 
 # ------------------------------------------------------------------------------------------
@@ -256,7 +261,7 @@ def test_cell_params_equal_the_config_route(x, y):
 
 
 def test_chunking_does_not_change_cells(reference):
-    other = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=7, progress=False)
+    other = stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(chunk=7))
     _same(reference, other)
     assert reference.chunks_total == 15 and other.chunks_total == 43
     assert reference.status == 0 and reference.success
@@ -264,13 +269,11 @@ def test_chunking_does_not_change_cells(reference):
 
 def test_batched_cell_gives_the_same_chart(reference):
     CALLS["batches"] = 0
-    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=toy_cells, scheduler="serial", chunk=20,
-                          progress=False)
+    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=toy_cells, execution=SERIAL)
     assert CALLS["batches"] == 15  # one call per chunk
     _same(reference, res)
     # a batch that raises falls back to one call per cell
-    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=broken_batch, scheduler="serial", chunk=20,
-                          progress=False)
+    res = stability_chart(paper(), X, Y, cell=toy_cell, batch=broken_batch, execution=SERIAL)
     _same(reference, res)
     assert res.success
 
@@ -297,7 +300,7 @@ def test_netcdf_layout_and_provenance(tmp_path, reference):
 
 def test_dotted_keys_become_dims(tmp_path):
     res = stability_chart(paper(), "tire.rear.sigma0:200:300:4", "m:1000:1500:3", cell=toy_cell,
-                          scheduler="serial", progress=False)
+                          execution=SERIAL.replace(chunk=None))
     ds = res.to_xarray()
     assert ds["max_real"].dims == ("m", "tire_rear_sigma0")
     assert ds["tire_rear_sigma0"].attrs["config_key"] == "tire.rear.sigma0"
@@ -306,18 +309,15 @@ def test_dotted_keys_become_dims(tmp_path):
 
 
 def test_rerun_reads_every_chunk_back(tmp_path, reference):
-    first = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, out=tmp_path,
-                            progress=False)
+    first = stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(out=tmp_path))
     CALLS["n"] = 0
-    again = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, out=tmp_path,
-                            progress=False)
+    again = stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(out=tmp_path))
     assert CALLS["n"] == 0 and again.chunks_computed == 0 and again.chunks_resumed == 15
     _same(first, again)
     _same(reference, again)
     assert (tmp_path / "chart.nc").is_file()
     # a different kernel setting is a different chart: nothing is reused
-    other = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, out=tmp_path,
-                            progress=False, n=16)
+    other = stability_chart(paper(), X, Y, cell=toy_cell, n=16, execution=SERIAL.replace(out=tmp_path))
     assert other.chunks_resumed == 0 and other.chunks_computed == 15
     assert not (other.cell_message == again.cell_message).any()
 
@@ -328,10 +328,11 @@ def test_resume_after_sigkill(tmp_path, reference):
     mod = __name__
     code = (f"import sys; sys.path[:0] = [{str(ROOT)!r}, {str(HERE)!r}]\n"
             f"from {mod} import slow_cell, X, Y\n"
+            "from singletrack.batch import ExecutionOptions\n"
             "from singletrack.charts import stability_chart\n"
             "from singletrack.params import paper\n"
-            f"stability_chart(paper(), X, Y, cell=slow_cell, scheduler='serial', chunk=20, out={str(out)!r}, "
-            "progress=False)\n")
+            f"ex = ExecutionOptions(scheduler='serial', chunk=20, out={str(out)!r}, progress=False)\n"
+            "stability_chart(paper(), X, Y, cell=slow_cell, execution=ex)\n")
     env = _module_env()
     env["SLOW_CELL_S"] = "0.01"  # 0.2 s per chunk, 3 s in all
     done = kill_after_checkpoints(code, env, out / "checkpoints", 4, 60, "chart")
@@ -342,7 +343,7 @@ def test_resume_after_sigkill(tmp_path, reference):
     CALLS["n"] = 0
     os.environ["SLOW_CELL_S"] = "0"
     try:
-        res = stability_chart(paper(), X, Y, cell=slow_cell, scheduler="serial", chunk=20, out=out, progress=False)
+        res = stability_chart(paper(), X, Y, cell=slow_cell, execution=SERIAL.replace(out=out))
     finally:
         del os.environ["SLOW_CELL_S"]
     assert res.chunks_resumed == len(done)
@@ -359,38 +360,33 @@ def test_resume_after_ctrl_c(tmp_path, reference):
     """Ctrl-C inside the sweep: partial checkpoints stay, the rerun completes them."""
     CALLS.update(n=0, stop_at=95)
     with pytest.raises(KeyboardInterrupt):
-        stability_chart(paper(), X, Y, cell=interrupting_cell, scheduler="serial", chunk=20, out=tmp_path,
-                        progress=False)
+        stability_chart(paper(), X, Y, cell=interrupting_cell, execution=SERIAL.replace(out=tmp_path))
     assert len(list((tmp_path / "checkpoints").glob("chunk-*.npz"))) == 4  # 95 calls = 4 full chunks
     CALLS.update(n=0, stop_at=10**9)
-    res = stability_chart(paper(), X, Y, cell=interrupting_cell, scheduler="serial", chunk=20, out=tmp_path,
-                          progress=False)
+    res = stability_chart(paper(), X, Y, cell=interrupting_cell, execution=SERIAL.replace(out=tmp_path))
     assert (res.chunks_resumed, res.chunks_computed, CALLS["n"]) == (4, 11, 220)
     assert res.computed_chunks == tuple(range(4, 15))
     _same(reference, res)
 
 
 def test_damaged_checkpoint_is_recomputed(tmp_path, reference):
-    stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, out=tmp_path, progress=False)
+    stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(out=tmp_path))
     victim = sorted((tmp_path / "checkpoints").glob("chunk-*.npz"))[3]
     victim.write_bytes(victim.read_bytes()[:100])
     (tmp_path / "checkpoints" / ".chunk-x.npz.123.tmp").write_bytes(b"half-written")
     with pytest.warns(RuntimeWarning, match="unreadable"):
-        res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, out=tmp_path,
-                              progress=False)
+        res = stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(out=tmp_path))
     assert (res.chunks_resumed, res.chunks_computed) == (14, 1)
     _same(reference, res)
 
 
 def test_raising_cell_is_recorded_and_not_checkpointed(tmp_path):
-    res = stability_chart(paper(), X, Y, cell=raising_cell, scheduler="serial", chunk=20, out=tmp_path,
-                          progress=False)
+    res = stability_chart(paper(), X, Y, cell=raising_cell, execution=SERIAL.replace(out=tmp_path))
     bad = res.cell_status == CELL_RAISED
     assert bad.any() and (res.verdict[bad] == "unresolved").all()
     assert not res.success and "ZeroDivisionError: boom" in res.message
     assert np.all(res.x.values[np.nonzero(bad)[1]] > 50)
-    again = stability_chart(paper(), X, Y, cell=raising_cell, scheduler="serial", chunk=20, out=tmp_path,
-                            progress=False)
+    again = stability_chart(paper(), X, Y, cell=raising_cell, execution=SERIAL.replace(out=tmp_path))
     assert again.chunks_computed == len({i // 20 for i in np.flatnonzero(bad)})  # only the chunks that raised
 
 
@@ -478,25 +474,45 @@ def test_chart_status_counts_raised_unresolved_and_failed_cells():
     assert _chart_status(ok, np.zeros((2, 2)), msg, raised=0) == (0, "4 cells, all resolved")
 
 
-def test_run_chunks_serial_and_the_auto_choice():
-    from types import SimpleNamespace
+def test_deprecated_execution_keywords_build_the_options(reference):
+    with pytest.warns(DeprecationWarning, match=r"stability_chart\(\): the keywords scheduler=, chunk=, progress="):
+        res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler="serial", chunk=20, progress=False)
+    _same(reference, res)
+    assert res.chart_key == reference.chart_key
+    with pytest.raises(TypeError, match="not both"):
+        stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL, progress=False)
+    with pytest.raises(ConfigError, match="`workers` = 0"):
+        stability_chart(paper(), X, Y, cell=toy_cell, execution=SERIAL.replace(workers=0))
 
-    from singletrack.charts.driver import plan_chart, validate_chart
-    from singletrack.charts.execute import _auto_mode, run_chunks
 
-    plan = plan_chart(*validate_chart(paper(), X, Y, chunk=20, cell=toy_cell))
-    got = []
-    run = run_chunks(plan.spec, plan.chunks[:3], lambda ck, res: got.append(ck.index), scheduler="serial")
-    assert got == [0, 1, 2] and run.labels == ("serial",) and set(run.timing) == {"run"}
-    got.clear()
-    run = run_chunks(plan.spec, plan.chunks[:3], lambda ck, res: got.append(ck.index), auto_parallel_s=1e9)
-    assert got == [0, 1, 2] and run.labels == ("serial",)  # auto: the first chunk timed, the rest cheap
-    assert run_chunks(plan.spec, [], got.append).labels == ()
-    left = [SimpleNamespace(start=0, stop=100), SimpleNamespace(start=100, stop=200)]
-    assert _auto_mode(0.1, left, 2, 5.0) == "local"  # 20 s of serial work left
-    assert _auto_mode(0.01, left, 2, 5.0) == "serial"  # 2 s
-    assert _auto_mode(0.1, left, 1, 5.0) == "serial"  # one worker
-    assert _auto_mode(1.0, left[:1], 2, 5.0) == "serial"  # one chunk left
+def test_chart_error_is_the_batch_error():
+    from singletrack.batch import BatchError
+
+    assert ChartError is BatchError and issubclass(ChartError, RuntimeError)
+
+
+def test_result_protocol_save_and_load(tmp_path, reference):
+    import xarray as xr
+
+    from singletrack.charts import ChartResult
+    from singletrack.protocol import ATTR_CONFIG, ATTR_KIND, ATTR_VERSION, GriddedResult
+
+    assert isinstance(reference, GriddedResult)
+    path = reference.save(tmp_path / "chart")  # no suffix: .nc appended
+    assert path == tmp_path / "chart.nc" and not (tmp_path / "chart").exists()
+    attrs = xr.load_dataset(path).attrs
+    assert attrs[ATTR_KIND] == "ChartResult" and attrs[ATTR_VERSION] and attrs[ATTR_CONFIG] == reference.config_toml
+    back = ChartResult.load(tmp_path / "chart")
+    _same(reference, back)
+    assert (back.x, back.y, back.settings, back.kernel, back.chart_key, back.status, back.message) == (
+        reference.x, reference.y, reference.settings, reference.kernel, reference.chart_key, reference.status,
+        reference.message)
+    assert (back.chunks_total, back.chunks_computed, back.execution) == (15, 15, "serial")
+    assert back.counts() == reference.counts()
+    # the file as before the protocol (the exact path), for one release
+    with pytest.warns(DeprecationWarning, match="legacy"):
+        old = reference.save(tmp_path / "old", legacy=True)
+    assert old == tmp_path / "old" and ATTR_KIND not in xr.load_dataset(old).attrs
 
 
 # ------------------------------------------------------------------------------------------
@@ -507,8 +523,8 @@ def test_run_chunks_serial_and_the_auto_choice():
 @pytest.fixture(scope="module")
 def local_result(tmp_path_factory):
     """The toy chart on a local cluster (2 workers), with checkpoints."""
-    return stability_chart(paper(), X, Y, cell=toy_cell, scheduler="local", workers=2, chunk=20,
-                           out=tmp_path_factory.mktemp("local"), progress=False)
+    return stability_chart(paper(), X, Y, cell=toy_cell,
+                           execution=SERIAL.replace(scheduler="local", workers=2, out=tmp_path_factory.mktemp("local")))
 
 
 def test_local_cluster_equals_serial(local_result, reference):
@@ -582,15 +598,15 @@ def bare_cluster(tmp_path):
 
 
 def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, reference):
-    res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler=cli_cluster.address, chunk=20,
-                          out=tmp_path / "remote", progress=False)
+    res = stability_chart(paper(), X, Y, cell=toy_cell,
+                          execution=SERIAL.replace(scheduler=cli_cluster.address, out=tmp_path / "remote"))
     assert res.execution == f"dask {cli_cluster.address}"
     assert len(set(res.chunk_workers)) == 2
     _same(local_result, res)
     _same(reference, res)
     # also through the scheduler file
-    by_file = stability_chart(paper(), X, Y, cell=toy_cell, scheduler_file=cli_cluster.file, chunk=20,
-                              progress=False)
+    by_file = stability_chart(paper(), X, Y, cell=toy_cell,
+                              execution=SERIAL.replace(scheduler=None, scheduler_file=cli_cluster.file))
     _same(reference, by_file)
 
 
@@ -604,8 +620,8 @@ def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reference):
 
     def run():
         try:
-            box["res"] = stability_chart(paper(), X, Y, cell=slow_cell, scheduler=c.client, chunk=20,
-                                         out=tmp_path, progress=False)
+            box["res"] = stability_chart(paper(), X, Y, cell=slow_cell,
+                                         execution=SERIAL.replace(scheduler=c.client, out=tmp_path))
         except BaseException as e:  # noqa: BLE001 - re-raised below
             box["err"] = e
 
@@ -635,8 +651,8 @@ def test_unreachable_scheduler_is_named():
     port = s.getsockname()[1]
     s.close()  # nothing listens there now
     with pytest.raises(ChartError) as e:
-        stability_chart(paper(), X, Y, cell=toy_cell, scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2,
-                        progress=False)
+        stability_chart(paper(), X, Y, cell=toy_cell,
+                        execution=QUIET.replace(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2))
     assert f"tcp://127.0.0.1:{port}" in str(e.value)
 
 
@@ -733,7 +749,7 @@ def test_plot_draws_verdicts_and_the_critical_speed(reference):
 def test_closed_loop_chart_over_the_delay(tmp_path):
     gain = [[2.038, -0.458], [0.0, 0.0]]
     res = stability_chart(paper(), "vx:1:60:6", "controller.delay:0:0.1:4", cell=toy_cell, gain=gain, delay=0.02,
-                          scheduler="serial", progress=False)
+                          execution=SERIAL.replace(chunk=None))
     ds = res.to_xarray()
     assert ds["max_real"].dims == ("controller_delay", "vx")
     # the cell saw the axis' delay, not the default one
@@ -747,7 +763,7 @@ def test_closed_loop_chart_over_the_delay(tmp_path):
 def test_log_axis_chart_and_figure():
     from singletrack.plotting.chart import plot_chart
 
-    res = stability_chart(paper(), "vx:0.2:60:12:log", Y, cell=toy_cell, scheduler="serial", progress=False)
+    res = stability_chart(paper(), "vx:0.2:60:12:log", Y, cell=toy_cell, execution=SERIAL.replace(chunk=None))
     ds = res.to_xarray()
     assert ds["vx"].attrs["spacing"] == "log" and ds.attrs["x_axis"].endswith(":log")
     fig = plot_chart(ds)
@@ -769,8 +785,8 @@ def _real_cell():
 def test_real_kernel_divergence_boundary_is_the_reduced_critical_speed():
     """A real root crossing s = 0 sees only C̃(0): the full model diverges exactly at v_cr."""
     cell = _real_cell()
-    res = stability_chart(paper(), "vx:20:60:21", "understeer_index:1.1:1.5:5", cell=cell, scheduler="serial",
-                          progress=False)
+    res = stability_chart(paper(), "vx:20:60:21", "understeer_index:1.1:1.5:5", cell=cell,
+                          execution=SERIAL.replace(chunk=None))
     assert res.success, res.message
     dv = res.x.values[1] - res.x.values[0]
     for i in range(res.y.n):
@@ -792,10 +808,10 @@ def test_real_kernel_divergence_boundary_is_the_reduced_critical_speed():
 
 def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
     cell = _real_cell()
-    kw = dict(cell=cell, chunk=10, progress=False)
-    a = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", scheduler="serial", **kw)
-    b = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", scheduler="local", workers=2,
-                        out=tmp_path, **kw)
+    a = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", cell=cell,
+                        execution=SERIAL.replace(chunk=10))
+    b = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", cell=cell,
+                        execution=SERIAL.replace(chunk=10, scheduler="local", workers=2, out=tmp_path))
     assert a.success and b.success
     _same(a, b)
 
@@ -803,8 +819,8 @@ def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
 def test_real_kernel_finds_low_speed_islands_for_understeer_vehicles():
     """Micro-shimmy: oscillatory instability at low v_x with C̃1l1 < C̃2l2, missed by the reduced model."""
     _real_cell()
-    res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", scheduler="serial",
-                          progress=False, n=12)  # the default cell
+    res = stability_chart(paper(), "vx:0.2:2.0:37", "understeer_index:0.4:0.95:6", n=12,
+                          execution=SERIAL.replace(chunk=None))  # the default cell
     assert res.kernel == "singletrack.spectra.roots.chart_cell"
     assert res.success, res.message
     missed = (res.verdict == "unstable") & (res.reduced_verdict == "stable")

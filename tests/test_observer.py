@@ -260,7 +260,7 @@ def test_cli_spectrum_with_observer_json():
 def test_observer_chart_cells_have_status_and_match_spectrum():
     from singletrack.charts.observer import observer_chart
 
-    ds = observer_chart(st.paper(), [3.0, 50.0], [20.0])
+    ds = observer_chart(st.paper(), [3.0, 50.0], [20.0]).to_xarray()
     assert ds["max_real"].shape == (1, 2) and np.all(ds["status"].values >= 0)
     mr = ds["max_real"].values[0]
     assert mr[0] > 0 > mr[1]  # a yaw-rate observer destabilizes the loop at 3 m/s, not at 50 m/s

@@ -35,6 +35,7 @@ ROOMS: tuple[Room, ...] = (
     Room("protocol", "the result protocol: status, message, to_dict; to_xarray, save, load; one JSON encoder"),
     Room("errors", "exception types built on the built-ins (ConfigError(ValueError), …)"),
     Room("checks", "number, gain, delay, pole and key checks with their messages and ranges"),
+    Room("batch", "the batch engine: chunks, checkpoints, resume, the Dask client, one collector, execution options"),
     Room("special", "the φ-functions φ₁(x) = (1 − e⁻ˣ)/x, … with numpy and numba twins side by side"),
     Room("layout", "the compiled kernels' array slots and status codes (loads no scheme)"),
     Room("callbacks", "Python callables reachable from compiled kernels, by integer id"),

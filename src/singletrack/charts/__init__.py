@@ -20,18 +20,21 @@ Modules
 * :mod:`.setters` — how one axis value is set on the parameters, axis validation;
 * :mod:`.understeer` — the rear micro-stiffness that gives an understeer index;
 * :mod:`.tasks` — :class:`ChartSpec`, :func:`cell_params`, :func:`compute_chunk` (the Dask task);
-* :mod:`.checkpoints` — chunk keys, atomic checkpoint files;
 * :mod:`.result` — :class:`ChartResult`, :func:`load_chart` (``chart.nc``);
-* :mod:`.execute` — serial, local-cluster and remote Dask execution;
-* :mod:`.driver` — :func:`stability_chart`.
+* :mod:`.driver` — :func:`stability_chart`;
+* :mod:`.observer` — :func:`~singletrack.charts.observer.observer_chart`, the observer-based loop's chart.
+
+Chunks, checkpoints, resume, serial or Dask execution and the collection of the results are the
+batch engine's (:mod:`singletrack.batch`); a chart takes its
+:class:`~singletrack.batch.ExecutionOptions` as ``execution=``. :class:`ChartError` is
+:class:`singletrack.batch.BatchError`.
 """
 
 from __future__ import annotations
 
 from ..spectra.verdicts import VERDICTS
 from .axes import Axis, chart_keys, parse_axis
-from .driver import stability_chart
-from .execute import ChartError
+from .driver import ChartError, stability_chart
 from .result import ChartResult, load_chart
 from .tasks import CELL_RAISED, CELL_UNREACHABLE, ChartSpec, cell_params, compute_chunk
 

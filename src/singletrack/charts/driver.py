@@ -6,8 +6,9 @@ A chart runs in four steps, each a function of its own:
    a :class:`~singletrack.charts.tasks.ChartSpec`;
 2. :func:`plan_chart` — the chunks and their checkpoint keys, the chart's key and files:
    a :class:`ChartPlan` (finished chunks are then read back by :func:`resume_chunks`);
-3. :func:`~singletrack.charts.execute.run_chunks` — the chunks left, computed serially or on
-   Dask, each handed to :meth:`ChunkCollector.finish` (checkpoint, ``chart.log``, progress bar);
+3. the batch engine (:class:`singletrack.batch.Engine`) — the chunks left, computed serially or
+   on Dask where the :class:`~singletrack.batch.ExecutionOptions` say, each handed to
+   :meth:`ChunkCollector.finish` (checkpoint, ``chart.log``, progress bar);
 4. :func:`assemble_chart` — the collected cells as a :class:`ChartResult`.
 """
 
@@ -15,11 +16,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
 import json
-import logging
-import math
-import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -28,6 +25,19 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..batch import (
+    BatchError,
+    BatchLog,
+    Collector,
+    Engine,
+    ExecutionOptions,
+    execution_options,
+    job_key,
+    plan_chunks,
+    progress_bar,
+    read_checkpoints,
+    task_name,
+)
 from ..checks import check_gain, check_number
 from ..config import Config, load_config, params_to_dict
 from ..config.loader import toml_clean
@@ -35,17 +45,19 @@ from ..errors import ConfigError
 from ..params import DEFAULT_PRESET, Params
 from ..spectra.verdicts import VERDICTS
 from .axes import Axis, parse_axis
-from .checkpoints import _Chunk, _chunks, _read_checkpoint, _write_checkpoint
-from .execute import ChartError, run_chunks
 from .result import ChartResult
 from .setters import _setter_kind, _validate_axis
-from .tasks import _ARRAYS, CELL_RAISED, ChartSpec, _cell_name
+from .tasks import CELL_RAISED, CHUNK_FIELDS, ChartSpec, compute_chunk
 from .understeer import index_rows
 
 __all__ = ["stability_chart", "validate_chart", "plan_chart", "resume_chunks", "assemble_chart", "ChartPlan",
-           "ChunkCollector"]
+           "ChunkCollector", "ChartError", "config_of"]
 
-_log = logging.getLogger("singletrack.charts")
+#: A chart cannot run: the batch engine's error (``except ChartError`` catches every batch failure).
+ChartError = BatchError
+
+#: the logger of charts' lines (``chart.log``)
+LOGGER = "singletrack.charts"
 
 
 # ------------------------------------------------------------------------------------------
@@ -68,8 +80,14 @@ def _default_cell():
     return cell, getattr(spectrum, "chart_cells", None)
 
 
-def _config_of(cfg_or_params):
-    """The :class:`~singletrack.config.Config` of a Config, Params, TOML path or None (preset ``paper``)."""
+def config_of(cfg_or_params):
+    """The :class:`~singletrack.config.Config` of a Config, Params, TOML path or None (preset ``paper``).
+
+    Raises
+    ------
+    TypeError
+        Anything else.
+    """
 
     if cfg_or_params is None:
         return load_config(preset=DEFAULT_PRESET)
@@ -156,7 +174,7 @@ def validate_chart(cfg_or_params=None, x=None, y=None, *, chunk=None, n=None, to
     TypeError
         ``cell`` or ``batch`` is not callable.
     """
-    cfg = _config_of(cfg_or_params)
+    cfg = config_of(cfg_or_params)
     csec = cfg.sections["chart"]
     x, y = _axes_of(csec, x, y)
     settings, chunk = _settings_of(csec, chunk=chunk, n=n, tol=tol, delay=delay, gain=gain)
@@ -234,8 +252,8 @@ def plan_chart(spec: ChartSpec, chunk: int, *, out=None, checkpoint_dir=None) ->
     ChartPlan
     """
     spec = dataclasses.replace(spec, index_rows=index_rows(spec))
-    chunks = tuple(_chunks(spec, chunk))
-    key = hashlib.sha256("".join(c.key for c in chunks).encode()).hexdigest()[:16]
+    chunks = plan_chunks(spec, chunk)
+    key = job_key([c.key for c in chunks])
     out = Path(out) if out is not None else None
     ck_dir = Path(checkpoint_dir) if checkpoint_dir is not None else (out / "checkpoints" if out else None)
     return ChartPlan(spec=spec, chunks=chunks, key=key,
@@ -243,29 +261,17 @@ def plan_chart(spec: ChartSpec, chunk: int, *, out=None, checkpoint_dir=None) ->
                      checkpoint_dir=ck_dir, log_path=out / "chart.log" if out is not None else None)
 
 
-def _log_line(log_path: Path | None, line: str) -> None:
-    """Log ``line`` (logger ``singletrack.charts``) and append it, time-stamped, to ``chart.log``."""
-    _log.info(line)
-    if log_path is not None:
-        with open(log_path, "a") as f:
-            f.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {line}\n")
-
-
-def resume_chunks(plan: ChartPlan, *, stacklevel: int = 2) -> dict[int, dict]:
+def resume_chunks(plan: ChartPlan, *, stacklevel: int | None = None) -> dict[int, dict]:
     """The results of the plan's chunks that have a readable checkpoint, by chunk index.
 
-    A damaged checkpoint warns (:class:`RuntimeWarning`; ``stacklevel`` as in
-    :func:`warnings.warn`, counted from this function) and is left out, so that chunk is
-    recomputed. Empty without a checkpoint folder.
+    A damaged checkpoint warns (:class:`RuntimeWarning`, naming the caller's line outside the
+    package) and is left out, so that chunk is recomputed. Empty without a checkpoint folder.
+    ``stacklevel`` is deprecated and ignored.
     """
-    if plan.checkpoint_dir is None:
-        return {}
-    found = {}
-    for ck in plan.chunks:
-        res = _read_checkpoint(plan.checkpoint_dir, ck, stacklevel=stacklevel + 1)
-        if res is not None:
-            found[ck.index] = res
-    return found
+    if stacklevel is not None:
+        warnings.warn("resume_chunks(stacklevel=...) is deprecated and ignored: the warning names the caller's "
+                      "line outside the package", DeprecationWarning, stacklevel=2)
+    return read_checkpoints(plan.checkpoint_dir, plan.chunks, (*CHUNK_FIELDS, "message"))
 
 
 # ------------------------------------------------------------------------------------------
@@ -273,91 +279,21 @@ def resume_chunks(plan: ChartPlan, *, stacklevel: int = 2) -> dict[int, dict]:
 # ------------------------------------------------------------------------------------------
 
 
-class ChunkCollector:
-    """The chart's cells, filled in chunk by chunk (read back from checkpoints, or computed).
+class ChunkCollector(Collector):
+    """The chart's cells: the batch engine's :class:`~singletrack.batch.Collector` with the
+    chart's arrays (:data:`~singletrack.charts.tasks.CHUNK_FIELDS`), checkpoint folder and log.
 
     Parameters
     ----------
     plan : ChartPlan
     bar : tqdm progress bar, optional
         Advanced by every computed chunk.
-
-    Attributes
-    ----------
-    arrays : dict of ndarray
-        The per-cell arrays of :data:`~singletrack.charts.tasks._ARRAYS`, flat (grid order).
-    messages : ndarray of str
-        Per-cell message.
-    workers : list of str
-        ``"host:pid"`` that computed each chunk.
-    raised : int
-        Cells whose cell function raised.
-    computed : list of int
-        Indices of the chunks computed by this run, in the order they finished.
-    omp_seen : set of str
-        The ``OMP_NUM_THREADS`` reported by the processes that computed chunks.
-    chunk_seconds, chunk_cpu : float
-        Wall and CPU seconds of the computed chunks, summed.
     """
 
     def __init__(self, plan: ChartPlan, bar=None):
-        size = plan.spec.size
+        super().__init__(plan.spec.size, CHUNK_FIELDS, checkpoint_dir=plan.checkpoint_dir,
+                         log=BatchLog(plan.log_path, LOGGER), bar=bar)
         self.plan = plan
-        self.bar = bar
-        self.arrays = {k: np.empty(size, dtype=np.int8 if k.endswith("verdict") else
-                                   np.int32 if k in ("status", "message") else float) for k in _ARRAYS}
-        self.messages = np.empty(size, dtype=object)
-        self.workers = [""] * len(plan.chunks)
-        self.raised = 0
-        self.computed: list[int] = []
-        self.omp_seen: set = set()
-        self.chunk_seconds = 0.0
-        self.chunk_cpu = 0.0
-
-    def store(self, ck: _Chunk, res: dict) -> None:
-        """Copy one chunk's result (from :func:`~singletrack.charts.tasks.compute_chunk` or a checkpoint)."""
-        sl = slice(ck.start, ck.stop)
-        for k in _ARRAYS:
-            if k != "message":
-                self.arrays[k][sl] = res[k]
-        table = np.asarray(res["messages"], dtype=object)
-        self.messages[sl] = table[np.asarray(res["message"], dtype=int)]
-        self.workers[ck.index] = f"{res['host']}:{res['pid']}"
-        self.raised += int(res["raised"])
-
-    def finish(self, ck: _Chunk, res: dict) -> None:
-        """Take a computed chunk: store it, checkpoint it unless a cell raised, log it, advance the bar."""
-        self.chunk_seconds += float(res["seconds"])
-        self.chunk_cpu += float(res.get("cpu_seconds", math.nan))
-        self.store(ck, res)
-        self.computed.append(ck.index)
-        self.omp_seen.add(res["omp_num_threads"])
-        if self.plan.checkpoint_dir is not None and res["raised"] == 0:
-            _write_checkpoint(self.plan.checkpoint_dir, ck, res)
-        _log_line(self.plan.log_path,
-                  f"computed chunk {ck.index} (cells {ck.start}-{ck.stop - 1}, key {ck.key}) on "
-                  f"{res['host']}:{res['pid']} in {res['seconds']:.3f} s"
-                  + (f"; {res['raised']} cells raised, not checkpointed" if res["raised"] else ""))
-        if self.bar is not None:
-            self.bar.update(ck.stop - ck.start)
-
-
-def _progress_bar(size: int, todo: Sequence, progress: bool):
-    """The ``tqdm`` bar on stderr, started at the cells already done."""
-    from tqdm import tqdm
-
-    return tqdm(total=size, initial=size - sum(c.stop - c.start for c in todo), unit="cell", desc="chart",
-                file=sys.stderr, disable=not progress, dynamic_ncols=True, mininterval=0.25, leave=True)
-
-
-def _warn_unpinned_blas(execution: Sequence[str], omp_seen: set, stacklevel: int = 2) -> None:
-    """Warn when Dask workers ran with BLAS/OpenMP pools of more than one thread (``stacklevel`` as in
-    :func:`warnings.warn`, counted from this function)."""
-    bad_omp = sorted(s for s in omp_seen if s not in ("1",))
-    if any(e.startswith("dask") for e in execution) and bad_omp:
-        warnings.warn(f"Dask workers run with OMP_NUM_THREADS = {bad_omp!r}; start them with "
-                      "OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1 (or install threadpoolctl) to pin "
-                      "BLAS to one thread per worker", RuntimeWarning, stacklevel=stacklevel)
 
 
 # ------------------------------------------------------------------------------------------
@@ -387,7 +323,7 @@ def assemble_chart(plan: ChartPlan, cells: ChunkCollector, execution: Sequence[s
     cells : ChunkCollector
         Every chunk of the plan stored.
     execution : sequence of str
-        Where the computed chunks ran (:attr:`~singletrack.charts.execute.Execution.labels`).
+        Where the computed chunks ran (:attr:`~singletrack.batch.Execution.labels`).
     resumed : int
         Chunks read back from checkpoints.
     """
@@ -405,10 +341,11 @@ def assemble_chart(plan: ChartPlan, cells: ChunkCollector, execution: Sequence[s
         x=spec.x, y=spec.y, max_real=arrays["max_real"].reshape(shape), max_imag=arrays["max_imag"].reshape(shape),
         verdict=verdict, reduced_verdict=rverdict, ratio_tau_z_tau_X=arrays["ratio_tau_z_tau_X"].reshape(shape),
         critical_speed=arrays["critical_speed"].reshape(shape), cell_status=status_arr,
-        cell_message=cells.messages.reshape(shape), settings=spec.settings, kernel=_cell_name(spec.cell),
+        cell_message=cells.messages.reshape(shape), settings=spec.settings, kernel=task_name(spec.cell),
         config_toml=tomli_w.dumps(toml_clean(plan.resolved)), chart_key=plan.key, status=status, message=message,
         chunks_total=len(plan.chunks), chunks_computed=len(cells.computed), chunks_resumed=resumed,
-        computed_chunks=tuple(sorted(cells.computed)), chunk_workers=tuple(cells.workers),
+        computed_chunks=tuple(sorted(cells.computed)),
+        chunk_workers=tuple(cells.workers.get(i, "") for i in range(len(plan.chunks))),
         execution=" + ".join(execution) if execution else "checkpoints", wall_time=0.0,
     )
 
@@ -419,12 +356,9 @@ def assemble_chart(plan: ChartPlan, cells: ChunkCollector, execution: Sequence[s
 
 
 def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Axis | None = None, *,
-                    out=None, checkpoint_dir=None, scheduler=None, scheduler_file=None, workers: int | None = None,
-                    chunk: int | None = None, resume: bool = True, progress: bool = True,
-                    cell: Callable | None = None, batch: Callable | None = None, gain=None,
-                    delay: float | None = None, n: int | None = None,
-                    tol: float | None = None, retries: int = 3, connect_timeout: float = 10.0,
-                    auto_parallel_s: float = 5.0) -> ChartResult:
+                    execution: ExecutionOptions | None = None, cell: Callable | None = None,
+                    batch: Callable | None = None, gain=None, delay: float | None = None, n: int | None = None,
+                    tol: float | None = None, **deprecated) -> ChartResult:
     """Stability chart of the full model over two parameters (``figureForcePostdocrg``, docs/charts.md).
 
     Parameters
@@ -434,23 +368,12 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
     x, y : str or Axis, optional
         Axes ``"KEY:LO:HI:N"`` (:mod:`.axes`); default the config's ``chart.x`` / ``chart.y``
         (``vx:0.2:60:200`` and ``understeer_index:0.4:1.6:200``).
-    out : path, optional
-        Output folder: writes ``out/chart.nc``, checkpoints under ``out/checkpoints`` and the log
-        ``out/chart.log``.
-    checkpoint_dir : path, optional
-        Checkpoint folder (default ``out/checkpoints``; none without ``out``).
-    scheduler : None, "serial", "local", address or distributed.Client
-        Where chunks run (:mod:`.execute`); None chooses serial or a local cluster by grid cost.
-    scheduler_file : path, optional
-        Connect to the cluster described by this ``dask scheduler --scheduler-file``.
-    workers : int, optional
-        Workers of a local cluster (default: the CPUs available to this process).
-    chunk : int, optional
-        Cells per chunk and checkpoint (default ``chart.chunk``, 400).
-    resume : bool
-        Read finished chunks from checkpoints (True) or recompute them all.
-    progress : bool
-        Progress bar on stderr.
+    execution : ExecutionOptions, optional
+        Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`). With ``out``
+        the chart writes ``out/chart.nc``, checkpoints under ``out/checkpoints`` and the log
+        ``out/chart.log``; ``chunk`` defaults to ``chart.chunk`` (400), ``progress`` to True;
+        ``scheduler=None`` runs the first chunk here, which times the cell, and the rest on a
+        local cluster when they would take longer than ``auto_parallel_s`` serially.
     cell : callable, optional
         Cell function; default :func:`singletrack.spectra.roots.chart_cell`.
     batch : callable, optional
@@ -464,13 +387,11 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
         Chebyshev points per tire (default ``chart.n``).
     tol : float, optional
         Marginal band on max Re λ [1/s] (default ``chart.tolerance``).
-    retries : int
-        Automatic retries of a Dask task (worker death, errors).
-    connect_timeout : float
-        Seconds to wait for a remote scheduler.
-    auto_parallel_s : float
-        With ``scheduler=None``: start a local cluster when the estimated serial time of the
-        chunks left after the first exceeds this [s].
+    **deprecated
+        ``out``, ``checkpoint_dir``, ``scheduler``, ``scheduler_file``, ``workers``, ``chunk``,
+        ``resume``, ``progress``, ``retries``, ``connect_timeout``, ``auto_parallel_s``: the
+        fields of ``execution``, deprecated (a :class:`DeprecationWarning`; they go away in the
+        next release).
 
     Returns
     -------
@@ -478,48 +399,40 @@ def stability_chart(cfg_or_params=None, x: str | Axis | None = None, y: str | Ax
 
     Notes
     -----
-    :func:`validate_chart` → :func:`plan_chart` (and :func:`resume_chunks`) →
-    :func:`~singletrack.charts.execute.run_chunks` → :func:`assemble_chart`, then ``chart.nc`` is
-    saved.
+    :func:`validate_chart` → :func:`plan_chart` (and the checkpoints read back) → the batch
+    engine → :func:`assemble_chart`, then ``chart.nc`` is saved.
 
     Raises
     ------
     ConfigError
-        Bad axes (unknown key, LO ≥ HI, N < 2, values outside the key's range).
+        Bad axes (unknown key, LO ≥ HI, N < 2, values outside the key's range) or execution options.
     ChartError
-        Unreachable scheduler, missing kernel, or a chunk that failed on every retry.
+        (:class:`singletrack.batch.BatchError`) Unreachable scheduler, missing kernel, or a chunk
+        that failed on every retry.
     """
     t_start = time.perf_counter()
-    spec, chunk = validate_chart(cfg_or_params, x, y, chunk=chunk, n=n, tol=tol, delay=delay, gain=gain,
+    opts = execution_options(execution, deprecated, "stability_chart").with_defaults(progress=True)
+    spec, chunk = validate_chart(cfg_or_params, x, y, chunk=opts.chunk, n=n, tol=tol, delay=delay, gain=gain,
                                  cell=cell, batch=batch)
-    plan = plan_chart(spec, chunk, out=out, checkpoint_dir=checkpoint_dir)
+    plan = plan_chart(spec, chunk, out=opts.out, checkpoint_dir=opts.checkpoint_dir)
     spec = plan.spec
-    if plan.checkpoint_dir is not None:
-        plan.checkpoint_dir.mkdir(parents=True, exist_ok=True)
-    _log_line(plan.log_path, f"chart {plan.key}: x = {spec.x.spec}, y = {spec.y.spec}, {spec.size} cells in "
-              f"{len(plan.chunks)} chunks, kernel {_cell_name(spec.cell)}, settings {json.dumps(spec.settings)}")
-    found = resume_chunks(plan, stacklevel=3) if resume else {}  # warnings name the caller
-    if found:
-        _log_line(plan.log_path, f"resumed {len(found)} of {len(plan.chunks)} chunks from checkpoints in "
-                  f"{plan.checkpoint_dir}")
-    todo = [ck for ck in plan.chunks if ck.index not in found]
-    bar = _progress_bar(spec.size, todo, progress)
-    cells = ChunkCollector(plan, bar)
-    for ck in plan.chunks:
-        if ck.index in found:
-            cells.store(ck, found[ck.index])
+    for folder in (plan.out, plan.checkpoint_dir):
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+    cells = ChunkCollector(plan)
+    cells.log(f"chart {plan.key}: x = {spec.x.spec}, y = {spec.y.spec}, {spec.size} cells in "
+              f"{len(plan.chunks)} chunks, kernel {task_name(spec.cell)}, settings {json.dumps(spec.settings)}")
+    todo = cells.read_back(plan.chunks, opts.resume)
+    cells.bar = bar = progress_bar("chart", opts.progress, spec.size, spec.size - sum(c.size for c in todo))
     timing = {"setup": time.perf_counter() - t_start}
     try:
-        run = run_chunks(spec, todo, cells.finish, scheduler=scheduler, scheduler_file=scheduler_file,
-                         workers=workers, retries=retries, connect_timeout=connect_timeout,
-                         auto_parallel_s=auto_parallel_s)
+        with Engine(opts) as engine:
+            cells.compute(engine, spec, todo, compute_chunk)
     finally:
         bar.close()
-    timing.update(run.timing)
-    _warn_unpinned_blas(run.labels, cells.omp_seen, stacklevel=3)
-    result = assemble_chart(plan, cells, run.labels, resumed=len(found))
-    _log_line(plan.log_path, f"chart {plan.key}: {len(cells.computed)} chunks computed, {len(found)} resumed; "
-              f"{result.message}")
+    timing.update(cells.timing)
+    result = assemble_chart(plan, cells, cells.labels, resumed=cells.resumed)
+    cells.log(f"chart {plan.key}: {len(cells.computed)} chunks computed, {cells.resumed} resumed; {result.message}")
     t_save = time.perf_counter()
     if plan.out is not None:
         result.save(plan.out / "chart.nc")

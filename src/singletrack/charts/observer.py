@@ -12,51 +12,65 @@ The cell value is the rightmost eigenvalue of the full observer-based loop
 (:func:`singletrack.spectra.spectrum` with ``observer=``), with the separation-principle
 prediction and a status per cell (never a silent NaN: a failed cell says why).
 
-The chart runs on the chart machinery of :func:`singletrack.charts.stability_chart`: the grid
-(y slow, v_x fast) is cut into chunks of ``chunk`` cells, each a pure task
-(:func:`compute_observer_chunk`) run by :func:`singletrack.charts.execute.run_chunks` (serially,
-on a local Dask cluster, or on an existing one; with ``scheduler=None`` the first chunk times a
-cell and a grid that would take longer than ``auto_parallel_s`` goes on to a local cluster; a
-task lost with a dead worker is rerun by the scheduler, ``retries`` more for errors). With
-``out`` every finished chunk is checkpointed (``out/checkpoints/chunk-<key>.npz``, keyed by
-the config, the settings and the chunk's axis values; :mod:`singletrack.charts.checkpoints`),
-an interrupted chart resumes from them, ``out/chart.log`` says which chunks were computed and
-which were read back, and the dataset is written to ``out/chart.nc``.
+The chart runs on the batch engine (:mod:`singletrack.batch`), as
+:func:`singletrack.charts.stability_chart` does: the grid (y slow, v_x fast) is cut into chunks
+of ``chunk`` cells, each a pure task (:func:`compute_observer_chunk`) run serially, on a local
+Dask cluster, or on an existing one as the :class:`~singletrack.batch.ExecutionOptions` say
+(with ``scheduler=None`` the first chunk times a cell and a grid that would take longer than
+``auto_parallel_s`` goes on to a local cluster; a task lost with a dead worker is rerun by the
+scheduler, ``retries`` more for errors). With ``out`` every finished chunk is checkpointed
+(``out/checkpoints/chunk-<key>.npz``, keyed by the config, the settings and the chunk's axis
+values), an interrupted chart resumes from them, ``out/chart.log`` says which chunks were
+computed and which were read back, and the result is written to ``out/chart.nc``
+(:meth:`ObserverChartResult.save`).
 """
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
 import json
 import math
-import os
-import socket
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from ..batch import (
+    BatchLog,
+    BatchResult,
+    ChunkRun,
+    Collector,
+    Engine,
+    ExecutionOptions,
+    execution_options,
+    job_key,
+    plan_chunks,
+    progress_bar,
+)
 from ..checks import check_delay, check_key, check_poles
 from ..config import Config, params_to_dict
 from ..control.observer import design_observer
 from ..control.synthesis import design
 from ..errors import ConfigError, SingletrackError
 from ..model import SingleTrack
+from ..protocol import ATTR_MESSAGE, ATTR_STATUS, to_jsonable
 from ..reduced import reduce
 from ..spectra import spectrum
 from ..spectra.verdicts import VERDICTS
-from .checkpoints import _chunks, _read_checkpoint, _write_checkpoint
-from .driver import _log_line
-from .execute import run_chunks
-from .tasks import CELL_RAISED, _pin_blas
+from .driver import LOGGER
+from .tasks import CELL_RAISED
 
-__all__ = ["observer_chart", "observer_cell", "compute_observer_chunk", "ObserverChartSpec"]
+__all__ = ["observer_chart", "observer_cell", "compute_observer_chunk", "ObserverChartSpec", "ObserverChartResult",
+           "CHUNK_FIELDS"]
 
 _KINDS = ("poles", "kalman")
-#: the per-cell arrays of a chunk (and of its checkpoint)
-_ARRAYS = ("max_real", "max_imag", "separation_max_real", "verdict", "status", "message")
+#: the per-cell arrays of a chunk besides ``message`` (and of its checkpoint): name -> (dtype, fill)
+CHUNK_FIELDS = {"max_real": (float, math.nan), "max_imag": (float, math.nan),
+                "separation_max_real": (float, math.nan), "verdict": (np.int8, 0), "status": (np.int32, 0)}
+#: the y axis of each kind: dimension key (in the chunk keys) and long name
+_Y_AXES = {"poles": ("observer_pole_scale", "observer pole scale ρ [1/s]"),
+           "kalman": ("log10_noise_ratio", "log10 noise ratio q/n")}
 
 
 def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
@@ -148,14 +162,11 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
         ``cpu_seconds``, ``omp_num_threads`` as :func:`singletrack.charts.tasks.compute_chunk`.
     """
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    limiter = _pin_blas()
-    try:
+    with ChunkRun() as run:
         idx = np.arange(start, stop)
         m = stop - start
-        res = {k: np.full(m, np.nan) for k in ("max_real", "max_imag", "separation_max_real")}
-        res.update(verdict=np.zeros(m, dtype=np.int8), status=np.zeros(m, dtype=np.int32),
-                   message=np.zeros(m, dtype=np.int32))
+        res = {k: np.full(m, fill, dtype=dtype) for k, (dtype, fill) in CHUNK_FIELDS.items()}
+        res["message"] = np.zeros(m, dtype=np.int32)
         codes = {v: i for i, v in enumerate(VERDICTS)}
         messages = {"": 0}
         raised = 0
@@ -174,51 +185,137 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
             res["verdict"][j] = codes[c["verdict"]]
             res["status"][j] = c["status"]
             res["message"][j] = messages.setdefault(str(c["message"]), len(messages))
-        res.update(messages=list(messages), raised=raised, pid=os.getpid(), host=socket.gethostname(),
-                   omp_num_threads=os.environ.get("OMP_NUM_THREADS", ""), seconds=time.perf_counter() - t0,
-                   cpu_seconds=time.process_time() - c0)
-        return res
-    finally:
-        if limiter is not None:
-            limiter.restore_original_limits()
+        res.update(messages=list(messages), raised=raised)
+        return run.stamp(res)
 
 
-class _Cells:
-    """The chart's cells, filled chunk by chunk (read back from checkpoints, or computed)."""
+def _status_of(cell_status: np.ndarray, raised: int) -> tuple[int, str]:
+    """The chart's ``status`` and ``message`` from its cells (see :class:`ObserverChartResult`)."""
+    size = cell_status.size
+    failed, uncertified = int(np.sum(cell_status < 0)), int(np.sum(cell_status > 0))
+    if raised:
+        return -1, f"{raised} of {size} cells raised in the cell function (not checkpointed)"
+    if failed or uncertified:
+        return 1, f"{size} cells; {failed} failed, {uncertified} uncertified"
+    return 0, f"{size} cells, all certified"
 
-    def __init__(self, spec, ckdir, log_path, bar):
-        self.spec, self.ckdir, self.log_path, self.bar = spec, ckdir, log_path, bar
-        self.arrays = {k: np.full(spec.size, np.nan) for k in ("max_real", "max_imag", "separation_max_real")}
-        self.arrays.update(verdict=np.zeros(spec.size, np.int8), status=np.zeros(spec.size, np.int32))
-        self.messages = np.full(spec.size, "", dtype=object)
-        self.computed: list[int] = []
-        self.raised = 0
 
-    def store(self, ck, res):
-        sl = slice(ck.start, ck.stop)
-        for k in self.arrays:
-            self.arrays[k][sl] = res[k]
-        self.messages[sl] = np.asarray(res["messages"], dtype=object)[np.asarray(res["message"], dtype=int)]
-        self.raised += int(res["raised"])
+@dataclass(frozen=True)
+class ObserverChartResult(BatchResult):
+    """The observer-based loop's chart: per-cell rightmost eigenvalue over (y, v_x).
 
-    def finish(self, ck, res):
+    Arrays have shape ``(y.size, vx.size)``.
 
-        self.store(ck, res)
-        self.computed.append(ck.index)
-        if self.ckdir is not None and res["raised"] == 0:
-            _write_checkpoint(self.ckdir, ck, res, _ARRAYS)
-        _log_line(self.log_path, f"computed chunk {ck.index} (cells {ck.start}-{ck.stop - 1}, key {ck.key}) on "
-                  f"{res['host']}:{res['pid']} in {res['seconds']:.3f} s"
-                  + (f"; {res['raised']} cells raised, not checkpointed" if res["raised"] else ""))
-        if self.bar is not None:
-            self.bar.update(ck.stop - ck.start)
+    Attributes
+    ----------
+    vx : ndarray
+        Speeds [m/s].
+    y : ndarray
+        Observer pole scale ρ [1/s] (``kind="poles"``) or log10 of the noise ratio q/n (``"kalman"``).
+    kind : {"poles", "kalman"}
+    outputs : tuple of str
+        The measured outputs (the kind's default filled in).
+    controller_poles : tuple of float
+        Reduced closed-loop poles of the gain designed at each speed [1/s].
+    delay : float
+        Input delay δ_U [s].
+    tol : float
+        Marginal band on max Re λ [1/s].
+    max_real, max_imag, separation_max_real : ndarray
+        Rightmost eigenvalue of the full loop and the separation prediction's max Re λ [1/s].
+    verdict : ndarray of int8
+        Codes of :data:`~singletrack.spectra.verdicts.VERDICTS`.
+    cell_status : ndarray of int
+        0 certified, > 0 uncertified, < 0 failed (:data:`~singletrack.charts.tasks.CELL_RAISED`: raised).
+    cell_message : ndarray of str
+    chart_key : str
+        Hash of the chunks' keys.
+    cells_raised : int
+        Cells whose function raised.
+    status : int
+        0 every cell certified; 1 some failed or uncertified; −1 some cell function raised.
+    message : str
+    chunks_total, chunks_computed, chunks_resumed, computed_chunks, execution, wall_time, extra
+        How the chart ran (:class:`~singletrack.batch.BatchResult`).
+    """
+
+    vx: np.ndarray
+    y: np.ndarray
+    kind: str
+    outputs: tuple
+    controller_poles: tuple
+    delay: float
+    tol: float
+    max_real: np.ndarray
+    max_imag: np.ndarray
+    separation_max_real: np.ndarray
+    verdict: np.ndarray
+    cell_status: np.ndarray
+    cell_message: np.ndarray
+    chart_key: str
+    cells_raised: int = 0
+
+    def to_dict(self, nonfinite: str = "null") -> dict:
+        """JSON summary: settings, provenance, cell counts and the arrays as nested lists."""
+        st = self.cell_status
+        return to_jsonable({
+            "status": self.status, "success": self.success, "message": self.message, "kind": self.kind,
+            "outputs": list(self.outputs), "controller_poles": list(self.controller_poles), "delay": self.delay,
+            "tol": self.tol, "chart_key": self.chart_key, "execution": self.execution,
+            "chunks_total": self.chunks_total, "chunks_computed": self.chunks_computed,
+            "chunks_resumed": self.chunks_resumed, "cells": int(st.size), "cells_failed": int((st < 0).sum()),
+            "cells_uncertified": int((st > 0).sum()), "cells_raised": self.cells_raised,
+            "unstable": int((self.max_real > 0).sum()), "wall_time": self.wall_time, "vx": self.vx, "y": self.y,
+            "max_real": self.max_real, "separation_max_real": self.separation_max_real}, nonfinite)
+
+    def to_xarray(self):
+        """The dataset (``chart.nc``): ``max_real``, ``max_imag``, ``separation_max_real`` [1/s],
+        ``verdict`` (int8 codes), ``status`` and ``message`` on (y, vx); the settings and the
+        provenance as attributes."""
+        import xarray as xr
+
+        dims = ("y", "vx")
+        ds = xr.Dataset(
+            {"max_real": (dims, self.max_real, {"units": "1/s"}),
+             "max_imag": (dims, self.max_imag, {"units": "1/s"}),
+             "separation_max_real": (dims, self.separation_max_real, {"units": "1/s"}),
+             "verdict": (dims, self.verdict, {"codes": ", ".join(f"{k}={v}" for v, k in enumerate(VERDICTS))}),
+             "status": (dims, self.cell_status), "message": (dims, self.cell_message.astype(str))},
+            coords={"vx": ("vx", self.vx, {"units": "m/s"}), "y": ("y", self.y, {"long_name": _Y_AXES[self.kind][1]})},
+            attrs={"kind": self.kind, "controller_poles": list(self.controller_poles), "delay": self.delay,
+                   "tol": self.tol, "outputs": ", ".join(self.outputs),
+                   "reduced_verdict_note": "the separation prediction is stable for every cell (both designs are)",
+                   "chart_key": self.chart_key, **self.provenance_attrs(), "cells_raised": self.cells_raised,
+                   "wall_time_s": self.wall_time},
+        )
+        return ds
+
+    @classmethod
+    def from_xarray(cls, ds) -> ObserverChartResult:
+        """The chart of a dataset written by :meth:`save`."""
+        a = ds.attrs
+        dims = ("y", "vx")
+
+        def arr(name):
+            return np.asarray(ds[name].transpose(*dims).values)
+
+        st = arr("status")
+        raised = int(a.get("cells_raised", 0))
+        status, message = _status_of(st, raised)
+        return cls(vx=np.asarray(ds["vx"].values), y=np.asarray(ds["y"].values), kind=str(a["kind"]),
+                   outputs=tuple(o.strip() for o in str(a["outputs"]).split(",") if o.strip()),
+                   controller_poles=tuple(float(p) for p in np.atleast_1d(a["controller_poles"])),
+                   delay=float(a["delay"]), tol=float(a.get("tol", 1e-6)), max_real=arr("max_real"),
+                   max_imag=arr("max_imag"), separation_max_real=arr("separation_max_real"), verdict=arr("verdict"),
+                   cell_status=st, cell_message=arr("message").astype(object), chart_key=str(a["chart_key"]),
+                   cells_raised=raised, status=int(a.get(ATTR_STATUS, status)),
+                   message=str(a.get(ATTR_MESSAGE, message)), wall_time=float(a.get("wall_time_s", 0.0)),
+                   **cls.provenance_from(a))
 
 
 def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
-                   delay: float = 0.0, tol: float = 1e-6, progress: bool = False, out=None, checkpoint_dir=None,
-                   scheduler=None, scheduler_file=None, workers: int | None = None, chunk: int = 8,
-                   resume: bool = True, retries: int = 3, connect_timeout: float = 10.0,
-                   auto_parallel_s: float = 5.0, cell: Callable = observer_cell):
+                   delay: float = 0.0, tol: float = 1e-6, execution: ExecutionOptions | None = None,
+                   cell: Callable = observer_cell, **deprecated) -> ObserverChartResult:
     """Max Re λ of the full observer-based loop over (v_x, y) (module docstring).
 
     Parameters
@@ -231,36 +328,30 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         Observer pole scale ρ [1/s] (``kind="poles"``) or log10 of the noise ratio q/n (``"kalman"``).
     kind, outputs, controller_poles, delay, tol
         The cell's design (:func:`observer_cell`).
-    progress : bool
-        Progress bar on stderr.
-    out, checkpoint_dir, scheduler, scheduler_file, workers, resume, retries, connect_timeout, auto_parallel_s
-        As in :func:`singletrack.charts.stability_chart` (``out/chart.nc``, ``out/chart.log``,
-        ``out/checkpoints``).
-    chunk : int
-        Cells per chunk and checkpoint (one spectrum each: ~0.05 s at highway speed, ~1 s at 1 m/s).
+    execution : ExecutionOptions, optional
+        Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`; ``out/chart.nc``,
+        ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (one spectrum each:
+        ~0.05 s at highway speed, ~1 s at 1 m/s), ``progress`` to False.
     cell : callable
         ``cell(params, y_value, *, kind, outputs, controller_poles, delay, tol) -> dict`` with
         the keys of :func:`observer_cell` (default that function; importable by the workers).
+    **deprecated
+        ``out``, ``checkpoint_dir``, ``scheduler``, ``scheduler_file``, ``workers``, ``chunk``,
+        ``resume``, ``progress``, ``retries``, ``connect_timeout``, ``auto_parallel_s``: the fields
+        of ``execution``, deprecated (a :class:`DeprecationWarning`; they go away in the next release).
 
     Returns
     -------
-    xarray.Dataset
-        ``max_real``, ``max_imag``, ``separation_max_real`` [1/s], ``verdict`` (int8 codes of
-        :data:`~singletrack.spectra.verdicts.VERDICTS`), ``status`` and ``message`` on (y, vx);
-        attributes ``chart_key``, ``execution``, ``chunks_total``, ``chunks_computed``, ``chunks_resumed``.
+    ObserverChartResult
+        Its :meth:`~ObserverChartResult.to_xarray` is the dataset this function returned before.
 
     Raises
     ------
     ConfigError
-        Bad axes or designs. :class:`~singletrack.charts.execute.ChartError`: an unreachable
-        scheduler, or a chunk that failed on every retry.
+        Bad axes, designs or execution options. :class:`~singletrack.batch.BatchError`: an
+        unreachable scheduler, or a chunk that failed on every retry.
     """
-    import sys
-
-    import xarray as xr
-    from tqdm import tqdm
-
-
+    opts = execution_options(execution, deprecated, "observer_chart").with_defaults(chunk=8, progress=False)
     if kind not in _KINDS:
         raise ConfigError("kind", kind, "one of " + ", ".join(repr(k) for k in _KINDS))
     vx = np.asarray([check_key(v, "vehicle.vx", f"vx[{i}]") for i, v in enumerate(vx)], dtype=float)
@@ -269,8 +360,6 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         raise ConfigError("y", y.tolist(), "finite values (pole scales ρ > 0 [1/s] for kind 'poles')")
     check_poles(list(controller_poles), "controller_poles")
     delay = check_delay(delay)
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise ConfigError("chunk", chunk, "a whole number of cells ≥ 1")
     if isinstance(params, Config):
         resolved = {k: v for k, v in params.resolved.items() if k != "chart"}
         params = params.params
@@ -278,58 +367,40 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         resolved = params_to_dict(params)
     settings = {"kind": kind, "outputs": None if outputs is None else [str(o) for o in outputs],
                 "controller_poles": [float(p) for p in controller_poles], "delay": float(delay), "tol": float(tol)}
-    spec = ObserverChartSpec(params=params, resolved=resolved, x=_Values("vx", vx),
-                             y=_Values("observer_pole_scale" if kind == "poles" else "log10_noise_ratio", y),
+    spec = ObserverChartSpec(params=params, resolved=resolved, x=_Values("vx", vx), y=_Values(_Y_AXES[kind][0], y),
                              settings=settings, cell=cell)
     t_start = time.perf_counter()
-    chunks = _chunks(spec, int(chunk))
-    key = hashlib.sha256("".join(c.key for c in chunks).encode()).hexdigest()[:16]
-    out = Path(out) if out is not None else None
-    ckdir = Path(checkpoint_dir) if checkpoint_dir is not None else (out / "checkpoints" if out else None)
-    if ckdir is not None:
-        ckdir.mkdir(parents=True, exist_ok=True)
-    log_path = out / "chart.log" if out is not None else None
-    _log_line(log_path, f"observer chart {key}: {y.size} × {vx.size} cells in {len(chunks)} chunks, "
+    chunks = plan_chunks(spec, opts.chunk)
+    key = job_key([c.key for c in chunks])
+    ckdir = opts.checkpoint_folder
+    for folder in (opts.out, ckdir):
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+    cells = Collector(spec.size, CHUNK_FIELDS, checkpoint_dir=ckdir, log=BatchLog(opts.file("chart.log"), LOGGER))
+    cells.log(f"observer chart {key}: {y.size} × {vx.size} cells in {len(chunks)} chunks, "
               f"settings {json.dumps(settings)}")
-    found = {}
-    if resume and ckdir is not None:
-        for ck in chunks:
-            r = _read_checkpoint(ckdir, ck, 3, _ARRAYS)
-            if r is not None:
-                found[ck.index] = r
-    if found:
-        _log_line(log_path, f"resumed {len(found)} of {len(chunks)} chunks from checkpoints in {ckdir}")
-    todo = [ck for ck in chunks if ck.index not in found]
-    bar = tqdm(total=spec.size, initial=spec.size - sum(c.stop - c.start for c in todo), unit="cell",
-               desc="observer chart", file=sys.stderr, disable=not progress, dynamic_ncols=True, mininterval=0.25)
-    cells = _Cells(spec, ckdir, log_path, bar)
-    for ck in chunks:
-        if ck.index in found:
-            cells.store(ck, found[ck.index])
+    todo = cells.read_back(chunks, opts.resume)
+    cells.bar = bar = progress_bar("observer chart", opts.progress, spec.size,
+                                   spec.size - sum(c.size for c in todo))
     try:
-        run = run_chunks(spec, todo, cells.finish, scheduler=scheduler, scheduler_file=scheduler_file,
-                         workers=workers, retries=retries, connect_timeout=connect_timeout,
-                         auto_parallel_s=auto_parallel_s, task=compute_observer_chunk)
+        with Engine(opts) as engine:
+            cells.compute(engine, spec, todo, compute_observer_chunk)
     finally:
         bar.close()
-    _log_line(log_path, f"observer chart {key}: {len(cells.computed)} chunks computed, {len(found)} resumed")
+    cells.log(f"observer chart {key}: {len(cells.computed)} chunks computed, {cells.resumed} resumed")
     shape = spec.shape
-    a = {k: v.reshape(shape) for k, v in cells.arrays.items()}
-    ylab = "observer pole scale ρ [1/s]" if kind == "poles" else "log10 noise ratio q/n"
-    ds = xr.Dataset(
-        {"max_real": (("y", "vx"), a["max_real"], {"units": "1/s"}),
-         "max_imag": (("y", "vx"), a["max_imag"], {"units": "1/s"}),
-         "separation_max_real": (("y", "vx"), a["separation_max_real"], {"units": "1/s"}),
-         "verdict": (("y", "vx"), a["verdict"], {"codes": ", ".join(f"{k}={v}" for v, k in enumerate(VERDICTS))}),
-         "status": (("y", "vx"), a["status"]), "message": (("y", "vx"), cells.messages.reshape(shape).astype(str))},
-        coords={"vx": ("vx", vx, {"units": "m/s"}), "y": ("y", y, {"long_name": ylab})},
-        attrs={"kind": kind, "controller_poles": list(controller_poles), "delay": delay,
-               "outputs": ", ".join(outputs or (["r"] if kind == "poles" else ["r", "ay"])),
-               "reduced_verdict_note": "the separation prediction is stable for every cell (both designs are)",
-               "chart_key": key, "execution": " + ".join(run.labels) if run.labels else "checkpoints",
-               "chunks_total": len(chunks), "chunks_computed": len(cells.computed), "chunks_resumed": len(found),
-               "cells_raised": cells.raised, "wall_time_s": time.perf_counter() - t_start},
-    )
-    if out is not None:
-        ds.to_netcdf(out / "chart.nc")
-    return ds
+    st = cells.arrays["status"].reshape(shape)
+    status, message = _status_of(st, cells.raised)
+    res = ObserverChartResult(
+        vx=vx, y=y, kind=kind, outputs=tuple(outputs or (["r"] if kind == "poles" else ["r", "ay"])),
+        controller_poles=tuple(float(p) for p in controller_poles), delay=float(delay), tol=float(tol),
+        max_real=cells.arrays["max_real"].reshape(shape), max_imag=cells.arrays["max_imag"].reshape(shape),
+        separation_max_real=cells.arrays["separation_max_real"].reshape(shape),
+        verdict=cells.arrays["verdict"].reshape(shape), cell_status=st,
+        cell_message=cells.messages.reshape(shape), chart_key=key, cells_raised=cells.raised, status=status,
+        message=message, chunks_total=cells.total, chunks_computed=len(cells.computed),
+        chunks_resumed=cells.resumed, computed_chunks=tuple(sorted(cells.computed)), execution=cells.execution,
+        wall_time=time.perf_counter() - t_start)
+    if opts.out is not None:
+        res.save(opts.out / "chart.nc")
+    return dataclasses.replace(res, extra={"timing": dict(cells.timing)})

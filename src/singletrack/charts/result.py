@@ -1,29 +1,38 @@
 """The chart's result: per-cell arrays, provenance, and the ``chart.nc`` dataset.
 
 The dataset's layout (dims named after the parameters) is described in
-:mod:`singletrack.charts.axes`.
+:mod:`singletrack.charts.axes`. :class:`ChartResult` is a
+:class:`~singletrack.batch.BatchResult` (the protocol's :class:`~singletrack.protocol.GriddedResult`):
+``save(path)`` writes one netCDF file and ``ChartResult.load(path)`` reads it back.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import sys
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..batch import BatchResult
+from ..protocol import (
+    ATTR_CONFIG,
+    ATTR_MESSAGE,
+    ATTR_STATUS,
+    ATTR_VERSION,
+    open_dataset,
+    save_dataset,  # noqa: F401 - deprecated here: import singletrack.protocol.save_dataset
+    to_jsonable,
+)
 from ..spectra.verdicts import VERDICTS
 from ..version import __version__
-from .axes import Axis
-from .checkpoints import _json_default
+from .axes import Axis, parse_axis
 from .tasks import CELL_RAISED, CELL_UNREACHABLE
 
 __all__ = ["ChartResult", "load_chart"]
 
+
 @dataclass(frozen=True)
-class ChartResult:
+class ChartResult(BatchResult):
     """A stability chart: per-cell rightmost eigenvalue, verdicts and time-scale ratio.
 
     Arrays have shape ``(y.n, x.n)``.
@@ -56,15 +65,11 @@ class ChartResult:
         0 every cell resolved; 1 some cells unresolved or with a kernel status < 0;
         -1 some cell function raised (see ``message``).
     message : str
-    chunks_total, chunks_computed, chunks_resumed : int
-    computed_chunks : tuple of int
-        Indices of the chunks computed by this run (the others were read from checkpoints).
+    chunks_total, chunks_computed, chunks_resumed, computed_chunks, execution, wall_time
+        How the chart ran (:class:`~singletrack.batch.BatchResult`); ``wall_time``: seconds
+        spent in :func:`stability_chart`.
     chunk_workers : tuple of str
-        ``"host:pid"`` that computed each chunk (checkpointed ones included).
-    execution : str
-        ``"serial"``, ``"local dask (K workers)"``, ``"dask ADDRESS"`` or a combination.
-    wall_time : float
-        Seconds spent in :func:`stability_chart`.
+        ``"host:pid"`` that computed each chunk (checkpointed ones included; not in the file).
     version : str
     extra : dict
         ``timing``: seconds of ``setup``, ``cluster_start``, ``run`` (computing, cluster start
@@ -87,22 +92,8 @@ class ChartResult:
     kernel: str
     config_toml: str
     chart_key: str
-    status: int
-    message: str
-    chunks_total: int = 0
-    chunks_computed: int = 0
-    chunks_resumed: int = 0
-    computed_chunks: tuple = ()
     chunk_workers: tuple = ()
-    execution: str = "serial"
-    wall_time: float = 0.0
     version: str = __version__
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        """True unless a cell function raised."""
-        return self.status >= 0
 
     def counts(self) -> dict:
         """Number of cells per full-model verdict, and of reduced/full disagreements."""
@@ -115,15 +106,15 @@ class ChartResult:
         c["full_stable_reduced_unstable"] = int(np.sum(full_s & red_u))
         return c
 
-    def to_dict(self) -> dict:
-        """JSON summary (no arrays)."""
-        return {"status": self.status, "success": self.success, "message": self.message,
+    def to_dict(self, nonfinite: str = "null") -> dict:
+        """JSON summary (no arrays), through :func:`~singletrack.protocol.to_jsonable`."""
+        return to_jsonable({"status": self.status, "success": self.success, "message": self.message,
                 "x": self.x.spec, "y": self.y.spec, "dims": [self.y.name, self.x.name],
                 "cells": int(self.max_real.size), "counts": self.counts(), "kernel": self.kernel,
                 "settings": self.settings, "chart_key": self.chart_key, "chunks_total": self.chunks_total,
                 "chunks_computed": self.chunks_computed, "chunks_resumed": self.chunks_resumed,
                 "execution": self.execution, "wall_time": self.wall_time, "version": self.version,
-                "timing": self.extra.get("timing", {})}
+                "timing": self.extra.get("timing", {})}, nonfinite)
 
     def to_xarray(self):
         """Labelled dataset: dims/coords named after the parameters (``chart.nc`` layout)."""
@@ -159,9 +150,9 @@ class ChartResult:
             coords={self.x.name: coord(self.x), self.y.name: coord(self.y)},
             attrs={
                 "title": "singletrack stability chart",
-                "singletrack_version": self.version,
+                ATTR_VERSION: self.version,
                 "kernel": self.kernel,
-                "kernel_settings": json.dumps(self.settings, default=_json_default),
+                "kernel_settings": json.dumps(to_jsonable(self.settings)),
                 "n": int(self.settings["n"]),
                 "tolerance": float(self.settings["tol"]),
                 "delay": float(self.settings["delay"]),
@@ -170,40 +161,41 @@ class ChartResult:
                 "y_key": self.y.key,
                 "x_axis": self.x.spec,
                 "y_axis": self.y.spec,
-                "config_toml": self.config_toml,
+                ATTR_CONFIG: self.config_toml,
                 "chart_key": self.chart_key,
-                "status": int(self.status),
-                "message": self.message,
+                ATTR_STATUS: int(self.status),
+                ATTR_MESSAGE: self.message,
                 "dim_naming": "dims are the config keys with the 'vehicle.' prefix dropped and dots replaced "
                               "by underscores; the original key is the coordinate attribute config_key",
+                **self.provenance_attrs(),
             },
         )
         return ds
 
-    def save(self, path) -> Path:
-        """Write the dataset to netCDF (``chart.nc``), atomically."""
-        return save_dataset(self.to_xarray(), path)
+    @classmethod
+    def from_xarray(cls, ds) -> ChartResult:
+        """The chart of a dataset written by :meth:`save` (``chart_workers``, ``computed_chunks``
+        and ``extra`` are not in the file)."""
+        a = ds.attrs
+        x, y = parse_axis(a["x_axis"], "x_axis"), parse_axis(a["y_axis"], "y_axis")
+        dims = (y.name, x.name)
 
+        def arr(name):
+            return np.asarray(ds[name].transpose(*dims).values)
 
-def save_dataset(ds, path) -> Path:
-    """Write an :class:`xarray.Dataset` to netCDF atomically (a temporary file, then a rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    if "dask" in sys.modules:  # a live distributed Client would make xarray take a cluster-wide lock
-        import dask
-
-        with dask.config.set(scheduler="synchronous"):
-            ds.to_netcdf(tmp)
-    else:
-        ds.to_netcdf(tmp)
-    os.replace(tmp, path)
-    return path
+        settings = json.loads(a["kernel_settings"])
+        if settings.get("gain") is not None:
+            settings["gain"] = tuple(tuple(float(v) for v in row) for row in settings["gain"])
+        return cls(x=x, y=y, max_real=arr("max_real"), max_imag=arr("max_imag"),
+                   verdict=arr("verdict").astype(object), reduced_verdict=arr("reduced_verdict").astype(object),
+                   ratio_tau_z_tau_X=arr("ratio_tau_z_tau_X"), critical_speed=arr("reduced_critical_speed"),
+                   cell_status=arr("status"), cell_message=arr("message").astype(object), settings=settings,
+                   kernel=str(a["kernel"]), config_toml=str(a[ATTR_CONFIG]), chart_key=str(a["chart_key"]),
+                   status=int(a[ATTR_STATUS]), message=str(a[ATTR_MESSAGE]), version=str(a[ATTR_VERSION]),
+                   **cls.provenance_from(a))
 
 
 def load_chart(path):
-    """Open a ``chart.nc`` written by :meth:`ChartResult.save` (an :class:`xarray.Dataset`)."""
-    import xarray as xr
-
-    with xr.open_dataset(path) as ds:
-        return ds.load()
+    """Open a ``chart.nc`` written by :meth:`ChartResult.save` (an :class:`xarray.Dataset`;
+    :meth:`ChartResult.load` gives the result object)."""
+    return open_dataset(path)

@@ -1,46 +1,40 @@
 """The unit of work of a chart: its pure description, the cells' parameters, one chunk.
 
-The grid (flattened row-major, y slow) is cut into chunks; :func:`compute_chunk` evaluates one
-chunk from a :class:`ChartSpec` and is the Dask task, a pure function of its arguments. Each
-chunk limits the BLAS pools of its process to one thread with :mod:`threadpoolctl` when that
-package is installed (:data:`BLAS_ENV` is the environment a local cluster's workers start
-with) and reports the worker's ``OMP_NUM_THREADS``.
+The grid (flattened row-major, y slow) is cut into chunks by the batch engine
+(:func:`singletrack.batch.plan_chunks`); :func:`compute_chunk` evaluates one chunk from a
+:class:`ChartSpec` and is the Dask task, a pure function of its arguments, run inside
+:class:`singletrack.batch.ChunkRun` (BLAS pinned to one thread, where and how long it ran).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import socket
-import time
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ..batch import ChunkRun
 from ..reduced import critical_speed
 from ..spectra.verdicts import VERDICT_CODES, VERDICTS
 from .axes import Axis
 from .setters import _apply, _replace
 from .understeer import _other_params, _rear_for_index, _stiffness0, index_rows
 
-__all__ = ["ChartSpec", "CELL_RAISED", "CELL_UNREACHABLE", "BLAS_ENV", "cell_params", "compute_chunk"]
-
-#: Per-cell arrays of a chunk's result (and of a checkpoint).
-_ARRAYS = ("max_real", "max_imag", "ratio_tau_z_tau_X", "critical_speed", "verdict", "reduced_verdict",
-           "status", "message")
+__all__ = ["ChartSpec", "CELL_RAISED", "CELL_UNREACHABLE", "CHUNK_FIELDS", "cell_params", "compute_chunk"]
 
 #: Code of the verdict ``unresolved`` (:data:`~singletrack.spectra.verdicts.VERDICT_CODES`).
 _UNRESOLVED = VERDICT_CODES["unresolved"]
+
+#: Per-cell arrays of a chunk's result besides ``message`` (and of a checkpoint): name -> (dtype, fill)
+CHUNK_FIELDS = {"max_real": (float, math.nan), "max_imag": (float, math.nan), "ratio_tau_z_tau_X": (float, math.nan),
+                "critical_speed": (float, math.nan), "verdict": (np.int8, _UNRESOLVED),
+                "reduced_verdict": (np.int8, _UNRESOLVED), "status": (np.int32, 0)}
 
 #: Cell status: the cell function raised (a bug, not numerical trouble); the chunk is not checkpointed.
 CELL_RAISED = -90
 #: Cell status: the requested understeer index needs σ0_2 ≤ 0 (or the root solve failed).
 CELL_UNREACHABLE = -91
-
-#: Environment that pins BLAS/OpenMP pools to one thread in worker processes.
-BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
 
 @dataclass(frozen=True)
 class ChartSpec:
@@ -85,12 +79,6 @@ class ChartSpec:
     @property
     def size(self) -> int:
         return self.y.n * self.x.n
-
-
-def _cell_name(cell) -> str:
-    mod = getattr(cell, "__module__", None)
-    qn = getattr(cell, "__qualname__", None)
-    return f"{mod}.{qn}" if mod and qn else repr(cell)
 
 
 def cell_params(spec: ChartSpec, iy: Sequence[int], ix: Sequence[int]):
@@ -158,15 +146,6 @@ def cell_params(spec: ChartSpec, iy: Sequence[int], ix: Sequence[int]):
     return out
 
 
-def _pin_blas():
-    """Limit BLAS pools of this process to one thread (threadpoolctl if installed)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return None
-    return threadpool_limits(1)
-
-
 def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
     """Evaluate cells ``start … stop-1`` of the row-major grid (y slow, x fast).
 
@@ -182,23 +161,13 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
         ``message`` (index into ``messages``), the list ``messages``, and ``raised``, ``pid``,
         ``host``, ``seconds`` (wall), ``cpu_seconds`` (this process's CPU), ``omp_num_threads``.
     """
-    t0, c0 = time.perf_counter(), time.process_time()
-    limiter = _pin_blas()
-    try:
+    with ChunkRun() as run:
         idx = np.arange(start, stop)
         nx = spec.x.n
         iy, ix = idx // nx, idx % nx
         m = stop - start
-        res = {
-            "max_real": np.full(m, np.nan),
-            "max_imag": np.full(m, np.nan),
-            "ratio_tau_z_tau_X": np.full(m, np.nan),
-            "critical_speed": np.full(m, np.nan),
-            "verdict": np.full(m, _UNRESOLVED, dtype=np.int8),
-            "reduced_verdict": np.full(m, _UNRESOLVED, dtype=np.int8),
-            "status": np.zeros(m, dtype=np.int32),
-            "message": np.zeros(m, dtype=np.int32),
-        }
+        res = {k: np.full(m, fill, dtype=dtype) for k, (dtype, fill) in CHUNK_FIELDS.items()}
+        res["message"] = np.zeros(m, dtype=np.int32)
         messages = {"": 0}
 
         def msg_id(s):
@@ -255,18 +224,4 @@ def compute_chunk(spec: ChartSpec, start: int, stop: int) -> dict:
                 res["message"][j] = msg_id(f"cell function raised {type(e).__name__}: {e}")
         res["messages"] = list(messages)
         res["raised"] = raised
-        return stamp_chunk(res, t0, c0)
-    finally:
-        if limiter is not None:
-            limiter.restore_original_limits()
-
-
-def stamp_chunk(res: dict, t0: float, c0: float) -> dict:
-    """Add where and how long a chunk ran (``pid``, ``host``, ``omp_num_threads``, ``seconds``,
-    ``cpu_seconds`` since ``t0 = perf_counter()``, ``c0 = process_time()``) to its result."""
-    res["pid"] = os.getpid()
-    res["host"] = socket.gethostname()
-    res["omp_num_threads"] = os.environ.get("OMP_NUM_THREADS", "")
-    res["seconds"] = time.perf_counter() - t0
-    res["cpu_seconds"] = time.process_time() - c0
-    return res
+        return run.stamp(res)

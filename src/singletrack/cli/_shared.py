@@ -9,8 +9,8 @@ from pathlib import Path
 
 import click
 
-__all__ = ["dask_options", "loop_options", "choose_scheduler", "loop_from_config", "interrupt_note", "grid_outputs",
-           "grid_summary"]
+__all__ = ["dask_options", "loop_options", "choose_scheduler", "execution_from_cli", "loop_from_config",
+           "interrupt_note", "grid_outputs", "grid_summary"]
 
 _DASK_OPTIONS = (
     click.option("--scheduler", default=None, metavar="ADDRESS",
@@ -57,6 +57,18 @@ def choose_scheduler(serial, local, scheduler, scheduler_file):
     if len(chosen) > 1:
         raise click.UsageError(f"give only one of {', '.join(chosen)}")
     return "serial" if serial else "local" if local else scheduler
+
+
+def execution_from_cli(out, *, serial=False, local=False, scheduler=None, scheduler_file=None, workers=None,
+                       no_resume=False, no_progress=False, chunk=None):
+    """The :class:`~singletrack.batch.ExecutionOptions` of a command from its :func:`dask_options`,
+    ``--out`` and ``--chunk`` (a usage error when more than one of --serial, --local, --scheduler,
+    --scheduler-file is given)."""
+    from ..batch import ExecutionOptions
+
+    return ExecutionOptions(out=out, scheduler=choose_scheduler(serial, local, scheduler, scheduler_file),
+                            scheduler_file=scheduler_file, workers=workers, chunk=chunk, resume=not no_resume,
+                            progress=not no_progress)
 
 
 def loop_from_config(cfg, closed_loop, delay, saturation=None):

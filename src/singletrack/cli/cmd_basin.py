@@ -11,8 +11,8 @@ from pathlib import Path
 import click
 
 from ._shared import (
-    choose_scheduler,
     dask_options,
+    execution_from_cli,
     grid_outputs,
     grid_summary,
     interrupt_note,
@@ -74,19 +74,17 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
         singletrack basin --x beta:-0.08:0.08:100 --y r:-0.3:0.3:100 --out basin
         singletrack basin --closed-loop --saturation 0.1745 --models reduced --out basin-cl
     """
-    from .._warm import FIGURE_MODULES
     from ..regional import basin
 
-    sched = choose_scheduler(serial, local, scheduler, scheduler_file)
+    execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
+                                   workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
     cfg = load_from_cli(config, preset, sets)
     gain, dly, sat = loop_from_config(cfg, closed_loop, delay, saturation)
     folder = Path(out)
     with interrupt_note(folder):
         res = basin(cfg, x_axis, y_axis, models=tuple(m.strip() for m in models.split(",") if m.strip()),
                     z0=_z0(z0_text), t_end=t_end, gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0),
-                    out=out, scheduler=sched, scheduler_file=scheduler_file, workers=workers, chunk=chunk,
-                    refine=refine, resume=not no_resume, progress=not no_progress,
-                    warm=() if no_plot else (*FIGURE_MODULES, "singletrack.plotting.basin"))
+                    refine=refine, execution=execution)
     d = grid_outputs(res, folder, "basin", "basin:plot_basin", no_plot)
     files = d["files"]
     if as_json:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from ._shared import choose_scheduler, dask_options, grid_outputs, grid_summary, interrupt_note, loop_from_config
+from ._shared import dask_options, execution_from_cli, grid_outputs, grid_summary, interrupt_note, loop_from_config
 from .app import common_options, emit_json, load_from_cli, main
 
 __all__ = ["chart_cmd"]
@@ -73,16 +73,16 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
         singletrack chart --x vx:1:60:60 --y tire.rear.sigma0:150:350:40 --scheduler tcp://127.0.0.1:8786
     """
     from ..charts import stability_chart
-    sched = choose_scheduler(serial, local, scheduler, scheduler_file)
+
+    execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
+                                   workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
     cfg = load_from_cli(config, preset, sets)
     gain, dly, _ = loop_from_config(cfg, closed_loop, delay)
     delay = dly if closed_loop else None
     cell = _load_cell(cell_ref) if cell_ref else None
     folder = Path(out)
     with interrupt_note(folder):
-        res = stability_chart(cfg, x_axis, y_axis, out=out, scheduler=sched, scheduler_file=scheduler_file,
-                              workers=workers, chunk=chunk, resume=not no_resume, progress=not no_progress,
-                              cell=cell, gain=gain, delay=delay)
+        res = stability_chart(cfg, x_axis, y_axis, execution=execution, cell=cell, gain=gain, delay=delay)
     d = grid_outputs(res, folder, "chart", "chart:plot_chart", no_plot)
     files = d["files"]
     if as_json:

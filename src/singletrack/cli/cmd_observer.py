@@ -11,6 +11,7 @@ from __future__ import annotations
 import click
 
 from ..errors import ConfigError
+from ._shared import dask_options, execution_from_cli, interrupt_note
 from .app import common_options, emit_json, load_from_cli, main, op_options, operating_point
 
 __all__ = ["observer_cmd", "observer_chart_cmd"]
@@ -80,17 +81,8 @@ def _values(text: str, name: str, log: bool = False):
 @click.option("--delay", type=float, default=0.0, show_default=True, help="Input delay δ_U [s].")
 @click.option("--out", type=click.Path(file_okay=False), default="observer-chart", show_default=True,
               help="Output folder: chart.nc, chart.png, chart.log and checkpoints/.")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786.")
-@click.option("--scheduler-file", type=click.Path(dir_okay=False), default=None,
-              help="Run on the Dask cluster described by `dask scheduler --scheduler-file`.")
-@click.option("--workers", type=click.IntRange(1), default=None,
-              help="Workers of the local Dask cluster (default: the CPUs available).")
-@click.option("--serial", is_flag=True, help="Run in this process, no Dask.")
-@click.option("--local", "local", is_flag=True, help="Always use a local Dask cluster.")
+@dask_options
 @click.option("--chunk", type=click.IntRange(1), default=8, show_default=True, help="Cells per chunk/checkpoint.")
-@click.option("--no-resume", is_flag=True, help="Ignore existing checkpoints and recompute every chunk.")
-@click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
 @click.option("--no-plot", is_flag=True, help="Write chart.nc only.")
 def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, outputs, controller_poles, delay, out,
                        scheduler, scheduler_file, workers, serial, local, chunk, no_resume, no_progress, no_plot):
@@ -111,25 +103,17 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
 
     from ..charts.observer import observer_chart
 
-    chosen = [n for n, v in (("--serial", serial), ("--local", local), ("--scheduler", scheduler),
-                             ("--scheduler-file", scheduler_file)) if v]
-    if len(chosen) > 1:
-        raise click.UsageError(f"give only one of {', '.join(chosen)}")
+    execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
+                                   workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
     cfg = load_from_cli(config, preset, sets)
     vx = _values(vx_axis, "--vx")
     y = _values(y_axis or ("5:200:6:log" if kind == "poles" else "-2:4:7"), "--y")
     outs = None if outputs is None else [o.strip() for o in outputs.split(",") if o.strip()]
-    sched = "serial" if serial else "local" if local else scheduler
     folder = Path(out)
-    try:
-        ds = observer_chart(cfg, vx, y, kind=kind, outputs=outs, controller_poles=controller_poles, delay=delay,
-                            progress=not no_progress, out=folder, scheduler=sched, scheduler_file=scheduler_file,
-                            workers=workers, chunk=chunk, resume=not no_resume)
-    except KeyboardInterrupt:
-        done = len(list((folder / "checkpoints").glob("chunk-*.npz")))
-        click.echo(f"singletrack: interrupted; {done} finished chunks are checkpointed in {folder / 'checkpoints'}. "
-                   "Run the same command again to resume.", err=True)
-        sys.exit(130)
+    with interrupt_note(folder):
+        res = observer_chart(cfg, vx, y, kind=kind, outputs=outs, controller_poles=controller_poles, delay=delay,
+                             execution=execution)
+    ds = res.to_xarray()
     files = {"chart.nc": str(folder / "chart.nc")}
     if not no_plot:
         from ..plotting.observer import plot_observer_chart

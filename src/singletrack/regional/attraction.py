@@ -34,10 +34,11 @@ Every ``check_dt`` the state is tested:
 Execution
 ---------
 The grid (row-major, y slow) is cut into chunks; :func:`compute_basin_chunk` is the Dask task.
-The machinery is the stability chart's (:mod:`singletrack.charts`): chunk keys
-(:func:`~singletrack.charts.checkpoints._chunks`), atomic checkpoints, resume after a kill,
-serial / local-cluster / remote execution with retries (:func:`~singletrack.charts.execute.run_chunks`).
-The reduced model runs a whole chunk in one compiled call
+A basin runs on the batch engine (:mod:`singletrack.batch`), as the stability charts do: chunk
+keys (:func:`~singletrack.batch.plan_chunks`), atomic checkpoints, resume after a kill, serial /
+local-cluster / remote execution with retries (:class:`~singletrack.batch.Engine`, one client
+for every stage), one collector (:class:`~singletrack.batch.Collector`), all set by
+:class:`~singletrack.batch.ExecutionOptions`. The reduced model runs a whole chunk in one compiled call
 (:func:`~singletrack.schemes.quasi_static.qs_basin_batch`); the full model calls the scheme's
 compiled stepper per cell between tests, without the overhead of a complete ``simulate``.
 """
@@ -49,26 +50,32 @@ import functools
 import hashlib
 import json
 import math
-import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import layout
-from .._warm import OUTPUT_MODULES, warm_imports
-from ..charts.checkpoints import _chunks, _read_checkpoint, _write_checkpoint
-from ..charts.driver import _config_of as chart_config
-from ..charts.driver import _log_line
-from ..charts.execute import _close_client, _open_client, run_chunks
-from ..charts.result import save_dataset
-from ..charts.tasks import _pin_blas, stamp_chunk
+from ..batch import (
+    BatchLog,
+    BatchResult,
+    ChunkRun,
+    Collector,
+    Engine,
+    ExecutionOptions,
+    execution_options,
+    job_key,
+    plan_chunks,
+    progress_bar,
+)
+from ..charts.driver import LOGGER, config_of
 from ..checks import check_gain, check_key, check_number
 from ..config.loader import toml_clean
 from ..control.laws import Constant, StateFeedback, control_spec
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..protocol import ATTR_CONFIG, ATTR_VERSION, open_dataset, to_jsonable
 from ..schemes import _physics, get_scheme
 from ..schemes._physics import release_callables
 from ..schemes.quasi_static import qs_basin_batch
@@ -89,7 +96,7 @@ from .certificate import certify
 from .search import equilibria
 
 __all__ = ["basin", "BasinResult", "BasinSpec", "StateAxis", "parse_state_axis", "compute_basin_chunk",
-           "load_basin", "VERDICTS", "ray_threshold", "PAPER_X0", "PAPER_Z0"]
+           "load_basin", "VERDICTS", "ray_threshold", "PAPER_X0", "PAPER_Z0", "CHUNK_FIELDS"]
 
 #: verdict names; code j ≥ 0 means "converged to attractor j" (name ``converged``)
 VERDICTS = {-1: "diverged", -2: "undecided", -3: "failed"}
@@ -98,8 +105,11 @@ PAPER_X0 = (0.03, -0.25)
 PAPER_Z0 = (0.027, 0.033)
 #: default bristle-deviation threshold of the full model's convergence test [-]
 ZETA = 1e-3
-#: the per-cell arrays of a basin chunk (and of its checkpoints)
-_ARRAYS = ("full_verdict", "full_time", "reduced_verdict", "reduced_time", "full_status", "message")
+#: the per-cell arrays of a basin chunk besides ``message`` (and of its checkpoints): name -> (dtype, fill)
+CHUNK_FIELDS = {"full_verdict": (np.int8, -4), "full_time": (float, math.nan), "reduced_verdict": (np.int8, -4),
+                "reduced_time": (float, math.nan), "full_status": (np.int32, 0)}
+#: the arrays each model's stage fills
+_MODEL_FIELDS = {"full": ("full_verdict", "full_time", "full_status"), "reduced": ("reduced_verdict", "reduced_time")}
 #: cell status: the cell's run raised (not checkpointed)
 CELL_RAISED = -90
 _STATES = {"beta": ("beta", "sideslip angle β₀", "rad"), "initial.beta": ("beta", "sideslip angle β₀", "rad"),
@@ -394,9 +404,7 @@ def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
         ``cpu_seconds``, ``omp_num_threads`` as a chart's chunk.
     """
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    limiter = _pin_blas()
-    try:
+    with ChunkRun() as run:
         idx = spec.indices(start, stop)
         nx = spec.x.n
         X0s = np.stack([spec.x.values[idx % nx], spec.y.values[idx // nx]], axis=1)
@@ -404,9 +412,8 @@ def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
             X0s = X0s[:, ::-1].copy()
         m = stop - start
         st = spec.settings
-        res = {"full_verdict": np.full(m, -4, dtype=np.int8), "full_time": np.full(m, np.nan),
-               "reduced_verdict": np.full(m, -4, dtype=np.int8), "reduced_time": np.full(m, np.nan),
-               "full_status": np.zeros(m, dtype=np.int32), "message": np.zeros(m, dtype=np.int32)}
+        res = {k: np.full(m, fill, dtype=dtype) for k, (dtype, fill) in CHUNK_FIELDS.items()}
+        res["message"] = np.zeros(m, dtype=np.int32)
         messages = {"": 0}
         raised = 0
         if "reduced" in st["models"]:
@@ -430,10 +437,7 @@ def compute_basin_chunk(spec: BasinSpec, start: int, stop: int) -> dict:
                     res["message"][j] = messages[msg]
         res["messages"] = list(messages)
         res["raised"] = raised
-        return stamp_chunk(res, t0, c0)
-    finally:
-        if limiter is not None:
-            limiter.restore_original_limits()
+        return run.stamp(res)
 
 
 # ------------------------------------------------------------------------------------------
@@ -448,8 +452,11 @@ def verdict_names(codes, n_attr: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class BasinResult:
+class BasinResult(BatchResult):
     """A basin map: per-cell verdicts of the full and the reduced model, arrays (y.n, x.n).
+
+    A :class:`~singletrack.batch.BatchResult`: ``save(path)`` writes one netCDF file
+    (``basin.nc``) and ``BasinResult.load(path)`` reads it back.
 
     Attributes
     ----------
@@ -464,11 +471,17 @@ class BasinResult:
     equilibria : tuple of dict
         Every equilibrium at the steering (:func:`~singletrack.regional.search.equilibria`).
     settings : dict
+    config_toml : str
+        The resolved config with the ``basin`` section set to the axes used.
+    basin_key : str
+        Hash of the chunks' keys of every stage.
     status : int
         0 all cells decided; 1 some undecided or failed; −1 some cell raised.
     message : str
     full_inferred : ndarray of bool, optional
         Full-model cells filled from a refinement block's corners (``refine``), not simulated.
+    chunks_total, chunks_computed, chunks_resumed, computed_chunks, execution, wall_time, extra
+        How the basin ran (:class:`~singletrack.batch.BatchResult`).
     """
 
     x: StateAxis
@@ -483,29 +496,45 @@ class BasinResult:
     settings: dict
     config_toml: str
     basin_key: str
-    status: int
-    message: str
-    chunks_total: int = 0
-    chunks_computed: int = 0
-    chunks_resumed: int = 0
-    computed_chunks: tuple = ()
-    execution: str = ""
-    wall_time: float = 0.0
     full_inferred: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
 
-    @property
-    def success(self) -> bool:
-        return self.status >= 0
+    #: the attribute names of ``basin.nc`` before the result protocol (``save(path, legacy=True)``)
+    _legacy_attrs = {ATTR_VERSION: "version", ATTR_CONFIG: "config"}
 
     @property
     def cell_area(self) -> float:
         """Area of one cell [rad²/s]."""
         return (self.x.hi - self.x.lo) / (self.x.n - 1) * (self.y.hi - self.y.lo) / (self.y.n - 1)
 
-    def area(self, model: str = "full", attractor: int = 0) -> float:
-        """Area of the basin of ``attractor`` [rad²/s] (cells converged to it × cell area)."""
+    def verdicts(self, model: str) -> np.ndarray:
+        """The verdict codes of ``model`` ("full" or "reduced").
+
+        Raises
+        ------
+        ValueError
+            Another model name, or a model this basin did not run (its cells are all −4).
+        """
+        if model not in ("full", "reduced"):
+            raise ValueError(f"model = {model!r} is not allowed: expected 'full' or 'reduced'")
         v = self.full_verdict if model == "full" else self.reduced_verdict
+        if np.all(v == -4):
+            raise ValueError(f"model = {model!r}: the {model} model was not run in this basin (models "
+                             f"{self.settings.get('models')}), so it has no verdicts; run basin(models=...) with it")
+        return v
+
+    def area(self, model: str = "full", attractor: int = 0) -> float:
+        """Area of the basin of ``attractor`` [rad²/s] (cells converged to it × cell area).
+
+        Raises
+        ------
+        ValueError
+            A model that was not run (its area is unknown, not 0), another model name, or an
+            attractor index outside ``0 … len(attractors)-1``.
+        """
+        v = self.verdicts(model)
+        if not (isinstance(attractor, (int, np.integer)) and 0 <= attractor < len(self.attractors)):
+            raise ValueError(f"attractor = {attractor!r} is not allowed: expected an index 0 … "
+                             f"{len(self.attractors) - 1} into the {len(self.attractors)} attractors")
         return float(np.sum(v == attractor)) * self.cell_area
 
     @property
@@ -545,6 +574,9 @@ class BasinResult:
         def coord(a):
             return (a.name, np.asarray(a.values), {"units": a.units, "long_name": a.label, "axis_spec": a.spec})
 
+        def js(obj):
+            return json.dumps(to_jsonable(obj))
+
         n = len(self.attractors)
         ds = xr.Dataset(
             {"full_verdict": (dims, self.full_verdict, {"long_name": "full ODE-PDE verdict", "flag_meanings": meaning}),
@@ -561,21 +593,34 @@ class BasinResult:
                                       else self.full_inferred).astype(np.int8),
                                {"long_name": "full verdict inferred from the corners of a refinement block"})},
             coords={self.y.name: coord(self.y), self.x.name: coord(self.x)},
-            attrs={"title": "singletrack basin of attraction", "version": __version__, "status": self.status,
-                   "message": self.message, "settings": json.dumps(self.settings, default=_jd),
-                   "attractors": json.dumps(list(self.attractors), default=_jd),
-                   "equilibria": json.dumps(list(self.equilibria), default=_jd), "config": self.config_toml,
-                   "basin_key": self.basin_key, "execution": self.execution, "wall_time": self.wall_time,
+            attrs={"title": "singletrack basin of attraction", ATTR_VERSION: __version__, "status": self.status,
+                   "message": self.message, "settings": js(self.settings), "attractors": js(list(self.attractors)),
+                   "equilibria": js(list(self.equilibria)), ATTR_CONFIG: self.config_toml,
+                   "basin_key": self.basin_key, **self.provenance_attrs(), "wall_time": self.wall_time,
                    "cell_area": self.cell_area},
         )
         return ds
 
-    def save(self, path) -> Path:
-        """Write ``basin.nc`` atomically."""
+    @classmethod
+    def from_xarray(cls, ds) -> BasinResult:
+        """The basin of a dataset written by :meth:`save` (``computed_chunks`` and ``extra`` are not in the file)."""
+        a = ds.attrs
+        names = list(ds["full_verdict"].dims)  # (y, x)
+        ya, xa = (parse_state_axis(ds[d].attrs["axis_spec"], d) for d in names)
 
-        return save_dataset(self.to_xarray(), path)
+        def arr(name):
+            return np.asarray(ds[name].transpose(*names).values)
 
-    def to_dict(self) -> dict:
+        return cls(x=xa, y=ya, full_verdict=arr("full_verdict"), reduced_verdict=arr("reduced_verdict"),
+                   full_time=arr("full_time"), reduced_time=arr("reduced_time"),
+                   cell_message=arr("cell_message").astype(object), attractors=tuple(json.loads(a["attractors"])),
+                   equilibria=tuple(json.loads(a["equilibria"])), settings=json.loads(a["settings"]),
+                   config_toml=str(a[ATTR_CONFIG]), basin_key=str(a["basin_key"]),
+                   full_inferred=arr("full_inferred").astype(bool), status=int(a["status"]),
+                   message=str(a["message"]), wall_time=float(a.get("wall_time", 0.0)), **cls.provenance_from(a))
+
+    def to_dict(self, nonfinite: str = "null") -> dict:
+        """JSON summary (no arrays): counts, areas of the models that ran, settings, provenance."""
         d = {"status": self.status, "success": self.success, "message": self.message, "x": self.x.spec,
              "y": self.y.spec, "cells": int(self.full_verdict.size), "counts": self.counts(),
              "cell_area": self.cell_area, "attractors": list(self.attractors), "equilibria": list(self.equilibria),
@@ -591,23 +636,12 @@ class BasinResult:
         d["areas"] = areas
         if "full" in areas and "reduced" in areas and areas["reduced"] and areas["reduced"][0] > 0:
             d["area_ratio_full_to_reduced"] = areas["full"][0] / areas["reduced"][0]
-        return json.loads(json.dumps(d, default=_jd))
-
-
-def _jd(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    return repr(o)
+        return to_jsonable(d, nonfinite)
 
 
 def load_basin(path):
-    """Open a ``basin.nc`` (an :class:`xarray.Dataset`)."""
-    import xarray as xr
-
-    with xr.open_dataset(path) as ds:
-        return ds.load()
+    """Open a ``basin.nc`` (an :class:`xarray.Dataset`; :meth:`BasinResult.load` gives the result object)."""
+    return open_dataset(path)
 
 
 # ------------------------------------------------------------------------------------------
@@ -616,10 +650,10 @@ def load_basin(path):
 
 
 def _config_of(cfg):
-
+    """:func:`singletrack.charts.driver.config_of`, also for a :class:`SingleTrack` (its parameters)."""
     if isinstance(cfg, SingleTrack):
         cfg = cfg.params
-    return chart_config(cfg)
+    return config_of(cfg)
 
 
 def _attractors(model, E, gain, saturation, x_target):
@@ -731,73 +765,6 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
                      cell=compute_basin_chunk), eqs
 
 
-class _Collector:
-    """The grid's cells, filled stage by stage and chunk by chunk (checkpoints or computed)."""
-
-    def __init__(self, size, ckdir, log_path, bar):
-        self.ckdir, self.log_path, self.bar = ckdir, log_path, bar
-        self.arrays = {"full_verdict": np.full(size, -4, np.int8), "reduced_verdict": np.full(size, -4, np.int8),
-                       "full_time": np.full(size, np.nan), "reduced_time": np.full(size, np.nan),
-                       "full_status": np.zeros(size, np.int32), "message": np.zeros(size, np.int32)}
-        self.messages = np.full(size, "", dtype=object)
-        self.raised = 0
-        self.computed = 0
-        self.resumed = 0
-        self.total = 0
-        self.chunk_seconds = 0.0
-        self.spec = None
-        self.labels: list = []
-
-    def store(self, ck, res):
-        idx = self.spec.indices(ck.start, ck.stop)
-        models = self.spec.settings["models"]
-        for k in _ARRAYS:
-            if k == "message" or (k.startswith("full") and "full" not in models) or \
-                    (k.startswith("reduced") and "reduced" not in models):
-                continue
-            self.arrays[k][idx] = res[k]
-        if "full" in models:
-            table = np.asarray(res["messages"], dtype=object)
-            self.messages[idx] = table[np.asarray(res["message"], dtype=int)]
-        self.raised += int(res["raised"])
-
-    def finish(self, ck, res):
-
-        self.chunk_seconds += float(res["seconds"])
-        self.store(ck, res)
-        self.computed += 1
-        if self.ckdir is not None and res["raised"] == 0:
-            _write_checkpoint(self.ckdir, ck, res, _ARRAYS)
-        _log_line(self.log_path, f"computed chunk {ck.index} of stage {self.spec.settings['stage']} (cells "
-                  f"{ck.start}-{ck.stop - 1}, key {ck.key}) on {res['host']}:{res['pid']} in {res['seconds']:.3f} s")
-        if self.bar is not None:
-            self.bar.update(ck.stop - ck.start)
-
-    def run_stage(self, spec, chunk, resume, runner):
-        """Plan, resume and compute one stage (a spec over all cells or a subset)."""
-
-        self.spec = spec
-        chunks = tuple(_chunks(spec, chunk))
-        self.total += len(chunks)
-        found = {}
-        if resume and self.ckdir is not None:
-            for ck in chunks:
-                r = _read_checkpoint(self.ckdir, ck, 4, _ARRAYS)
-                if r is not None:
-                    found[ck.index] = r
-        if found:
-            _log_line(self.log_path, f"stage {spec.settings['stage']}: resumed {len(found)} of {len(chunks)} chunks "
-                      f"from checkpoints in {self.ckdir}")
-        for ck in chunks:
-            if ck.index in found:
-                self.store(ck, found[ck.index])
-        self.resumed += len(found)
-        todo = [ck for ck in chunks if ck.index not in found]
-        if todo:
-            self.labels.extend(runner(spec, todo, self.finish))
-        return [c.key for c in chunks]
-
-
 def _coarse(n: int, stride: int) -> list:
     idx = list(range(0, n, stride))
     if idx[-1] != n - 1:
@@ -889,76 +856,11 @@ def _seeded(stage, cells, ny: int, nx: int, stride: int) -> np.ndarray:
     return rest
 
 
-def _runner(scheduler, scheduler_file, workers, retries, connect_timeout, auto_parallel_s, task):
-    """A function (spec, todo, finish) -> labels running chunks where ``scheduler`` says; one local
-    cluster (or client) is opened on first need and shared by every stage; ``close()`` ends it."""
-    import threading
-
-
-    state = {"client": None, "cluster": None, "own": False, "label": None, "thread": None, "error": None}
-
-    def _open(sched):
-        try:
-            c, cl, own, label = _open_client(sched, scheduler_file, workers, connect_timeout)
-            state.update(client=c, cluster=cl, own=own, label=label)
-        except BaseException as e:  # noqa: BLE001 - raised again in the caller's thread
-            state["error"] = e
-
-    def _join():
-        if state["thread"] is not None:
-            state["thread"].join()
-            state["thread"] = None
-        if state["error"] is not None:
-            e, state["error"] = state["error"], None
-            raise e
-
-    def prestart():
-        """Start the local cluster in a background thread (its boot overlaps the reduced pass);
-        whether it is booting."""
-        if scheduler in (None, "local") and scheduler_file is None and state["client"] is None \
-                and state["thread"] is None:
-            state["thread"] = threading.Thread(target=_open, args=("local",), name="basin-cluster", daemon=True)
-            state["thread"].start()
-        return state["thread"] is not None
-
-    def run(spec, todo, finish):
-        sched = scheduler
-        if sched is None and scheduler_file is None:
-            full = "full" in spec.settings["models"]
-            sched = "local" if (full and len(todo) >= 2) else "serial"
-        if sched not in ("serial",) and (sched is not None or scheduler_file is not None):
-            _join()
-            if state["client"] is None:
-                _open(sched)
-                _join()
-            sched = state["client"]
-        ex = run_chunks(spec, todo, finish, scheduler=sched, retries=retries, connect_timeout=connect_timeout,
-                        auto_parallel_s=auto_parallel_s, task=task, workers=workers)
-        labels = list(ex.labels)
-        if state["label"] is not None:
-            labels = [state["label"] if lab.startswith("dask") else lab for lab in labels]
-        return labels
-
-    def close():
-        try:
-            _join()
-        except Exception:  # noqa: BLE001 - a cluster that failed to start has nothing to close
-            pass
-        if state["client"] is not None:
-            _close_client(state["client"], state["cluster"], state["own"])
-
-    run.close = close
-    run.prestart = prestart
-    return run
-
-
 def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", t_end: float = 30.0,
           check_dt: float = 0.05, gain=None, delay: float = 0.0, saturation=None, delta=(0.0, 0.0), bounds=None,
           rtol: float = 1e-4, scheme="default", zeta: float = ZETA, refine: int = 8,
-          nxi: int | None = FULL_NXI, out=None, checkpoint_dir=None,
-          scheduler=None, scheduler_file=None, workers: int | None = None, chunk: int = 1000, resume: bool = True,
-          progress: bool = False, retries: int = 3, connect_timeout: float = 10.0,
-          auto_parallel_s: float = 5.0, task=None, warm=()) -> BasinResult:
+          nxi: int | None = FULL_NXI, execution: ExecutionOptions | None = None, task=None, warm=None,
+          **deprecated) -> BasinResult:
     """Basin of attraction over a grid of initial states (module docstring).
 
     Parameters
@@ -998,78 +900,86 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
         row and column; a block whose four corners carry the same decided verdict is filled
         with it; every other block is split at its midpoints and the new nodes are simulated,
         down to neighbouring cells. ``full_inferred`` marks the cells not simulated.
-    out, checkpoint_dir, scheduler, scheduler_file, workers, chunk, resume, progress, retries,
-    connect_timeout, auto_parallel_s
-        As in :func:`singletrack.charts.stability_chart` (``basin.nc``, ``basin.log``,
-        ``out/checkpoints``). With ``scheduler=None`` the full model runs on a local cluster
-        (one for every stage) when it has two chunks or more, the reduced model in this process.
+    execution : ExecutionOptions, optional
+        Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`; ``out/basin.nc``,
+        ``out/basin.log``, ``out/checkpoints``). ``chunk`` (default 1000) is the reduced model's;
+        the full model's chunks hold at most :data:`FULL_CHUNK` cells. ``progress`` defaults to
+        False. With ``scheduler=None`` the full model runs on a local cluster (one for every
+        stage, booted while the reduced pass runs) when it has two chunks or more, the reduced
+        model in this process.
     task : callable, optional
         The chunk task (default :func:`compute_basin_chunk`); a wrapper of it with the same
         results may be given (instrumentation, tests).
+    warm : optional
+        Deprecated and ignored (a :class:`DeprecationWarning`): the background import of the
+        output libraries is gone.
+    **deprecated
+        ``out``, ``checkpoint_dir``, ``scheduler``, ``scheduler_file``, ``workers``, ``chunk``,
+        ``resume``, ``progress``, ``retries``, ``connect_timeout``, ``auto_parallel_s``: the fields
+        of ``execution``, deprecated (a :class:`DeprecationWarning`; they go away in the next release).
 
     Returns
     -------
     BasinResult
+
+    Raises
+    ------
+    ConfigError
+        Bad axes, settings or execution options (:func:`validate_basin`).
+    singletrack.batch.BatchError
+        An unreachable scheduler, a local cluster that does not start, or a chunk that failed on
+        every retry.
     """
     import tomli_w
 
-
+    opts = execution_options(execution, deprecated, "basin").with_defaults(chunk=1000, progress=False)
+    if warm is not None:
+        warnings.warn("basin(warm=...) is deprecated and ignored (the background import of the output libraries "
+                      "is gone); drop the argument", DeprecationWarning, stacklevel=2)
     t_start = time.perf_counter()
     spec, eqs = validate_basin(cfg, x, y, models=models, z0=z0, t_end=t_end, check_dt=check_dt, gain=gain,
                                delay=delay, saturation=saturation, delta=delta, bounds=bounds, rtol=rtol,
                                scheme=scheme, zeta=zeta, nxi=nxi)
 
-    chunk = int(check_key(chunk, "basin.chunk", "chunk"))
+    chunk = int(check_key(opts.chunk, "basin.chunk", "chunk"))
     refine = int(check_key(refine, "basin.refine", "refine"))
     if refine == 1:
         refine = 0
-    out = Path(out) if out is not None else None
-    ckdir = Path(checkpoint_dir) if checkpoint_dir is not None else (out / "checkpoints" if out else None)
-    log_path = out / "basin.log" if out is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    if ckdir is not None:
-        ckdir.mkdir(parents=True, exist_ok=True)
+    ckdir = opts.checkpoint_folder
+    for folder in (opts.out, ckdir):
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
     ny, nx = spec.shape
-    _log_line(log_path, f"basin: x = {spec.x.spec}, y = {spec.y.spec}, {spec.size} cells, models "
+    cells = Collector(ny * nx, CHUNK_FIELDS, checkpoint_dir=ckdir, log=BatchLog(opts.file("basin.log"), LOGGER))
+    cells.log(f"basin: x = {spec.x.spec}, y = {spec.y.spec}, {spec.size} cells, models "
               f"{spec.settings['models']}, refine {refine}")
-    from tqdm import tqdm
-
-    bar = tqdm(total=None, unit="cell", desc="basin", file=sys.stderr, disable=not progress, dynamic_ncols=True,
-               mininterval=0.25)
-    cells = _Collector(spec.size if spec.cells is None else ny * nx, ckdir, log_path, bar)
-    runner = _runner(scheduler, scheduler_file, workers, retries, connect_timeout, auto_parallel_s,
-                     task or compute_basin_chunk)
+    cells.bar = bar = progress_bar("basin", opts.progress)
+    task = task or compute_basin_chunk
     keys: list = []
     inferred = np.zeros(ny * nx, dtype=bool)
+    engine = Engine(opts)
 
     def stage(name, mods, subset=None):
         st = dict(spec.settings, models=list(mods), stage=name)
         if subset is not None:
             st["cells_sha"] = hashlib.sha256(np.asarray(subset, np.int64).tobytes()).hexdigest()[:16]
         sp = dataclasses.replace(spec, settings=st, cells=None if subset is None else tuple(int(i) for i in subset))
+        full = "full" in mods
         # a full-model cell costs 20-100 ms: small chunks keep every worker busy
-        keys.extend(cells.run_stage(sp, min(chunk, FULL_CHUNK) if "full" in mods else chunk, resume, runner))
+        chunks = plan_chunks(sp, min(chunk, FULL_CHUNK) if full else chunk)
+        keys.extend(c.key for c in chunks)
+        cells.stage(name, positions=sp.indices, names=[k for m in mods for k in _MODEL_FIELDS[m]], messages=full)
+        cells.run_stage(engine, sp, chunks, task, resume=opts.resume, auto="local" if full else "serial")
 
     try:
         want = spec.settings["models"]
         quad = bool(refine) and min(nx, ny) >= 3 * refine
-        booting = False
         if "full" in want:
             first = (len(_coarse(ny, refine)) * len(_coarse(nx, refine))) if quad else spec.size
             if first > FULL_CHUNK:
-                booting = runner.prestart()   # the local cluster boots while the reduced pass runs here
+                engine.prestart()  # the local cluster boots while the reduced pass runs here
         if "reduced" in want:
-
-            # the output libraries load while the compiled reduced pass runs (not while the
-            # cluster boots: that thread imports distributed itself); joined before anything
-            # else runs, since some libraries read sys.modules directly
-            warmer = None if booting else warm_imports([*(OUTPUT_MODULES if out is not None else ()), *warm])
-            try:
-                stage("reduced", ["reduced"])
-            finally:
-                if warmer is not None:
-                    warmer.join()
+            stage("reduced", ["reduced"])
         if "full" in want:
             if quad and "reduced" in want:
                 inferred = _seeded(stage, cells, ny, nx, refine)
@@ -1112,8 +1022,8 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
                 stage("full", ["full"])
     finally:
         bar.close()
-        runner.close()
-    key = hashlib.sha256("".join(keys).encode()).hexdigest()[:16]
+        engine.close()
+    key = job_key(keys)
     shape = spec.shape
     A = {k: v.reshape(shape) for k, v in cells.arrays.items()}
     fv, rv = A["full_verdict"], A["reduced_verdict"]
@@ -1132,19 +1042,18 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
     resolved = dict(spec.resolved)
     resolved["basin"] = {"x": spec.x.spec, "y": spec.y.spec}
     settings = dict(spec.settings, refine=refine)
-    labels = list(dict.fromkeys(cells.labels))
     res = BasinResult(
         x=spec.x, y=spec.y, full_verdict=fv, reduced_verdict=rv, full_time=A["full_time"],
         reduced_time=A["reduced_time"], cell_message=cells.messages.reshape(shape).astype(str),
         attractors=tuple(spec.settings["attractors"]), equilibria=tuple(eqs), settings=settings,
         config_toml=tomli_w.dumps(toml_clean(resolved)), basin_key=key, status=status, message=message,
-        chunks_total=cells.total, chunks_computed=cells.computed, chunks_resumed=cells.resumed,
-        execution=" + ".join(labels) if labels else "checkpoints", full_inferred=inferred.reshape(shape))
-    _log_line(log_path, f"basin {key}: {cells.computed} chunks computed, {cells.resumed} resumed; {message}")
-    if out is not None:
-        res.save(out / "basin.nc")
+        chunks_total=cells.total, chunks_computed=len(cells.computed), chunks_resumed=cells.resumed,
+        execution=cells.execution, full_inferred=inferred.reshape(shape))
+    cells.log(f"basin {key}: {len(cells.computed)} chunks computed, {cells.resumed} resumed; {message}")
+    if opts.out is not None:
+        res.save(opts.out / "basin.nc")
     return dataclasses.replace(res, wall_time=time.perf_counter() - t_start,
-                               extra={"timing": {"chunk_seconds": cells.chunk_seconds}})
+                               extra={"timing": {"chunk_seconds": cells.chunk_seconds, **cells.timing}})
 
 
 def ray_threshold(cfg=None, direction=PAPER_X0, z_direction=PAPER_Z0, *, model: str = "full", k_max: float = 2.0,

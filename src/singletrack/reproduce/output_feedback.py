@@ -80,9 +80,9 @@ def compute(params, gain50, delay50, X0, z0, quick: bool) -> dict:
                            "status": sf.status},
             }
     nv, ny = (6, 4) if quick else (8, 5)
-    ds = observer_chart(params, np.geomspace(1.0, 60.0, nv), np.geomspace(5.0, 200.0, ny))
-    out["chart"] = {"vx": ds["vx"].values, "y": ds["y"].values, "max_real": ds["max_real"].values,
-                    "status": ds["status"].values, "separation_max_real": ds["separation_max_real"].values}
+    ch = observer_chart(params, np.geomspace(1.0, 60.0, nv), np.geomspace(5.0, 200.0, ny))
+    out["chart"] = {"vx": ch.vx, "y": ch.y, "max_real": ch.max_real, "status": ch.cell_status,
+                    "separation_max_real": ch.separation_max_real}
     return out
 
 
