@@ -42,21 +42,25 @@ def _kernel():
 
 
 def run(quick: bool = False) -> list[dict]:
+    from singletrack.batch import ExecutionOptions
     from singletrack.charts import stability_chart
     from singletrack.params import paper
+
+    SERIAL = ExecutionOptions(scheduler="serial", progress=False)
 
     rows = []
     n = 100 if quick else 200
     x, y = f"vx:0.2:60:{n}", f"understeer_index:0.4:1.6:{n}"
     cells = n * n
 
-    t, _ = median_time(lambda: stability_chart(paper(), x, y, cell=trivial_cell, scheduler="serial",
-                                               progress=False), repeats=1 if quick else 3)
+    t, _ = median_time(lambda: stability_chart(paper(), x, y, cell=trivial_cell, execution=SERIAL),
+                       repeats=1 if quick else 3)
     rows.append({"case": "driver/serial", "cells": cells, "wall_s": t, "us_per_cell": 1e6 * t / cells,
                  "note": "trivial cell"})
 
     t0 = time.perf_counter()
-    r = stability_chart(paper(), x, y, cell=trivial_cell, scheduler="local", workers=2, progress=False)
+    r = stability_chart(paper(), x, y, cell=trivial_cell,
+                        execution=ExecutionOptions(scheduler="local", workers=2, progress=False))
     t = time.perf_counter() - t0
     rows.append({"case": "driver/local-dask(2)", "cells": cells, "wall_s": t, "us_per_cell": 1e6 * t / cells,
                  "note": r.execution})
@@ -68,7 +72,7 @@ def run(quick: bool = False) -> list[dict]:
     else:
         kernel(paper())  # load the compiled kernel (numba cache) before timing
         m = 10 if quick else 50
-        r = stability_chart(paper(), x, f"understeer_index:0.4:1.6:{m}", scheduler="serial", progress=False)
+        r = stability_chart(paper(), x, f"understeer_index:0.4:1.6:{m}", execution=SERIAL)
         t = r.extra["timing"]
         cells_k = r.max_real.size
         rows.append({"case": "kernel/serial", "cells": cells_k, "wall_s": t["run"],

@@ -42,7 +42,13 @@ def _cases():
 
 
 def collect() -> dict[str, np.ndarray]:
+    import warnings
+
     import singletrack as st
+
+    # the execution keywords are deprecated in the layered release (execution=ExecutionOptions(...)), and
+    # the only spelling an older tree knows: the same call runs on either side
+    warnings.simplefilter("ignore", DeprecationWarning)
 
     out: dict[str, np.ndarray] = {}
     model, cases = _cases()

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 import singletrack as st
-from singletrack.plotting import plot_tire_fit
 from singletrack.calibration import model_relaxation_length
+from singletrack.plotting import plot_tire_fit
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/examples")
 out.mkdir(parents=True, exist_ok=True)

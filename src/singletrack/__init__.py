@@ -50,6 +50,8 @@ _LAZY = {
     "delay_margin": ("singletrack.spectra", "delay_margin"),
     "linearize": ("singletrack.linearization", "linearize"),
     "stability_chart": ("singletrack.charts", "stability_chart"),
+    "ExecutionOptions": ("singletrack.batch", "ExecutionOptions"),
+    "BatchError": ("singletrack.batch", "BatchError"),
     "ChartResult": ("singletrack.charts", "ChartResult"),
     # tires from users' data (docs/vehicle.md)
     "import_tir": ("singletrack.calibration.fitting", "import_tir"),

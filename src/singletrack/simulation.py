@@ -72,7 +72,7 @@ from .control.sampled import ObserverLoop, fill_columns, sampled_observer
 from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
 from .params import DEFAULT_PRESET, Params
-from .protocol import Result
+from .protocol import Result, to_jsonable
 from .results import SimulationResult
 from .schemes import get_scheme, pack_physics
 from .schemes.base import (
@@ -1584,11 +1584,5 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
 
 
 def _jsonable_z(desc):
-    out = []
-    for s in desc:
-        if callable(s):
-            out.append("callable")
-        else:
-            a = np.asarray(s, dtype=float)
-            out.append(float(a) if a.ndim == 0 else a.tolist())
-    return out
+    """The initial profiles of a run as JSON-safe values ("callable" for a function of ξ)."""
+    return ["callable" if callable(s) else to_jsonable(np.asarray(s, dtype=float)) for s in desc]

@@ -20,7 +20,6 @@ from ..protocol import (
     ATTR_STATUS,
     ATTR_VERSION,
     open_dataset,
-    save_dataset,  # noqa: F401 - deprecated here: import singletrack.protocol.save_dataset
     to_jsonable,
 )
 from ..spectra.verdicts import VERDICTS

@@ -49,8 +49,8 @@ def distributed_estimate(result, model):
         return np.column_stack([np.interp(tz, t, a[:, j]) for j in range(a.shape[1])])
 
     Xh_z, X_z, U_z, F_z = at(Xh), at(result.X), at(result.U), at(result.Fy)
-    al_hat = Xh_z @ model.A2.T + U_z @ model.G2.T
-    al = X_z @ model.A2.T + U_z @ model.G2.T
+    al_hat = model.alpha(Xh_z, U_z)
+    al = model.alpha(X_z, U_z)
     zh = np.empty_like(z)
     zq = np.empty_like(z)
     Fh = np.empty((tz.size, 2))

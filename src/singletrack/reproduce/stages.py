@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..batch import ExecutionOptions
 from ..charts import stability_chart
 from ..config import load_config
 from ..control.synthesis import design, place_single
@@ -332,8 +333,8 @@ def stage_chart(ctx) -> StageOutput:
     charts = {}
     for key, spacing in (("linear", ""), ("log", ":log")):
         x, y = f"vx:0.2:60:{nx}{spacing}", f"understeer_index:0.4:1.6:{ny}"
-        res = stability_chart(ctx.base, x, y, out=ctx.out / f"chart_{key}", progress=ctx.progress,
-                              resume=not ctx.cache.force)
+        res = stability_chart(ctx.base, x, y, execution=ExecutionOptions(
+            out=ctx.out / f"chart_{key}", progress=ctx.progress, resume=not ctx.cache.force))
         charts[key] = (res, res.to_xarray())
     _save(plot_chart(charts["linear"][1]), ctx.out, "stability_chart")
     _save(plot_chart(charts["log"][1]), ctx.out, "stability_chart_logvx")
@@ -399,8 +400,8 @@ def stage_regional(ctx) -> StageOutput:
         ks = {m: ray_threshold(ctx.base, model=m, tol=2e-4, t_end=40.0) for m in ("full", "reduced")}
         out = {"equilibria": E.to_dict("keep"), "k_star": ks, "gain": gain, "delay": delay, "saturation": sat}
         for key, kw in (("open", {}), ("closed", {"gain": gain, "delay": delay, "saturation": sat})):
-            res = basin(ctx.base, *grids[key], t_end=t_end, out=ctx.out / f"basin_{key}", progress=False,
-                        resume=not ctx.cache.force, **kw)
+            res = basin(ctx.base, *grids[key], t_end=t_end, execution=ExecutionOptions(
+                out=ctx.out / f"basin_{key}", progress=False, resume=not ctx.cache.force), **kw)
             d = res.to_dict()
             ix = int(np.argmin(np.abs(res.x.values - PAPER_X0[0])))
             iy = int(np.argmin(np.abs(res.y.values - PAPER_X0[1])))
