@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 import singletrack
+from singletrack import layout as L
 from singletrack.control.laws import StateFeedback, control_spec
 from singletrack.errors import SchemeError
 from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.results import CSV_COLUMNS, STATUS_MESSAGES
-from singletrack import layout as L
 from singletrack.schemes._physics import pack_physics, release_callables
 from singletrack.schemes.base import Grid, KernelInputs, Problem, Scheme
 from singletrack.simulation import simulate

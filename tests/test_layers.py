@@ -48,7 +48,8 @@ def _top_nodes(tree: ast.Module) -> set[int]:
         n = todo.pop()
         top.add(id(n))
         if isinstance(n, (ast.If, ast.Try)):
-            todo += n.body + n.orelse + getattr(n, "finalbody", []) + [x for h in getattr(n, "handlers", []) for x in h.body]
+            handlers = [x for h in getattr(n, "handlers", []) for x in h.body]
+            todo += n.body + n.orelse + getattr(n, "finalbody", []) + handlers
     return top
 
 
@@ -113,7 +114,8 @@ def findings(src: Path = SRC) -> dict[str, list]:
             out["upward"].append(f"{e.module}:{e.line} -> {e.target} ({a} below {b})")
         if a != b:
             graph.setdefault(a, set()).add(b)
-        if e.local and not e.implicit and a != "cli" and not mods[e.module][1] and (e.module, e.target) not in LAZY_IMPORTS:
+        declared = (e.module, e.target) in LAZY_IMPORTS
+        if e.local and not e.implicit and a != "cli" and not mods[e.module][1] and not declared:
             out["local"].append(f"{e.module}:{e.line} -> {e.target}")
         if a != b and not e.implicit:
             sub = e.target.split(".")[1:]

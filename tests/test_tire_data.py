@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from singletrack.calibration.fitting import fit_friction, import_tir
+from singletrack.calibration.physical import from_physical, static_loads
 from singletrack.cli import main
 from singletrack.config import load_config
 from singletrack.errors import ConfigError
@@ -24,9 +26,7 @@ from singletrack.model import AxleModel
 from singletrack.params import TireParams
 from singletrack.spectra.characteristic import transfer_function
 from singletrack.steady import cornering_stiffness, steady_force
-from singletrack.calibration.fitting import fit_friction, import_tir
 from singletrack.tire.friction import Constant
-from singletrack.calibration.physical import from_physical, static_loads
 from singletrack.tire.pressure import PRESSURES, Custom, pressure_from_name
 from singletrack.tire.tir import read_tir
 

@@ -96,9 +96,9 @@ from .tabulated import table_with_fallback
 from .version import __version__
 
 __all__ = ["simulate", "SimulationError", "Problem", "prepare_run", "Run", "RunError", "RunRecord", "StopEvent",
-           "StopRule", "Converged", "Diverged", "NonFinite", "Attractors", "Outcome", "reduced_batch", "TrajectoryBatch",
-           "vehicle_time_scale", "TRAJECTORY_VERDICTS", "VERDICT_DIVERGED", "VERDICT_UNDECIDED", "VERDICT_FAILED",
-           "verdict_name"]
+           "StopRule", "Converged", "Diverged", "NonFinite", "Attractors", "Outcome", "reduced_batch",
+           "TrajectoryBatch", "vehicle_time_scale", "TRAJECTORY_VERDICTS", "VERDICT_DIVERGED", "VERDICT_UNDECIDED",
+           "VERDICT_FAILED", "verdict_name"]
 
 #: the config sections the driver reads; their defaults are the config schema's
 #: (:func:`singletrack.config.default_sections`), the one home of every default
@@ -1238,8 +1238,8 @@ def reduced_batch(model_or_config=None, X0=None, *, attractors, t_end=None, chec
     for v in verdict:
         counts[verdict_name(v)] = counts.get(verdict_name(v), 0) + 1
     msg = f"{n} trajectories: " + (", ".join(f"{c} {name}" for name, c in sorted(counts.items())) or "none")
-    return TrajectoryBatch(verdict=verdict, t=t_dec, X=X_end, dt=float(h), nsteps=nsteps, check=check, dwell=dwell_steps,
-                       message=msg)
+    return TrajectoryBatch(verdict=verdict, t=t_dec, X=X_end, dt=float(h), nsteps=nsteps, check=check,
+                           dwell=dwell_steps, message=msg)
 
 
 # ------------------------------------------------------------------------------------------

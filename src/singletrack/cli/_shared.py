@@ -9,7 +9,9 @@ from pathlib import Path
 
 import click
 
-__all__ = ["dask_options", "loop_options", "choose_scheduler", "execution_from_cli", "loop_from_config",
+from .app import loop_options as app_loop_options
+
+__all__ = ["dask_options", "loop_options", "choose_scheduler", "execution_from_cli",
            "interrupt_note", "grid_outputs", "grid_summary"]
 
 _DASK_OPTIONS = (
@@ -25,12 +27,8 @@ _DASK_OPTIONS = (
     click.option("--no-progress", is_flag=True, help="No progress bar on stderr."),
 )
 
-_LOOP_OPTIONS = (
-    click.option("--closed-loop", is_flag=True, help="Closed loop with controller.gain, .delay, .saturation."),
-    click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop; overrides the config)."),
-    click.option("--saturation", type=float, default=None, help="Steering limit |δ| [rad] (overrides the config)."),
-    click.option("--delta1", type=float, default=0.0, show_default=True, help="Constant front steering U* [rad]."),
-)
+_DELTA1_OPTION = click.option("--delta1", type=float, default=0.0, show_default=True,
+                              help="Constant front steering U* [rad].")
 
 
 def _apply(options, f):
@@ -46,8 +44,9 @@ def dask_options(f):
 
 
 def loop_options(f):
-    """``--closed-loop``, ``--delay``, ``--saturation``, ``--delta1``."""
-    return _apply(_LOOP_OPTIONS, f)
+    """The loop options of :func:`singletrack.cli.app.loop_options` with ``--saturation``, and ``--delta1``
+    (the commands that run the nonlinear model from many states: ``basin``, ``phase``)."""
+    return app_loop_options(_DELTA1_OPTION(f), saturation=True)
 
 
 def choose_scheduler(serial, local, scheduler, scheduler_file):
@@ -69,23 +68,6 @@ def execution_from_cli(out, *, serial=False, local=False, scheduler=None, schedu
     return ExecutionOptions(out=out, scheduler=choose_scheduler(serial, local, scheduler, scheduler_file),
                             scheduler_file=scheduler_file, workers=workers, chunk=chunk, resume=not no_resume,
                             progress=not no_progress)
-
-
-def loop_from_config(cfg, closed_loop, delay, saturation=None):
-    """(gain, delay, saturation) of the run: open loop unless --closed-loop (the config's controller)."""
-    from ..errors import ConfigError
-
-    if not closed_loop:
-        if delay is not None:
-            raise click.UsageError("--delay acts through the feedback: add --closed-loop")
-        return None, 0.0, saturation
-    c = cfg["controller"]
-    if "gain" not in c:
-        raise ConfigError("controller.gain", None, "a 2×2 gain for --closed-loop",
-                          "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' or in the config "
-                          "(a gain from `singletrack design --poles P1 P2`).")
-    sat = c.get("saturation") if saturation is None else saturation
-    return c["gain"], (c["delay"] if delay is None else delay), sat
 
 
 @contextlib.contextmanager

@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import json
 import sys
+from pathlib import Path
 
 import click
 
@@ -21,7 +22,7 @@ from ..errors import SingletrackError
 from ..version import __version__
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_options",
-           "operating_point", "loop_options"]
+           "operating_point", "loop_options", "finish", "files_of"]
 
 
 def emit_json(obj) -> None:
@@ -29,6 +30,57 @@ def emit_json(obj) -> None:
     from ..protocol import to_jsonable  # the package's one JSON encoder
 
     click.echo(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
+
+
+def files_of(paths, folder=None) -> dict[str, str]:
+    """The ``files`` entry of every command's JSON: ``{name: path}``.
+
+    The name is the path relative to the command's output ``folder`` (``full/timeseries.csv``),
+    or the file name when no folder is given; one shape for every command.
+    """
+    out = {}
+    for p in paths:
+        p = Path(p)
+        try:
+            name = p.relative_to(folder).as_posix() if folder is not None else p.name
+        except ValueError:
+            name = p.name
+        out[name] = str(p)
+    return out
+
+
+def finish(as_json: bool, payload: dict, text=None, *, failed: bool = False, wrote: str | None = None) -> None:
+    """The one output tail of every command: JSON or the text report, the files written, the exit status.
+
+    Parameters
+    ----------
+    as_json : bool
+        ``--json``: print ``payload`` as strict JSON on stdout (and nothing else there).
+    payload : dict
+        The command's result as plain data; its ``files`` entry (``{name: path}``,
+        :func:`files_of`) is listed as ``wrote PATH`` lines after the text report.
+    text : callable or str, optional
+        The text report: a function that prints it, or the text itself.
+    failed : bool
+        The computation failed (its status < 0): exit with status 1 after the output. Bad input
+        never reaches here: it exits with status 2 through :func:`fail`.
+    wrote : str, optional
+        One line in place of the ``wrote PATH`` list (a command that writes many files).
+    """
+    if as_json:
+        emit_json(payload)
+    else:
+        if callable(text):
+            text()
+        elif text:
+            click.echo(text)
+        if wrote is not None:
+            click.echo(wrote)
+        else:
+            for path in (payload.get("files") or {}).values():
+                click.echo(f"wrote {path}")
+    if failed:
+        sys.exit(1)
 
 
 def fail(message: str, code: int = 2):
@@ -115,20 +167,88 @@ def op_options(f):
     return f
 
 
-#: the controller options of every command that linearizes a loop (``spectrum``, ``frequency``);
-#: read by :func:`singletrack.cli.cmd_spectrum._loop` with the precedence of ``resolve_loop``
-_loop_options = [
+#: the loop options, the same in every command that takes a loop (docs/interfaces.md, "The loop
+#: of a command"); ``--saturation`` only where a saturation acts (nonlinear runs)
+_LOOP_OPTIONS = (
+    click.option("--open-loop", is_flag=True, help="No feedback: ignore any [controller] of the config."),
+    click.option("--closed-loop", is_flag=True,
+                 help="Feedback with the config's [controller] (gain or poles, delay, saturation)."),
     click.option("--gain", nargs=4, type=float, default=None, metavar="F11 F12 F21 F22",
-                 help="State-feedback gain F, row-major (rows δ1, δ2) [rad/rad, rad·s/rad]."),
+                 help="Closed loop with this state-feedback gain F, row-major (rows δ1, δ2) [rad/rad, rad·s/rad]."),
     click.option("--poles", nargs=2, type=float, default=None, metavar="P1 P2",
-                 help="Design F by placing the reduced closed-loop poles [1/s]."),
-    click.option("--open-loop", is_flag=True, help="Ignore any [controller] gain in the config."),
-    click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop)."),
-]
+                 help="Closed loop with F placing the reduced closed-loop poles [1/s]."),
+    click.option("--delay", type=float, default=None,
+                 help="Input delay δ_U [s] of the feedback (overrides the config)."),
+)
+_SATURATION_OPTION = click.option("--saturation", type=float, default=None,
+                                  help="Steering limit |δ| [rad] of the feedback (overrides the config).")
 
 
-def loop_options(f):
-    """``--gain``, ``--poles``, ``--open-loop``, ``--delay`` (the loop of a linearization)."""
-    for o in reversed(_loop_options):
-        f = o(f)
-    return f
+def loop_options(f=None, *, saturation: bool = False):
+    """``--open-loop``, ``--closed-loop``, ``--gain``, ``--poles``, ``--delay`` [, ``--saturation``].
+
+    They mean the same in every command; what a command does without any of them (its default
+    loop) is its own, said in its help and in its output (:func:`command_loop`).
+    """
+    def deco(g):
+        opts = (*_LOOP_OPTIONS, _SATURATION_OPTION) if saturation else _LOOP_OPTIONS
+        for o in reversed(opts):
+            g = o(g)
+        return g
+
+    return deco if f is None else deco(f)
+
+
+def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False, gain=None, poles=None,
+                 delay=None, saturation=None, equilibrium=None):
+    """The loop of a command from its loop options and the config's ``[controller]``.
+
+    Parameters
+    ----------
+    default : {"config", "open"}
+        Without ``--open-loop``, ``--closed-loop``, ``--gain`` or ``--poles``: ``"config"`` runs the
+        config's controller when it has a gain or poles (linearizations, handling tests), ``"open"``
+        runs without feedback (sweeps over states and parameters: chart, phase, basin).
+
+    Returns
+    -------
+    singletrack.control.resolve.Loop
+        With ``source`` ``"--gain"``, ``"--poles"``, the config's key, or ``"open loop"``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the options: more than one of ``--open-loop``, ``--closed-loop``, ``--gain``,
+        ``--poles``; ``--closed-loop`` with a config without a controller; ``--delay`` in open
+        loop; a bad gain, pole pair or delay.
+    """
+    from ..checks import check_delay, check_gain, check_poles
+    from ..control.resolve import Loop, resolve_loop
+    from ..errors import ConfigError
+
+    given = {"--open-loop": open_loop, "--closed-loop": closed_loop, "--gain": gain is not None,
+             "--poles": poles is not None}
+    chosen = [k for k, v in given.items() if v]
+    if len(chosen) > 1:
+        raise ConfigError("/".join(chosen), " ".join(chosen), "at most one of --open-loop, --closed-loop, "
+                          "--gain F11 F12 F21 F22, --poles P1 P2")
+    sec = cfg["controller"]
+    has_controller = "gain" in sec or "poles" in sec
+    if closed_loop and not has_controller:
+        raise ConfigError("controller.gain", None, "a [controller] gain or poles for --closed-loop",
+                          "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' (or controller.poles), "
+                          "or give --gain / --poles.")
+    F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi) if gain is not None else None
+    P = check_poles(list(poles), "--poles") if poles is not None else None
+    d = check_delay(delay, "--delay") if delay is not None else None
+    if default == "open" and not chosen:
+        open_loop = True
+    loop = resolve_loop(sec, model, open_loop=open_loop, gain=F, poles=P, delay=d, equilibrium=equilibrium,
+                        saturation=saturation)
+    if d is not None and d > 0 and not loop.closed:
+        raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
+                          "Give --closed-loop, --gain or --poles (or a [controller] gain in the config).")
+    if not loop.closed:  # the config's saturation belongs to its controller: in open loop only the option's
+        return Loop.of(None, 0.0, saturation, "open loop")
+    source = {"gain": "--gain", "poles": "--poles"}.get(loop.source, loop.source)
+    return Loop(loop.feedback, loop.saturation, source, loop.u_star)

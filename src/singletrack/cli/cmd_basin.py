@@ -5,7 +5,6 @@ Registered on :data:`singletrack.cli.main` when :mod:`singletrack.cli` imports t
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
@@ -16,10 +15,9 @@ from ._shared import (
     grid_outputs,
     grid_summary,
     interrupt_note,
-    loop_from_config,
     loop_options,
 )
-from .app import common_options, emit_json, load_from_cli, main
+from .app import command_loop, common_options, finish, load_from_cli, main
 
 __all__ = ["basin_cmd"]
 
@@ -60,9 +58,9 @@ def _z0(text):
                    "boundary, grown wherever the models disagree; the other cells take the reduced verdict "
                    "(with --models full: a quadtree of stride K). 0 simulates every cell.")
 @click.option("--no-plot", is_flag=True, help="Write basin.nc only.")
-def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_text, t_end, closed_loop, delay,
-              saturation, delta1, scheduler, scheduler_file, workers, serial, local, chunk, refine, no_resume,
-              no_progress, no_plot):
+def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_text, t_end, open_loop, closed_loop,
+              gain, poles, delay, saturation, delta1, scheduler, scheduler_file, workers, serial, local, chunk, refine,
+              no_resume, no_progress, no_plot):
     """Basin of attraction of the full ODE-PDE and of the reduced model (docs/regional.md).
 
     Each cell of the grid of initial states X0 = (β0, r0) is simulated until it enters a
@@ -74,22 +72,23 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
         singletrack basin --x beta:-0.08:0.08:100 --y r:-0.3:0.3:100 --out basin
         singletrack basin --closed-loop --saturation 0.1745 --models reduced --out basin-cl
     """
+    from ..model import SingleTrack
     from ..regional import basin
 
     execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
                                    workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
     cfg = load_from_cli(config, preset, sets)
-    gain, dly, sat = loop_from_config(cfg, closed_loop, delay, saturation)
+    loop = command_loop(cfg, SingleTrack(cfg.params), default="open", open_loop=open_loop, closed_loop=closed_loop,
+                        gain=gain, poles=poles, delay=delay, saturation=saturation)
+    gain, dly, sat = loop.gain, loop.delay, loop.saturation
     folder = Path(out)
     with interrupt_note(folder):
         res = basin(cfg, x_axis, y_axis, models=tuple(m.strip() for m in models.split(",") if m.strip()),
                     z0=_z0(z0_text), t_end=t_end, gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0),
                     refine=refine, execution=execution)
     d = grid_outputs(res, folder, "basin", "basin:plot_basin", no_plot)
-    files = d["files"]
-    if as_json:
-        emit_json(d)
-    else:
+
+    def text():
         click.echo(grid_summary(d, res))
         for name, c in d["counts"].items():
             click.echo(f"{name}: {c['converged']} converged, {c['diverged']} diverged, {c['undecided']} undecided, "
@@ -100,7 +99,5 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
                        f"{d['disagreement_cells']} cells disagree")
         if res.status != 0:
             click.echo(f"note: {res.message}", err=True)
-        for f in files.values():
-            click.echo(f"wrote {f}")
-    if res.status < 0:
-        sys.exit(1)
+
+    finish(as_json, d, text, failed=res.status < 0)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from .app import common_options, emit_json, load_from_cli, main
+from .app import common_options, finish, load_from_cli, main
 
 __all__ = ["branches_cmd", "parse_speeds"]
 
@@ -56,8 +56,8 @@ def _not_with(option, value, parameter, allowed):
                       f"--parameter {parameter} does not use it; drop it.")
 
 
-def _text(s: dict, files: dict) -> list[str]:
-    """The summary in words: one line per branch, one per change of type, the files."""
+def _text(s: dict) -> list[str]:
+    """The summary in words: one line per branch, one per change of type."""
     def g(x):
         return f"{x + 0.0:.6g}"  # + 0.0: no "-0"
 
@@ -74,7 +74,6 @@ def _text(s: dict, files: dict) -> list[str]:
         change = "stability changes" if f["stability_changes"] else "stability unchanged"
         lines.append(f"change of type on branch {f['branch']} {where} a_y = {g(f['ay'])} m/s², "
                      f"β* = {g(f['beta'])} rad, r* = {g(f['r'])} rad/s; {f['from']} → {f['to']} ({change})")
-    lines += [f"wrote {p}" for p in files.values()]
     return lines
 
 
@@ -145,11 +144,5 @@ def branches_cmd(config, preset, sets, as_json, parameter, values, delta1, alpha
             files[name] = str(folder / name)
     s = B.summary()
     s["files"] = files
-    if as_json:
-        emit_json(s)
-    else:
-        for line in _text(s, files):
-            click.echo(line)
-    if not B.success:
-        raise SystemExit(1)
+    finish(as_json, s, "\n".join(_text(s)), failed=not B.success)
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import click
 
-from ._shared import dask_options, execution_from_cli, grid_outputs, grid_summary, interrupt_note, loop_from_config
-from .app import common_options, emit_json, load_from_cli, main
+from ._shared import dask_options, execution_from_cli, grid_outputs, grid_summary, interrupt_note
+from .app import command_loop, common_options, finish, load_from_cli, loop_options, main
 
 __all__ = ["chart_cmd"]
 
@@ -52,15 +52,12 @@ def _load_cell(ref: str):
               help="Output folder: chart.nc, chart.png, chart.log and checkpoints/.")
 @dask_options
 @click.option("--chunk", type=click.IntRange(1), default=None, help="Cells per chunk/checkpoint (default chart.chunk).")
-@click.option("--closed-loop", is_flag=True,
-              help="Closed loop with controller.gain and controller.delay from the config (default: open loop, "
-                   "as in figureForcePostdocrg).")
-@click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (closed loop; overrides the config).")
+@loop_options
 @click.option("--cell", "cell_ref", default=None, metavar="MODULE:FUNCTION",
               help="Cell function to map instead of singletrack.spectra.roots.chart_cell.")
 @click.option("--no-plot", is_flag=True, help="Write chart.nc only.")
 def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, scheduler_file, workers, serial, local,
-              chunk, no_resume, closed_loop, delay, cell_ref, no_progress, no_plot):
+              chunk, no_resume, open_loop, closed_loop, gain, poles, delay, cell_ref, no_progress, no_plot):
     """Stability chart of the full ODE-PDE over two parameters (figureForcePostdocrg).
 
     Each cell holds the rightmost eigenvalue of the linearization at the zero equilibrium, the
@@ -73,21 +70,21 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
         singletrack chart --x vx:1:60:60 --y tire.rear.sigma0:150:350:40 --scheduler tcp://127.0.0.1:8786
     """
     from ..charts import stability_chart
+    from ..model import SingleTrack
 
     execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
                                    workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
     cfg = load_from_cli(config, preset, sets)
-    gain, dly, _ = loop_from_config(cfg, closed_loop, delay)
-    delay = dly if closed_loop else None
+    loop = command_loop(cfg, SingleTrack(cfg.params), default="open", open_loop=open_loop, closed_loop=closed_loop,
+                        gain=gain, poles=poles, delay=delay)  # the default: open loop, as in figureForcePostdocrg
+    gain, delay = loop.gain, (loop.delay if loop.closed else None)
     cell = _load_cell(cell_ref) if cell_ref else None
     folder = Path(out)
     with interrupt_note(folder):
         res = stability_chart(cfg, x_axis, y_axis, execution=execution, cell=cell, gain=gain, delay=delay)
     d = grid_outputs(res, folder, "chart", "chart:plot_chart", no_plot)
-    files = d["files"]
-    if as_json:
-        emit_json(d)
-    else:
+
+    def text():
         c = d["counts"]
         click.echo(grid_summary(d, res))
         click.echo(f"full model: {c['stable']} stable, {c['unstable']} unstable, {c['marginal']} marginal, "
@@ -95,7 +92,5 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
                    f"unstable cells and flags {c['full_stable_reduced_unstable']} stable ones as unstable")
         if res.status != 0:
             click.echo(f"note: {res.message}", err=True)
-        for f in files.values():
-            click.echo(f"wrote {f}")
-    if res.status < 0:
-        sys.exit(1)
+
+    finish(as_json, d, text, failed=res.status < 0)

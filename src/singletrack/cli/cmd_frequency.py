@@ -13,7 +13,7 @@ import click
 import numpy as np
 
 from ..errors import ConfigError
-from .app import common_options, emit_json, load_from_cli, loop_options, main, op_options, operating_point
+from .app import common_options, files_of, finish, load_from_cli, loop_options, main, op_options, operating_point
 
 __all__ = ["frequency_cmd", "frequency_dict", "FloatList"]
 
@@ -48,7 +48,7 @@ class FloatList(click.Option):
         return ret
 
 
-def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, gain=None, poles=None, delay=None,
+def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None,
                    outputs=("beta", "r", "ay", "Fy1", "Fy2")):
     """(JSON dict, FrequencyResponse, metrics) of ``singletrack frequency`` for a config."""
     from ..linearization import zero_equilibrium
@@ -61,7 +61,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, gain=None, pole
     eq = zero_equilibrium(model) if eq is None else eq
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
-    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay)
+    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
     w = default_omega() if omega is None else omega
     fr = frequency_response(model, eq, omega=w, gain=F, delay=d, outputs=outputs)
     ratio = cfg.params.vehicle.steering_ratio
@@ -86,8 +86,8 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, gain=None, pole
               help="Angular frequencies ω > 0 [rad/s] (default: 400 log-spaced from 0.01 to 100 Hz).")
 @click.option("--out", type=click.Path(file_okay=False), default=None,
               help="Folder for bode.png and frequency.nc.")
-def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, delay, omega,
-                  out):
+def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
+                  delay, omega, out):
     """Exact steering frequency response of the full ODE-PDE, beside the reduced model's, with ISO 7401 metrics.
 
     Example: singletrack frequency --preset paper --open-loop --out freq1
@@ -110,7 +110,8 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
             bad = next(x for x in w if not (math.isfinite(x) and x > 0))
             raise ConfigError("--omega", bad, "finite angular frequencies ω > 0 [rad/s]",
                               "The steady-state gains (ω = 0) are reported under `metrics`.")
-    d, fr, met = frequency_dict(cfg, eq=eq, omega=w, open_loop=open_loop, gain=gain, poles=poles, delay=delay)
+    d, fr, met = frequency_dict(cfg, eq=eq, omega=w, open_loop=open_loop, closed_loop=closed_loop, gain=gain,
+                                poles=poles, delay=delay)
     if out is not None:
         from pathlib import Path
 
@@ -124,13 +125,8 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
         fig.savefig(folder / "bode.png", dpi=150)
         plt.close(fig)
         fr.to_netcdf(folder / "frequency.nc")
-        d["files"] = [str(folder / "bode.png"), str(folder / "frequency.nc")]
-    if as_json:
-        emit_json(d)
-    else:
-        _print(d)
-    if not fr.success:
-        raise SystemExit(1)
+        d["files"] = files_of([folder / "bode.png", folder / "frequency.nc"], folder)
+    finish(as_json, d, lambda: _print(d), failed=not fr.success)
 
 
 def _fmt(v, spec=".4g"):
@@ -153,5 +149,3 @@ def _print(d):
     c.print(t)
     w = np.asarray(d["omega"])
     c.print(f"{w.size} frequencies from {w.min():.4g} to {w.max():.4g} rad/s; status {d['status']}: {d['message']}")
-    for f in d.get("files", []):
-        c.print(f"wrote {f}")

@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 
 from ..errors import ConfigError
-from .app import common_options, emit_json, load_from_cli, loop_options, main
+from .app import common_options, files_of, finish, load_from_cli, loop_options, main
 
 __all__ = ["maneuver_cmd", "save_maneuver"]
 
@@ -137,7 +137,7 @@ def _series_netcdf(res, path):
 @click.option("--no-plot", is_flag=True, help="Skip the figures.")
 @loop_options
 def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, ay, rise_time, t_end, kind, band, period,
-                 seed, radius, steer, points, max_runs, no_plot, gain, poles, open_loop, delay):
+                 seed, radius, steer, points, max_runs, no_plot, gain, poles, open_loop, closed_loop, delay):
     """Run a handling test: step, frequency, sine-with-dwell (FMVSS 126) or steady-circle (ISO 4138).
 
     The steering loop is the config's [controller] (the paper preset's gain and delay: closed
@@ -161,11 +161,12 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, ay,
 
         v = speed if speed is not None else (mv.FMVSS126["speed"] if name == "sine-with-dwell" else None)
         model = mv._model(cfg, v)
-        F, d, source = _loop(cfg, model, zero_equilibrium(model), open_loop, gain, poles, delay)
+        F, d, source = _loop(cfg, model, zero_equilibrium(model), open_loop, gain, poles, delay, closed_loop)
         loop = Loop.of(F, float(d) if F is not None else 0.0, mv.maneuver_loop(cfg, model, open_loop=True).saturation,
                        "open loop" if F is None else source)
-    elif open_loop or gain is not None or poles is not None or delay is not None:
-        raise ConfigError("--gain/--poles/--open-loop/--delay", "given", "no loop options for steady-circle",
+    elif open_loop or closed_loop or gain is not None or poles is not None or delay is not None:
+        raise ConfigError("--gain/--poles/--open-loop/--closed-loop/--delay", "given",
+                          "no loop options for steady-circle",
                           "steady-circle reports the equilibria and their open-loop stability; the loop "
                           "options apply to step, frequency and sine-with-dwell.")
     if name == "step":
@@ -189,13 +190,9 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, ay,
     folder = Path(out) if out is not None else Path(f"maneuver_{name}")
     files = save_maneuver(res, folder, plot=not no_plot)
     d = res.to_dict()
-    d["files"] = files
-    if as_json:
-        emit_json(d)
-    else:
-        _print(d)
-    if not res.success:
-        raise SystemExit(1)
+    d["files"] = files_of(files, folder)
+    finish(as_json, d, lambda: _print(d), failed=not res.success,
+           wrote=f"wrote {len(files)} files into {folder}" if files else None)
 
 
 def _print(d):
@@ -216,4 +213,3 @@ def _print(d):
         c.print("distributed tire changes the verdict at: " + "; ".join(d["verdict_differs"]))
     else:
         c.print("the full and the reduced model give the same verdicts")
-    c.print(f"wrote {len(d['files'])} files into {Path(d['files'][0]).parent}")

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import sys
 
 import click
 import numpy as np
 
 from ..params import DEFAULT_PRESET
 from ..version import __version__
-from .app import common_options, emit_json, load_from_cli, main, op_options, operating_point
+from .app import common_options, finish, load_from_cli, main, op_options, operating_point
 
 __all__ = ["analysis_dict"]
 
@@ -22,10 +21,8 @@ def config_cmd(config, preset, sets, as_json):
     from ..config import commented_config
 
     cfg = load_from_cli(config, preset, sets)
-    if as_json:
-        emit_json(cfg.resolved)
-    else:
-        click.echo(commented_config(preset or cfg.resolved.get("preset", DEFAULT_PRESET), cfg))
+    name = preset or cfg.resolved.get("preset", DEFAULT_PRESET)
+    finish(as_json, cfg.resolved, lambda: click.echo(commented_config(name, cfg)))
 
 
 def analysis_dict(cfg, eq=None):
@@ -64,12 +61,7 @@ def analyze_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay):
     cfg = load_from_cli(config, preset, sets)
     eq = operating_point(SingleTrack(cfg.params), delta1, delta2, yaw_rate, ay)
     d = analysis_dict(cfg, eq)
-    if as_json:
-        emit_json(d)
-    else:
-        _print_analysis(d)
-    if d["status"] < 0:
-        sys.exit(1)
+    finish(as_json, d, lambda: _print_analysis(d), failed=d["status"] < 0)
 
 
 def _fmt_eigs(e):
@@ -130,13 +122,14 @@ def design_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, pole
     out = d.to_dict()
     out.update({"reduced_eigenvalues_open": red.to_dict()["eigenvalues"], "tau_z": red.tau_z,
                 "equilibrium": eq.to_dict()})
-    if as_json:
-        emit_json(out)
-    else:
+
+    def text():
         F = d.F
         click.echo(f"F = [[{F[0, 0]:.6g}, {F[0, 1]:.6g}], [{F[1, 0]:.6g}, {F[1, 1]:.6g}]]  (rad/rad, rad·s/rad)")
         click.echo(f"closed-loop reduced poles: {_fmt_eigs(out['closed_loop_eigenvalues'])} 1/s")
         click.echo(f"τ_X* = {d.tau_X_closed:.6g} s, τ_z/τ_X* = {d.ratio_closed:.4g}")
+
+    finish(as_json, out, text, failed=not d.success)
 
 
 class _GreedyFloats(click.Option):
@@ -198,7 +191,7 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
     if as_json:
         if not al:
             raise click.UsageError("give slip angles: --alpha A1 A2 ... [rad]")
-        emit_json(steady_state(model, np.asarray(al)).to_dict())
+        finish(True, steady_state(model, np.asarray(al)).to_dict())
         return
     from pathlib import Path
 

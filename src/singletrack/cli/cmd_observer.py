@@ -12,7 +12,7 @@ import click
 
 from ..errors import ConfigError
 from ._shared import dask_options, execution_from_cli, interrupt_note
-from .app import common_options, emit_json, load_from_cli, main, op_options, operating_point
+from .app import common_options, finish, load_from_cli, main, op_options, operating_point
 
 __all__ = ["observer_cmd", "observer_chart_cmd"]
 
@@ -41,7 +41,7 @@ def observer_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay):
     out = ob.to_dict()
     out.update({"equilibrium": eq.to_dict(), "reduced_eigenvalues_open": red.to_dict()["eigenvalues"]})
     if as_json:
-        emit_json(out)
+        finish(True, out)
         return
     click.echo(f"{ob.method} observer on outputs {list(ob.outputs)}")
     for k, o in enumerate(ob.outputs):
@@ -98,7 +98,6 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
         singletrack observer-chart --vx 1:60:12:log --y 5:200:6:log --out observer-chart
         singletrack observer-chart --kind kalman --y -2:4:7 --scheduler tcp://127.0.0.1:8786
     """
-    import sys
     from pathlib import Path
 
     from ..charts.observer import observer_chart
@@ -128,14 +127,11 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
               "vx": ds["vx"].values.tolist(), "y": ds["y"].values.tolist(),
               "max_real": ds["max_real"].values.tolist(),
               "separation_max_real": ds["separation_max_real"].values.tolist()})
-    if as_json:
-        emit_json(d)
-    else:
+
+    def text():
         click.echo(f"{d['cells']} cells ({y.size} × {vx.size}) in {d['wall_time_s']:.3g} s on {d['execution']}: "
                    f"{d['chunks_computed']} chunks computed, {d['chunks_resumed']} resumed from checkpoints")
         click.echo(f"full loop unstable in {d['unstable']} cells; {d['cells_failed']} cells failed, "
                    f"{d['cells_uncertified']} uncertified")
-        for f in files.values():
-            click.echo(f"wrote {f}")
-    if d["cells_failed"] or d["cells_raised"]:
-        sys.exit(1)
+
+    finish(as_json, d, text, failed=bool(d["cells_failed"] or d["cells_raised"]))

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import click
 
-from ._shared import loop_from_config, loop_options
-from .app import common_options, emit_json, load_from_cli, main
+from ._shared import loop_options
+from .app import command_loop, common_options, finish, load_from_cli, main
 
 __all__ = ["phase_cmd", "equilibria_cmd"]
 
@@ -37,8 +37,8 @@ def _range(text, what):
 @click.option("--no-full", is_flag=True, help="Reduced-model trajectories only (faster).")
 @click.option("--out", type=click.Path(file_okay=False), default="phase", show_default=True,
               help="Output folder: phase.png, phase.json.")
-def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, closed_loop, delay, saturation, delta1,
-              no_full, out):
+def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open_loop, closed_loop, gain, poles, delay,
+              saturation, delta1, no_full, out):
     """Phase portrait in the β–r plane: trajectories of the full ODE-PDE and of the reduced model,
     equilibria by type, and the saddles' stable manifolds (separatrices, backward integration of
     the reduced model). Open loop, or closed loop with the configured gain, delay and saturation.
@@ -47,11 +47,14 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, clos
         singletrack phase --preset paper --out phase
         singletrack phase --closed-loop --saturation 0.1745 --out phase-cl
     """
+    from ..model import SingleTrack
     from ..plotting.phase import plot_phase
     from ..regional import phase_portrait
 
     cfg = load_from_cli(config, preset, sets)
-    gain, dly, sat = loop_from_config(cfg, closed_loop, delay, saturation)
+    loop = command_loop(cfg, SingleTrack(cfg.params), default="open", open_loop=open_loop, closed_loop=closed_loop,
+                        gain=gain, poles=poles, delay=delay, saturation=saturation)
+    gain, dly, sat = loop.gain, loop.delay, loop.saturation
     P = phase_portrait(cfg, beta=_range(beta_range, "--beta"), r=_range(r_range, "--r"), n=n, t_end=t_end,
                        gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0), full=not no_full)
     folder = Path(out)
@@ -63,15 +66,14 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, clos
                "trajectories": {"reduced": len(P.reduced), "full": len(P.full)},
                "separatrices": len(P.separatrices),
                "files": {"phase.png": str(folder / "phase.png"), "phase.json": str(folder / "phase.json")}}
-    if as_json:
-        emit_json(summary)
-    else:
+
+    def text():
         for e in P.equilibria:
             click.echo(f"{e['type']:>15}: β* = {e['beta']:.6g} rad, r* = {e['r']:.6g} rad/s")
         click.echo(f"{len(P.reduced)} reduced and {len(P.full)} full trajectories, {len(P.separatrices)} separatrix "
                    f"branches; {P.message}")
-        for f in summary["files"].values():
-            click.echo(f"wrote {f}")
+
+    finish(as_json, summary, text, failed=not P.success)
 
 
 @main.command("equilibria")
@@ -91,7 +93,7 @@ def equilibria_cmd(config, preset, sets, as_json, delta1, delta2, beta_range, r_
                    beta=None if beta_range is None else _range(beta_range, "--beta"),
                    r=None if r_range is None else _range(r_range, "--r"), spectra=not no_spectra)
     if as_json:
-        emit_json(E.to_dict())
+        finish(True, E.to_dict(), failed=not E.success)
         return
     click.echo(E.message)
     for p in E:

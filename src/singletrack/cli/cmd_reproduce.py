@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from .app import _guard, emit_json, main
+from .app import _guard, finish, main
 
 
 @main.command("reproduce")
@@ -24,9 +24,5 @@ def reproduce_cmd(out, force, quick, stages, quiet, as_json):
 
     rep = reproduce(out, force=force, progress=not quiet and sys.stderr.isatty(), quick=quick,
                     stages=list(stages) or None)
-    if as_json:
-        emit_json(rep.to_dict())
-    else:
-        click.echo(f"{rep.message}; report: {rep.out / 'report.md'} (and report.html)")
-    if not rep.success:
-        sys.exit(1)
+    finish(as_json, rep.to_dict(), f"{rep.message}; report: {rep.out / 'report.md'} (and report.html)",
+           failed=not rep.success)

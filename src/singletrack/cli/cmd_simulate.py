@@ -13,7 +13,7 @@ import sys
 
 import click
 
-from .app import common_options, emit_json, load_from_cli, main
+from .app import common_options, files_of, finish, load_from_cli, main
 
 
 @main.command("simulate")
@@ -30,10 +30,9 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
     res = simulate(cfg, progress=False if quiet else None)
     files = res.export(out, plot=not no_plot)
     summary = res.summary()
-    summary["files"] = [str(f) for f in files]
-    if as_json:
-        emit_json(summary)
-    elif not quiet:
+    summary["files"] = files_of(files, out)
+
+    def text():
         click.echo(f"{'ok' if res.success else 'STOPPED'}: {res.message}")
         d1 = summary["max_abs_delta1_deg"]
         click.echo(f"scheme {res.scheme}, Δt = {res.grid['dt']:.4g} s, cells {res.grid['cells']}, "
@@ -41,7 +40,9 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
         if d1 is not None and math.isfinite(d1):
             click.echo(f"max |δ1| = {d1:.4g} deg, max |β| = {summary['max_abs_beta']:.4g} rad, "
                        f"max |r| = {summary['max_abs_r']:.4g} rad/s")
-        for f in files:
-            click.echo(f"wrote {f}")
-    if not res.success:
-        sys.exit(1)
+
+    if quiet and not as_json:
+        if not res.success:
+            sys.exit(1)
+        return
+    finish(as_json, summary, text, failed=not res.success)

@@ -9,43 +9,26 @@ config's ``controller.delay`` (closed loop only). Registered on :data:`singletra
 from __future__ import annotations
 
 import math
-import sys
 
 import click
 import numpy as np
 
 from ..errors import ConfigError
-from .app import common_options, emit_json, load_from_cli, loop_options, main, op_options
+from .app import command_loop, common_options, files_of, finish, load_from_cli, loop_options, main, op_options
 
 __all__ = ["spectrum_cmd", "spectrum_dict"]
 
 
-def _loop(cfg, model, eq, open_loop, gain, poles, delay):
-    """(F, δ_U, source) of the command's options and the config's ``[controller]``.
-
-    The options are checked under their own names here (``--gain`` with the rule of
-    :func:`singletrack.checks.check_gain` for ``vehicle.chi = 0``); the precedence is
-    :func:`singletrack.control.resolve.resolve_loop`'s.
-    """
-    from ..checks import check_delay, check_gain, check_poles
-    from ..control.resolve import resolve_loop
-
-    given = [open_loop, gain is not None, poles is not None]
-    if sum(given) > 1:
-        raise ConfigError("--gain/--poles/--open-loop", {"open_loop": open_loop, "gain": gain, "poles": poles},
-                          "at most one of --open-loop, --gain F11 F12 F21 F22, --poles P1 P2")
-    F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi) if gain is not None else None
-    P = check_poles(list(poles), "--poles") if poles is not None else None
-    d = check_delay(delay, "--delay") if delay is not None else None
-    loop = resolve_loop(cfg["controller"], model, open_loop=open_loop, gain=F, poles=P, delay=d, equilibrium=eq)
-    if d is not None and not loop.closed and d > 0:
-        raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
-                          "Give --gain or --poles (or a [controller] gain in the config).")
-    source = {"gain": "--gain", "poles": "--poles"}.get(loop.source, loop.source)
-    return loop.gain, loop.delay, source
+def _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False):
+    """(F, δ_U, source) of a linearization's loop options: :func:`~singletrack.cli.app.command_loop`,
+    by default the config's controller."""
+    loop = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
+                        poles=poles, delay=delay, equilibrium=eq)
+    return loop.gain, loop.delay, loop.source
 
 
-def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay=None, count=6, n=None,
+def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None, count=6,
+                  n=None,
                   tol=None, want_margin=False, no_observer=False):
     """The ``spectrum`` JSON for a config (see module docstring for the loop).
 
@@ -65,7 +48,7 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay
     eq = zero_equilibrium(model) if eq is None else eq
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
-    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay)
+    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
     tol = float(cfg["chart"]["tolerance"]) if tol is None else tol
     if not (math.isfinite(tol) and tol > 0):
         raise ConfigError("--tolerance", tol, "a finite number > 0 [1/s]")
@@ -101,8 +84,8 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, gain=None, poles=None, delay
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Folder for spectrum.png.")
 @click.option("--no-observer", "no_observer", is_flag=True,
               help="Feed back X itself even when the config has an [observer] section.")
-def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, delay, count,
-                 n, tol, want_margin, out, no_observer):
+def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
+                 delay, count, n, tol, want_margin, out, no_observer):
     """Rightmost eigenvalues of the full linearized ODE-PDE (two routes), verdict, delay margin.
 
     Example: singletrack spectrum --preset paper --open-loop --json
@@ -120,8 +103,8 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
         eq = equilibrium(model, U=[delta1, delta2])
     else:
         eq = None
-    d, sp = spectrum_dict(cfg, eq=eq, open_loop=open_loop, gain=gain, poles=poles, delay=delay, count=count, n=n,
-                          tol=tol, want_margin=want_margin, no_observer=no_observer)
+    d, sp = spectrum_dict(cfg, eq=eq, open_loop=open_loop, closed_loop=closed_loop, gain=gain, poles=poles,
+                          delay=delay, count=count, n=n, tol=tol, want_margin=want_margin, no_observer=no_observer)
     if out is not None:
         from pathlib import Path
 
@@ -137,13 +120,9 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         fig.savefig(folder / "spectrum.png", dpi=150)
-        d["figure"] = str(folder / "spectrum.png")
-    if as_json:
-        emit_json(d)
-    else:
-        _print(d)
-    if d["verdict"] == "unresolved":
-        sys.exit(1)
+        d["files"] = files_of([folder / "spectrum.png"], folder)
+        d["figure"] = str(folder / "spectrum.png")  # the earlier spelling of files["spectrum.png"], for one release
+    finish(as_json, d, lambda: _print(d), failed=d["verdict"] == "unresolved")
 
 
 def _print(d):
@@ -183,5 +162,3 @@ def _print(d):
                     f"(verified by route 1: {dm['verified']})")
     if d["message"] != "converged":
         c.print(f"note: {d['message']}")
-    if "figure" in d:
-        c.print(f"wrote {d['figure']}")

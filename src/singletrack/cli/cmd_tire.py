@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .app import _guard, emit_json, main
+from .app import _guard, files_of, finish, main
 
 __all__ = ["tire_group"]
 
@@ -32,7 +32,6 @@ def tire_group():
 @_guard
 def tire_import_cmd(file, load, friction, carcass, vx, out, as_json):
     """Read a .tir FILE and print the per-tire data at --load and the resulting σ0, L, φ and μ."""
-    import sys
 
     from ..calibration.fitting import import_tir
     from ..checks import check_key
@@ -47,13 +46,8 @@ def tire_import_cmd(file, load, friction, carcass, vx, out, as_json):
         fig = plot_tire_fit(imp)
         png = Path(out) / "tire_fit.png"
         fig.savefig(png)
-        d["files"] = [str(png)]
-    if as_json:
-        emit_json(d)
-    else:
-        _print(d)
-    if imp.status < 0:
-        sys.exit(1)
+        d["files"] = files_of([png], out)
+    finish(as_json, d, lambda: _print(d), failed=imp.status < 0)
 
 
 def _print(d):
@@ -74,5 +68,3 @@ def _print(d):
     t.add_row("model relaxation length", f"{m['relaxation_length']:.6g} m")
     t.add_row("fit", d["fit"]["message"])
     Console().print(t)
-    for p in d.get("files", []):
-        click.echo(f"wrote {p}")

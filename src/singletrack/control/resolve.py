@@ -50,8 +50,9 @@ __all__ = ["Loop", "resolve_loop", "resolve_observer"]
 class Loop:
     r"""The steering loop :math:`U = \operatorname{sat}(U^* + F(X(t-\delta_U) - X^*))`, or the open loop.
 
-    The one object that describes a loop. Its parts: the feedback (:class:`~singletrack.control.laws.StateFeedback`: the gain F, the
-    delay δ_U, the target X* and ``delay_initial``), the saturation and the operating input U*.
+    The one object that describes a loop. Its parts: the feedback
+    (:class:`~singletrack.control.laws.StateFeedback`: the gain F, the delay δ_U, the target X* and
+    ``delay_initial``), the saturation and the operating input U*.
     :func:`resolve_loop` makes it from a ``[controller]`` table, :meth:`of` from values; its law
     is :func:`~singletrack.control.laws.feedback_law` (:meth:`law`) and its delay-free reduced
     vector field :func:`~singletrack.reduced.reduced_rhs` under that law (:meth:`reduced_field`).

@@ -1,0 +1,74 @@
+"""One CLI vocabulary: the loop options mean the same in every command, one output tail, `files` of one shape."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from singletrack.cli import main
+
+LOOP_COMMANDS = [["spectrum"], ["frequency"], ["maneuver", "step"], ["chart"], ["basin"], ["phase"]]
+LOOP_OPTIONS = ("--open-loop", "--closed-loop", "--gain", "--poles", "--delay")
+
+
+def _run(args):
+    return CliRunner().invoke(main, args, catch_exceptions=False)
+
+
+@pytest.mark.parametrize("cmd", LOOP_COMMANDS, ids=lambda c: " ".join(c))
+def test_every_loop_command_takes_the_same_loop_options(cmd):
+    r = _run([*cmd, "--help"])
+    assert r.exit_code == 0
+    for opt in LOOP_OPTIONS:
+        assert opt in r.output, f"{' '.join(cmd)} lacks {opt}"
+
+
+@pytest.mark.parametrize("cmd", LOOP_COMMANDS, ids=lambda c: " ".join(c))
+def test_two_loop_choices_are_refused_naming_both(cmd):
+    r = _run([*cmd, "--open-loop", "--closed-loop"])
+    assert r.exit_code == 2
+    assert "--open-loop" in r.output and "--closed-loop" in r.output
+    assert "Traceback" not in r.output
+
+
+@pytest.mark.parametrize("cmd", [["spectrum"], ["chart"], ["phase"]], ids=lambda c: " ".join(c))
+def test_closed_loop_without_a_controller_names_the_key(cmd, tmp_path):
+    bare = tmp_path / "bare.toml"
+    bare.write_text('[vehicle]\nvx = 20.0\nm = 1500.0\nIz = 2500.0\nl1 = 1.2\nl2 = 1.4\n'
+                    '[tire]\nFz = 3500.0\nL = 0.1\nsigma0 = 300.0\nmu = 1.0\n')
+    r = _run([*cmd, str(bare), "--closed-loop"])
+    assert r.exit_code == 2, r.output
+    assert "controller.gain" in r.output and "--closed-loop" in r.output
+
+
+def test_delay_in_open_loop_is_refused_in_every_kind_of_command():
+    for cmd in (["spectrum", "--open-loop"], ["phase"], ["chart"]):
+        r = _run([*cmd, "--delay", "0.05"])
+        assert r.exit_code == 2, (cmd, r.output)
+        assert "--delay" in r.output
+
+
+def test_files_is_a_name_to_path_mapping_in_every_command(tmp_path):
+    outs = {
+        "simulate": ["simulate", "--set", "simulation.t_end=0.05", "--out", str(tmp_path / "sim"), "--no-plot",
+                     "--json"],
+        "frequency": ["frequency", "--out", str(tmp_path / "fr"), "--json"],
+        "spectrum": ["spectrum", "--out", str(tmp_path / "sp"), "--json"],
+        "phase": ["phase", "--n", "2", "--t-end", "0.2", "--no-full", "--out", str(tmp_path / "ph"), "--json"],
+    }
+    for name, args in outs.items():
+        r = _run(args)
+        assert r.exit_code == 0, (name, r.output[-500:])
+        files = json.loads(r.output)["files"]
+        assert isinstance(files, dict) and files, name
+        for key, path in files.items():
+            assert path.endswith(key), (name, key, path)
+
+
+def test_the_text_report_lists_what_was_written(tmp_path):
+    r = _run(["frequency", "--out", str(tmp_path / "fr")])
+    assert r.exit_code == 0
+    assert f"wrote {tmp_path / 'fr' / 'bode.png'}" in r.output
+    assert f"wrote {tmp_path / 'fr' / 'frequency.nc'}" in r.output
