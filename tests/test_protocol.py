@@ -58,6 +58,16 @@ def _public_modules():
     return names
 
 
+def _bases():
+    from singletrack.batch import BatchResult
+
+    return (BatchResult,)
+
+
+#: abstract bases of results in public modules (the batch jobs' provenance): no instance of their own
+BASES = _bases()
+
+
 def result_classes() -> dict[str, type]:
     """Every subclass of Result defined in a public module of the package (bases in private ones,
     such as ``regional._outcome.Outcome``, are not results)."""
@@ -68,7 +78,7 @@ def result_classes() -> dict[str, type]:
         for sub in todo.pop().__subclasses__():
             todo.append(sub)
             public = not any(part.startswith("_") for part in sub.__module__.split(".")[1:])
-            if sub.__module__.startswith("singletrack.") and public and sub is not GriddedResult:
+            if sub.__module__.startswith("singletrack.") and public and sub not in (GriddedResult, *BASES):
                 out[f"{sub.__module__}.{sub.__qualname__}"] = sub
     return out
 
@@ -132,11 +142,20 @@ def _reproduction():
 
 
 def _chart():
-    return st.stability_chart(None, "vx:10:60:2", "understeer_index:0.5:1.5:2", progress=False, scheduler="serial")
+    return st.stability_chart(None, "vx:10:60:2", "understeer_index:0.5:1.5:2",
+                              execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
 def _basin():
-    return st.basin(None, "beta:-0.05:0.05:2", "r:-0.16:0.16:2", models="reduced", t_end=1.0, scheduler="serial")
+    return st.basin(None, "beta:-0.05:0.05:2", "r:-0.16:0.16:2", models="reduced", t_end=1.0,
+                    execution=st.ExecutionOptions(scheduler="serial", progress=False))
+
+
+def _observer_chart():
+    from singletrack.charts.observer import observer_chart
+
+    return observer_chart(st.paper(), [20.0, 40.0], [2.0], kind="poles", outputs=("r",),
+                          execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
 #: class name -> a factory of one instance (a class without one fails test_every_result_class_has_a_factory)
@@ -162,6 +181,7 @@ FACTORIES = {
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,
+    "ObserverChartResult": _observer_chart,
 }
 
 CLASSES = result_classes()

@@ -8,17 +8,18 @@ attributes :data:`PROVENANCE` and come back with :meth:`BatchResult.provenance_f
 
 from __future__ import annotations
 
+import json
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
-from ..protocol import ATTR_KIND, GriddedResult, save_dataset
+from ..protocol import ATTR_KIND, GriddedResult, save_dataset, to_jsonable
 
 __all__ = ["BatchResult", "PROVENANCE"]
 
 #: the provenance attributes of a batch job's file
-PROVENANCE = ("execution", "chunks_total", "chunks_computed", "chunks_resumed")
+PROVENANCE = ("execution", "chunks_total", "chunks_computed", "chunks_resumed", "wall_time", "timing")
 
 
 @dataclass(frozen=True)
@@ -53,14 +54,20 @@ class BatchResult(GriddedResult):
     _legacy_attrs: ClassVar[dict] = {}
 
     def provenance_attrs(self) -> dict:
-        """The :data:`PROVENANCE` attributes of this result's file."""
-        return {k: getattr(self, k) for k in PROVENANCE}
+        """The :data:`PROVENANCE` attributes of this result's file (``timing``, from ``extra``, as JSON)."""
+        out = {k: getattr(self, k) for k in PROVENANCE if k != "timing"}
+        out["timing"] = json.dumps(to_jsonable(self.extra.get("timing", {})))
+        return out
 
     @staticmethod
     def provenance_from(attrs: dict) -> dict:
         """The provenance fields read back from a file's attributes (those it has)."""
-        conv = {"execution": str, "chunks_total": int, "chunks_computed": int, "chunks_resumed": int}
-        return {k: conv[k](attrs[k]) for k in PROVENANCE if k in attrs}
+        conv = {"execution": str, "chunks_total": int, "chunks_computed": int, "chunks_resumed": int,
+                "wall_time": float}
+        out = {k: conv[k](attrs[k]) for k in PROVENANCE if k in attrs and k in conv}
+        if "timing" in attrs:
+            out["extra"] = {"timing": json.loads(attrs["timing"])}
+        return out
 
     def save(self, path, *, legacy: bool = False) -> Path:
         """Write the result as one netCDF file at ``path`` (``.nc`` appended when it has no suffix).

@@ -309,8 +309,8 @@ class ObserverChartResult(BatchResult):
                    max_imag=arr("max_imag"), separation_max_real=arr("separation_max_real"), verdict=arr("verdict"),
                    cell_status=st, cell_message=arr("message").astype(object), chart_key=str(a["chart_key"]),
                    cells_raised=raised, status=int(a.get(ATTR_STATUS, status)),
-                   message=str(a.get(ATTR_MESSAGE, message)), wall_time=float(a.get("wall_time_s", 0.0)),
-                   **cls.provenance_from(a))
+                   message=str(a.get(ATTR_MESSAGE, message)),
+                   **{"wall_time": float(a.get("wall_time_s", 0.0)), **cls.provenance_from(a)})
 
 
 def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),

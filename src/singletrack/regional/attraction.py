@@ -545,7 +545,7 @@ class BasinResult(BatchResult):
                    equilibria=tuple(json.loads(a["equilibria"])), settings=json.loads(a["settings"]),
                    config_toml=str(a[ATTR_CONFIG]), basin_key=str(a["basin_key"]),
                    full_inferred=arr("full_inferred").astype(bool), status=int(a["status"]),
-                   message=str(a["message"]), wall_time=float(a.get("wall_time", 0.0)), **cls.provenance_from(a))
+                   message=str(a["message"]), **{"wall_time": float(a.get("wall_time", 0.0)), **cls.provenance_from(a)})
 
     def to_dict(self, nonfinite: str = "null") -> dict:
         """JSON summary (no arrays): counts, areas of the models that ran, settings, provenance."""
