@@ -72,3 +72,20 @@ def test_the_text_report_lists_what_was_written(tmp_path):
     assert r.exit_code == 0
     assert f"wrote {tmp_path / 'fr' / 'bode.png'}" in r.output
     assert f"wrote {tmp_path / 'fr' / 'frequency.nc'}" in r.output
+
+
+@pytest.mark.parametrize("args, option, key", [
+    (["analyze", "--delta1", "5"], "--delta1", "input.delta1"),
+    (["spectrum", "--delta1", "5"], "--delta1", "input.delta1"),
+    (["frequency", "--delta2", "3"], "--delta2", "input.delta2"),
+    (["equilibria", "--delta1", "5"], "--delta1", "input.delta1"),
+    (["phase", "--delta1", "-10"], "--delta1", "input.delta1"),
+    (["basin", "--closed-loop", "--saturation", "10"], "--saturation", "controller.saturation"),
+], ids=lambda v: " ".join(v) if isinstance(v, list) else None)
+def test_an_angle_typed_in_degrees_exits_2_naming_the_option_the_key_and_the_slip(args, option, key):
+    """Every angle option goes through the check of the config key it sets (``analyze --delta1 5``
+    used to analyse an operating point 5 rad from straight ahead and exit 1)."""
+    r = _run(args)
+    assert r.exit_code == 2, r.output
+    assert option in r.output and key in r.output and "degrees" in r.output
+    assert "Traceback" not in r.output

@@ -141,9 +141,36 @@ def main(debug):
     """Single-track vehicle models with distributed tire friction dynamics."""
 
 
+def check_angle_option(value, key: str, option: str):
+    """A road-wheel angle option [rad] checked as the config key it sets, with the degree slip named.
+
+    ``--delta1 5`` is 5 rad, beyond ±π/2: the message names the option and the key, and, when the
+    value would be in range as degrees, says so (5° = 0.0873 rad).
+    """
+    import math
+
+    from ..checks import check_key
+    from ..errors import ConfigError
+
+    if value is None:
+        return None
+    try:
+        return check_key(value, key, option)
+    except ConfigError as e:
+        rad = math.radians(value) if math.isfinite(value) else math.nan
+        if math.isfinite(rad) and abs(rad) <= math.pi / 2:
+            raise ConfigError(option, value, f"an angle in radians within ±π/2 (the key {key})",
+                              f"This looks like degrees: {value:g}° = {rad:.4g} rad. Give {option} {rad:.4g}.") \
+                from None
+        raise e from None
+
+
 def operating_point(model, delta1, delta2, yaw_rate, ay):
     """The equilibrium of the CLI's ``--delta1/--delta2`` or ``--yaw-rate``/``--lateral-acceleration``."""
     from ..steady import equilibrium
+
+    delta1 = check_angle_option(delta1, "input.delta1", "--delta1")
+    delta2 = check_angle_option(delta2, "input.delta2", "--delta2")
 
     if yaw_rate is not None or ay is not None:
         if yaw_rate is not None and ay is not None:
@@ -238,6 +265,7 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
         raise ConfigError("controller.gain", None, "a [controller] gain or poles for --closed-loop",
                           "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' (or controller.poles), "
                           "or give --gain / --poles.")
+    saturation = check_angle_option(saturation, "controller.saturation", "--saturation")
     F = check_gain(list(gain), "--gain", chi=model.params.vehicle.chi) if gain is not None else None
     P = check_poles(list(poles), "--poles") if poles is not None else None
     d = check_delay(delay, "--delay") if delay is not None else None

@@ -17,7 +17,7 @@ from ._shared import (
     interrupt_note,
     loop_options,
 )
-from .app import command_loop, common_options, finish, load_from_cli, main
+from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, main
 
 __all__ = ["basin_cmd"]
 
@@ -81,6 +81,7 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
     loop = command_loop(cfg, SingleTrack(cfg.params), default="open", open_loop=open_loop, closed_loop=closed_loop,
                         gain=gain, poles=poles, delay=delay, saturation=saturation)
     gain, dly, sat = loop.gain, loop.delay, loop.saturation
+    delta1 = check_angle_option(delta1, "input.delta1", "--delta1")
     folder = Path(out)
     with interrupt_note(folder):
         res = basin(cfg, x_axis, y_axis, models=tuple(m.strip() for m in models.split(",") if m.strip()),

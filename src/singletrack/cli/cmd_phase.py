@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from ._shared import loop_options
-from .app import command_loop, common_options, finish, load_from_cli, main
+from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, main
 
 __all__ = ["phase_cmd", "equilibria_cmd"]
 
@@ -55,6 +55,7 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
     loop = command_loop(cfg, SingleTrack(cfg.params), default="open", open_loop=open_loop, closed_loop=closed_loop,
                         gain=gain, poles=poles, delay=delay, saturation=saturation)
     gain, dly, sat = loop.gain, loop.delay, loop.saturation
+    delta1 = check_angle_option(delta1, "input.delta1", "--delta1")
     P = phase_portrait(cfg, beta=_range(beta_range, "--beta"), r=_range(r_range, "--r"), n=n, t_end=t_end,
                        gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0), full=not no_full)
     folder = Path(out)
@@ -89,6 +90,8 @@ def equilibria_cmd(config, preset, sets, as_json, delta1, delta2, beta_range, r_
     from ..regional import equilibria
 
     cfg = load_from_cli(config, preset, sets)
+    delta1 = check_angle_option(delta1, "input.delta1", "--delta1")
+    delta2 = check_angle_option(delta2, "input.delta2", "--delta2")
     E = equilibria(SingleTrack(cfg.params), (delta1, delta2),
                    beta=None if beta_range is None else _range(beta_range, "--beta"),
                    r=None if r_range is None else _range(r_range, "--r"), spectra=not no_spectra)

@@ -14,7 +14,17 @@ import click
 import numpy as np
 
 from ..errors import ConfigError
-from .app import command_loop, common_options, files_of, finish, load_from_cli, loop_options, main, op_options
+from .app import (
+    command_loop,
+    common_options,
+    files_of,
+    finish,
+    load_from_cli,
+    loop_options,
+    main,
+    op_options,
+    operating_point,
+)
 
 __all__ = ["spectrum_cmd", "spectrum_dict"]
 
@@ -91,18 +101,12 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
     Example: singletrack spectrum --preset paper --open-loop --json
     """
     from ..model import SingleTrack
-    from ..steady import equilibrium
 
     cfg = load_from_cli(config, preset, sets)
     model = SingleTrack(cfg.params)
-    if yaw_rate is not None or ay is not None:
-        if yaw_rate is not None and ay is not None:
-            raise click.UsageError("give only one of --yaw-rate and --lateral-acceleration")
-        eq = equilibrium(model, yaw_rate=yaw_rate, lateral_acceleration=ay)
-    elif delta1 != 0.0 or delta2 != 0.0:
-        eq = equilibrium(model, U=[delta1, delta2])
-    else:
-        eq = None
+    # the operating point of the other linearizing commands; none given: the zero equilibrium
+    given = yaw_rate is not None or ay is not None or delta1 != 0.0 or delta2 != 0.0
+    eq = operating_point(model, delta1, delta2, yaw_rate, ay) if given else None
     d, sp = spectrum_dict(cfg, eq=eq, open_loop=open_loop, closed_loop=closed_loop, gain=gain, poles=poles,
                           delay=delay, count=count, n=n, tol=tol, want_margin=want_margin, no_observer=no_observer)
     if out is not None:
