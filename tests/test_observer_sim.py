@@ -251,3 +251,17 @@ def test_quasi_static_estimation_error_decays_at_the_separation_prediction(case)
         assert np.min(np.abs(pred - lam)) < 1e-8 * abs(lam)
     errs = np.array(errs)
     assert np.all(errs[0] < 0.05) and np.all(errs[1] < errs[0] / 2), errs
+
+
+def test_observer_figure_only_for_a_run_with_an_observer(tmp_path):
+    """The resolved config always holds an [observer] table: observer.png only when one ran."""
+    import singletrack as st
+
+    plain = st.simulate(None, t_end=0.05)
+    assert not plain.had_observer
+    assert "observer.png" not in {p.name for p in plain.export(tmp_path / "plain")}
+    cfg = st.load_config(preset="paper", overrides=['observer.outputs=["r"]', "observer.poles=[-20.0, -25.0]",
+                                                    "simulation.t_end=0.05"])
+    fed = st.simulate(cfg)
+    assert fed.had_observer
+    assert "observer.png" in {p.name for p in fed.export(tmp_path / "fed")}

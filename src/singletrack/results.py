@@ -303,6 +303,15 @@ class SimulationResult(GriddedResult):
             return self.export(path, plot=True if plot is None else plot)
         return super().save(path)
 
+    @property
+    def had_observer(self) -> bool:
+        """True when the run fed back an observer's estimate (its ``[observer]`` named outputs).
+
+        The resolved config always holds an ``[observer]`` table (its defaults); only a run with
+        output feedback records the observer's outputs there.
+        """
+        return bool((self.config or {}).get("observer", {}).get("outputs"))
+
     def export(self, folder, plot: bool = True) -> list[Path]:
         """Write ``timeseries.csv``, ``result.nc`` (the file of :meth:`save`), ``result.mat`` and,
         with ``plot``, ``simulation.png`` (and ``observer.png`` with an observer) into ``folder``."""
@@ -317,8 +326,7 @@ class SimulationResult(GriddedResult):
             fig.savefig(folder / "simulation.png", dpi=150)
             plt.close(fig)
             out.append(folder / "simulation.png")
-            if "observer" in self.config:  # output feedback: estimate against truth, and the steering
-
+            if self.had_observer:  # output feedback: estimate against truth, and the steering
                 fig = plot_estimate(self)
                 fig.savefig(folder / "observer.png", dpi=150)
                 plt.close(fig)
