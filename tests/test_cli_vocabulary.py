@@ -89,3 +89,16 @@ def test_an_angle_typed_in_degrees_exits_2_naming_the_option_the_key_and_the_sli
     assert r.exit_code == 2, r.output
     assert option in r.output and key in r.output and "degrees" in r.output
     assert "Traceback" not in r.output
+
+
+def test_a_neutral_steer_car_is_neither_under_nor_oversteer_and_round_off_prints_as_zero():
+    from singletrack.reduced import steering_tendency
+
+    assert steering_tendency(1.0 + 1e-13) == "neutral steer"
+    assert steering_tendency(0.97) == "understeer" and steering_tendency(1.03) == "oversteer"
+    r = _run(["analyze", "--preset", "commonroad-bmw320i"])  # its index is 1 up to round-off
+    assert r.exit_code == 0
+    assert "(neutral steer)" in r.output and "(understeer)" not in r.output
+    assert "e-4" not in r.output and "-0 " not in r.output    # no r* = 1.02634e-48, no "-0"
+    d = json.loads(_run(["analyze", "--preset", "commonroad-bmw320i", "--json"]).output)
+    assert d["steering_tendency"] == "neutral steer" and d["oversteer"] is False

@@ -172,7 +172,8 @@ def _check_differ(model: SingleTrack):
         Mz = max(Mz, float(np.max(np.abs(dz))))
     finite = math.isfinite(Mz)
     return AssumptionCheck("differ", finite, {"M_z": Mz, "alpha_range": [-math.pi / 2, math.pi / 2]},
-                           "ẑ and F̂ are C¹ with sup ‖∂ẑ/∂α‖∞ = M_z (sampled on |α| ≤ π/2)." if finite
+                           f"ẑ and F̂ are C¹ with sup ‖∂ẑ/∂α‖∞ = M_z = {Mz:.4g} (sampled on |α| ≤ π/2)."
+                           if finite
                            else "∂ẑ/∂α is unbounded: the friction law is not C¹ at α = 0 (Stribeck δ < 1?).")
 
 

@@ -17,7 +17,22 @@ from .steady import Equilibrium, equilibrium, steady_state
 from .tabulated import force_many
 
 __all__ = ["ReducedModel", "reduce", "reduced_rhs", "reduced_jacobian", "FORCES", "tau_X", "critical_speed",
-           "critical_speed_of"]
+           "critical_speed_of", "steering_tendency", "NEUTRAL_RTOL"]
+
+#: an understeer index within this relative distance of 1 is neutral steer (round-off of C̃1 l1/(C̃2 l2))
+NEUTRAL_RTOL = 1e-9
+
+
+def steering_tendency(understeer_index: float) -> str:
+    """``"understeer"`` (index < 1), ``"oversteer"`` (> 1) or ``"neutral steer"`` (1 within :data:`NEUTRAL_RTOL`).
+
+    The index is C̃₁l₁/(C̃₂l₂) (:attr:`ReducedModel.understeer_index`); a neutral-steer vehicle
+    computes it as 1 up to round-off, which is neither under- nor oversteer.
+    """
+    x = float(understeer_index)
+    if abs(x - 1.0) <= NEUTRAL_RTOL:
+        return "neutral steer"
+    return "oversteer" if x > 1.0 else "understeer"
 
 
 def tau_X(eigs) -> float:

@@ -29,7 +29,7 @@ def analysis_dict(cfg, eq=None):
     """The ``analyze`` JSON (docs/interfaces.md) for a config at an equilibrium."""
     from ..assumptions import check_assumptions
     from ..model import SingleTrack
-    from ..reduced import reduce
+    from ..reduced import reduce, steering_tendency
 
     model = SingleTrack(cfg.params)
     red = reduce(model, eq)
@@ -40,7 +40,8 @@ def analysis_dict(cfg, eq=None):
         "cornering_stiffness": red.C.tolist(),
         "understeer_index": red.understeer_index,
         "critical_speed": red.critical_speed,
-        "oversteer": bool(red.understeer_index > 1),
+        "oversteer": steering_tendency(red.understeer_index) == "oversteer",
+        "steering_tendency": steering_tendency(red.understeer_index),
         "reduced": red.to_dict(),
         "ratio_tau_z_tau_X": red.ratio,
         "assumptions": {k: v.to_dict() for k, v in checks.items()},
@@ -68,6 +69,15 @@ def _fmt_eigs(e):
     return ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in e)
 
 
+#: equilibrium values below this are round-off of an exact zero [rad, rad/s]
+ROUND_OFF = 1e-12
+
+
+def _clean(v: float) -> float:
+    """A printed value: round-off of zero (|v| < :data:`ROUND_OFF`) as 0, never "-0"."""
+    return 0.0 if abs(v) < ROUND_OFF else v + 0.0
+
+
 def _print_analysis(d):
     from rich.console import Console
     from rich.table import Table
@@ -77,14 +87,14 @@ def _print_analysis(d):
     t.add_column(style="bold")
     t.add_column()
     eq = d["equilibrium"]
-    z = {k: eq[k] + 0.0 for k in ("beta", "r", "delta1", "delta2")}  # no "-0"
+    z = {k: _clean(eq[k]) for k in ("beta", "r", "delta1", "delta2")}
     t.add_row("equilibrium", f"β* = {z['beta']:.6g} rad, r* = {z['r']:.6g} rad/s, δ* = "
               f"[{z['delta1']:.6g}, {z['delta2']:.6g}] rad ({eq['message']})")
     t.add_row("cornering stiffness C̃", f"[{d['cornering_stiffness'][0]:.6g}, {d['cornering_stiffness'][1]:.6g}] N/rad")
-    t.add_row("understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} "
-              f"({'oversteer' if d['oversteer'] else 'understeer'})")
+    t.add_row("understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} ({d['steering_tendency']})")
     cs = d["critical_speed"]
-    t.add_row("critical speed", "none (understeer)" if cs is None or not math.isfinite(cs) else f"{cs:.6g} m/s")
+    t.add_row("critical speed", f"none ({d['steering_tendency']})" if cs is None or not math.isfinite(cs)
+              else f"{cs:.6g} m/s")
     t.add_row("reduced eigenvalues", _fmt_eigs(d["reduced"]["eigenvalues"]) + " 1/s")
     t.add_row("Hurwitz", str(d["reduced"]["hurwitz"]))
     tX = d["reduced"]["tau_X"]
