@@ -276,6 +276,10 @@ def test_cli_sine_with_dwell_writes_a_figure_per_amplitude(tmp_path, loop_args):
     assert m["loop"] == ("open" if loop_args else "closed")
     assert len(m["full"]["runs"]) == 3 and len(list(tmp_path.glob("run_*.png"))) == 3
     assert (tmp_path / "summary.png").is_file() and (tmp_path / "series.nc").is_file()
+    # 3 of the series' amplitudes: no verdict for the series, said with a status (not "ok"/"pass")
+    assert m["complete"] is False and m["runs_planned"] > 3
+    assert m["full"]["pass"] is None and m["reduced"]["pass"] is None
+    assert d["status"] == 1 and d["message"].startswith("incomplete: 3 of the series'")
     # A by the equilibrium solver: the driver's steering A/i_s holds a steady 0.3 g turn, the
     # feedback F X* added in closed loop (the reduced right-hand side vanishes there)
     cfg = load_config(preset="paper", overrides=[f"vehicle.vx={80 / 3.6}"])

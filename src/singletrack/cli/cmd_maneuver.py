@@ -205,7 +205,14 @@ def _print(d):
         c.print("open loop" if m["loop"] == "open" else
                 f"closed loop: F = {m['gain']} from {m['gain_source']}, δ_U = {m['delay']:g} s")
     full, red = m.get("full", {}), m.get("reduced", {})
+    if "pass" in full:
+        def verdict(v):
+            return "incomplete" if v is None else ("pass" if v else "FAIL")
+
+        c.print(f"  verdict: full {verdict(full['pass'])}   reduced {verdict(red.get('pass'))}")
     for k, v in full.items():
+        if k == "pass":
+            continue
         if isinstance(v, (int, float)) or v is None:
             rv = red.get(k) if isinstance(red, dict) else None
             c.print(f"  {k}: full {v}   reduced {rv}")

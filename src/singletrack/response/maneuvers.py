@@ -590,8 +590,10 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
 
     A_sis, A_sis_red = a_sis(sis_run), a_sis(sis_red)
     amps = fmvss126_amplitudes(A_eq) if amplitudes is None else [float(a) for a in amplitudes]
+    planned = len(amps)
     if max_runs is not None:
         amps = amps[: int(max_runs)]
+    complete = len(amps) == planned
     for a in amps:
         _check_amplitude(math.radians(a) / ratio, lp.saturation, f"the sine-with-dwell amplitude {a:.4g}° (handwheel)")
     rows_full, rows_red, runs, reds = [], [], [], []
@@ -625,12 +627,18 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         "A_relative_difference": None if A_sis is None else A_sis / A_eq - 1.0,
         "vx": model.params.vehicle.vx, "steering_ratio": ratio, "amplitudes_deg": amps,
         "limits": dict(FMVSS126_LIMITS), "t_bos": t0, "t_cos": unit.t_cos, **lp.describe(),
-        "full": {"runs": rows_full, "pass": all(r["pass"] for r in rows_full)},
-        "reduced": {"runs": rows_red, "pass": all(r["pass"] for r in rows_red)},
+        # a series cut short (max_runs) has no verdict: None, said "incomplete"
+        "full": {"runs": rows_full, "pass": all(r["pass"] for r in rows_full) if complete else None},
+        "reduced": {"runs": rows_red, "pass": all(r["pass"] for r in rows_red) if complete else None},
+        "complete": complete, "runs_planned": planned,
     }
     units = {"A_deg": "deg (handwheel)", "amplitude_deg": "deg (handwheel)", "peak_yaw_rate": "rad/s",
              "ratio_1_00": "-", "ratio_1_75": "-", "lateral_displacement": "m", "vx": "m/s"}
     msg = "ok" if not msgs else "some runs stopped early (spin or divergence): " + "; ".join(msgs)
+    if not complete:
+        status = max(status, 1)  # a success with a remark: every run is right, the series is not whole
+        msg = (f"incomplete: {len(amps)} of the series' {planned} amplitudes (max_runs = {max_runs}); FMVSS 126 "
+               f"passes or fails only on the whole series" + ("" if msg == "ok" else f"; {msg}"))
     return ManeuverResult("sine-with-dwell", metrics, differs, runs, reds,
                           {"sis": sis_run, "sis_reduced": sis_red, "amplitudes": amps}, units, status, msg,
                           time.perf_counter() - wall)
