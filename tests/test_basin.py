@@ -89,7 +89,7 @@ def test_full_verdicts_equal_brute_force_and_disagreement_map():
                 assert _brute(m, (b0, r0), "characteristics", 40.0, b, 1e-7) == v, (i, j, v)
     np.testing.assert_array_equal(res.disagreement, res.full_verdict != res.reduced_verdict)
     d = res.to_dict()
-    assert d["areas"]["full"][0] == pytest.approx(np.sum(res.full_verdict == 0) * res.cell_area)
+    assert d["areas"]["full"][0] == pytest.approx(np.sum(res.cell_weights()[res.full_verdict == 0]))
 
 
 def test_seeded_refinement_equals_every_cell_run():
@@ -280,7 +280,7 @@ def test_area_of_a_model_not_run_is_an_error(reduced_ref):
         reduced_ref.area("mid")
     with pytest.raises(ValueError, match="attractor = 3"):
         reduced_ref.area("reduced", 3)
-    assert reduced_ref.area("reduced") == np.sum(reduced_ref.reduced_verdict == 0) * reduced_ref.cell_area > 0
+    assert reduced_ref.area("reduced") == np.sum(reduced_ref.cell_weights()[reduced_ref.reduced_verdict == 0]) > 0
     assert set(reduced_ref.to_dict()["areas"]) == {"reduced"}
 
 
@@ -323,3 +323,15 @@ def test_cli_basin_small_grid_fresh_process(tmp_path):
                            timeout=120)
         assert p.returncode == 0, p.stderr
         assert (out / "basin.png").stat().st_size > 5_000
+
+
+def test_a_fully_converged_box_reports_its_own_area():
+    """The grid's points sit on the box's edges: with the trapezoid weights a box that converges
+    everywhere has exactly the box's area (counting N×N cells of (hi − lo)/(N − 1) gave (N/(N − 1))² of it)."""
+    import singletrack as st
+
+    b = st.basin(None, "beta:-0.004:0.004:5", "r:-0.01:0.01:4", models="reduced", t_end=10.0,
+                 execution=st.ExecutionOptions(scheduler="serial", progress=False))
+    assert np.all(b.reduced_verdict == 0)
+    assert b.area("reduced") == pytest.approx(0.008 * 0.02, rel=1e-12)
+    assert b.cell_weights().sum() == pytest.approx(0.008 * 0.02, rel=1e-12)

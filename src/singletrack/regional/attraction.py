@@ -431,8 +431,23 @@ class BasinResult(BatchResult):
 
     @property
     def cell_area(self) -> float:
-        """Area of one cell [rad²/s]."""
+        """Area of one interior cell [rad²/s]: the grid spacings' product (edge cells count half, corners a quarter)."""
         return (self.x.hi - self.x.lo) / (self.x.n - 1) * (self.y.hi - self.y.lo) / (self.y.n - 1)
+
+    def cell_weights(self) -> np.ndarray:
+        """The area each grid point stands for [rad²/s], (y, x): the trapezoid rule's weights.
+
+        The initial states sit on the box's corners and edges, so a point on an edge stands for half
+        an interior cell and a corner for a quarter; the weights sum to the box's area
+        (hi − lo)_x · (hi − lo)_y exactly, so a fully converged box reports its own area.
+        """
+        def w(ax):
+            h = (ax.hi - ax.lo) / (ax.n - 1)
+            v = np.full(ax.n, h)
+            v[[0, -1]] = 0.5 * h
+            return v
+
+        return np.outer(w(self.y), w(self.x))
 
     def verdicts(self, model: str) -> np.ndarray:
         """The verdict codes of ``model`` ("full" or "reduced").
@@ -451,7 +466,7 @@ class BasinResult(BatchResult):
         return v
 
     def area(self, model: str = "full", attractor: int = 0) -> float:
-        """Area of the basin of ``attractor`` [rad²/s] (cells converged to it × cell area).
+        """Area of the basin of ``attractor`` [rad²/s]: the trapezoid rule over the grid (:meth:`cell_weights`).
 
         Raises
         ------
@@ -463,7 +478,7 @@ class BasinResult(BatchResult):
         if not (isinstance(attractor, (int, np.integer)) and 0 <= attractor < len(self.attractors)):
             raise ValueError(f"attractor = {attractor!r} is not allowed: expected an index 0 … "
                              f"{len(self.attractors) - 1} into the {len(self.attractors)} attractors")
-        return float(np.sum(v == attractor)) * self.cell_area
+        return float(np.sum(self.cell_weights()[v == attractor]))
 
     @property
     def disagreement(self) -> np.ndarray:
