@@ -335,3 +335,17 @@ def test_a_fully_converged_box_reports_its_own_area():
     assert np.all(b.reduced_verdict == 0)
     assert b.area("reduced") == pytest.approx(0.008 * 0.02, rel=1e-12)
     assert b.cell_weights().sum() == pytest.approx(0.008 * 0.02, rel=1e-12)
+
+
+def test_counts_say_which_full_cells_were_simulated_and_which_inferred():
+    import singletrack as st
+
+    b = st.basin(None, "beta:-0.07:0.07:8", "r:-0.28:0.28:8", t_end=12.0, refine=2,
+                 execution=st.ExecutionOptions(scheduler="serial", progress=False, chunk=64))
+    c = b.counts()["full"]
+    inferred = int(np.sum(b.full_inferred))
+    assert 0 < inferred < 64
+    assert c["inferred"]["cells"] == inferred and c["simulated"]["cells"] == 64 - inferred
+    for k in ("converged", "diverged", "undecided", "failed"):
+        assert c["simulated"][k] + c["inferred"][k] == c[k]
+    assert c["inferred"]["converged"] == int(np.sum((b.full_verdict >= 0) & b.full_inferred))

@@ -91,10 +91,16 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
 
     def text():
         click.echo(grid_summary(d, res))
+        def line(c):
+            return (f"{c['converged']} converged, {c['diverged']} diverged, {c['undecided']} undecided, "
+                    f"{c['failed']} failed")
+
         for name, c in d["counts"].items():
-            click.echo(f"{name}: {c['converged']} converged, {c['diverged']} diverged, {c['undecided']} undecided, "
-                       f"{c['failed']} failed; basin area {d['areas'][name][0]:.4g} rad²/s" if d["areas"][name]
-                       else f"{name}: {c}")
+            area = f"; basin area {d['areas'][name][0]:.4g} rad²/s" if d["areas"][name] else ""
+            click.echo(f"{name}: {line(c)} of {c['cells']} cells{area}")
+            if "simulated" in c and c["inferred"]["cells"]:
+                click.echo(f"  simulated {c['simulated']['cells']} cells: {line(c['simulated'])}")
+                click.echo(f"  inferred from the reduced map {c['inferred']['cells']} cells: {line(c['inferred'])}")
         if "area_ratio_full_to_reduced" in d:
             click.echo(f"full-to-reduced area ratio {d['area_ratio_full_to_reduced']:.4g}; "
                        f"{d['disagreement_cells']} cells disagree")

@@ -487,16 +487,27 @@ class BasinResult(BatchResult):
         return both & (self.full_verdict != self.reduced_verdict)
 
     def counts(self) -> dict:
+        """Cells per verdict for each model that ran; the full model's also split into ``simulated``
+        cells and those ``inferred`` from the reduced model's map (same keys)."""
         out = {}
         for name, v in (("full", self.full_verdict), ("reduced", self.reduced_verdict)):
             if np.all(v == -4):
                 continue
-            d = {"converged": int(np.sum(v >= 0)), "diverged": int(np.sum(v == -1)),
-                 "undecided": int(np.sum(v == -2)), "failed": int(np.sum(v == -3))}
-            for j in range(len(self.attractors)):
-                d[f"converged:{j}"] = int(np.sum(v == j))
+            d = self._count(v)
+            if name == "full":  # the cells simulated and those that took the reduced model's verdict, apart
+                inferred = (np.zeros(v.shape, bool) if self.full_inferred is None
+                            else np.asarray(self.full_inferred, bool))
+                d["simulated"] = self._count(v[~inferred])
+                d["inferred"] = self._count(v[inferred])
             out[name] = d
         return out
+
+    def _count(self, v) -> dict:
+        d = {"cells": int(v.size), "converged": int(np.sum(v >= 0)), "diverged": int(np.sum(v == -1)),
+             "undecided": int(np.sum(v == -2)), "failed": int(np.sum(v == -3))}
+        for j in range(len(self.attractors)):
+            d[f"converged:{j}"] = int(np.sum(v == j))
+        return d
 
     def to_xarray(self):
         """Labelled dataset (``basin.nc``): verdict codes with their meanings, times, messages.
