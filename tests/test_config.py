@@ -451,3 +451,28 @@ def test_preset_must_be_a_name(preset):
     with pytest.raises(ConfigError) as e:
         load_config(data={"preset": preset})
     assert e.value.path == "preset" and "'paper'" in str(e.value)
+
+
+def test_a_per_tire_load_in_kn_is_refused_naming_the_key_and_the_slip():
+    """``tire.front.Fz = 2.66`` (kN) used to load silently: a car on 2.66 N tires."""
+    with pytest.raises(ConfigError, match=r"tire\.front\.Fz.*looks like kN: 2\.66 kN = 2660 N"):
+        load_config(preset="paper", overrides=["tire.front.Fz=2.66"])
+    with pytest.warns(UserWarning, match=r"tire\.rear\.Fz.*whole axle's load"):
+        load_config(preset="paper", overrides=["tire.rear.Fz=7440"])
+
+
+def test_a_load_far_from_the_static_share_warns_and_a_plausible_one_does_not(recwarn):
+    load_config(preset="paper")
+    assert not [w for w in recwarn if "Fz" in str(w.message)]
+    with pytest.warns(UserWarning, match=r"tire\.front\.Fz: 8000 N per tire is 3\.01 × the static load"):
+        load_config(preset="paper", overrides=["tire.front.Fz=8000"])
+
+
+def test_the_cli_says_the_load_warning_in_one_line():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "singletrack.cli", "analyze", "--set", "tire.front.Fz=8000", "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith("singletrack: warning: tire.front.Fz: 8000 N per tire") and "UserWarning" not in r.stderr

@@ -139,6 +139,11 @@ def load_from_cli(config, preset, sets):
 @click.option("--debug", is_flag=True, help="Show tracebacks instead of short error messages.")
 def main(debug):
     """Single-track vehicle models with distributed tire friction dynamics."""
+    import warnings
+
+    # a warning is one line for the person at the terminal, like an error (not a source line)
+    warnings.formatwarning = lambda message, category, *args, **kwargs: (
+        f"singletrack: warning: {message}\n")
 
 
 def check_angle_option(value, key: str, option: str):

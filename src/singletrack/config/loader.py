@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import warnings
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,7 @@ import tomllib
 from ..checks import check_samples, range_of
 from ..errors import ConfigError
 from ..params import PRESET_SECTIONS, PRESETS, Params, TireParams, VehicleParams
+from ..tire.loads import STANDARD_GRAVITY, static_loads
 from ..tire.pressure import Custom, pressure_from_name
 from .schema import SCHEMA, SECTIONS, TIRE_KEYS, VEHICLE_KEYS, Field, _default_tables, _tire_to_dict, _words
 from .tire_data import resolve_tire_data
@@ -230,6 +232,7 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
                                         set_paths)
 
     params = _build_params(merged, tires)
+    check_load_plausible(params, g=merged["vehicle"].get("g", STANDARD_GRAVITY))
     sections = {}
     for sec in SECTIONS:
         sections[sec] = {k: SCHEMA[sec][k].check(v, f"{sec}.{k}") for k, v in merged[sec].items()}
@@ -303,6 +306,44 @@ def _build_tire(t: dict, prefix: str) -> TireParams:
     return TireParams(Fz=vals["Fz"], L=vals["L"], sigma0=vals["sigma0"], sigma1=vals["sigma1"],
                       sigma2=vals["sigma2"], phi=vals["phi"], mu=vals["mu"], g=g, eps=vals["eps"],
                       pressure=pr, carcass=vals["carcass"])
+
+
+#: a per-tire load within [1/LOAD_TOLERANCE, LOAD_TOLERANCE] × its static share of m·g passes silently
+LOAD_TOLERANCE = 1.5
+
+
+def check_load_plausible(params: Params, g: float = STANDARD_GRAVITY) -> None:
+    """``tire.*.Fz`` [N per tire] against the static share of the vehicle's weight m·g.
+
+    The static per-tire loads are m g l₂/(2l) (front) and m g l₁/(2l) (rear). A load that is
+    plausible only in kN (1000 × it is within :data:`LOAD_TOLERANCE` of the static load:
+    ``Fz = 2.66``) is refused. Any other load more than :data:`LOAD_TOLERANCE` off warns: it could
+    be meant (a load transfer, a test rig), or be the whole axle's load (said when a factor 2 fits).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``tire.front.Fz`` or ``tire.rear.Fz``, the value, the static load and the kN slip.
+    """
+    v = params.vehicle
+    loads = static_loads(v.m, v.l1, v.l2, g)
+
+    def near(ratio):
+        return 1.0 / LOAD_TOLERANCE <= ratio <= LOAD_TOLERANCE
+
+    for axle, tire, ref in (("front", params.front, loads[0]), ("rear", params.rear, loads[1])):
+        ratio = tire.Fz / ref
+        if near(ratio):
+            continue
+        key = f"tire.{axle}.Fz"
+        what = (f"{tire.Fz:g} N per tire is {ratio:.3g} × the static load m·g·l_{2 if axle == 'front' else 1}/(2l) "
+                f"= {ref:.5g} N of vehicle.m = {v.m:g} kg")
+        if near(1000.0 * ratio):
+            raise ConfigError(key, tire.Fz, f"a per-tire load in newtons near the static {ref:.5g} N",
+                              f"This looks like kN: {tire.Fz:g} kN = {1000.0 * tire.Fz:g} N. {what}. Give the "
+                              "load in N per tire, or `Fz = \"static\"`.")
+        hint = "the whole axle's load? Fz is per tire" if near(ratio / 2.0) else "a load transfer or another axle split?"
+        warnings.warn(f"{key}: {what}; {hint} (`Fz = \"static\"` gives the static share)", UserWarning, stacklevel=3)
 
 
 def _build_params(merged: dict, tires: dict) -> Params:
