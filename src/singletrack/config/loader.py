@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import copy
-import warnings
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -342,7 +342,8 @@ def check_load_plausible(params: Params, g: float = STANDARD_GRAVITY) -> None:
             raise ConfigError(key, tire.Fz, f"a per-tire load in newtons near the static {ref:.5g} N",
                               f"This looks like kN: {tire.Fz:g} kN = {1000.0 * tire.Fz:g} N. {what}. Give the "
                               "load in N per tire, or `Fz = \"static\"`.")
-        hint = "the whole axle's load? Fz is per tire" if near(ratio / 2.0) else "a load transfer or another axle split?"
+        hint = ("the whole axle's load? Fz is per tire" if near(ratio / 2.0)
+                else "a load transfer or another axle split?")
         warnings.warn(f"{key}: {what}; {hint} (`Fz = \"static\"` gives the static share)", UserWarning, stacklevel=3)
 
 
