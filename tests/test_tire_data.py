@@ -444,3 +444,15 @@ def test_commonroad_preset_runs_analyze_simulate_spectrum_frequency(tmp_path):
     assert fr["status"] == 0
     # a neutral-steer vehicle's steady yaw-rate gain is v_x/(l1 + l2), whatever its stiffnesses
     assert fr["metrics"]["full"]["yaw_rate_gain"] == pytest.approx(30.0 / (want["l1"] + want["l2"]), rel=1e-9)
+
+
+def test_a_tir_load_in_kn_names_the_load_and_its_ratio_to_fnomin():
+    """``tire import --load 4`` (kN) used to blame the relaxation length."""
+    from click.testing import CliRunner
+
+    from singletrack.cli import main
+
+    r = CliRunner().invoke(main, ["tire", "import", str(TIR), "--load", "4"])
+    assert r.exit_code == 2
+    assert "--load" in r.output and "0.001 × FNOMIN" in r.output and "looks like kN" in r.output
+    assert "relaxation" not in r.output

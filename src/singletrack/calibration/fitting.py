@@ -256,6 +256,13 @@ def import_tir(path, load: float, *, tire=None, carcass: str = "flexible", law: 
 
     Fz = check_key(load, "tire.Fz", load_key)
     mf = read_tir(path, key)
+    # the Magic Formula is fitted around FNOMIN: a load far from it (kN typed as N) breaks the fit
+    # itself, which would otherwise be blamed on a coefficient
+    f0 = mf.nominal_load
+    if not (0.1 <= Fz / f0 <= 10.0):
+        kn = f" This looks like kN: {Fz:g} kN = {1000.0 * Fz:g} N." if 0.1 <= 1000.0 * Fz / f0 <= 10.0 else ""
+        raise ConfigError(load_key, Fz, f"a per-tire load in N within 0.1–10 × the file's FNOMIN = {f0:g} N",
+                          f"{Fz:g} N is {Fz / f0:.3g} × FNOMIN of {path}; the file's fit holds near it.{kn}")
     try:
         K, mu_y = mf.stiffness(Fz), mf.peak_mu(Fz)
         sigma, L = mf.relaxation_length(Fz), mf.contact_length(Fz)
