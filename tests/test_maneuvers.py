@@ -371,3 +371,12 @@ def test_cli_steady_circle_constant_steer(tmp_path):
     for bad in (["--steer", "0"], ["--steer", "10", "--radius", "40"], ["--steer", "10", "--open-loop"]):
         r = CliRunner().invoke(main, ["maneuver", "steady-circle", *bad, "--out", str(tmp_path)])
         assert r.exit_code == 2 and "Traceback" not in r.output, r.output
+
+
+def test_the_maneuver_drivers_take_none_as_the_preset_and_refuse_other_types_clearly():
+    """``steady_circle_maneuver(None, ...)`` used to raise AttributeError with a traceback."""
+    res = mv.steady_circle_maneuver(None, n=4)
+    assert res.success
+    for fn in (mv.step_maneuver, mv.frequency_maneuver, mv.sine_with_dwell_maneuver, mv.steady_circle_maneuver):
+        with pytest.raises(ConfigError, match=r"`cfg` = 'int'.*a Config"):
+            fn(3)

@@ -25,9 +25,11 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
+from ..config import Config, load_config
 from ..control.laws import (
     RampStep,
     RandomSteer,
@@ -41,6 +43,7 @@ from ..control.resolve import Loop, resolve_loop
 from ..errors import ConfigError
 from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
+from ..params import DEFAULT_PRESET
 from ..protocol import GriddedResult, json_attr, read_json_attr, tree_from_dataset, tree_to_dataset
 from ..reduced import reduce, reduced_rhs
 from ..simulation import StopRule, prepare_run
@@ -286,6 +289,18 @@ def _slowest_time(model, eq=None, key: str = "--lateral-acceleration", value=Non
     return slowest
 
 
+def _config(cfg) -> Config:
+    """The maneuver's config: a :class:`~singletrack.config.Config`, a TOML path, or None (the default preset)."""
+    if cfg is None:
+        return load_config(preset=DEFAULT_PRESET)
+    if isinstance(cfg, (str, Path)):
+        return load_config(cfg)
+    if not isinstance(cfg, Config):
+        raise ConfigError("cfg", type(cfg).__name__, "a Config (singletrack.load_config), a TOML path, or None "
+                          "(the paper preset)", "A maneuver reads the vehicle and its [controller] from a config.")
+    return cfg
+
+
 def _model(cfg, speed):
 
     p = cfg.params if speed is None else cfg.params.with_vx(float(speed))
@@ -345,6 +360,7 @@ def step_maneuver(cfg, *, delta=None, lateral_acceleration: float = 4.0, rise_ti
         The steering loop (:func:`maneuver_loop`); default: the config's ``[controller]``; a dict
         holds :func:`maneuver_loop`'s keywords (``{"open_loop": True}``).
     """
+    cfg = _config(cfg)
 
     wall = time.perf_counter()
     model = _model(cfg, speed)
@@ -438,6 +454,7 @@ def frequency_maneuver(cfg, *, amplitude: float = 1e-5, kind: str = "random", ba
         the applied steering, which adds the feedback) to the outputs, and compared with the
         closed-loop exact response (``frequency_response(..., gain=F, delay=δ_U)``).
     """
+    cfg = _config(cfg)
 
     wall = time.perf_counter()
     model = _model(cfg, speed)
@@ -563,6 +580,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         The steering loop (:func:`maneuver_loop`; default the config's ``[controller]``): FMVSS 126
         certifies the vehicle with its stability control active.
     """
+    cfg = _config(cfg)
 
     wall = time.perf_counter()
     c = FMVSS126
@@ -664,6 +682,7 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
     constant steer angle dδ/da_y = 0, so the understeer gradient is −d(l/R)/da_y (the same
     definition, :func:`~singletrack.response.metrics.steady_circle_metrics`).
     """
+    cfg = _config(cfg)
 
     wall = time.perf_counter()
     base = _model(cfg, speed)
