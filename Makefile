@@ -22,8 +22,10 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/singletrack reproduce --out $(OUT)
 
+# two pytest-xdist workers (the machines have two cores; `make test WORKERS=0` runs in one process)
+WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(WORKERS)
 	$(BIN)/mkdocs build --strict --quiet --site-dir $(VENV)/site
 
 docs: $(STAMP)

@@ -1,4 +1,17 @@
-"""Test infrastructure: strict floating point, Agg backend, seeded rng, --runslow."""
+"""Test infrastructure: strict floating point, Agg backend, seeded rng, --runslow, the xdist order.
+
+``make test`` runs the suite on two pytest-xdist workers (``pytest -n 2``; ``--dist loadgroup``
+is in pyproject.toml's addopts). Each test is then a unit of work that the next free worker
+takes in collection order, except the tests marked ``xdist_group("dask")``: they start Dask
+clusters (a scheduler and workers, each a process) or rely on a freed port staying free, and
+run one after another on one worker, so that they never start clusters at the same time (and
+the charts' module fixture with a local cluster is built once). On a worker the collection
+starts with the longest work (:data:`FIRST`), so that it does not start last and keep one
+worker busy after the other has finished; the rest keeps the file order.
+
+The workers share numba's on-disk cache of the package kernels: numba writes a cache file to
+a temporary name and renames it into place, and recompiles when an entry or a file is missing.
+"""
 
 import os
 
@@ -19,7 +32,24 @@ def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", default=False, help="run tests marked slow")
 
 
+#: under xdist, what a worker's collection starts with, longest first: ``singletrack reproduce
+#: --quick`` (about 80 s alone), then the Dask group (one unit of about 30 s)
+FIRST = ("test_reproduce.py", "xdist_group:dask")
+
+
+def _start_rank(item) -> int:
+    """Position of ``item``'s work in :data:`FIRST` (``len(FIRST)`` for the rest)."""
+    mark = item.get_closest_marker("xdist_group")
+    group = None if mark is None else f"xdist_group:{mark.args[0] if mark.args else mark.kwargs.get('name')}"
+    for i, what in enumerate(FIRST):
+        if what in (item.path.name, group):
+            return i
+    return len(FIRST)
+
+
 def pytest_collection_modifyitems(config, items):
+    if hasattr(config, "workerinput"):  # an xdist worker: every worker sorts alike (a stable sort)
+        items.sort(key=_start_rank)
     if config.getoption("--runslow"):
         return
     skip = pytest.mark.skip(reason="slow: run with --runslow")

@@ -193,6 +193,7 @@ def bare_cluster(tmp_path):
         c.close()
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reduced_ref):
     c = bare_cluster
     pids = c.client.run(os.getpid)

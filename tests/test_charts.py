@@ -511,6 +511,7 @@ def local_result(tmp_path_factory):
                            out=tmp_path_factory.mktemp("local"), progress=False)
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_local_cluster_equals_serial(local_result, reference):
     res = local_result
     assert res.execution == "local dask (2 workers)"
@@ -555,9 +556,12 @@ class _CliCluster:
             for p in self.procs:
                 if p.poll() is None:
                     os.killpg(p.pid, signal.SIGTERM)
+            # they exit within a second; a worker without nanny that outlived a killed peer
+            # sometimes ignores SIGTERM until killed, so the grace is short and shared
+            deadline = time.monotonic() + 5.0
             for p in self.procs:
                 try:
-                    p.wait(10)
+                    p.wait(max(0.1, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     os.killpg(p.pid, signal.SIGKILL)
                     p.wait(10)
@@ -581,6 +585,7 @@ def bare_cluster(tmp_path):
         c.close()
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, reference):
     res = stability_chart(paper(), X, Y, cell=toy_cell, scheduler=cli_cluster.address, chunk=20,
                           out=tmp_path / "remote", progress=False)
@@ -594,6 +599,7 @@ def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, r
     _same(reference, by_file)
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reference):
     c = bare_cluster
     pids = c.client.run(os.getpid)  # worker address -> pid (no nanny: the worker is the CLI process)
@@ -627,6 +633,7 @@ def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reference):
     assert all(res.chunk_workers[i].endswith(f":{survivor}") for i in lost), (lost, res.chunk_workers)
 
 
+@pytest.mark.xdist_group("dask")  # a freed port must stay free: no cluster starts meanwhile
 def test_unreachable_scheduler_is_named():
     import socket
 
@@ -790,6 +797,7 @@ def test_real_kernel_divergence_boundary_is_the_reduced_critical_speed():
         assert (res.reduced_verdict[i][well_below] == "stable").all()
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
     cell = _real_cell()
     kw = dict(cell=cell, chunk=10, progress=False)

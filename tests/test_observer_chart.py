@@ -89,6 +89,7 @@ def test_resume_after_sigkill(tmp_path, reference):
     assert other.attrs["chunks_resumed"] == 0
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_local_cluster_equals_serial(tmp_path, reference, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", _env()["PYTHONPATH"])  # the workers import this module
     ds = observer_chart(paper(), VX, Y, cell=toy_cell, scheduler="local", workers=2, chunk=5, out=tmp_path)
