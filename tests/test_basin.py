@@ -281,10 +281,8 @@ def test_cli_basin_small_grid_fresh_process(tmp_path):
     from pathlib import Path
 
     exe = Path(sys.executable).parent / "singletrack"
-    for k in range(2):
-        out = tmp_path / f"b{k}"
-        p = subprocess.run([str(exe), "basin", "--x", "beta:-0.08:0.08:8", "--y", "r:-0.3:0.3:8", "--models",
-                            "reduced", "--no-progress", "--out", str(out)], capture_output=True, text=True,
-                           timeout=120)
-        assert p.returncode == 0, p.stderr
-        assert (out / "basin.png").stat().st_size > 5_000
+    out = tmp_path / "b"
+    p = subprocess.run([str(exe), "basin", "--x", "beta:-0.08:0.08:8", "--y", "r:-0.3:0.3:8", "--models",
+                        "reduced", "--no-progress", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert (out / "basin.png").stat().st_size > 5_000

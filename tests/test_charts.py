@@ -558,7 +558,7 @@ class _CliCluster:
                     os.killpg(p.pid, signal.SIGTERM)
             # they exit within a second; a worker without nanny that outlived a killed peer
             # sometimes ignores SIGTERM until killed, so the grace is short and shared
-            deadline = time.monotonic() + 5.0
+            deadline = time.monotonic() + 3.0
             for p in self.procs:
                 try:
                     p.wait(max(0.1, deadline - time.monotonic()))
