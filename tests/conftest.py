@@ -9,8 +9,14 @@ the charts' module fixture with a local cluster is built once). On a worker the 
 starts with the longest work (:data:`FIRST`), so that it does not start last and keep one
 worker busy after the other has finished; the rest keeps the file order.
 
-The workers share numba's on-disk cache of the package kernels: numba writes a cache file to
-a temporary name and renames it into place, and recompiles when an entry or a file is missing.
+The workers share numba's on-disk cache of the package kernels. numba writes each cache file
+to a temporary name and renames it into place, and recompiles when an entry or a file is
+missing, so two workers saving the same kernel with the same signature are harmless. Saving two
+*signatures* of one kernel at the same moment is not: each process reads the index, takes the
+first free data-file number and writes the index, then the data, so one entry can be lost (seen
+with six processes) or, interleaved the other way, the index can name the other signature's
+code. :func:`_serialize_numba_cache_saves` makes that save one step across the processes that
+run this conftest (a fresh clone compiles every kernel during the first run).
 """
 
 import os
@@ -26,6 +32,33 @@ import pytest  # noqa: E402
 
 matplotlib.use("Agg")
 np.seterr(all="raise", under="ignore")
+
+
+def _serialize_numba_cache_saves() -> None:
+    """Hold an exclusive ``flock`` on ``numba-save.lock`` in the cache folder while numba saves an
+    entry there (module docstring). numba has no option for it, so its ``save`` is wrapped; a numba
+    without that method is left alone."""
+    import fcntl
+
+    from numba.core import caching
+
+    save = getattr(caching.IndexDataCacheFile, "save", None)
+    if save is None or getattr(save, "serialized", False):
+        return
+
+    def serialized_save(self, *args, **kwargs):
+        folder = getattr(self, "_cache_path", None)
+        if folder is None:
+            return save(self, *args, **kwargs)
+        with open(os.path.join(folder, "numba-save.lock"), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            return save(self, *args, **kwargs)
+
+    serialized_save.serialized = True
+    caching.IndexDataCacheFile.save = serialized_save
+
+
+_serialize_numba_cache_saves()
 
 
 def pytest_addoption(parser):
