@@ -15,7 +15,7 @@ FIGURES = ["typical_force", "spectra", "open_loop", "closed_loop", "pde_closed_l
            "phase_open_loop", "phase_closed_loop", "basin_open_loop", "basin_closed_loop"]
 
 
-def test_reproduce_quick(tmp_path):
+def test_reproduce_quick(tmp_path, monkeypatch):
     r = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--quick", "--quiet", "--json"])
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
@@ -29,9 +29,17 @@ def test_reproduce_quick(tmp_path):
         assert q in md, q
     assert "Where the separation principle fails" in md and "yaw-rate observer: delay margin" in md
     assert (tmp_path / "report.html").read_text().count("<img") == len(FIGURES)
-    # a second run reuses the cache
+    # a second run reuses the cache. It draws every figure again from the cached data; writing them
+    # again (about 20 s of PNG and PDF rendering) would check nothing the first run did not
+    import matplotlib.pyplot as plt
+
+    from singletrack.reproduce import stages
+
+    monkeypatch.setattr(stages, "_save", lambda fig, out, stem: plt.close(fig))
     r2 = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--quick", "--quiet", "--json"])
+    assert r2.exit_code == 0, r2.output
     d2 = json.loads(r2.stdout)
+    assert d2["status"] == 0, d2["message"]
     assert all(s["info"]["cached"] or s["name"] == "stability chart" for s in d2["stages"])
     chart = [s for s in d2["stages"] if s["name"] == "stability chart"][0]
     assert chart["info"]["linear_chunks_computed"] == 0 and chart["info"]["linear_chunks_resumed"] > 0
