@@ -2,10 +2,11 @@
 
 ``make test`` runs the suite on two pytest-xdist workers (``pytest -n 2``; ``--dist loadgroup``
 is in pyproject.toml's addopts). Each test is then a unit of work that the next free worker
-takes in collection order, except the tests marked ``xdist_group("dask")``: they start Dask
-clusters (a scheduler and workers, each a process) or rely on a freed port staying free, and
-run one after another on one worker, so that they never start clusters at the same time (and
-the charts' module fixture with a local cluster is built once). On a worker the collection
+takes in collection order, except that the tests of one ``xdist_group`` are one unit, run one
+after another on one worker: ``"dask"``, the tests that start Dask clusters (a scheduler and
+workers, each a process) or rely on a freed port staying free, so that they never start
+clusters at the same time (and the charts' module fixture with a local cluster is built once),
+and ``"config_fuzz"``, whose module caches skip repeated commands. On a worker the collection
 starts with the longest work (:data:`FIRST`), so that it does not start last and keep one
 worker busy after the other has finished; the rest keeps the file order.
 
@@ -14,8 +15,8 @@ to a temporary name and renames it into place, and recompiles when an entry or a
 missing, so two workers saving the same kernel with the same signature are harmless. Saving two
 *signatures* of one kernel at the same moment is not: each process reads the index, takes the
 first free data-file number and writes the index, then the data, so one entry can be lost (seen
-with six processes) or, interleaved the other way, the index can name the other signature's
-code. :func:`_serialize_numba_cache_saves` makes that save one step across the processes that
+with six processes) or, interleaved the other way (not seen; the order allows it), the index
+can name the other signature's code. :func:`_serialize_numba_cache_saves` makes that save one step across the processes that
 run this conftest (a fresh clone compiles every kernel during the first run).
 """
 

@@ -96,6 +96,8 @@ def _keys() -> list[str]:
 
 
 KEYS = _keys()
+#: under xdist the tests of this file share one worker, and so the two caches below (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("config_fuzz")
 _PATH = re.compile(r"singletrack: error: `([^`]+)`")
 _ANALYZE: dict[str, tuple] = {}
 _SIMULATE: dict[str, tuple] = {}
