@@ -16,8 +16,9 @@ missing, so two workers saving the same kernel with the same signature are harml
 *signatures* of one kernel at the same moment is not: each process reads the index, takes the
 first free data-file number and writes the index, then the data, so one entry can be lost (seen
 with six processes) or, interleaved the other way (not seen; the order allows it), the index
-can name the other signature's code. :func:`_serialize_numba_cache_saves` makes that save one step across the processes that
-run this conftest (a fresh clone compiles every kernel during the first run).
+can name the other signature's code. :func:`_serialize_numba_cache_saves` makes that save one
+step across the processes that run this conftest (a fresh clone compiles every kernel during
+its first run).
 """
 
 import os
