@@ -527,6 +527,7 @@ def local_result(tmp_path_factory):
                            execution=SERIAL.replace(scheduler="local", workers=2, out=tmp_path_factory.mktemp("local")))
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_local_cluster_equals_serial(local_result, reference):
     res = local_result
     assert res.execution == "local dask (2 workers)"
@@ -571,9 +572,12 @@ class _CliCluster:
             for p in self.procs:
                 if p.poll() is None:
                     os.killpg(p.pid, signal.SIGTERM)
+            # they exit within a second; a worker without nanny that outlived a killed peer
+            # sometimes ignores SIGTERM until killed, so the grace is short and shared
+            deadline = time.monotonic() + 3.0
             for p in self.procs:
                 try:
-                    p.wait(10)
+                    p.wait(max(0.1, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     os.killpg(p.pid, signal.SIGKILL)
                     p.wait(10)
@@ -597,6 +601,7 @@ def bare_cluster(tmp_path):
         c.close()
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, reference):
     res = stability_chart(paper(), X, Y, cell=toy_cell,
                           execution=SERIAL.replace(scheduler=cli_cluster.address, out=tmp_path / "remote"))
@@ -610,6 +615,7 @@ def test_cli_started_cluster_equals_local(tmp_path, cli_cluster, local_result, r
     _same(reference, by_file)
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reference):
     c = bare_cluster
     pids = c.client.run(os.getpid)  # worker address -> pid (no nanny: the worker is the CLI process)
@@ -643,6 +649,7 @@ def test_killed_worker_loses_no_cell(tmp_path, bare_cluster, reference):
     assert all(res.chunk_workers[i].endswith(f":{survivor}") for i in lost), (lost, res.chunk_workers)
 
 
+@pytest.mark.xdist_group("dask")  # a freed port must stay free: no cluster starts meanwhile
 def test_unreachable_scheduler_is_named():
     import socket
 
@@ -806,6 +813,7 @@ def test_real_kernel_divergence_boundary_is_the_reduced_critical_speed():
         assert (res.reduced_verdict[i][well_below] == "stable").all()
 
 
+@pytest.mark.xdist_group("dask")  # starts a Dask cluster: one at a time (tests/conftest.py)
 def test_real_kernel_chart_on_local_cluster_equals_serial(tmp_path):
     cell = _real_cell()
     a = stability_chart(paper(), "vx:0.5:40:6", "understeer_index:0.6:1.4:5", cell=cell,
