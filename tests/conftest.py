@@ -1,7 +1,8 @@
 """Test infrastructure: strict floating point, Agg backend, seeded rng, --runslow, the xdist order.
 
-``make test`` runs the suite on two pytest-xdist workers (``pytest -n 2``; ``--dist loadgroup``
-is in pyproject.toml's addopts). Each test is then a unit of work that the next free worker
+``make test`` runs the suite on two pytest-xdist workers (``pytest -n 2``; ``--dist loadgroup
+--no-loadscope-reorder`` are in pyproject.toml's addopts: without the second, xdist would hand
+out the biggest groups first). Each test is then a unit of work that the next free worker
 takes in collection order, except that the tests of one ``xdist_group`` are one unit, run one
 after another on one worker: ``"dask"``, the tests that start Dask clusters (a scheduler and
 workers, each a process) or rely on a freed port staying free, so that they never start
