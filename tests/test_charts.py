@@ -696,7 +696,7 @@ def test_cli_ctrl_c_says_how_to_resume(tmp_path, reference):
     args = [str(BIN / "singletrack"), "chart", "--x", X, "--y", Y, "--out", str(out), "--serial", "--chunk", "20",
             "--cell", f"{__name__}:slow_cell", "--no-progress", "--json", "--no-plot"]
     env = _module_env()
-    env["SLOW_CELL_S"] = "0.01"
+    env["SLOW_CELL_S"] = "0.03"  # 0.6 s per chunk, 9 s in all: the signal lands mid-run even on a busy machine
     p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     try:
