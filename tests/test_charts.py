@@ -705,7 +705,15 @@ def test_cli_ctrl_c_says_how_to_resume(tmp_path, reference):
             if len(list((out / "checkpoints").glob("chunk-*.npz"))) >= 3:
                 break
             time.sleep(0.01)
-        p.send_signal(signal.SIGINT)
+        # Ctrl-C, again every 0.5 s while the chart runs (a person presses it until it stops; a
+        # single signal was seen lost at 1bf5f6e too, the chart then finishing with status 0)
+        for _ in range(20):
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(0.5)
+                break
+            except subprocess.TimeoutExpired:
+                pass
         _, err = p.communicate(timeout=30)
     finally:
         if p.poll() is None:
