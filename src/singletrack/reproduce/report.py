@@ -288,7 +288,7 @@ def regional_rows(d: dict) -> list[dict]:
         for m in ("full", "reduced"):
             if m in b["areas"] and b["areas"][m]:
                 rows.append(row(f"basin area, {lab}, {m} model", None, b["areas"][m][0], "rad²/s",
-                                f"cells converged × cell area on the {b['x']} × {b['y']} grid "
+                                f"the trapezoid rule over the converged cells of the {b['x']} × {b['y']} grid "
                                 "(a lower bound where the basin leaves the grid)", "{:.4g}"))
         if "area_ratio_full_to_reduced" in b:
             rows.append(row(f"basin area ratio full / reduced, {lab}", None, b["area_ratio_full_to_reduced"], "-",
