@@ -19,6 +19,8 @@ import pytest
 
 import singletrack as st
 
+from .test_layers import _cycles  # Tarjan's strongly connected components, written once
+
 SRC = Path(st.__file__).parent
 
 
@@ -83,36 +85,6 @@ def _import_graph(include_local: bool):
                 if t in mods and t != m and not m.startswith(t + "."):
                     graph[m].add(t)
     return graph
-
-
-def _cycles(graph):
-    index, low, stack, on, out = {}, {}, [], set(), []
-
-    def visit(v):
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on.add(v)
-        for w in graph[v]:
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.append(sorted(comp))
-
-    for v in graph:
-        if v not in index:
-            visit(v)
-    return out
 
 
 @pytest.mark.parametrize("include_local", [False, True], ids=["module-level", "with-local-imports"])
