@@ -375,3 +375,23 @@ def test_to_jsonable_is_the_one_encoder():
     assert protocol.read_json_attr(protocol.json_attr({"x": [np.inf]})) == {"x": [math.inf]}
     with pytest.raises(ConfigError, match="nonfinite"):
         protocol.to_jsonable(1.0, nonfinite="drop")
+
+
+def test_writing_a_file_does_not_load_distributed(tmp_path):
+    """xarray's writer imports ``distributed`` to choose its write lock (0.3 s of every command that
+    writes a file); with no ``distributed`` loaded the package's writer keeps it out, the file reads
+    back, and a later ``import distributed`` still works. In a fresh process, where no test loaded it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, xarray as xr\n"
+        "from singletrack.protocol import save_dataset, open_dataset\n"
+        f"p = save_dataset(xr.Dataset({{'a': ('x', np.arange(3.0) + 1j)}}), {str(tmp_path / 'f.nc')!r})\n"
+        "loaded = sorted(k for k in sys.modules if 'distributed' in k.split('.'))\n"
+        "back = open_dataset(p)['a'].values.tolist()\n"
+        "import distributed\n"
+        "print(loaded, back, distributed.__name__)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[] [1j, (1+1j), (2+1j)] distributed"

@@ -33,6 +33,7 @@ import json
 import math
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Callable, ClassVar
@@ -293,15 +294,37 @@ def save_dataset(ds, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = _split_complex(ds)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    if "dask" in sys.modules:  # a live distributed Client would make xarray take a cluster-wide lock
+    if "distributed" in sys.modules:  # a live distributed Client would make xarray take a cluster-wide lock
         import dask
 
         with dask.config.set(scheduler="synchronous"):
             ds.to_netcdf(tmp)
     else:
-        ds.to_netcdf(tmp)
+        with _distributed_unimportable():
+            ds.to_netcdf(tmp)
     os.replace(tmp, path)
     return path
+
+
+@contextmanager
+def _distributed_unimportable():
+    """Make ``import distributed`` fail inside the block; only for use when it is not loaded.
+
+    To choose its write lock, xarray's netCDF writer asks whether a ``dask.distributed`` client is
+    the scheduler in use, and to ask it imports ``distributed`` (about 0.3 s of a command's start on
+    a 2-core machine, the largest part of writing a small file) even when nothing in the process
+    uses dask. With ``distributed`` not loaded no client can exist, so the answer is known: xarray
+    takes the lock it takes anyway (the threaded one) and writes the same file. The failed import
+    leaves nothing in ``sys.modules``; a later ``import distributed`` works as usual.
+    """
+    before = {k for k in sys.modules if k.split(".")[0] == "distributed" or k == "dask.distributed"}
+    sys.modules["distributed"] = None  # the import system's documented "not importable" marker
+    try:
+        yield
+    finally:
+        for k in [k for k in sys.modules if (k.split(".")[0] == "distributed" or k == "dask.distributed")
+                  and k not in before]:
+            del sys.modules[k]
 
 
 def open_dataset(path):
