@@ -27,6 +27,7 @@ WORKERS ?= 2
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(WORKERS)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir $(VENV)/site
+	$(BIN)/python docs/_ext/check_site.py $(VENV)/site
 
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site

@@ -11,6 +11,9 @@ theme:
     - search.highlight
     - toc.follow
 strict: true
+# the griffe extension of the API reference (docs/_ext/roles.py) and its site check are tooling, not pages
+exclude_docs: |
+  _ext/
 validation:
   links:
     anchors: warn
@@ -71,10 +74,18 @@ plugins:
             heading_level: 2
             merge_init_into_class: true
             docstring_section_style: table
+            # numpydoc's reST roles and math directives as Markdown cross-references and MathJax
+            extensions:
+              - docs/_ext/roles.py:RolesToMarkdown
 markdown_extensions:
+  - pymdownx.arithmatex:
+      generic: true
   - admonition
   - attr_list
   - pymdownx.highlight
   - pymdownx.superfences
   - toc:
       permalink: true
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js

@@ -14,8 +14,8 @@ returning at least ``max_real``, ``max_imag``, ``verdict``, ``reduced_verdict``,
 ODE-PDE at the zero equilibrium); any function with that signature can be given instead.
 Verdicts and their integer codes come from :mod:`singletrack.spectra.verdicts`.
 
-Modules
--------
+The modules:
+
 * :mod:`.axes` — :class:`Axis`, :func:`parse_axis`, :func:`chart_keys`, dimension names;
 * :mod:`.setters` — how one axis value is set on the parameters, axis validation;
 * :mod:`.understeer` — the rear micro-stiffness that gives an understeer index;

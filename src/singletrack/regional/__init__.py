@@ -1,7 +1,7 @@
 """Beyond local stability: every equilibrium, branches, phase portraits and basins of attraction.
 
-Modules
--------
+The modules:
+
 * :mod:`.search` — :func:`equilibria`: every equilibrium at a constant steering, typed, with spectra;
 * :mod:`.certificate` — certified sub-level sets of the linearization's Lyapunov function;
 * :mod:`.attraction` — :func:`basin`: basins of attraction of the full and the reduced model on Dask,
