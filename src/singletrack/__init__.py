@@ -1,27 +1,58 @@
 """singletrack: single-track vehicle models with distributed tire friction dynamics.
 
-Public API (docs/interfaces.md). The parameter objects, the model and the analysis functions are imported
-eagerly; the heavier capabilities (``simulate``, ``spectrum``, ``stability_chart``) load on
-first use so that ``import singletrack`` and the CLI stay fast.
+Public API (docs/interfaces.md). ``import singletrack`` binds names only: every public name
+(:data:`__all__`) loads its module on first use (PEP 562 ``__getattr__``), and so does a room
+used as an attribute (``singletrack.regional``). The command line therefore starts without
+numba, scipy or matplotlib (``singletrack --help``), and a script pays only for what it uses.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
-from .assumptions import check_assumptions
-from .config import Config, commented_config, load_config
-from .control.synthesis import Design, design
-from .errors import ConfigError, DesignError, ParameterError, SchemeError, SingletrackError
-from .model import AxleModel, GeneralForm, SingleTrack, build_model
-from .params import PRESETS, Params, TireParams, VehicleParams, paper
-from .reduced import ReducedModel, reduce
-from .steady import Equilibrium, SteadyState, cornering_stiffness, equilibrium, steady_force, steady_state
-from .tire.friction import FRICTION_LAWS, CallableLaw, Constant, Stribeck
-from .tire.pressure import PRESSURES, Custom, Exponential, Parabolic, Uniform
-from .version import __version__  # noqa: E402 - first, so the lazy names below can read it
+from .version import __version__
 
+#: public name → (module, attribute), loaded on first use
 _LAZY = {
+    # parameters, model, steady state, reduced model, design, config, errors
+    "check_assumptions": ("singletrack.assumptions", "check_assumptions"),
+    "Config": ("singletrack.config", "Config"),
+    "commented_config": ("singletrack.config", "commented_config"),
+    "load_config": ("singletrack.config", "load_config"),
+    "Design": ("singletrack.control.synthesis", "Design"),
+    "design": ("singletrack.control.synthesis", "design"),
+    "ConfigError": ("singletrack.errors", "ConfigError"),
+    "DesignError": ("singletrack.errors", "DesignError"),
+    "ParameterError": ("singletrack.errors", "ParameterError"),
+    "SchemeError": ("singletrack.errors", "SchemeError"),
+    "SingletrackError": ("singletrack.errors", "SingletrackError"),
+    "AxleModel": ("singletrack.model", "AxleModel"),
+    "GeneralForm": ("singletrack.model", "GeneralForm"),
+    "SingleTrack": ("singletrack.model", "SingleTrack"),
+    "build_model": ("singletrack.model", "build_model"),
+    "PRESETS": ("singletrack.params", "PRESETS"),
+    "Params": ("singletrack.params", "Params"),
+    "TireParams": ("singletrack.params", "TireParams"),
+    "VehicleParams": ("singletrack.params", "VehicleParams"),
+    "paper": ("singletrack.params", "paper"),
+    "ReducedModel": ("singletrack.reduced", "ReducedModel"),
+    "reduce": ("singletrack.reduced", "reduce"),
+    "Equilibrium": ("singletrack.steady", "Equilibrium"),
+    "SteadyState": ("singletrack.steady", "SteadyState"),
+    "cornering_stiffness": ("singletrack.steady", "cornering_stiffness"),
+    "equilibrium": ("singletrack.steady", "equilibrium"),
+    "steady_force": ("singletrack.steady", "steady_force"),
+    "steady_state": ("singletrack.steady", "steady_state"),
+    "FRICTION_LAWS": ("singletrack.tire.friction", "FRICTION_LAWS"),
+    "CallableLaw": ("singletrack.tire.friction", "CallableLaw"),
+    "Constant": ("singletrack.tire.friction", "Constant"),
+    "Stribeck": ("singletrack.tire.friction", "Stribeck"),
+    "PRESSURES": ("singletrack.tire.pressure", "PRESSURES"),
+    "Custom": ("singletrack.tire.pressure", "Custom"),
+    "Exponential": ("singletrack.tire.pressure", "Exponential"),
+    "Parabolic": ("singletrack.tire.pressure", "Parabolic"),
+    "Uniform": ("singletrack.tire.pressure", "Uniform"),
     "simulate": ("singletrack.simulation", "simulate"),
     # the run API (docs/interfaces.md, "Stepping a run")
     "prepare_run": ("singletrack.simulation", "prepare_run"),
@@ -70,16 +101,7 @@ _LAZY = {
     "equilibrium_branches": ("singletrack.regional", "equilibrium_branches"),
 }
 
-__all__ = [
-    "__version__", "paper", "PRESETS", "Params", "VehicleParams", "TireParams",
-    "Uniform", "Exponential", "Parabolic", "Custom", "PRESSURES", "Constant", "Stribeck", "CallableLaw",
-    "FRICTION_LAWS", "SingleTrack", "AxleModel", "GeneralForm", "build_model",
-    "steady_state", "steady_force", "cornering_stiffness", "SteadyState", "equilibrium", "Equilibrium",
-    "reduce", "ReducedModel", "design", "Design", "check_assumptions",
-    "load_config", "commented_config", "Config",
-    "SingletrackError", "ConfigError", "ParameterError", "DesignError", "SchemeError",
-    *_LAZY,
-]
+__all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name):
@@ -88,6 +110,8 @@ def __getattr__(name):
         value = getattr(importlib.import_module(mod), attr)
         globals()[name] = value
         return value
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")  # a room (binds itself as an attribute)
     raise AttributeError(f"module 'singletrack' has no attribute {name!r}")
 
 
