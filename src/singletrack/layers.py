@@ -72,7 +72,7 @@ ROOMS: tuple[Room, ...] = (
     Room("response", "frequency response and the handling-test maneuvers"),
     Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
-    Room("singletrack", "the public names (heavy ones load on first use)"),
+    Room("singletrack", "the public names, each loaded on first use"),
 )
 
 #: (importing module, imported module) → why the import sits inside a function
