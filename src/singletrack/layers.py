@@ -70,6 +70,7 @@ ROOMS: tuple[Room, ...] = (
     Room("regional", "equilibria, branches, certificates, phase portraits and basins",
          "eq:equilibrium, eq:X_deltaRed0"),
     Room("response", "frequency response and the handling-test maneuvers"),
+    Room("rational", "certified finite-order (rational) models of the exact loop, and the Padé comparison"),
     Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
     Room("singletrack", "the public names (heavy ones load on first use)"),
