@@ -60,6 +60,8 @@ _LAZY = {
     "static_loads": ("singletrack.calibration.physical", "static_loads"),
     "frequency_response": ("singletrack.response.frequency", "frequency_response"),
     "FrequencyResponse": ("singletrack.response.frequency", "FrequencyResponse"),
+    "rational_model": ("singletrack.rational", "rational_model"),
+    "RationalModel": ("singletrack.rational", "RationalModel"),
     "design_observer": ("singletrack.control.observer", "design_observer"),
     "ObserverDesign": ("singletrack.control.observer", "ObserverDesign"),
     "equilibria": ("singletrack.regional", "equilibria"),

@@ -15,6 +15,7 @@ from . import (  # noqa: F401 - they register commands
     cmd_model,
     cmd_observer,
     cmd_phase,
+    cmd_rational,
     cmd_reproduce,
     cmd_simulate,
     cmd_spectrum,
