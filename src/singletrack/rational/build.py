@@ -47,7 +47,7 @@ METHODS = ("vf", "aaa", "balanced")
 MAX_ORDER = 80
 
 #: at most this many of the certification grid's frequencies enter the least-squares fits
-_FIT_POINTS = 1200
+_FIT_POINTS = 600
 
 
 def _channel(o, i):

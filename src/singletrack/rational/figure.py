@@ -16,6 +16,21 @@ _LABELS = {"beta": "β", "r": "r", "ay": "a_y", "Fy1": "F_y1", "Fy2": "F_y2"}
 _INPUT_LABELS = {"delta1": "δ1", "delta2": "δ2"}
 
 
+def _envelope(omega, err, bins: int = 1500):
+    """The maximum of ``err`` over log-spaced bins of ω > 0 (what the eye reads off a dense curve)."""
+    keep = omega > 0
+    w, e = omega[keep], err[keep]
+    if w.size <= 2 * bins:
+        return w, e
+    edges = np.geomspace(w[0], w[-1] * (1 + 1e-12), bins + 1)
+    idx = np.clip(np.searchsorted(edges, w, side="right") - 1, 0, bins - 1)
+    top = np.full(bins, -np.inf)
+    np.maximum.at(top, idx, e)
+    mid = np.sqrt(edges[:-1] * edges[1:])
+    ok = np.isfinite(top)
+    return mid[ok], top[ok]
+
+
 def plot_rational(model, *, figsize=None):
     """Bode magnitude and phase (exact solid, rational dashed) per output, and the relative error on a log axis.
 
@@ -27,6 +42,7 @@ def plot_rational(model, *, figsize=None):
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullLocator
 
     outs, ins = list(model.outputs), list(model.inputs)
     ncol = len(outs)
@@ -45,8 +61,8 @@ def plot_rational(model, *, figsize=None):
             a_mag.loglog(w, np.abs(ra), color="k", lw=1.0, ls="--", label=f"rational {tag}" if j == 0 else None)
             a_ph.semilogx(w, np.degrees(np.unwrap(np.angle(ex))), color=colors[j], lw=2.0)
             a_ph.semilogx(w, np.degrees(np.unwrap(np.angle(ra))), color="k", lw=1.0, ls="--")
-            g = model.grid_omega > 0
-            a_err.loglog(model.grid_omega[g], np.maximum(model.grid_error[k][g], 1e-17), color=colors[j], lw=0.8,
+            ge_w, ge = _envelope(model.grid_omega, model.grid_error[k])
+            a_err.loglog(ge_w, np.maximum(ge, 1e-17), color=colors[j], lw=0.8,
                          label=f"error {tag} (certification grid)")
             above = w >= wmax
             peak = model.peaks[f"{o}/{i}"]
@@ -57,6 +73,8 @@ def plot_rational(model, *, figsize=None):
         a_err.axhline(model.tol, color="0.5", lw=1.0, label=f"tol {model.tol:g}")
         for ax in (a_mag, a_ph, a_err):
             ax.axvline(wmax, color="0.7", lw=0.8)
+            ax.xaxis.set_minor_locator(NullLocator())
+            ax.yaxis.set_minor_locator(NullLocator())
             ax.grid(True, which="major", alpha=0.3)
         a_mag.set_title(f"{_LABELS[o]}: order {model.order}")
         a_mag.set_ylabel(f"|H| [{OUTPUTS[o][0]}]")

@@ -118,13 +118,13 @@ def vector_fit(s, F, n: int, omega_max: float, *, fixed=(), iterations: int = 8)
         Pfix = basis(s, fixed)
         N = Phi.shape[1]
         Pnum = np.hstack([Phi, Pfix])
-        nn = Pnum.shape[1]
+        # eliminate each channel's numerator coefficients: project onto the complement of span(Pnum)
+        Q, _ = np.linalg.qr(np.vstack([Pnum.real, Pnum.imag]))
         blocks = []
         for f in F:
-            Ac = np.hstack([Pnum, -f[:, None] * np.hstack([Phi, np.ones((k, 1))])])
-            Ar = np.vstack([Ac.real, Ac.imag])
-            R = np.linalg.qr(Ar, mode="r")
-            blocks.append(R[nn:, nn:])
+            Mc = -f[:, None] * np.hstack([Phi, np.ones((k, 1))])
+            Mr = np.vstack([Mc.real, Mc.imag])
+            blocks.append(Mr - Q @ (Q.T @ Mr))
         Acat = np.vstack(blocks)
         # the relaxation's normalization: Re Σ_k σ(s_k) = k (Gustavsen 2006)
         cons = np.concatenate([np.sum(Phi.real, axis=0), [float(k)]])
