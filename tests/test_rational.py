@@ -67,11 +67,12 @@ def _paper50():
 def test_enclosures_hold_at_random_points_of_their_disks(kind):
     lin = _lin(kind)
     rng = np.random.default_rng(7)
-    w0 = rng.uniform(0.0, 300.0, 60)
+    nc, npt = (20, 8) if kind == "lugre" else (60, 16)      # parabolic pressure: quadrature, slower
+    w0 = rng.uniform(0.0, 300.0, nc)
     R = min([ax.c for ax in lin.axles] + ([1.0 / lin.delay] if lin.delayed else []))
-    rho = rng.uniform(0.01, 0.05, 60) * R
+    rho = rng.uniform(0.01, 0.05, nc) * R
     enc = vehicle_enclosures(lin, 1j * w0, rho, OUTS, (0,))
-    s = 1j * w0[:, None] + rho[:, None] * rng.uniform(0.5, 1.0, (60, 16)) * np.exp(2j * np.pi * rng.random((60, 16)))
+    s = 1j * w0[:, None] + rho[:, None] * rng.uniform(0.5, 1.0, (nc, npt)) * np.exp(2j * np.pi * rng.random((nc, npt)))
     y = evaluate_response(lin, s.ravel())
     for o in OUTS:
         d = enc[(o, 0)]

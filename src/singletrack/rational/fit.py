@@ -22,22 +22,26 @@ so every fit is real on the real axis and its realization (:func:`realize`) has 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+from ..errors import ConfigError
 
 __all__ = ["basis", "vector_fit", "aaa_poles", "fit_residues", "realize", "residues_of", "initial_poles",
            "tidy_poles"]
 
 
-def tidy_poles(poles, keep_unstable: int = 0, omega_scale: float = 1.0) -> np.ndarray:
+def tidy_poles(poles, keep_unstable: int = 0, omega_scale: float = 1.0, real_tol: float = 1e-10) -> np.ndarray:
     """One representative per conjugate pair (Im ≥ 0), near-real poles made real, unstable ones reflected.
 
     The first ``keep_unstable`` poles are kept as given (fixed unstable poles); the rest have
-    Re ≤ −1e-9·scale.
+    Re ≤ −1e-9·scale. A pole with |Im| ≤ ``real_tol``·max(1, |p|) is real.
     """
     p = np.asarray(poles, dtype=complex)
     fixed, free = p[:keep_unstable], p[keep_unstable:]
     tiny = 1e-9 * max(1.0, omega_scale)
-    free = np.where(np.abs(free.imag) <= 1e-10 * np.maximum(1.0, np.abs(free)), free.real + 0j, free)
+    free = np.where(np.abs(free.imag) <= real_tol * np.maximum(1.0, np.abs(free)), free.real + 0j, free)
     free = free[free.imag >= 0]
     re = -np.maximum(np.abs(free.real), tiny)
     free = re + 1j * free.imag
@@ -162,15 +166,20 @@ def aaa_poles(s, F, n: int, omega_max: float, *, seed: int = 0) -> np.ndarray:
     The AAA degree is n/2 on the symmetric data (so n poles in conjugate pairs); poles are then
     paired (Im ≥ 0 kept), made stable (reflected) and completed to n states.
     """
-    from scipy.interpolate import AAA
+    try:
+        from scipy.interpolate import AAA
+    except ImportError:  # scipy < 1.15
+        raise ConfigError("method", "aaa", "'vf' or 'balanced' (AAA needs scipy ≥ 1.15)") from None
 
     rng = np.random.default_rng(seed)
     wts = rng.uniform(0.5, 1.5, size=F.shape[0])
     g = wts @ F
     z = np.concatenate([s, np.conj(s[s.imag > 0])])
     v = np.concatenate([g, np.conj(g[s.imag > 0])])
-    r = AAA(z, v, rtol=0.0, max_terms=n + 1)
-    p = tidy_poles(r.poles(), 0, omega_max)
+    with warnings.catch_warnings():  # "failed to converge": the degree is capped on purpose
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = AAA(z, v, rtol=0.0, max_terms=n + 1)
+    p = tidy_poles(r.poles(), 0, omega_max, real_tol=1e-6)   # AAA's real poles carry a rounding Im part
     p = p[np.argsort(np.abs(p))]
     return _fix_count(p, n, omega_max)
 
