@@ -26,6 +26,7 @@ nav:
   - Stability charts: charts.md
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
+  - Certified rational models: rational.md
   - Beyond local stability: regional.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md
@@ -46,6 +47,7 @@ nav:
       - Spectra: api/spectra.md
       - Charts: api/charts.md
       - Response: api/response.md
+      - Rational models: api/rational.md
       - Regional: api/regional.md
       - Plotting: api/plotting.md
       - Reproduction: api/reproduce.md

@@ -158,6 +158,12 @@ def _observer_chart():
                           execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
+def _pade():
+    from singletrack.rational.pade import pade_comparison
+
+    return pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=20.0, tol=1e-3, n_check=100, sweep=(1,))
+
+
 #: class name -> a factory of one instance (a class without one fails test_every_result_class_has_a_factory)
 FACTORIES = {
     "SimulationResult": _simulation,
@@ -178,6 +184,8 @@ FACTORIES = {
     "FrictionFit": lambda: _tir().fit,
     "TrajectoryBatch": lambda: st.reduced_batch(_model(), np.array([[0.0, 0.0], [0.3, -0.2]]), t_end=2.0,
                                                 attractors=[{"x_star": (0.0, 0.0), "P": np.eye(2), "c": 1e-4}]),
+    "RationalModel": lambda: st.rational_model(_model(), omega_max=20.0, tol=1e-3),
+    "PadeComparison": lambda: _pade(),
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,
