@@ -1,9 +1,9 @@
 """``singletrack rational``: a certified finite-order model of the exact loop, for python-control and MATLAB.
 
 The loop and the operating point are the options of ``frequency`` (the shared
-:func:`~singletrack.cli.app.op_options` and :func:`~singletrack.cli.app.loop_options`, by default the
+`singletrack.cli.app.op_options` and `singletrack.cli.app.loop_options`, by default the
 config's controller). Writes ``model.npz`` (``A, B, C, D``, ``inputs``, ``outputs``; no pickle),
-``model.mat`` (the same names) and ``rational.png``. Registered on :data:`singletrack.cli.main`.
+``model.mat`` (the same names) and ``rational.png``. Registered on `singletrack.cli.main`.
 """
 
 from __future__ import annotations

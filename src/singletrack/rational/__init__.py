@@ -1,12 +1,12 @@
 """Certified finite-order models of the exact linearized ODE-PDE (``docs/rational.md``).
 
-* :mod:`.build` — :func:`rational_model` and :class:`RationalModel` (the result), direct terms,
+* `.build` — `rational_model` and `RationalModel` (the result), direct terms,
   the Chebyshev state-space and balanced truncation compared with the fits;
-* :mod:`.fit` — vector fitting and AAA in real form, least-squares residues, realizations;
-* :mod:`.bound` — the certified error bound between samples (enclosures, disk arithmetic);
-* :mod:`.pade` — the closed loop with delay: the rational model against a Padé approximation of
+* `.fit` — vector fitting and AAA in real form, least-squares residues, realizations;
+* `.bound` — the certified error bound between samples (enclosures, disk arithmetic);
+* `.pade` — the closed loop with delay: the rational model against a Padé approximation of
   the delay of the same order;
-* :mod:`.figure` — the exact-against-rational figure.
+* `.figure` — the exact-against-rational figure.
 """
 
 from __future__ import annotations

@@ -1,34 +1,34 @@
 r"""The certified error bound of a rational model between its sample points (``docs/rational.md``).
 
 For one channel g(ω) = H(iω) − Ĥ(iω) on an interval [ω_j, ω_{j+1}] of length h, the linear
-interpolant ℓ of the two end values satisfies :math:`|\ell| \le \max(|g_j|, |g_{j+1}|)` and
+interpolant ℓ of the two end values satisfies |ℓ| ≤ max(|g_j|, |g_{j+1}|) and
 
-.. math::
+```
+g(ω) − ℓ(ω) = −∫ K(ω, t) g″(t) dt over [ω_j, ω_{j+1}],
+K ≥ 0,  ∫ K dt = (ω − ω_j)(ω_{j+1} − ω)/2 ≤ h²/8,
+```
 
-    g(\omega) - \ell(\omega) = -\int_{\omega_j}^{\omega_{j+1}} K(\omega, t)\,g''(t)\,dt,
-    \qquad K \ge 0,\quad \int K\,dt = \tfrac12(\omega - \omega_j)(\omega_{j+1} - \omega) \le h^2/8,
-
-so :math:`\sup|g| \le \max(|g_j|, |g_{j+1}|) + \tfrac{h^2}{8}\,(\sup|H''| + \sup|\hat H''|)` on the
-interval. The rational part is exact: :math:`|\hat H''(i\omega)| \le \sum_k 2|r_k|/|i\omega - p_k|^3`
+so sup|g| ≤ max(|g_j|, |g_{j+1}|) + h²/8 · (sup|H″| + sup|Ĥ″|) on the
+interval. The rational part is exact: |Ĥ″(iω)| ≤ Σ_k 2|r_k|/|iω − p_k|³
 over its poles and residues. The exact part comes from enclosures:
 
 1. **Per axle** the entire terms D and Ĥ of
-   [axle_terms][singletrack.spectra.characteristic.axle_terms] (the tire transfer function is
+   `singletrack.spectra.characteristic.axle_terms` (the tire transfer function is
    Ĥ/D) have explicit bounds on any disk |s − s₀| ≤ R from their integral representations
-   (:func:`axle_disk_bounds`: every term is an integral of e^{−qξ} against a bounded weight, and
-   :math:`|e^{-q\xi}| \le e^{\xi m}` with m = max(0, −min Re q)). Cauchy's estimates on that disk
-   give :math:`|a_k| \le B/R^k` for the Taylor coefficients, so on a disk of radius ρ < R
+   (`axle_disk_bounds`: every term is an integral of e^{−qξ} against a bounded weight, and
+   |e^{−qξ}| ≤ e^{ξm} with m = max(0, −min Re q)). Cauchy's estimates on that disk
+   give |a_k| ≤ B/R^k for the Taylor coefficients, so on a disk of radius ρ < R
    around s₀ the term lies within
-   :math:`|f'(s_0)|\rho + B(\rho/R)^2/(1 - \rho/R)` of f(s₀); f′(s₀) is the four-point mean on
-   a circle of radius R/64, whose error is itself bounded by :math:`B(1/64)^4/R/(1 - 64^{-4})`.
+   |f′(s₀)|ρ + B(ρ/R)²/(1 − ρ/R) of f(s₀); f′(s₀) is the four-point mean on
+   a circle of radius R/64, whose error is itself bounded by B·64⁻⁴/(R(1 − 64⁻⁴)).
 2. **The vehicle** (the 2×2 solve of
    [evaluate_response][singletrack.response.frequency.evaluate_response], by Cramer's rule, with the
-   delay factor :math:`e^{-s\delta_U}` enclosed exactly) is evaluated in complex disk arithmetic
+   delay factor e^{−sδ_U} enclosed exactly) is evaluated in complex disk arithmetic
    (sums, products and inverses of disks are disks that contain every value), which gives a disk
-   :math:`|y(s) - y(s_0)| \le r_y` for every output on |s − s₀| ≤ ρ, or fails when a
+   |y(s) − y(s₀)| ≤ r_y for every output on |s − s₀| ≤ ρ, or fails when a
    denominator disk holds 0 (a pole of the loop may lie there: the block is split).
 3. By Cauchy's estimate applied to y − y(s₀), for |s − s₀| ≤ ρ/2:
-   :math:`|y''(s)| \le 2r_y\rho/(\rho/2)^3 = 16r_y/\rho^2`.
+   |y″(s)| ≤ 2r_yρ/(ρ/2)³ = 16r_y/ρ².
 
 A block is the segment of the imaginary axis within ρ/2 of its centre; its sample spacing h is
 chosen so that h²/8 · sup|H''| is a quarter of the tolerance budget. Floating-point rounding of
@@ -123,12 +123,12 @@ def axle_disk_bounds(ax: AxleLinearization, R: float, sigma0: float = 0.0) -> tu
     r"""Upper bounds of |D − 1| and |Ĥ − F_α| on every disk |s − s₀| ≤ R with Re s₀ = σ₀.
 
     With q = s/c + a*, Re q ≥ q_min = a* + (σ₀ − R)/c on the disk and m = max(0, −min(a*, q_min)):
-    :math:`|\varphi_1(q)| \le e^m`; :math:`|\xi\varphi_1(q\xi)| \le \xi e^m`, so
-    :math:`|J_0| \le e^m\int|\bar p|\xi` and :math:`|J_0'| \le e^m\int|\bar p'|\xi`; the forced
-    profile :math:`Y = a'k\xi^2\varphi_1[a^*\xi, q\xi]` has :math:`|Y| \le |a'k|\xi^2e^m/2` (mean
-    value of :math:`\varphi_1'`, :math:`|\varphi_1'(x)| \le e^{\max(0, -\operatorname{Re}x)}/2`),
-    whence the bounds of :math:`J_Y, J_Y', Y(1)`. Then D, N, Ĥ of
-    [axle_terms][singletrack.spectra.characteristic.axle_terms] by the triangle inequality.
+    |φ₁(q)| ≤ e^m; |ξφ₁(qξ)| ≤ ξe^m, so
+    |J₀| ≤ e^m ∫|p̄|ξ and |J₀′| ≤ e^m ∫|p̄′|ξ; the forced
+    profile Y = a′kξ²φ₁[a*ξ, qξ] has |Y| ≤ |a′k|ξ²e^m/2 (mean
+    value of φ₁′, |φ₁′(x)| ≤ e^{max(0, −Re x)}/2),
+    whence the bounds of J_Y, J_Y′, Y(1). Then D, N, Ĥ of
+    `singletrack.spectra.characteristic.axle_terms` by the triangle inequality.
     """
     qmin = ax.a + (sigma0 - R) / ax.c
     E = math.exp(max(0.0, -min(ax.a, qmin)))
@@ -225,10 +225,10 @@ def exact_curvature(lin: LinearizedSystem, omega0, half_width, outputs, inputs) 
 
 
 def rational_curvature(poles, residues, lo, hi) -> np.ndarray:
-    r"""Upper bounds of :math:`|\hat H''(i\omega)|` on the segments [lo, hi] of the imaginary axis.
+    r"""Upper bounds of |Ĥ″(iω)| on the segments [lo, hi] of the imaginary axis.
 
     ``poles`` (n,), ``residues`` (n,) complex (every pole listed, conjugates included): the sum
-    :math:`\sum_k 2|r_k|/\operatorname{dist}(p_k, i[lo, hi])^3`.
+    Σ_k 2|r_k|/dist(p_k, i[lo, hi])³.
     """
     p = np.asarray(poles, dtype=complex)[None, :]
     r = np.abs(np.asarray(residues, dtype=complex))[None, :]
@@ -241,7 +241,7 @@ def rational_curvature(poles, residues, lo, hi) -> np.ndarray:
 
 def interval_bound(g, omega, curvature) -> float:
     r"""sup over the sampled range of |g|, from samples ``g`` on ``omega`` (sorted) and, per interval,
-    an upper bound ``curvature`` (len(omega) − 1) of |g''|: :math:`\max(|g_j|, |g_{j+1}|) + h_j^2/8\,M_j`."""
+    an upper bound ``curvature`` (len(omega) − 1) of |g''|: max(|g_j|, |g_{j+1}|) + h_j²/8 · M_j."""
     a = np.abs(g)
     h = np.diff(omega)
     return float(np.max(np.maximum(a[:-1], a[1:]) + h * h / 8.0 * curvature))

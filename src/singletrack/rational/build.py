@@ -1,13 +1,13 @@
-r"""Certified finite-order models of the linearized ODE-PDE: :func:`rational_model` (``docs/rational.md``).
+r"""Certified finite-order models of the linearized ODE-PDE: `rational_model` (``docs/rational.md``).
 
-The exact transfer functions of :mod:`singletrack.response.frequency` (the full ODE-PDE about an
+The exact transfer functions of `singletrack.response.frequency` (the full ODE-PDE about an
 equilibrium, open or closed loop, with the input delay) are sampled on a certification grid
-(:func:`singletrack.rational.bound.sample_grid`), fitted by a real rational function of the
+(`singletrack.rational.bound.sample_grid`), fitted by a real rational function of the
 lowest order that meets the tolerance, and the error is certified between the samples
-(:mod:`singletrack.rational.bound`). The model
+(`singletrack.rational.bound`). The model
 
-* has the exact direct term D (:math:`H_i(\infty) = F_{\alpha,i}`: β, r are strictly proper;
-  a_y and the axle forces carry the direct feed-through of the tire's :math:`F_\alpha`),
+* has the exact direct term D (H_i(∞) = F_α,i: β, r are strictly proper;
+  a_y and the axle forces carry the direct feed-through of the tire's F_α),
 * is stable where the exact loop is (certified by the argument principle on χ), and where it is
   not, holds the exact unstable roots themselves as its unstable poles (same count),
 * is real: A, B, C, D real, every complex pole with its conjugate.
@@ -62,7 +62,7 @@ class RationalModel(GriddedResult):
     ----------
     A, B, C, D : ndarray
         Real state-space matrices: x' = Ax + Bu, y = Cx + Du; u the ``inputs`` [rad], y the
-        ``outputs`` (units of :data:`singletrack.response.frequency.OUTPUTS` per rad).
+        ``outputs`` (units of `singletrack.response.frequency.OUTPUTS` per rad).
     inputs, outputs : tuple of str
     omega_max : float
         The band [0, ω_max] of the certificate [rad/s].
@@ -77,14 +77,14 @@ class RationalModel(GriddedResult):
     peaks : dict
         Sampled sup |H| per channel (a lower bound of the true sup, so the ratios are upper bounds).
     exact_roots : ndarray complex
-        The exact loop's rightmost roots (:func:`singletrack.spectra.spectrum`).
+        The exact loop's rightmost roots (`singletrack.spectra.spectrum`).
     pole_distance : ndarray
         For each exact root with |λ| ≤ ω_max, the distance to the nearest model pole [1/s].
     rhp_exact, rhp_model : int
         Right-half-plane roots of the exact loop (argument principle on χ, certified) and poles of
         the model.
     method : str
-        ``vf`` (vector fitting), ``aaa`` or ``balanced`` (:data:`METHODS`).
+        ``vf`` (vector fitting), ``aaa`` or ``balanced`` (`METHODS`).
     gain, delay, vx : ndarray or None, float, float
         The loop the model is of.
     elapsed : float
@@ -198,7 +198,7 @@ class RationalModel(GriddedResult):
 
     @classmethod
     def from_xarray(cls, ds) -> "RationalModel":
-        """The inverse of :meth:`to_xarray`."""
+        """The inverse of `to_xarray`."""
         a = ds.attrs
         gain = read_json_attr(a["gain"])
         return cls(A=np.asarray(ds["A"].values, float).reshape(ds.sizes.get("state", 0), -1),
@@ -249,11 +249,11 @@ class RationalModel(GriddedResult):
 
 
 def direct_terms(lin: LinearizedSystem, outputs, inputs) -> np.ndarray:
-    r"""The exact direct terms :math:`\lim_{\omega\to\infty}H(i\omega)` (outputs, inputs).
+    r"""The exact direct terms lim_{ω→∞} H(iω) (outputs, inputs).
 
-    :math:`H_i(\infty) = F_{\alpha,i}` (D → 1, N → g_α, every φ-term → 0), so
-    :math:`sX \to G_1\operatorname{diag}(F_\alpha)G_2U`: β and r are strictly proper,
-    :math:`a_y \to v_x[G_1\operatorname{diag}(F_\alpha)G_2]_{0,:}` and :math:`F_y \to \operatorname{diag}(F_\alpha)G_2`.
+    H_i(∞) = F_α,i (D → 1, N → g_α, every φ-term → 0), so
+    sX → G₁ diag(F_α) G₂ U: β and r are strictly proper,
+    a_y → v_x [G₁ diag(F_α) G₂]₀ and F_y → diag(F_α) G₂.
     """
     Fa = np.diag([ax.Falpha for ax in lin.axles])
     vx = lin.model.params.vehicle.vx
@@ -276,11 +276,11 @@ def rhp_count(lin: LinearizedSystem) -> tuple[float, str]:
 
 
 def chebyshev_system(lin: LinearizedSystem, n: int, outputs, inputs):
-    r"""(A, B, C, D) of the Chebyshev collocation of :func:`singletrack.spectra.collocation.chebyshev_matrix`.
+    r"""(A, B, C, D) of the Chebyshev collocation of `singletrack.spectra.collocation.chebyshev_matrix`.
 
-    B is read off the matrix' linearity in :math:`K_x` (the input enters the slip angles as
-    :math:`G_2U` where the state enters as :math:`K_xX`); β, r are states and
-    :math:`a_y = v_x(\dot\beta + r)`. Axle forces are not offered here.
+    B is read off the matrix' linearity in K_x (the input enters the slip angles as
+    G₂U where the state enters as K_x X); β, r are states and
+    a_y = v_x(β′ + r). Axle forces are not offered here.
     """
     for o in outputs:
         if o not in ("beta", "r", "ay"):
@@ -518,7 +518,7 @@ def rational_model(model_or_config, equilibrium=None, *, gain=None, delay: float
     -------
     RationalModel
         ``status`` 0 when every channel's bound is ≤ tol; −1 when no order up to
-        :data:`MAX_ORDER` per input reaches it (the best model is returned), −2 when the exact
+        `MAX_ORDER` per input reaches it (the best model is returned), −2 when the exact
         loop has a root on the imaginary axis or its unstable roots could not be certified.
 
     Raises

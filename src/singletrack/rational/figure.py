@@ -1,4 +1,4 @@
-"""The figure of a :class:`~singletrack.rational.build.RationalModel`: exact against rational, and the error.
+"""The figure of a `singletrack.rational.build.RationalModel`: exact against rational, and the error.
 
 It only draws what the result holds (the exact response on its plot grid, the relative error on the
 certification grid, the certified bounds) and the model's own response from its A, B, C, D.
@@ -82,9 +82,9 @@ def plot_rational(model, *, figsize=None):
         a_err.set_ylabel("|H − Ĥ| / sup|H| [-]")
         a_err.set_xlabel("ω [rad/s]")
         a_mag.legend(loc="lower left", fontsize=8)
-        a_err.legend(loc="lower right", fontsize=7)
+        a_err.legend(loc="upper left", fontsize=7)
         lo = min(float(np.min(model.grid_error[:, model.grid_omega > 0])) if model.grid_error.size else 1e-12, 1e-12)
-        a_err.set_ylim(max(lo, 1e-14), 10.0)
+        a_err.set_ylim(max(lo, 1e-14), 1e3)
     loop = "open loop" if model.gain is None else f"closed loop, δ_U = {model.delay:g} s"
     fig.suptitle(f"Certified rational model ({model.method}), v_x = {model.vx:g} m/s, {loop}: "
                  f"certified error ≤ {model.error_bound:.2g} (dashed) for ω ≤ {wmax:g} rad/s (vertical line)", fontsize=11)

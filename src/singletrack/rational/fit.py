@@ -3,21 +3,21 @@ r"""Rational fits in real (conjugate-symmetric) form: vector fitting, AAA, and t
 A model is a list of poles (real, or complex with Im > 0 standing for a conjugate pair) and, per
 channel, real coefficients of the real basis
 
-.. math::
+```
+1/(s − a)                                   a real,
+1/(s − a) + 1/(s − ā),  i/(s − a) − i/(s − ā)   Im a > 0,
+```
 
-    \frac{1}{s - a}\ (a \in \mathbb R), \qquad
-    \frac{1}{s - a} + \frac{1}{s - \bar a}, \quad \frac{i}{s - a} - \frac{i}{s - \bar a}\ (\operatorname{Im}a > 0),
+so every fit is real on the real axis and its realization (`realize`) has real A, B, C.
 
-so every fit is real on the real axis and its realization (:func:`realize`) has real A, B, C.
-
-* :func:`vector_fit`: relaxed vector fitting (Gustavsen and Semlyen 1999; Gustavsen 2006) with
+* `vector_fit`: relaxed vector fitting (Gustavsen and Semlyen 1999; Gustavsen 2006) with
   common poles over the channels, unstable poles reflected into the left half-plane at every
   relocation, and optional *fixed* poles (the certified unstable roots of the exact loop) that
-  stay where they are: the relocation fits :math:`f\sigma \approx N` with the fixed poles in N
+  stay where they are: the relocation fits fσ ≈ N with the fixed poles in N
   only, so the zeros of σ are the new free poles and the fixed ones are kept.
-* :func:`aaa_poles`: the poles of scipy's AAA (``scipy.interpolate.AAA``) on the conjugate-symmetric
+* `aaa_poles`: the poles of scipy's AAA (``scipy.interpolate.AAA``) on the conjugate-symmetric
   samples of one weighted combination of the channels, made real-symmetric and stable.
-* :func:`fit_residues`: linear least squares of the coefficients for given poles.
+* `fit_residues`: linear least squares of the coefficients for given poles.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 r"""The closed loop with the input delay: a rational model of it against a Padé approximation of the delay.
 
 What a control engineer does without the exact loop: take a finite-order plant, replace
-:math:`e^{-s\delta_U}` in the feedback :math:`U = U_{ol} + F X(t - \delta_U)` (``eq:controlLwX``) by a
-Padé approximant :math:`P_q(s)` of order q, and close the loop. :func:`pade_comparison` does that
-with the certified open-loop model of :func:`~singletrack.rational.build.rational_model` as the plant
+e^{−sδ_U} in the feedback U = U_ol + F X(t − δ_U) (``eq:controlLwX``) by a
+Padé approximant P_q(s) of order q, and close the loop. `pade_comparison` does that
+with the certified open-loop model of `singletrack.rational.build.rational_model` as the plant
 (so the plant error is at most the tolerance) and q chosen so that the closed loop has the same
 number of states as the certified closed-loop model, and measures both against the exact
-closed-loop response (:func:`singletrack.response.frequency.evaluate_response`) on the band.
+closed-loop response (`singletrack.response.frequency.evaluate_response`) on the band.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def pade_statespace(delay: float, q: int):
 
 
 def close_with_pade(plant: RationalModel, gain, delay: float, q: int):
-    r"""(A, B, C, D) of the plant with :math:`U = U_{ol} + P_q(s)\,F[\beta, r]^T`.
+    r"""(A, B, C, D) of the plant with U = U_ol + P_q(s) F [β, r]ᵀ.
 
     The plant must have ``beta`` and ``r`` among its outputs and every input the gain feeds.
     Each fed-back input gets its own order-q Padé block; outputs and inputs are the plant's.
@@ -129,7 +129,7 @@ def pade_comparison(model, equilibrium=None, *, gain, delay: float, omega_max: f
     delay : float
         Input delay δ_U > 0 [s].
     omega_max, tol, outputs :
-        As :func:`~singletrack.rational.build.rational_model` (input δ1).
+        As `singletrack.rational.build.rational_model` (input δ1).
     n_check : int
         Uniform frequencies on [0, ω_max] for the sampled errors.
     sweep : sequence of int
