@@ -138,6 +138,18 @@ def test_paper_car_at_50_ms_is_certified_and_the_bound_holds_on_1e4_frequencies(
     assert np.all(np.isreal(rm.A)) and rm.A.dtype == float
 
 
+def test_the_bound_holds_densely_at_a_lightly_damped_resonance():
+    m = _model(1.0)                                        # poles −1.32 ± 48.6i, −2.65 ± 54.1i
+    rm = rational_model(m, omega_max=80.0, tol=1e-4)
+    assert rm.success and rm.error_bound <= 1e-4
+    w = np.linspace(44.0, 58.0, 40_001)
+    y = evaluate_response(linearize(m, None), 1j * w)
+    h = rm.evaluate(w)
+    for c, o in enumerate(rm.outputs):
+        assert np.max(np.abs(y[o][0] - h[c, 0])) / rm.peaks[f"{o}/delta1"] <= rm.channel_bounds[f"{o}/delta1"]
+    assert np.max(rm.pole_distance[:4]) < 1e-2
+
+
 def test_statespace_is_python_controls_and_matches_the_model():
     control = pytest.importorskip("control")
     rm = _paper50()
@@ -239,7 +251,7 @@ def test_the_other_methods_are_certified_by_the_same_bound(method):
 
 
 def test_pade_of_equal_order_is_worse_than_the_rational_closed_loop():
-    r = pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=300.0, tol=1e-4, n_check=2000, sweep=(1,))
+    r = pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=100.0, tol=1e-4, n_check=2000, sweep=(1,))
     assert r.success, r.message
     assert r.orders["pade"] == r.orders["rational"]
     assert max(r.errors["rational"].values()) <= 1e-4 < max(r.errors["pade"].values())

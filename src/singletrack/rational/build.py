@@ -603,10 +603,11 @@ def rational_model(model_or_config, equilibrium=None, *, gain=None, delay: float
     A, B, C = real
     all_passed = passed is not None
     if max_order is not None and A.shape[0] > max_order:
-        why = (f"the tolerance {tol:g} needs order {A.shape[0]}" if all_passed else
-               f"no order up to {limit} reaches the tolerance {tol:g}")
+        why = (f"The tolerance {tol:g} needs order {A.shape[0]}" if all_passed else
+               f"No order up to {limit} reaches the tolerance {tol:g}")
         raise ConfigError("max_order", max_order, f"at least {A.shape[0]}" if all_passed else f"more than {limit}",
-                          f"{why} over 0 ≤ ω ≤ {omega_max:g} rad/s; raise max_order, loosen tol or lower omega_max.")
+                          f"{why} over 0 ≤ ω ≤ {omega_max:g} rad/s; allow a higher order, loosen the tolerance or "
+                          "lower omega_max.")
     keys = [_channel(o, inputs[j]) for j in range(len(idx_in)) for o in outputs]
     bounds = {k: float(v) for k, v in zip(keys, b)}
     sampled = {k: float(v) for k, v in zip(keys, smp)}
