@@ -60,6 +60,8 @@ _LAZY = {
     "static_loads": ("singletrack.calibration.physical", "static_loads"),
     "frequency_response": ("singletrack.response.frequency", "frequency_response"),
     "FrequencyResponse": ("singletrack.response.frequency", "FrequencyResponse"),
+    "identify": ("singletrack.identification.fitting", "identify"),
+    "IdentificationResult": ("singletrack.identification.result", "IdentificationResult"),
     "design_observer": ("singletrack.control.observer", "design_observer"),
     "ObserverDesign": ("singletrack.control.observer", "ObserverDesign"),
     "equilibria": ("singletrack.regional", "equilibria"),

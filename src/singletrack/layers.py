@@ -70,6 +70,8 @@ ROOMS: tuple[Room, ...] = (
     Room("regional", "equilibria, branches, certificates, phase portraits and basins",
          "eq:equilibrium, eq:X_deltaRed0"),
     Room("response", "frequency response and the handling-test maneuvers"),
+    Room("identification", "parameters from test logs and frequency responses: weighted least squares, intervals, "
+         "identifiability"),
     Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
     Room("singletrack", "the public names (heavy ones load on first use)"),

@@ -11,6 +11,7 @@ from . import (  # noqa: F401 - they register commands
     cmd_branches,
     cmd_chart,
     cmd_frequency,
+    cmd_identify,
     cmd_maneuver,
     cmd_model,
     cmd_observer,
