@@ -130,6 +130,10 @@ def test_frequency_data_fit(tmp_path):
     csvp = _write(tmp_path / "bode.csv", "f,r_gain,r_phase", rows)
     res2 = identify(guess, [csvp], ["vehicle.Iz", "tire.rear.L"], profile=False)
     assert res2.parameters["vehicle.Iz"]["value"] == pytest.approx(bi.TRUTH["vehicle.Iz"], rel=1e-5)
+    # μ does not enter the linearization at straight running: flagged, not answered
+    res3 = identify(guess, [p], ["vehicle.Iz", "tire.front.mu"])
+    assert res3.status == -1 and res3.identifiability["undetermined"] == ["tire.front.mu"]
+    assert "tire.front.mu alone" in res3.message and res3.parameters["vehicle.Iz"]["ci95"] is None
 
 
 def test_simulate_timeseries_and_steering_wheel_are_read(tmp_path, short_runs):
@@ -190,8 +194,8 @@ def _bad(tmp_path, short_runs):
     cases.append(("NaN", _write(tmp_path / "n.csv", "t,delta1,r,ay", nan), ["row 22", "`r`"]))
     deg = [[r[0], math.degrees(r[1]), r[2], r[3]] for r in rows]
     cases.append(("degrees", _write(tmp_path / "d.csv", "t,delta1,r,ay", deg), ["`delta1`", "degrees"]))
-    vx = [[*r, 15.0 + (3.0 if i > 30 else 0.0)] for i, r in enumerate(rows)]
-    cases.append(("speed not constant", _write(tmp_path / "v.csv", "t,delta1,r,ay,vx", vx), ["row 33", "`vx`"]))
+    vx = [[*r, 15.0 + (3.0 if i > 250 else 0.0)] for i, r in enumerate(rows)]
+    cases.append(("speed not constant", _write(tmp_path / "v.csv", "t,delta1,r,ay,vx", vx), ["row 253", "`vx`"]))
     cases.append(("short log", _write(tmp_path / "s.csv", "t,delta1,r,ay", rows[:4]), ["`t`", "time constant"]))
     return car, paths, cases
 

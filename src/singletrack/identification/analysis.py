@@ -38,6 +38,11 @@ def describe_direction(keys, v, log) -> dict:
     exps = {k: float(round(x, 3)) for k, x, b in zip(keys, v, big) if b}
     scaled = [k for k, b, lg in zip(keys, big, log) if b and lg]
     shifted = [k for k, b, lg in zip(keys, big, log) if b and not lg]
+    if len(members) == 1:
+        k = members[0]
+        return {"parameters": members, "exponents": exps, "combination": f"{k} alone",
+                "description": f"{k} changes no fitted channel: these data hold no information on it. Drop it "
+                               "from --fit (keep its config value), or add an experiment that excites it."}
     parts = []
     if scaled:
         terms = ", ".join(f"{k} by s^{exps[k]:g}" if exps[k] != 1 else f"{k} by s" for k in scaled)
@@ -85,8 +90,8 @@ def identifiability(keys, J, log, rank_rtol: float = RANK_RTOL) -> dict:
     for j in np.flatnonzero(zero_cols):
         if not any(keys[j] in g["parameters"] for g in degenerate):
             degenerate.append({"parameters": [keys[j]], "exponents": {keys[j]: 1.0}, "combination": keys[j],
-                               "description": f"{keys[j]} changes no fitted channel: the data hold no information "
-                                              "on it. Drop it from --fit (keep its config value)."})
+                               "description": f"{keys[j]} changes no fitted channel: these data hold no "
+                                              "information on it. Drop it from --fit (keep its config value)."})
     undetermined = sorted({k for g in degenerate for k in g["parameters"]}, key=keys.index)
     corr = np.full((len(keys), len(keys)), np.nan)
     ok = np.array([k not in undetermined for k in keys])

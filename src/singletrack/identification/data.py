@@ -44,7 +44,7 @@ CHANNEL_UNITS = {"r": "rad/s", "ay": "m/s^2", "beta": "rad"}
 #: a steering column beyond this [rad] (28.6°) is taken for degrees: road-wheel angles of a test
 #: in the model's range stay well below it
 DEGREES_LIMIT = 0.5
-#: the largest relative spread of a ``vx`` column that counts as a constant speed
+#: the largest relative deviation from its median of a ``vx`` column that counts as a constant speed
 SPEED_TOLERANCE = 0.01
 
 
@@ -205,17 +205,16 @@ def _increasing(t, rows, path, name="t"):
 
 
 def _constant_speed(vx, rows, path) -> float:
-    mean = float(np.mean(vx))
-    if not mean > 0:
+    med = float(np.median(vx))
+    if not med > 0:
         raise ConfigError(_where(path, rows[0], "vx"), vx[0], "a speed v_x > 0 [m/s]")
-    dev = np.abs(vx - mean) / mean
-    bad = np.flatnonzero(dev > SPEED_TOLERANCE)
+    bad = np.flatnonzero(np.abs(vx - med) > SPEED_TOLERANCE * med)
     if bad.size:
         i = int(bad[0])
         raise ConfigError(_where(path, rows[i], "vx"), float(vx[i]),
-                          f"a constant speed: within {SPEED_TOLERANCE:.0%} of its mean {mean:g} m/s",
+                          f"a constant speed: within {SPEED_TOLERANCE:.0%} of the log's median {med:g} m/s",
                           "Each log is one experiment at constant speed; cut the log where the speed changes.")
-    return mean
+    return float(np.mean(vx))
 
 
 def _steering(cols, rows, path, steering_ratio) -> np.ndarray:

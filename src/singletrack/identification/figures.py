@@ -72,7 +72,7 @@ def plot_fit(res: IdentificationResult):
             if fit is not None:
                 title += f"\n{c}: fit {fit:.1f} %"
             ax.set_title(title, fontsize=10)
-            ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
+            ax.legend(loc="best", fontsize=8, framealpha=0.8)
         axes[-1, j].set_xlabel("frequency f [Hz]" if freq else "time t [s]")
     return fig
 
@@ -106,7 +106,7 @@ def plot_parameters(res: IdentificationResult, truth: dict | None = None):
     plt = style()
     keys = list(res.parameters)
     n = len(keys)
-    fig, ax = plt.subplots(figsize=(7.5, 0.55 * n + 1.6))
+    fig, ax = plt.subplots(figsize=(7.5, 0.55 * n + 2.0), layout="constrained")
     for i, k in enumerate(keys):
         p = res.parameters[k]
         v = p["value"]
@@ -123,10 +123,16 @@ def plot_parameters(res: IdentificationResult, truth: dict | None = None):
     ax.set_yticks(range(n), [f"{_short(k)} = {res.parameters[k]['value']:.4g}" for k in keys])
     ax.invert_yaxis()
     ax.axvline(0, color="0.5", lw=0.8)
-    ax.set_xscale("symlog", linthresh=1.0)
-    ax.set_xlabel("relative to the fitted value [%] (biases: absolute)")
+    ax.set_xscale("symlog", linthresh=1.0, linscale=0.6)
+    span = max([1.0] + [abs(x) for line in ax.get_lines() for x in line.get_xdata()])
+    ticks = [t for t in (1, 3, 10, 30, 100, 300, 1000) if t <= 1.5 * span]
+    ax.set_xticks([-t for t in reversed(ticks)] + [0] + ticks,
+                  [f"{-t:g}" for t in reversed(ticks)] + ["0"] + [f"+{t:g}" for t in ticks])
+    ax.set_xlim(-1.3 * span, 1.3 * span)
+    ax.set_xlabel("relative to the fitted value [%] (symmetric log scale)"
+                  + ("\nbiases: absolute, in channel units" if any(k.startswith("bias.") for k in keys) else ""))
     ax.set_title("parameters: 95 % intervals and first guesses")
-    ax.legend(loc="lower right", fontsize=8, framealpha=0.8)
+    fig.legend(loc="outside lower center", ncol=4, fontsize=9, frameon=False)
     return fig
 
 

@@ -385,7 +385,7 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
             val = float(p.from_theta(theta[i]))
             entry = {"value": val, "initial": p.initial, "unit": p.unit, "determined": bool(ok[i]),
                      "ci95": None, "std": None, "interval": None}
-            if ok[i]:
+            if ok[i] and passes:  # no interval at a first guess that was not fitted
                 a, b = theta[i] - Z95 * sd[i], theta[i] + Z95 * sd[i]
                 entry["ci95_wald"] = [float(p.from_theta(a)), float(p.from_theta(b))]
                 entry["ci95"] = entry["ci95_wald"]
