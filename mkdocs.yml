@@ -27,6 +27,7 @@ nav:
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
   - Beyond local stability: regional.md
+  - Identifying a car from test data: identification.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md
   - Architecture: architecture.md
@@ -47,6 +48,7 @@ nav:
       - Charts: api/charts.md
       - Response: api/response.md
       - Regional: api/regional.md
+      - Identification: api/identification.md
       - Plotting: api/plotting.md
       - Reproduction: api/reproduce.md
       - Command line: api/cli.md

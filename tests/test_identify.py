@@ -228,3 +228,21 @@ def test_recovery_of_seven_parameters(tmp_path):
     for row in bi.recovery(res):
         assert abs(row["error_%"]) < 2.0 and row["contains"], row
     assert all(v["fit_percent"] > 90 for v in res.validation[0].values() if isinstance(v, dict))
+
+
+@pytest.mark.slow
+def test_asymmetric_interval_is_checked_by_the_profile_likelihood():
+    """Rear σ0 and L from one noisy step: wide, asymmetric Wald intervals, replaced by profile ones."""
+    from singletrack.control.laws import RampStep
+
+    model = st.SingleTrack(st.load_config(data=TRUTH).params)
+    r = st.simulate(model, t_end=3.0, inputs=RampStep(0.035, 0.0, 0.1, 0.2), x0=(0.0, 0.0), z0=[0.0, 0.0],
+                    rtol=1e-6, output_dt=0.01)
+    ay = -(r.Fy[:, 0] + r.Fy[:, 1]) / model.params.vehicle.m
+    logs = bi.noisy_logs({"step": (r.t, r.U[:, 0], r.X[:, 1], ay)}, 0, 0.05)
+    res = identify(TRUTH, logs, ["tire.rear.sigma0", "tire.rear.L"])
+    assert res.status == 1 and "profile-likelihood" in res.message
+    for k in ("tire.rear.sigma0", "tire.rear.L"):
+        p = res.parameters[k]
+        assert p["interval"] == "profile" and p["ci95"][0] < p["value"] < p["ci95"][1]
+        assert p["ci95"] != p["ci95_wald"]

@@ -1,7 +1,7 @@
 """``singletrack identify``: parameters from test logs, with intervals and an identifiability report.
 
 ``singletrack identify CONFIG --data F.csv [--data F2.csv ...] --fit KEY [--fit KEY ...] [--validate H.csv]
-[--out DIR] [--json]`` runs :func:`singletrack.identification.identify` and writes, in ``DIR``:
+[--out DIR] [--json]`` runs `identify` and writes, in ``DIR``:
 ``fitted.toml`` (the input config with the fitted values, for every other command),
 ``identification.json`` (what ``--json`` prints), ``identification.nc`` (the result file),
 ``fit.png``, ``correlation.png`` and ``parameters.png``. Bad input exits 2 before anything is

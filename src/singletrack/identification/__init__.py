@@ -1,17 +1,17 @@
 """Parameters from test data: weighted least squares on the full ODE-PDE model, with intervals.
 
-:func:`identify` fits any numeric config key (vehicle, tire, data-sheet keys) and sensor
+`identify` fits any numeric config key (vehicle, tire, data-sheet keys) and sensor
 offsets to logs (step steer, random steer, sine sweep: CSV files of t, steering and r, a_y, β)
-and to frequency responses, and returns an :class:`IdentificationResult`: the values, their
+and to frequency responses, and returns an `IdentificationResult`: the values, their
 95 % intervals from the Jacobian (checked by the profile likelihood where asymmetric), the
 identifiability report (rank and condition of the Fisher information, the correlations, and the
 parameter combinations the data do not determine), the fit quality, held-out validation, and
 the fitted config (docs/identification.md).
 
-Modules: :mod:`.data` (logs and frequency data, checked), :mod:`.parameters` (fitted keys,
-bounds, the config of a candidate), :mod:`.evaluation` (the model's channels, on the batch
-engine), :mod:`.analysis` (identifiability), :mod:`.fitting` (:func:`identify`), :mod:`.result`,
-:mod:`.figures`.
+Modules: `data` (logs and frequency data, checked), `parameters` (fitted keys,
+bounds, the config of a candidate), `evaluation` (the model's channels, on the batch
+engine), `analysis` (identifiability), `fitting` (`identify`), `result`,
+`figures`.
 """
 
 from __future__ import annotations

@@ -67,7 +67,7 @@ def identifiability(keys, J, log, rank_rtol: float = RANK_RTOL) -> dict:
     dict
         ``rank``, ``parameters`` (p), ``condition_number`` (of the Fisher information, inf when
         singular), ``eigenvalues`` (ascending), ``identifiable``, ``degenerate`` (a list of
-        null directions, :func:`describe_direction`), ``undetermined`` (the keys in any of them),
+        null directions, `describe_direction`), ``undetermined`` (the keys in any of them),
         ``correlation`` (p × p, NaN in the rows of undetermined keys), ``fisher`` (p × p).
     """
     keys = list(keys)

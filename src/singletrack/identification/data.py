@@ -13,13 +13,13 @@ Other columns are ignored, so the ``timeseries.csv`` that ``singletrack simulate
 from the equilibrium at δ(0) when δ(0) ≠ 0.
 
 **Frequency data** is a response per rad of road-wheel steering: a netCDF file of a
-:class:`~singletrack.response.frequency.FrequencyResponse` (``frequency.nc`` of
+`FrequencyResponse` (``frequency.nc`` of
 ``singletrack maneuver frequency``, or the file of ``singletrack frequency``), or a CSV with
 ``f`` [Hz] and, per channel, ``<channel>_gain`` [unit per rad] and ``<channel>_phase`` [deg]
 (optional ``vx``).
 
 Every check names the file, the row (the header is row 1, as in a spreadsheet) and the column:
-:class:`~singletrack.errors.ConfigError` with the path ``FILE, row N, column C``.
+`ConfigError` with the path ``FILE, row N, column C``.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class LoggedSteering(Table):
     """A logged steering signal: the table input, interpolated linearly, without break tracking.
 
     The knots of a sampled signal are not physical kinks of the steering; tracking each one as a
-    break (:meth:`Table.breakpoints`, which a driver input of a few knots needs) would make every
+    break (`breakpoints`, which a driver input of a few knots needs) would make every
     step of a run irregular. The interpolated values are the same.
     """
 

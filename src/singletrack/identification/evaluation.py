@@ -1,6 +1,6 @@
 r"""The model's channels for one candidate and one experiment, and many of them on the batch engine.
 
-A log is simulated with the public :func:`~singletrack.simulation.simulate` on the full ODE-PDE
+A log is simulated with the public `simulate` on the full ODE-PDE
 (``eq:originalSystems``), scheme ``characteristics`` (order 4, exact transport; docs/schemes.md),
 from rest or from the equilibrium at δ(0) (``eq:equilibrium``, steady bristle profiles), with the
 logged steering as the table input. The lateral acceleration is
@@ -8,16 +8,16 @@ logged steering as the table input. The lateral acceleration is
 
 **One grid for the whole fit.** The least-squares problem must be a smooth function of the
 parameters, so the time step of each log is fixed once, at the first guess: the step that
-``rtol`` (:data:`GRID_RTOL`) asks for, shortened to divide the log's sampling interval, so that
+``rtol`` (`GRID_RTOL`) asks for, shortened to divide the log's sampling interval, so that
 the records fall on the samples. The cells per patch follow from it and from each candidate's
 contact length; the lattice changes continuously with the parameters.
 
 A frequency-response experiment is the exact response of the linearized ODE-PDE at straight
-running (:func:`~singletrack.response.frequency.frequency_response`), in the loop it was
+running (`frequency_response`), in the loop it was
 measured in.
 
-:func:`evaluate_cells` runs a grid of (candidate, experiment) cells as chunks on the batch
-engine (:class:`~singletrack.batch.Engine`): here when the batch is short, on a local Dask
+`evaluate_cells` runs a grid of (candidate, experiment) cells as chunks on the batch
+engine (`Engine`): here when the batch is short, on a local Dask
 cluster when its estimated serial time exceeds ``auto_parallel_s`` (the engine's rule), so the
 simulations of one Jacobian run in parallel when they are worth it.
 """

@@ -1,9 +1,9 @@
-"""Figures of an :class:`~singletrack.identification.IdentificationResult` (drawn from the result only).
+"""Figures of an `IdentificationResult` (drawn from the result only).
 
-* :func:`plot_fit`: measured against fitted channels with the residuals, one column per
+* `plot_fit`: measured against fitted channels with the residuals, one column per
   experiment (held-out logs marked as such);
-* :func:`plot_correlation`: the correlation matrix of the estimates;
-* :func:`plot_parameters`: each parameter's value and 95 % interval against its first guess,
+* `plot_correlation`: the correlation matrix of the estimates;
+* `plot_parameters`: each parameter's value and 95 % interval against its first guess,
   relative to the fitted value.
 """
 
@@ -37,8 +37,9 @@ def plot_fit(res: IdentificationResult):
             if k.endswith("_measured") and k[:-9] not in chans:
                 chans.append(k[:-9])
     nrow = 2 * len(chans)
-    fig, axes = plt.subplots(nrow, len(cols), figsize=(4.6 * len(cols), 2.3 * nrow), squeeze=False,
-                             sharex="col", gridspec_kw={"height_ratios": [2.2, 1] * len(chans)})
+    fig, axes = plt.subplots(nrow, len(cols), figsize=(4.6 * len(cols), 2.3 * nrow + 0.5), squeeze=False,
+                             sharex="col", gridspec_kw={"height_ratios": [2.2, 1] * len(chans)}, layout="constrained")
+    legend: dict = {}
     for j, (s, q, held) in enumerate(cols):
         freq = "f" in s
         x = np.asarray(s["f"] if freq else s["t"])
@@ -59,7 +60,6 @@ def plot_fit(res: IdentificationResult):
                 axr.semilogx(x, np.degrees(np.angle(yh / y)), "--", color="C2", lw=1, label="phase error [deg]")
                 ax.set_ylabel(f"|{c}/δ1| [{unit}/rad]")
                 axr.set_ylabel("error [%], [deg]")
-                axr.legend(loc="best", fontsize=8)
             else:
                 ax.plot(x, y, "-", color="0.6", lw=0.8, label="measured")
                 ax.plot(x, yh, "-", color="C0" if not held else "C1", lw=1.3,
@@ -72,8 +72,12 @@ def plot_fit(res: IdentificationResult):
             if fit is not None:
                 title += f"\n{c}: fit {fit:.1f} %"
             ax.set_title(title, fontsize=10)
-            ax.legend(loc="best", fontsize=8, framealpha=0.8)
+            for a in (ax, axr):
+                for h, lab in zip(*a.get_legend_handles_labels()):
+                    legend.setdefault(lab, h)
         axes[-1, j].set_xlabel("frequency f [Hz]" if freq else "time t [s]")
+    fig.legend(list(legend.values()), list(legend.keys()), loc="outside lower center", ncol=len(legend), fontsize=9,
+               frameon=False)
     return fig
 
 

@@ -1,4 +1,4 @@
-r"""Weighted least squares on the full ODE-PDE model: :func:`identify`.
+r"""Weighted least squares on the full ODE-PDE model: `identify`.
 
 **The problem.** For the fitted parameters θ (θ = ln p for a physical key, p for a sensor
 offset) the residual of channel c of experiment e at sample k is
@@ -7,7 +7,7 @@ offset) the residual of channel c of experiment e at sample k is
 
     e_{eck}(\theta) = \bigl(y^{\rm model}_{ec}(t_k; \theta) + b_c - y^{\rm meas}_{eck}\bigr) / \sigma_{ec},
 
-with the model's channel from the simulator (:mod:`.evaluation`), the offset b_c of a fitted
+with the model's channel from the simulator (`evaluation`), the offset b_c of a fitted
 ``bias.c`` and the noise level σ_ec of that channel in that experiment. A frequency response
 contributes the real and imaginary parts of :math:`(H^{\rm model} - H^{\rm meas})/|H^{\rm meas}|`.
 The noise levels are not known beforehand: they are estimated from the residuals,
@@ -15,16 +15,16 @@ The noise levels are not known beforehand: they are estimated from the residuals
 them until they change by less than 5 % (iteratively reweighted least squares; every pass starts
 from the last optimum, so the later ones take a few iterations).
 
-**The optimizer.** :func:`scipy.optimize.least_squares` (trust-region reflective) within the
+**The optimizer.** `least_squares` (trust-region reflective) within the
 keys' ranges. The Jacobian is computed here by forward differences in θ (relative steps of
-:data:`FD_STEP` for physical keys), all candidates of one Jacobian as one batch of simulations on
+`FD_STEP` for physical keys), all candidates of one Jacobian as one batch of simulations on
 the batch engine; a bias's column is exact (−1/σ on its channel's rows).
 
 **Intervals.** At the optimum the Jacobian is taken again by central differences and the
 covariance of θ is :math:`s^2 (J^\top J)^{-1}`, :math:`s^2 = \chi^2/(N - p)`. A 95 % interval is
 :math:`\hat\theta \pm 1.96\,\sigma_\theta`, i.e. :math:`[\hat p e^{-1.96\sigma}, \hat p e^{1.96\sigma}]`
 for a positive parameter: not symmetric about p̂. Where the asymmetry exceeds
-:data:`PROFILE_ASYMMETRY`, the interval is checked by the profile likelihood: the other
+`PROFILE_ASYMMETRY`, the interval is checked by the profile likelihood: the other
 parameters are refitted with that one held at trial values, and the interval's ends are where
 the weighted χ² has risen by 3.84 (χ²₁ at 95 %); the profile interval is reported then.
 """
@@ -56,6 +56,9 @@ PROFILE_ASYMMETRY = 0.1
 #: the 97.5 % quantile of the normal distribution, and the 95 % quantile of χ² with one degree of freedom
 Z95 = 1.959963984540054
 CHI2_95 = 3.841458820694124
+#: most refits per end of a profile interval, and the accepted relative miss of the χ² rise 3.84 there
+PROFILE_STEPS = 5
+PROFILE_RTOL = 0.1
 _BAD = 1e3  # weighted residual of a sample the model could not compute (a failed run)
 
 
@@ -250,11 +253,11 @@ def _profile_interval(prob: _Problem, theta, chi2_min, i, sd):
         a, fa = 0.0, 0.0  # offsets from θ̂_i and the χ² rise there
         b = Z95 * sd
         th_b = None
-        for _ in range(6):
+        for _ in range(PROFILE_STEPS):
             v = float(np.clip(theta[i] + sign * b, lo[i], hi[i]))
             th_b, f, _ = _solve(prob, theta, fixed={i: v}, max_nfev=20)
             fb = float(f @ f) - chi2_min
-            if abs(fb - CHI2_95) < 0.05 * CHI2_95 or v in (lo[i], hi[i]):
+            if abs(fb - CHI2_95) < PROFILE_RTOL * CHI2_95 or v in (lo[i], hi[i]):
                 break
             # secant on the rise (≈ quadratic in the offset: interpolate its square root)
             ra, rb = math.sqrt(max(fa, 0.0)), math.sqrt(max(fb, 1e-300))
@@ -285,10 +288,10 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
     config : Config, TOML path or dict
         What is known (mass, geometry, loads, carcass) and the first guesses of the fitted keys.
     data : sequence of path, Log or FrequencyData
-        The experiments (:mod:`singletrack.identification.data`): CSV logs, ``frequency.nc``
+        The experiments (`singletrack.identification.data`): CSV logs, ``frequency.nc``
         files, CSV frequency responses.
     fit : sequence of str
-        The keys to fit (:mod:`singletrack.identification.parameters`): e.g. ``vehicle.Iz``,
+        The keys to fit (`singletrack.identification.parameters`): e.g. ``vehicle.Iz``,
         ``tire.front.sigma0``, ``tire.rear.mu``, ``tire.front.L``, ``bias.r``.
     channels : sequence of str, optional
         The channels used (default every one of r, ay, beta that an experiment holds).

@@ -6,7 +6,7 @@ axles, ``tire.front.K``, ``tire.rear.K``), the data-sheet keys ``cornering_stiff
 ``bias.r``, ``bias.ay``, ``bias.beta`` (added to the model's channel in every log).
 
 A physical key is fitted in θ = ln p (p > 0 always, and the steps are relative), with the
-key's range from :data:`singletrack.checks.RANGES` as bounds; a bias is fitted as it is. A
+key's range from `RANGES` as bounds; a bias is fitted as it is. A
 candidate p is turned into a config by the config loader with the key as an override
 (``--set KEY=VALUE``), so every value the fit tries passes the same checks as the config key.
 """

@@ -26,7 +26,7 @@ def _set(d: dict, key: str, value) -> None:
 
 @dataclass(frozen=True)
 class IdentificationResult(GriddedResult):
-    """What :func:`~singletrack.identification.identify` found.
+    """What `identify` found.
 
     Attributes
     ----------
@@ -116,7 +116,7 @@ class IdentificationResult(GriddedResult):
         return d
 
     def fitted_toml(self) -> str:
-        """:meth:`fitted_config` as TOML text, with a header naming its source."""
+        """`fitted_config` as TOML text, with a header naming its source."""
         import tomli_w
 
         head = (f"# fitted by `singletrack identify` from {self.config_path or 'a config'}: "
@@ -124,7 +124,7 @@ class IdentificationResult(GriddedResult):
         return head + tomli_w.dumps(toml_clean(self.fitted_config()))
 
     def write_fitted(self, path) -> Path:
-        """Write :meth:`fitted_toml` to ``path`` (atomically); relative paths of the input config
+        """Write `fitted_toml` to ``path`` (atomically); relative paths of the input config
         (a ``.tir`` file, an input CSV) are left as they are, so write it beside the input."""
         import os
 
@@ -136,7 +136,7 @@ class IdentificationResult(GriddedResult):
         return path
 
     def to_xarray(self):
-        """One dataset holding everything (:func:`~singletrack.protocol.tree_to_dataset`)."""
+        """One dataset holding everything (`tree_to_dataset`)."""
         tree = {"parameters": self.parameters, "identifiability": self.identifiability, "noise": self.noise,
                 "experiments": self.experiments, "quality": self.quality, "series": self.series,
                 "validation": self.validation,
