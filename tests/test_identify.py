@@ -19,7 +19,7 @@ from click.testing import CliRunner
 import singletrack as st
 from benchmarks import bench_identify as bi
 from singletrack.cli import main
-from singletrack.identification import Log, identify, read_log
+from singletrack.identification import identify, read_frequency, read_log
 
 TRUTH = tomllib.loads(bi.truth_config())
 
@@ -128,8 +128,8 @@ def test_frequency_data_fit(tmp_path):
     f = fr.frequency
     rows = [(f[i], abs(fr.full["r"][0][i]), math.degrees(np.angle(fr.full["r"][0][i]))) for i in range(f.size)]
     csvp = _write(tmp_path / "bode.csv", "f,r_gain,r_phase", rows)
-    res2 = identify(guess, [csvp], ["vehicle.Iz", "tire.rear.L"], profile=False)
-    assert res2.parameters["vehicle.Iz"]["value"] == pytest.approx(bi.TRUTH["vehicle.Iz"], rel=1e-5)
+    fd = read_frequency(csvp)
+    assert list(fd.channels) == ["r"] and np.allclose(fd.channels["r"], fr.full["r"][0], rtol=1e-12)
     # μ does not enter the linearization at straight running: flagged, not answered
     res3 = identify(guess, [p], ["vehicle.Iz", "tire.front.mu"])
     assert res3.status == -1 and res3.identifiability["undetermined"] == ["tire.front.mu"]

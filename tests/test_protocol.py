@@ -158,6 +158,18 @@ def _observer_chart():
                           execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
+def _identification():
+    """A one-parameter fit (I_z) to a short noisy log of the paper's car at 10 m/s, open loop."""
+    from singletrack.identification import Log
+
+    cfg = st.load_config(preset="paper", overrides=["vehicle.vx=10.0"])
+    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0], output_dt=0.01,
+                    controller=None, gain=None)
+    noise = 1e-3 * np.random.default_rng(0).standard_normal(r.t.size)
+    log = Log(source="step", t=r.t, delta=r.U, channels={"r": r.X[:, 1] + noise})
+    return st.identify(cfg, [log], ["vehicle.Iz"], profile=False)
+
+
 #: class name -> a factory of one instance (a class without one fails test_every_result_class_has_a_factory)
 FACTORIES = {
     "SimulationResult": _simulation,
@@ -182,6 +194,7 @@ FACTORIES = {
     "ChartResult": _chart,
     "BasinResult": _basin,
     "ObserverChartResult": _observer_chart,
+    "IdentificationResult": _identification,
 }
 
 CLASSES = result_classes()

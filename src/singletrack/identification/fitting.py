@@ -209,8 +209,9 @@ class _Problem:
         return np.array([x[0] for x in b]), np.array([x[1] for x in b])
 
 
-def _solve(prob: _Problem, theta0, fixed: dict | None = None, max_nfev: int = 60):
-    """least_squares over the free θ (``fixed``: {index: value} held)."""
+def _solve(prob: _Problem, theta0, fixed: dict | None = None, max_nfev: int = 60, J0=None):
+    """least_squares over the free θ (``fixed``: {index: value} held); ``J0``: the forward-difference
+    Jacobian at θ0, already computed."""
     from scipy.optimize import least_squares
 
     fixed = fixed or {}
@@ -232,12 +233,17 @@ def _solve(prob: _Problem, theta0, fixed: dict | None = None, max_nfev: int = 60
             cache[key] = prob.weighted(prob.outputs(th)[0], th)
         return cache[key]
 
+    x_first = None
+
     def jac(x):
         th = full(x)
+        if J0 is not None and x_first is not None and np.array_equal(x, x_first):
+            return J0[:, free]
         return prob.jacobian(th, fun(x))[:, free]
 
     lo, hi = prob.bounds()
     x0 = np.clip(np.asarray(theta0, dtype=float)[free], lo[free] + 1e-12, hi[free] - 1e-12)
+    x_first = x0.copy()
     if not free:
         return full(x0), fun(x0), None
     sol = least_squares(fun, x0, jac=jac, bounds=(lo[free], hi[free]), method="trf", x_scale="jac",
@@ -358,12 +364,12 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
         keys, logs = [p.key for p in params], [p.log for p in params]
         # an exact degeneracy (a scaling that changes no output) holds at every point: found at the
         # first guess, it is reported without a fit, whose values along it would be arbitrary
-        J = prob.jacobian(theta, central=True)
+        J = prob.jacobian(theta)  # forward differences: the Jacobian least_squares asks for first
         report = identifiability(keys, J, logs)
         passes, sol = 0, None
         if report["identifiable"]:
             for passes in range(1, max_passes + 1):
-                theta, fvec, sol = _solve(prob, theta)
+                theta, fvec, sol = _solve(prob, theta, J0=J if passes == 1 else None)
                 change = prob.update_sigma(prob.outputs(theta)[0], theta)
                 if change < 0.05:
                     break
