@@ -210,8 +210,8 @@ class _Problem:
 
 
 def _solve(prob: _Problem, theta0, fixed: dict | None = None, max_nfev: int = 60, J0=None):
-    """least_squares over the free θ (``fixed``: {index: value} held); ``J0``: the forward-difference
-    Jacobian at θ0, already computed."""
+    """least_squares over the free θ (``fixed``: {index: value} held); ``J0``: the Jacobian at θ0,
+    already computed."""
     from scipy.optimize import least_squares
 
     fixed = fixed or {}
@@ -364,7 +364,9 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
         keys, logs = [p.key for p in params], [p.log for p in params]
         # an exact degeneracy (a scaling that changes no output) holds at every point: found at the
         # first guess, it is reported without a fit, whose values along it would be arbitrary
-        J = prob.jacobian(theta)  # forward differences: the Jacobian least_squares asks for first
+        # central differences: forward ones leave O(h) in the direction of an exact scaling; it serves
+        # as the first Jacobian of the fit too
+        J = prob.jacobian(theta, central=True)
         report = identifiability(keys, J, logs)
         passes, sol = 0, None
         if report["identifiable"]:
