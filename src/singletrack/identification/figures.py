@@ -1,7 +1,8 @@
 """Figures of an `IdentificationResult` (drawn from the result only).
 
 * `plot_fit`: measured against fitted channels with the residuals, one column per
-  experiment (held-out logs marked as such);
+  experiment (held-out logs marked as such; a long log is drawn every k-th sample, at most
+  `MAX_DRAWN` a line);
 * `plot_correlation`: the correlation matrix of the estimates;
 * `plot_parameters`: each parameter's value and 95 % interval against its first guess,
   relative to the fitted value.
@@ -20,6 +21,8 @@ from .result import IdentificationResult
 __all__ = ["plot_fit", "plot_correlation", "plot_parameters", "save_figures"]
 
 _LABEL = {"r": "yaw rate r", "ay": "lateral acc. a_y", "beta": "sideslip β"}
+#: most samples drawn per line of a log (every k-th sample beyond: a panel is ~500 pixels wide)
+MAX_DRAWN = 2500
 
 
 def _short(key: str) -> str:
@@ -61,10 +64,12 @@ def plot_fit(res: IdentificationResult):
                 ax.set_ylabel(f"|{c}/δ1| [{unit}/rad]")
                 axr.set_ylabel("error [%], [deg]")
             else:
-                ax.plot(x, y, "-", color="0.6", lw=0.8, label="measured")
-                ax.plot(x, yh, "-", color="C0" if not held else "C1", lw=1.3,
+                k = max(1, -(-x.size // MAX_DRAWN))
+                xd, yd, yhd = x[::k], y[::k], yh[::k]
+                ax.plot(xd, yd, "-", color="0.6", lw=0.8, label="measured")
+                ax.plot(xd, yhd, "-", color="C0" if not held else "C1", lw=1.3,
                         label="fitted model" if not held else "fitted model (held out)")
-                axr.plot(x, y - yh, "-", color="C3", lw=0.7, label="measured − model")
+                axr.plot(xd, yd - yhd, "-", color="C3", lw=0.7, label="measured − model")
                 ax.set_ylabel(f"{_LABEL.get(c, c)} [{unit}]")
                 axr.set_ylabel(f"residual [{unit}]")
             fit = q.get(c, {}).get("fit_percent") if isinstance(q.get(c), dict) else None
