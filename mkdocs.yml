@@ -31,6 +31,7 @@ nav:
   - Output feedback and observers: observer.md
   - Certified rational models: rational.md
   - Beyond local stability: regional.md
+  - Identifying a car from test data: identification.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md
   - Architecture: architecture.md
@@ -52,6 +53,7 @@ nav:
       - Response: api/response.md
       - Rational models: api/rational.md
       - Regional: api/regional.md
+      - Identification: api/identification.md
       - Plotting: api/plotting.md
       - Reproduction: api/reproduce.md
       - Command line: api/cli.md

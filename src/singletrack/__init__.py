@@ -93,6 +93,8 @@ _LAZY = {
     "FrequencyResponse": ("singletrack.response.frequency", "FrequencyResponse"),
     "rational_model": ("singletrack.rational", "rational_model"),
     "RationalModel": ("singletrack.rational", "RationalModel"),
+    "identify": ("singletrack.identification.fitting", "identify"),
+    "IdentificationResult": ("singletrack.identification.result", "IdentificationResult"),
     "design_observer": ("singletrack.control.observer", "design_observer"),
     "ObserverDesign": ("singletrack.control.observer", "ObserverDesign"),
     "equilibria": ("singletrack.regional", "equilibria"),

@@ -71,6 +71,8 @@ ROOMS: tuple[Room, ...] = (
          "eq:equilibrium, eq:X_deltaRed0"),
     Room("response", "frequency response and the handling-test maneuvers"),
     Room("rational", "certified finite-order (rational) models of the exact loop, and the Padé comparison"),
+    Room("identification", "parameters from test logs and frequency responses: weighted least squares, intervals, "
+         "identifiability"),
     Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
     Room("singletrack", "the public names, each loaded on first use"),
