@@ -1,10 +1,14 @@
-"""Options and steps shared by the commands that run chunks on Dask (``chart``, ``basin``) and
-by those that take a feedback loop from the config (``chart``, ``basin``, ``phase``)."""
+"""Options and steps shared by the commands: the Dask options of the chunked runs (``chart``,
+``basin``), the loop options of ``basin`` and ``phase``, and the one text format of every
+command's report (:func:`number`, :func:`quantity`, :func:`table`): every number with its unit
+and a sensible precision, in tables that fit :data:`WIDTH` columns whatever the terminal."""
 
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
+import textwrap
 from pathlib import Path
 
 import click
@@ -12,7 +16,113 @@ import click
 from .app import loop_options as app_loop_options
 
 __all__ = ["dask_options", "loop_options", "choose_scheduler", "execution_from_cli",
-           "interrupt_note", "grid_outputs", "grid_summary"]
+           "interrupt_note", "grid_outputs", "grid_summary", "WIDTH", "number", "quantity", "table",
+           "paragraph"]
+
+#: the width of every text report [columns], whether stdout is a terminal or not
+WIDTH = 100
+
+#: a value printed where a number is missing (not computed, no crossing, no peak)
+MISSING = "—"
+
+
+def number(value, digits: int = 4) -> str:
+    """A number for a person: ``digits`` significant digits, no ``-0``, ``—`` for None.
+
+    Booleans print as ``yes``/``no``, integers as they are, a non-finite float as ``nan``/``inf``,
+    and a string is returned unchanged (a value that is already text, such as "> 10 Hz").
+    """
+    if value is None:
+        return MISSING
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    v = float(value)
+    if not math.isfinite(v):
+        return str(v)
+    return format(v + 0.0, f".{int(digits)}g")  # + 0.0: no "-0"
+
+
+def quantity(value, unit: str = "", digits: int = 4) -> str:
+    """``number(value)`` followed by its unit (none for ``-``, a missing value or a text value)."""
+    text = number(value, digits)
+    if not unit or unit == "-" or value is None or isinstance(value, (str, bool)):
+        return text
+    return f"{text} {unit}"
+
+
+def table(rows, headers=None, *, title: str | None = None, align: str | None = None, width: int = WIDTH) -> str:
+    """Rows of cells as a plain-text table no wider than ``width`` columns.
+
+    Parameters
+    ----------
+    rows : sequence of sequences
+        The cells; a cell that is not a string is formatted by :func:`number`.
+    headers : sequence of str, optional
+    title : str, optional
+        A line above the table (wrapped at ``width``).
+    align : str, optional
+        One letter per column, ``l`` or ``r`` (default: the first column left, the others right).
+        Only left-aligned (text) columns are wrapped to fit ``width``, at spaces; numbers are never
+        cut or wrapped, and no cell is truncated.
+
+    Returns
+    -------
+    str
+        The table, lines joined by newlines (no trailing newline).
+    """
+    cells = [[c if isinstance(c, str) else number(c) for c in row] for row in rows]
+    ncol = max([len(r) for r in cells] + [len(headers or ())])
+    cells = [list(r) + [""] * (ncol - len(r)) for r in cells]
+    head = None if headers is None else list(headers) + [""] * (ncol - len(headers))
+    align = (align or "l" + "r" * (ncol - 1)).ljust(ncol, "r")
+    sep = "  "
+
+    def widths():
+        return [max([len(line) for r in ([head] if head else []) + cells for line in r[j].split("\n")] or [0])
+                for j in range(ncol)]
+
+    w = widths()
+    over = sum(w) + len(sep) * (ncol - 1) - width
+    if over > 0:
+        text_cols = sorted((j for j in range(ncol) if align[j] == "l"), key=lambda j: -w[j])
+        for j in text_cols:
+            if over <= 0:
+                break
+            longest_word = max(len(x) for r in cells + ([head] if head else []) for x in (r[j].split() or [""]))
+            new = max(longest_word, w[j] - over, 8)
+            if new < w[j]:
+                for r in cells + ([head] if head else []):
+                    r[j] = "\n".join(textwrap.wrap(r[j], new, break_long_words=False)) or r[j]
+                over -= w[j] - new
+                w = widths()
+
+    def render(r):
+        parts = [c.split("\n") for c in r]
+        n = max(len(p) for p in parts)
+        out = []
+        for k in range(n):
+            line = [(p[k] if k < len(p) else "") for p in parts]
+            out.append(sep.join(x.ljust(w[j]) if align[j] == "l" else x.rjust(w[j])
+                                for j, x in enumerate(line)).rstrip())
+        return out
+
+    lines = [] if title is None else textwrap.wrap(title, width)
+    if head is not None:
+        lines += render(head)
+        lines.append(sep.join("─" * x for x in w))
+    for r in cells:
+        lines += render(r)
+    return "\n".join(lines)
+
+
+def paragraph(text: str, width: int = WIDTH, indent: str = "") -> str:
+    """``text`` wrapped at spaces to ``width`` columns (never inside a number or a word)."""
+    return "\n".join(textwrap.wrap(text, width, initial_indent=indent, subsequent_indent=indent + "  ",
+                                    break_long_words=False, break_on_hyphens=False))
 
 _DASK_OPTIONS = (
     click.option("--scheduler", default=None, metavar="ADDRESS",

@@ -22,7 +22,7 @@ from ..errors import SingletrackError
 from ..version import __version__
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_options",
-           "operating_point", "loop_options", "finish", "files_of"]
+           "operating_point", "loop_options", "finish", "files_of", "command_loop", "loop_report", "loop_text"]
 
 
 def emit_json(obj) -> None:
@@ -285,3 +285,49 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
         return Loop.of(None, 0.0, saturation, "open loop")
     source = {"gain": "--gain", "poles": "--poles"}.get(loop.source, loop.source)
     return Loop(loop.feedback, loop.saturation, source, loop.u_star)
+
+
+#: where a loop's gain came from (``Loop.source``) → the words of the report
+_SOURCES = {"controller.gain": "the config's controller", "controller.poles": "the config's controller (poles)",
+            "--gain": "the gain of --gain", "--poles": "the gain placing the poles of --poles",
+            "gain": "the given gain", "poles": "the given poles", "feedback": "the given feedback"}
+
+
+def loop_text(loop, observer=None) -> str:
+    """The loop of a command in words, the same in every command's text, JSON and figure title.
+
+    ``"open loop"``, or ``"closed loop with the config's controller (F = [[…], […]], δ_U = 0.02 s)"``
+    with the saturation and the observer where there are any
+    (:meth:`singletrack.control.resolve.Loop.describe`).
+
+    Parameters
+    ----------
+    loop : Loop
+        The resolved loop (:func:`command_loop`).
+    observer : ObserverDesign, optional
+        The observer whose estimate the feedback reads.
+    """
+    d = loop.describe()
+    if d["loop"] == "open":
+        return "open loop" + ("" if d["saturation"] is None else f" (steering limit {d['saturation']:.4g} rad)")
+    F = d["gain"]
+    gain = "[" + ", ".join("[" + ", ".join(f"{v + 0.0:.4g}" for v in row) + "]" for row in F) + "]"
+    parts = [f"F = {gain}", f"δ_U = {d['delay']:.4g} s"]
+    if d["saturation"] is not None:
+        parts.append(f"|δ| ≤ {d['saturation']:.4g} rad")
+    if observer is not None:
+        poles = ", ".join(f"{e.real + 0.0:.4g}" + (f"{e.imag:+.4g}j" if e.imag else "")
+                          for e in sorted(observer.eigenvalues, key=lambda e: (-e.real, -e.imag)))
+        parts.append(f"{observer.method} observer of {', '.join(observer.outputs)} (poles {poles} 1/s)")
+    src = _SOURCES.get(d["gain_source"], d["gain_source"])
+    return f"closed loop with {src} ({', '.join(parts)})"
+
+
+def loop_report(loop, observer=None) -> dict:
+    """The loop entries of a command's JSON: :meth:`~singletrack.control.resolve.Loop.describe`
+    (``loop``, ``gain``, ``delay``, ``saturation``, ``gain_source``), ``observer_outputs`` (None
+    without an observer) and ``loop_text`` (:func:`loop_text`)."""
+    d = loop.describe()
+    d["observer_outputs"] = None if observer is None else list(observer.outputs)
+    d["loop_text"] = loop_text(loop, observer)
+    return d

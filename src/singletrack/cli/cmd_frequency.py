@@ -2,7 +2,8 @@
 
 The loop and the operating point are chosen with the options of ``spectrum`` (the shared
 :func:`~singletrack.cli.app.op_options` and :func:`~singletrack.cli.app.loop_options`, resolved by
-:func:`singletrack.cli.cmd_spectrum._loop`). Registered on :data:`singletrack.cli.main`.
+:func:`~singletrack.cli.app.command_loop`), and the config's ``[observer]`` acts as in ``spectrum``:
+the same loop for the same config. Registered on :data:`singletrack.cli.main`.
 """
 
 from __future__ import annotations
@@ -48,33 +49,55 @@ class FloatList(click.Option):
         return ret
 
 
+#: the ISO 7401 metrics of the text report and the JSON's ``metric_units``, in order
+METRIC_UNITS = {
+    "yaw_rate_gain": "1/s", "lateral_acceleration_gain": "m/s^2/rad", "sideslip_gain": "rad/rad",
+    "yaw_rate_gain_handwheel": "(deg/s)/deg", "lateral_acceleration_gain_handwheel": "(m/s^2)/(100 deg)",
+    "resonance_frequency": "Hz", "peak_ratio": "-", "phase_lag_r_1hz": "deg", "phase_lag_ay_1hz": "deg",
+    "bandwidth_r": "Hz", "bandwidth_ay": "Hz"}
+
+#: the highest frequency searched for the resonance and the bandwidths [Hz]
+#: (:func:`singletrack.response.metrics.frequency_metrics`)
+SEARCH_MAX_HZ = 10.0
+
+
 def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None,
-                   outputs=("beta", "r", "ay", "Fy1", "Fy2")):
-    """(JSON dict, FrequencyResponse, metrics) of ``singletrack frequency`` for a config."""
+                   outputs=("beta", "r", "ay", "Fy1", "Fy2"), no_observer=False):
+    """(JSON dict, FrequencyResponse, metrics) of ``singletrack frequency`` for a config.
+
+    The loop is that of ``spectrum`` for the same config and options (the config's controller by
+    default, :func:`~singletrack.cli.app.command_loop`), with its ``[observer]`` when the table names
+    outputs (:func:`singletrack.control.resolve.resolve_observer`) unless ``no_observer``.
+    """
+    from ..control.resolve import Loop, resolve_observer
     from ..linearization import zero_equilibrium
     from ..model import SingleTrack
     from ..response.frequency import default_omega, frequency_response
     from ..response.metrics import frequency_metrics
-    from .cmd_spectrum import _loop
+    from .app import command_loop, loop_report
 
     model = SingleTrack(cfg.params)
     eq = zero_equilibrium(model) if eq is None else eq
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
-    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
+    lp = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
+                      poles=poles, delay=delay, equilibrium=eq)
+    lp = Loop.of(lp.gain, lp.delay, None, lp.source)  # a linearization: no saturation acts
+    ob = None if no_observer else resolve_observer(cfg["observer"], model, lp.gain, open_loop=open_loop,
+                                                   equilibrium=eq)
     w = default_omega() if omega is None else omega
-    fr = frequency_response(model, eq, omega=w, gain=F, delay=d, outputs=outputs)
+    fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob)
     ratio = cfg.params.vehicle.steering_ratio
-    met = {"full": frequency_metrics(fr.linearization, steering_ratio=ratio),
-           "reduced": frequency_metrics(fr.linearization, reduced=True, steering_ratio=ratio)}
+    met = {"full": frequency_metrics(fr.linearization, steering_ratio=ratio, f_max=SEARCH_MAX_HZ, observer=ob),
+           "reduced": frequency_metrics(fr.linearization, reduced=True, steering_ratio=ratio, f_max=SEARCH_MAX_HZ,
+                                        observer=ob)}
     out = fr.to_dict()
-    out["gain_source"] = source
+    out.update(loop_report(lp, ob))
+    if ob is not None:
+        out["observer"] = ob.to_dict()
     out["metrics"] = met
-    out["metric_units"] = {
-        "yaw_rate_gain": "1/s", "lateral_acceleration_gain": "m/s^2/rad", "sideslip_gain": "rad/rad",
-        "yaw_rate_gain_handwheel": "(deg/s)/deg", "lateral_acceleration_gain_handwheel": "(m/s^2)/(100 deg)",
-        "resonance_frequency": "Hz", "peak_ratio": "-", "phase_lag_r_1hz": "deg", "phase_lag_ay_1hz": "deg",
-        "bandwidth_r": "Hz", "bandwidth_ay": "Hz"}
+    out["metric_units"] = dict(METRIC_UNITS)
+    out["search_max_frequency"] = SEARCH_MAX_HZ
     return out, fr, met
 
 
@@ -86,9 +109,14 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
               help="Angular frequencies ω > 0 [rad/s] (default: 400 log-spaced from 0.01 to 100 Hz).")
 @click.option("--out", type=click.Path(file_okay=False), default=None,
               help="Folder for bode.png and frequency.nc.")
+@click.option("--no-observer", "no_observer", is_flag=True,
+              help="Feed back X itself even when the config has an [observer] section (as spectrum).")
 def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
-                  delay, omega, out):
+                  delay, omega, out, no_observer):
     """Exact steering frequency response of the full ODE-PDE, beside the reduced model's, with ISO 7401 metrics.
+
+    The loop is that of spectrum for the same config: the config's [controller] (and its
+    [observer], unless --no-observer) by default; --open-loop, --gain, --poles, --delay override it.
 
     Example: singletrack frequency --preset paper --open-loop --out freq1
     """
@@ -111,7 +139,7 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
             raise ConfigError("--omega", bad, "finite angular frequencies ω > 0 [rad/s]",
                               "The steady-state gains (ω = 0) are reported under `metrics`.")
     d, fr, met = frequency_dict(cfg, eq=eq, omega=w, open_loop=open_loop, closed_loop=closed_loop, gain=gain,
-                                poles=poles, delay=delay)
+                                poles=poles, delay=delay, no_observer=no_observer)
     if out is not None:
         from pathlib import Path
 
@@ -129,23 +157,30 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
     finish(as_json, d, lambda: _print(d), failed=not fr.success)
 
 
-def _fmt(v, spec=".4g"):
-    return "—" if v is None else format(v, spec)
+def metric_value(d, key, which="full"):
+    """The text of one ISO 7401 metric of ``d`` (the JSON): the number with its unit, or what its
+    absence means (no resonance, or a −3 dB crossing above the search band: "> 10 Hz")."""
+    from ._shared import quantity
+
+    v = d["metrics"][which].get(key)
+    if v is None and key.startswith("bandwidth_"):
+        return f"> {d['search_max_frequency']:g} Hz"
+    if v is None and key == "resonance_frequency":
+        return f"none below {d['search_max_frequency']:g} Hz"
+    return quantity(v, METRIC_UNITS[key])
+
+
+def frequency_text(d) -> str:
+    """The text report of ``singletrack frequency`` (and of ``maneuver frequency``'s exact response)."""
+    from ._shared import paragraph, table
+
+    rows = [[k, metric_value(d, k, "full"), metric_value(d, k, "reduced")] for k in METRIC_UNITS]
+    head = paragraph(f"ISO 7401 frequency response at v_x = {d['vx']:.4g} m/s, {d['loop_text']}")
+    w = np.asarray(d["omega"])
+    tail = paragraph(f"{w.size} frequencies from {w.min():.4g} to {w.max():.4g} rad/s; status {d['status']}: "
+                     f"{d['message']}")
+    return "\n".join([head, table(rows, ["metric", "full ODE-PDE", "reduced (τ_z → 0)"]), tail])
 
 
 def _print(d):
-    from rich.console import Console
-    from rich.table import Table
-
-    c = Console()
-    loop = "open loop" if d["loop"] == "open" else f"closed loop, δ_U = {d['delay']:g} s"
-    t = Table(title=f"ISO 7401 frequency response — v_x = {d['vx']:g} m/s, {loop}")
-    t.add_column("metric")
-    t.add_column("unit")
-    t.add_column("full ODE-PDE", justify="right")
-    t.add_column("reduced (τ_z → 0)", justify="right")
-    for k, unit in d["metric_units"].items():
-        t.add_row(k, unit, _fmt(d["metrics"]["full"][k]), _fmt(d["metrics"]["reduced"][k]))
-    c.print(t)
-    w = np.asarray(d["omega"])
-    c.print(f"{w.size} frequencies from {w.min():.4g} to {w.max():.4g} rad/s; status {d['status']}: {d['message']}")
+    click.echo(frequency_text(d))

@@ -17,6 +17,7 @@ from ..errors import ConfigError
 from .app import (
     command_loop,
     common_options,
+    loop_report,
     files_of,
     finish,
     load_from_cli,
@@ -26,14 +27,22 @@ from .app import (
     operating_point,
 )
 
-__all__ = ["spectrum_cmd", "spectrum_dict"]
+__all__ = ["spectrum_cmd", "spectrum_dict", "linear_loop"]
+
+
+def linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False):
+    """The loop of a linearization's loop options: :func:`~singletrack.cli.app.command_loop`, by
+    default the config's controller, without its saturation (which does not act on a linearization)."""
+    from ..control.resolve import Loop
+
+    loop = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
+                        poles=poles, delay=delay, equilibrium=eq)
+    return Loop.of(loop.gain, loop.delay, None, loop.source)
 
 
 def _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False):
-    """(F, δ_U, source) of a linearization's loop options: :func:`~singletrack.cli.app.command_loop`,
-    by default the config's controller."""
-    loop = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
-                        poles=poles, delay=delay, equilibrium=eq)
+    """(F, δ_U, source) of :func:`linear_loop`."""
+    loop = linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
     return loop.gain, loop.delay, loop.source
 
 
@@ -58,7 +67,8 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
     eq = zero_equilibrium(model) if eq is None else eq
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
-    F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
+    lp = linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
+    F, d, source = lp.gain, lp.delay, lp.source
     tol = float(cfg["chart"]["tolerance"]) if tol is None else tol
     if not (math.isfinite(tol) and tol > 0):
         raise ConfigError("--tolerance", tol, "a finite number > 0 [1/s]")
@@ -72,6 +82,7 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
         "tau_z": model.tau_z,
         "delay_margin": None,
     })
+    out.update({k: v for k, v in loop_report(lp, ob).items() if k not in ("gain", "delay")})
     if want_margin:
         if F is None:
             raise ConfigError("--delay-margin", True, "a closed loop (give --gain or --poles)",
@@ -130,39 +141,31 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
 
 
 def _print(d):
-    from rich.console import Console
-    from rich.table import Table
+    from ._shared import paragraph, table
 
-    c = Console()
-    title = (f"singletrack spectrum — v_x = {d['vx']:g} m/s, {d['loop']} loop"
-             + (f", δ_U = {d['delay']:g} s" if d["loop"] == "closed" else ""))
-    t = Table(title=title)
-    t.add_column("#", justify="right")
-    t.add_column("Re λ [1/s]", justify="right")
-    t.add_column("Im λ [1/s]", justify="right")
-    t.add_column("polished", justify="center")
-    for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"], strict=True), 1):
-        t.add_row(str(k), f"{re:.10g}", f"{im:.10g}", "yes" if pol else "no")
-    c.print(t)
+    out = []
+    rows = [[str(k), f"{re:.10g}", f"{im:.10g}", "yes" if pol else "no"]
+            for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"], strict=True), 1)]
+    out.append(paragraph(f"singletrack spectrum — v_x = {d['vx']:g} m/s, {d['loop_text']}"))
+    out.append(table(rows, ["#", "Re λ [1/s]", "Im λ [1/s]", "polished"], align="rrrl"))
     red = ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in d["reduced_eigenvalues"])
-    c.print(f"reduced model (τ_z → 0): {red} 1/s"
-            + (" (separation principle: controller and observer poles)" if "observer" in d else ""))
+    out.append(paragraph(f"reduced model (τ_z → 0): {red} 1/s"
+                         + (" (separation principle: controller and observer poles)" if "observer" in d else "")))
     if "observer" in d:
         o = d["observer"]
-        c.print(f"observer: {o['method']} on outputs {o['outputs']}, L = {np.round(np.asarray(o['L']), 6).tolist()}")
-    c.print(f"verdict: [bold]{d['verdict']}[/bold] (tolerance {d['tolerance']:g} 1/s); method {d['method']}; "
-            f"resolution n = {d['resolution']['n']} (check {d['resolution']['n_check']})"
-            + (f", delay line m = {d['resolution']['m']}" if d["resolution"]["m"] else "")
-            + f"; dropped {d['dropped']}; certified {d['certified']}")
-    if d["gain"] is not None:
-        F = np.asarray(d["gain"])
-        c.print(f"gain ({d['gain_source']}): [[{F[0, 0]:.6g}, {F[0, 1]:.6g}], [{F[1, 0]:.6g}, {F[1, 1]:.6g}]]")
+        out.append(paragraph(f"observer: {o['method']} on outputs {o['outputs']}, "
+                             f"L = {np.round(np.asarray(o['L']), 6).tolist()}"))
+    out.append(paragraph(f"verdict: {d['verdict']} (tolerance {d['tolerance']:g} 1/s); method {d['method']}; "
+                         f"resolution n = {d['resolution']['n']} (check {d['resolution']['n_check']})"
+                         + (f", delay line m = {d['resolution']['m']}" if d["resolution"]["m"] else "")
+                         + f"; dropped {d['dropped']}; certified {d['certified']}"))
     if "delay_margin_detail" in d:
         dm = d["delay_margin_detail"]
         if dm["delay_margin_infinite"]:
-            c.print("delay margin: infinite (no delay destabilizes the loop)")
+            out.append("delay margin: infinite (no delay destabilizes the loop)")
         else:
-            c.print(f"delay margin: {dm['delay_margin']:.10g} s at ω = {dm['crossing_frequency']:.10g} rad/s "
-                    f"(verified by route 1: {dm['verified']})")
+            out.append(paragraph(f"delay margin: {dm['delay_margin']:.10g} s at ω = {dm['crossing_frequency']:.10g} "
+                                 f"rad/s (verified by route 1: {dm['verified']})"))
     if d["message"] != "converged":
-        c.print(f"note: {d['message']}")
+        out.append(paragraph(f"note: {d['message']}"))
+    click.echo("\n".join(out))

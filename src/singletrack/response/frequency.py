@@ -23,6 +23,22 @@ with :math:`H(s) = \operatorname{diag}(H_1, H_2)` the exact tire transfer functi
 characteristic function whose zeros the spectrum computes. The **reduced** response (τ_z → 0,
 ``eq:X_deltaRed0``) replaces :math:`H(s)` by :math:`\tilde C(\alpha^*)`, with the same loop.
 
+**With an observer** (``docs/observer.md``) the feedback reads the estimate,
+:math:`U = U_{ol} + F\hat x(t - \delta_U)`, and the observer sees the applied steering and the
+exact output :math:`y = C_X X + C_F F_y` (:func:`singletrack.control.observer.output_split`):
+
+.. math::
+
+    \begin{pmatrix} sI - A_1 & -G_1 & 0 \\ -HA_2 & I & -HG_2K \\
+    -LC_X & -LC_F & sI - (\tilde A_1 - LC_y) - (\tilde G_1 - LD_y)K \end{pmatrix}
+    \begin{pmatrix}\hat X \\ \hat F \\ \hat{\hat x}\end{pmatrix}
+    = \begin{pmatrix} 0 \\ HG_2 \\ \tilde G_1 - LD_y \end{pmatrix}\hat U_{ol},
+    \qquad K = Fe^{-s\delta_U},
+
+the matrix of :mod:`singletrack.spectra.observed` (route 2), whose determinant the spectrum of the
+observer-based loop zeroes. For the reduced model the estimation error is not excited by the
+steering, so its response equals the state feedback's (the separation principle).
+
 Every evaluation is a closed form (uniform pressure) or a Gauss–Legendre quadrature to round-off,
 vectorized over the frequencies: 10⁴ frequencies take milliseconds.
 """
@@ -35,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import check_delay, check_gain
+from ..control.observer import ObserverDesign, output_split
 from ..errors import ConfigError
 from ..linearization import linearize
 from ..model import SingleTrack
@@ -81,7 +98,7 @@ def check_omega(omega, path: str = "omega") -> np.ndarray:
     return w
 
 
-def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]:
+def evaluate_response(lin, s, *, reduced: bool = False, observer=None) -> dict[str, np.ndarray]:
     r"""Transfer functions of every output at the Laplace variables ``s`` (module docstring).
 
     Parameters
@@ -92,6 +109,8 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
         Laplace variables (s = iω for the frequency response; s = 0 gives the steady gains).
     reduced : bool
         Use the quasi-static tire :math:`H = \tilde C(\alpha^*)` (τ_z → 0).
+    observer : ObserverDesign, optional
+        The feedback reads this observer's estimate (module docstring); ``lin`` must hold the gain.
 
     Returns
     -------
@@ -104,6 +123,8 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
         H = [np.full(s.shape, complex(ax.C)) for ax in lin.axles]
     else:
         H = [transfer_function(ax, s) for ax in lin.axles]
+    if observer is not None:
+        return _observed_response(lin, s, H, observer)
     z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
     Kx, Kd, A1, G1, G2 = lin.Kx, lin.Kd, lin.A1, lin.G1, lin.G2
     n = s.size
@@ -126,6 +147,51 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
         "Fy2": F[:, 1, :].T,
     }
     return out  # a_y = -(F1 + F2)/m as well (eq:rigid; the tests check the identity)
+
+
+def _outputs(lin, s, X, F) -> dict[str, np.ndarray]:
+    """The outputs of the states X and forces F (n, 2, inputs) at s: ``{output: (inputs, n)}``."""
+    vx = lin.model.params.vehicle.vx
+    return {"beta": X[:, 0, :].T, "r": X[:, 1, :].T, "ay": (vx * (s[:, None] * X[:, 0, :] + X[:, 1, :])).T,
+            "Fy1": F[:, 0, :].T, "Fy2": F[:, 1, :].T}
+
+
+def _observed_response(lin, s, H, ob) -> dict[str, np.ndarray]:
+    """The responses of the observer-based loop (module docstring), H the per-axle tire transfer functions."""
+    if not isinstance(ob, ObserverDesign):
+        raise ConfigError("observer", type(ob).__name__, "a singletrack.control.observer.ObserverDesign")
+    if lin.gain is None:
+        raise ConfigError("observer", list(ob.outputs), "an observer together with a controller gain",
+                          "An observer feeds its estimate to the state-feedback gain F: give [controller] "
+                          "gain or poles (or --gain / --poles).")
+    n = s.size
+    z = np.exp(-s * lin.delay) if lin.delayed else np.ones_like(s)
+    K = z[:, None, None] * lin.gain[None]                                        # (n, 2, 2)
+    CX, CF = output_split(ob.outputs, lin.model.params.vehicle.m)
+    Ao, Bo = ob.A - ob.L @ ob.C, ob.B - ob.L @ ob.D
+    Hd = np.zeros((n, 2, 2), dtype=complex)
+    Hd[:, 0, 0], Hd[:, 1, 1] = H
+    eye = np.eye(2)
+    M = np.zeros((n, 6, 6), dtype=complex)
+    M[:, 0:2, 0:2] = s[:, None, None] * eye - lin.A1
+    M[:, 0:2, 2:4] = -lin.G1
+    M[:, 2:4, 0:2] = -Hd @ lin.A2
+    M[:, 2:4, 2:4] = eye
+    M[:, 2:4, 4:6] = -Hd @ lin.G2 @ K
+    M[:, 4:6, 0:2] = -ob.L @ CX
+    M[:, 4:6, 2:4] = -ob.L @ CF
+    M[:, 4:6, 4:6] = s[:, None, None] * eye - Ao - Bo @ K
+    rhs = np.zeros((n, 6, 2), dtype=complex)
+    rhs[:, 2:4, :] = Hd @ lin.G2
+    rhs[:, 4:6, :] = Bo
+    # the forces in units of C̃ (column × C̃_i, row ÷ C̃_i), as the characteristic function balances them
+    c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
+    M[:, :, 2:4] *= c
+    M[:, 2:4, :] /= c[:, None]
+    rhs[:, 2:4, :] /= c[:, None]
+    with np.errstate(all="ignore"):
+        sol = np.linalg.solve(M, rhs)                                            # (n, 6, 2 inputs)
+    return _outputs(lin, s, sol[:, 0:2, :], sol[:, 2:4, :] * c[None, :, None])
 
 
 @dataclass(frozen=True)
@@ -157,6 +223,9 @@ class FrequencyResponse(GriddedResult):
     message : str
     linearization : LinearizedSystem or None
         The loop it was computed on (:meth:`evaluate` needs it; None for a loaded result).
+    observer : ObserverDesign or None
+        The observer whose estimate the feedback reads (None: the state itself); a loaded
+        result keeps its outputs only (``observer_outputs``).
     """
 
     omega: np.ndarray
@@ -172,6 +241,12 @@ class FrequencyResponse(GriddedResult):
     vx: float = 0.0
     tau_z: float = 0.0
     linearization: object = field(default=None, repr=False, compare=False)
+    observer: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def observer_outputs(self) -> list | None:
+        """The observer's measured outputs, None without an observer."""
+        return None if self.observer is None else list(self.observer.outputs)
 
     @property
     def frequency(self) -> np.ndarray:
@@ -195,7 +270,7 @@ class FrequencyResponse(GriddedResult):
             raise ConfigError("linearization", None, "the linearized loop of the response",
                               "A response read from a file has none: compute it with frequency_response().")
         w = check_omega(omega)
-        return evaluate_response(self.linearization, 1j * w, reduced=reduced)
+        return evaluate_response(self.linearization, 1j * w, reduced=reduced, observer=self.observer)
 
     def to_xarray(self):
         """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate.
@@ -267,7 +342,7 @@ class FrequencyResponse(GriddedResult):
                             "steady": self.steady_full[n][0], "unit": OUTPUTS[n][0]}
                         for n in self.outputs},
             "vx": self.vx, "tau_z": self.tau_z, "loop": "open" if self.gain is None else "closed",
-            "gain": self.gain, "delay": self.delay,
+            "gain": self.gain, "delay": self.delay, "observer_outputs": self.observer_outputs,
             "equilibrium": self.equilibrium.to_dict(),
         }
         if "delta2" in self.inputs:
@@ -277,7 +352,7 @@ class FrequencyResponse(GriddedResult):
 
 
 def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: float = 0.0,
-                       outputs=("beta", "r", "ay")) -> FrequencyResponse:
+                       outputs=("beta", "r", "ay"), observer=None) -> FrequencyResponse:
     """Exact frequency response of the full ODE-PDE, and beside it the reduced model's (module docstring).
 
     Parameters
@@ -294,6 +369,9 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
         Input delay δ_U ≥ 0 [s] of the feedback.
     outputs : sequence of str
         Any of ``beta``, ``r``, ``ay``, ``Fy1``, ``Fy2`` (:data:`OUTPUTS`).
+    observer : ObserverDesign, optional
+        The feedback reads this observer's estimate, U = U_ol + F x̂(t − δ_U) (module docstring;
+        :func:`singletrack.control.resolve.resolve_observer` designs it from an ``[observer]`` table).
 
     Returns
     -------
@@ -323,10 +401,11 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     lin = linearize(model, equilibrium, gain=F, delay=d)
     k = 2 if model.params.vehicle.chi == 1 else 1
     s = 1j * w
-    full = evaluate_response(lin, s)
-    red = evaluate_response(lin, s, reduced=True)
-    st_full = evaluate_response(lin, np.zeros(1))
-    st_red = evaluate_response(lin, np.zeros(1), reduced=True)
+    kw = {"observer": observer}
+    full = evaluate_response(lin, s, **kw)
+    red = evaluate_response(lin, s, reduced=True, **kw)
+    st_full = evaluate_response(lin, np.zeros(1), **kw)
+    st_red = evaluate_response(lin, np.zeros(1), reduced=True, **kw)
     pick = lambda d_: {o: np.ascontiguousarray(d_[o][:k]) for o in outputs}  # noqa: E731
     full, red = pick(full), pick(red)
     st_full = {o: st_full[o][:k, 0] for o in outputs}
@@ -343,7 +422,7 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     return FrequencyResponse(omega=w, full=full, reduced=red, outputs=outputs, inputs=INPUTS[:k],
                              steady_full=st_full, steady_reduced=st_red, gain=F, delay=d,
                              equilibrium=lin.equilibrium, vx=model.params.vehicle.vx, tau_z=model.tau_z,
-                             status=status, message=msg, linearization=lin)
+                             status=status, message=msg, linearization=lin, observer=observer)
 
 
 def read_netcdf(path):

@@ -63,7 +63,7 @@ def _refine(fun, f_lo, f_hi, target=None):
 
 
 def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | None = None, f_max: float = 10.0,
-                      n: int = 4000) -> dict:
+                      n: int = 4000, observer=None) -> dict:
     r"""ISO 7401 frequency-response characteristics from the exact transfer functions.
 
     Parameters
@@ -80,6 +80,9 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
     n : int
         Points of the logarithmic search grid from 1e-3 Hz to ``f_max`` (crossings and the peak
         are then refined by Brent's method on the exact response).
+    observer : ObserverDesign, optional
+        The loop feeds back this observer's estimate
+        (:func:`~singletrack.response.frequency.evaluate_response`).
 
     Returns
     -------
@@ -97,9 +100,10 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
         steering_ratio = lin.model.params.vehicle.steering_ratio
 
     def resp(f):
-        return evaluate_response(lin, 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float)), reduced=reduced)
+        return evaluate_response(lin, 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float)), reduced=reduced,
+                                 observer=observer)
 
-    st = evaluate_response(lin, np.zeros(1), reduced=reduced)
+    st = evaluate_response(lin, np.zeros(1), reduced=reduced, observer=observer)
     r0, ay0, b0 = st["r"][0, 0].real, st["ay"][0, 0].real, st["beta"][0, 0].real
     f = np.geomspace(1e-3, f_max, int(n))
     R = resp(f)
