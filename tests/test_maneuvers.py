@@ -280,19 +280,26 @@ def test_cli_sine_with_dwell_writes_a_figure_per_amplitude(tmp_path, loop_args):
     assert m["complete"] is False and m["runs_planned"] > 3
     assert m["full"]["pass"] is None and m["reduced"]["pass"] is None
     assert d["status"] == 1 and d["message"].startswith("incomplete: 3 of the series'")
+    # the series' A is the slowly increasing steer's (FMVSS 126 S7.6), the other A beside it
+    assert m["A_deg"] == m["A_slowly_increasing_deg"] and m["A_source"].startswith("slowly increasing steer")
+    assert m["full"]["runs"][0]["amplitude_deg"] == pytest.approx(1.5 * m["A_deg"], rel=1e-12)
+    assert m["A_relative_difference"] == pytest.approx(m["A_slowly_increasing_deg"] / m["A_equilibrium_deg"] - 1)
+    assert m["A_gap_flagged"] == (abs(m["A_relative_difference"]) > 0.10)
+    if loop_args:  # the bare vehicle: 18.2° against 10.7°, flagged in the message
+        assert m["A_gap_flagged"] and "differ by +70" in d["message"]
     # A by the equilibrium solver: the driver's steering A/i_s holds a steady 0.3 g turn, the
     # feedback F X* added in closed loop (the reduced right-hand side vanishes there)
     cfg = load_config(preset="paper", overrides=[f"vehicle.vx={80 / 3.6}"])
     model = SingleTrack(cfg.params)
     F = np.zeros((2, 2)) if m["gain"] is None else np.array(m["gain"])
-    U_ol = np.array([math.radians(m["A_deg"]) / m["steering_ratio"], 0.0])
+    U_ol = np.array([math.radians(m["A_equilibrium_deg"]) / m["steering_ratio"], 0.0])
     eq = equilibrium(model, lateral_acceleration=0.3 * G)
     assert np.max(np.abs(reduced_rhs(model, eq.X, U_ol + F @ eq.X))) < 1e-9
     if loop_args:
         assert equilibrium(model, U=U_ol).X[1] * 80 / 3.6 == pytest.approx(0.3 * G, rel=1e-9)
     else:
         assert abs(U_ol[0] - eq.U[0]) > 0.1 * abs(eq.U[0])       # the feedback carries part of the turn
-    assert m["A_slowly_increasing_deg"] > m["A_deg"]          # the ramp lags the steady state
+    assert m["A_slowly_increasing_deg"] > m["A_equilibrium_deg"]   # the ramp lags the steady state
     for f, red in zip(m["full"]["runs"], m["reduced"]["runs"], strict=True):
         assert f["ratio_1_00"] == pytest.approx(red["ratio_1_00"], abs=5e-3)
 

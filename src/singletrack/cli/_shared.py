@@ -47,11 +47,12 @@ def number(value, digits: int = 4) -> str:
 
 
 def quantity(value, unit: str = "", digits: int = 4) -> str:
-    """``number(value)`` followed by its unit (none for ``-``, a missing value or a text value)."""
+    """``number(value)`` followed by its unit (none for ``-``, a missing value or a text value; ``°``
+    written without a space)."""
     text = number(value, digits)
     if not unit or unit == "-" or value is None or isinstance(value, (str, bool)):
         return text
-    return f"{text} {unit}"
+    return f"{text}{unit}" if unit == "°" else f"{text} {unit}"
 
 
 def table(rows, headers=None, *, title: str | None = None, align: str | None = None, width: int = WIDTH) -> str:

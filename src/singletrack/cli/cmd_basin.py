@@ -17,7 +17,7 @@ from ._shared import (
     interrupt_note,
     loop_options,
 )
-from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, main
+from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, loop_report, main
 
 __all__ = ["basin_cmd"]
 
@@ -88,9 +88,11 @@ def basin_cmd(config, preset, sets, as_json, x_axis, y_axis, out, models, z0_tex
                     z0=_z0(z0_text), t_end=t_end, gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0),
                     refine=refine, execution=execution)
     d = grid_outputs(res, folder, "basin", "basin:plot_basin", no_plot)
+    d.update(loop_report(loop))
 
     def text():
         click.echo(grid_summary(d, res))
+        click.echo(f"loop: {d['loop_text']}")
         def line(c):
             return (f"{c['converged']} converged, {c['diverged']} diverged, {c['undecided']} undecided, "
                     f"{c['failed']} failed")

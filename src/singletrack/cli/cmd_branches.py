@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from .app import common_options, finish, load_from_cli, main
+from .app import common_options, finish, load_from_cli, loop_report, main
 
 __all__ = ["branches_cmd", "parse_speeds"]
 
@@ -62,7 +62,7 @@ def _text(s: dict) -> list[str]:
         return f"{x + 0.0:.6g}"  # + 0.0: no "-0"
 
     vx_sweep = s["parameter"] == "vx"
-    lines = [s["message"]]
+    lines = [f"loop: {s['loop_text']} (equilibria of a constant steering, the reduced model's types)", s["message"]]
     for b in s["branches"]:
         rng = (f"v_x ∈ [{g(b['vx'][0])}, {g(b['vx'][1])}] m/s" if vx_sweep else
                f"δ₁ ∈ [{g(b['delta1'][0])}, {g(b['delta1'][1])}] rad, a_y ∈ [{g(b['ay'][0])}, {g(b['ay'][1])}] m/s²")
@@ -142,7 +142,10 @@ def branches_cmd(config, preset, sets, as_json, parameter, values, delta1, alpha
         for name, plot in figures:
             plot(B).savefig(folder / name, dpi=150)
             files[name] = str(folder / name)
+    from ..control.resolve import Loop
+
     s = B.summary()
+    s.update(loop_report(Loop.of(None)))  # the branches of the vehicle's equilibria, open loop
     s["files"] = files
     finish(as_json, s, "\n".join(_text(s)), failed=not B.success)
 

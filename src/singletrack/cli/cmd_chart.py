@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 from ._shared import dask_options, execution_from_cli, grid_outputs, grid_summary, interrupt_note
-from .app import command_loop, common_options, finish, load_from_cli, loop_options, main
+from .app import command_loop, common_options, finish, load_from_cli, loop_options, loop_report, main
 
 __all__ = ["chart_cmd"]
 
@@ -83,10 +83,12 @@ def chart_cmd(config, preset, sets, as_json, x_axis, y_axis, out, scheduler, sch
     with interrupt_note(folder):
         res = stability_chart(cfg, x_axis, y_axis, execution=execution, cell=cell, gain=gain, delay=delay)
     d = grid_outputs(res, folder, "chart", "chart:plot_chart", no_plot)
+    d.update(loop_report(loop))
 
     def text():
         c = d["counts"]
         click.echo(grid_summary(d, res))
+        click.echo(f"loop: {d['loop_text']}")
         click.echo(f"full model: {c['stable']} stable, {c['unstable']} unstable, {c['marginal']} marginal, "
                    f"{c['unresolved']} unresolved; reduced model misses {c['full_unstable_reduced_stable']} "
                    f"unstable cells and flags {c['full_stable_reduced_unstable']} stable ones as unstable")

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..params import DEFAULT_PRESET
 from ..version import __version__
-from .app import common_options, finish, load_from_cli, main, op_options, operating_point
+from .app import common_options, finish, load_from_cli, loop_report, main, op_options, operating_point
 
 __all__ = ["analysis_dict"]
 
@@ -28,6 +28,7 @@ def config_cmd(config, preset, sets, as_json):
 def analysis_dict(cfg, eq=None):
     """The ``analyze`` JSON (docs/interfaces.md) for a config at an equilibrium."""
     from ..assumptions import check_assumptions
+    from ..control.resolve import Loop
     from ..model import SingleTrack
     from ..reduced import reduce, steering_tendency
 
@@ -49,6 +50,7 @@ def analysis_dict(cfg, eq=None):
         "status": red.equilibrium.status,
         "message": red.equilibrium.message,
         "version": __version__,
+        **loop_report(Loop.of(None)),  # the reduced model of the vehicle itself
     }
 
 
@@ -79,30 +81,28 @@ def _clean(v: float) -> float:
 
 
 def _print_analysis(d):
-    from rich.console import Console
-    from rich.table import Table
+    from ._shared import paragraph, table
 
-    c = Console()
-    t = Table(title=f"singletrack analyze — v_x = {d['vx']:g} m/s", show_header=False)
-    t.add_column(style="bold")
-    t.add_column()
+    rows = []
     eq = d["equilibrium"]
     z = {k: _clean(eq[k]) for k in ("beta", "r", "delta1", "delta2")}
-    t.add_row("equilibrium", f"β* = {z['beta']:.6g} rad, r* = {z['r']:.6g} rad/s, δ* = "
-              f"[{z['delta1']:.6g}, {z['delta2']:.6g}] rad ({eq['message']})")
-    t.add_row("cornering stiffness C̃", f"[{d['cornering_stiffness'][0]:.6g}, {d['cornering_stiffness'][1]:.6g}] N/rad")
-    t.add_row("understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} ({d['steering_tendency']})")
+    rows.append(["equilibrium", f"β* = {z['beta']:.6g} rad, r* = {z['r']:.6g} rad/s, δ* = "
+                 f"[{z['delta1']:.6g}, {z['delta2']:.6g}] rad ({eq['message']})"])
+    rows.append(["cornering stiffness C̃",
+                 f"[{d['cornering_stiffness'][0]:.6g}, {d['cornering_stiffness'][1]:.6g}] N/rad"])
+    rows.append(["understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} ({d['steering_tendency']})"])
     cs = d["critical_speed"]
-    t.add_row("critical speed", f"none ({d['steering_tendency']})" if cs is None or not math.isfinite(cs)
-              else f"{cs:.6g} m/s")
-    t.add_row("reduced eigenvalues", _fmt_eigs(d["reduced"]["eigenvalues"]) + " 1/s")
-    t.add_row("Hurwitz", str(d["reduced"]["hurwitz"]))
+    rows.append(["critical speed", f"none ({d['steering_tendency']})" if cs is None or not math.isfinite(cs)
+                 else f"{cs:.6g} m/s"])
+    rows.append(["reduced eigenvalues", _fmt_eigs(d["reduced"]["eigenvalues"]) + " 1/s"])
+    rows.append(["Hurwitz", str(d["reduced"]["hurwitz"])])
     tX = d["reduced"]["tau_X"]
-    t.add_row("τ_X, τ_z", f"{tX:.6g} s, {d['tau_z']:.6g} s" if tX else f"inf, {d['tau_z']:.6g} s")
-    t.add_row("τ_z/τ_X", f"{d['ratio_tau_z_tau_X']:.4g}")
+    rows.append(["τ_X, τ_z", f"{tX:.6g} s, {d['tau_z']:.6g} s" if tX else f"inf, {d['tau_z']:.6g} s"])
+    rows.append(["τ_z/τ_X", f"{d['ratio_tau_z_tau_X']:.4g}"])
     for k, v in d["assumptions"].items():
-        t.add_row(f"ass:{k}", ("holds — " if v["holds"] else "FAILS — ") + v["reason"])
-    c.print(t)
+        rows.append([f"ass:{k}", ("holds — " if v["holds"] else "FAILS — ") + v["reason"]])
+    click.echo(paragraph(f"singletrack analyze — v_x = {d['vx']:g} m/s, {d['loop_text']}"))
+    click.echo(table(rows, align="ll"))
 
 
 @main.command("design")
@@ -132,9 +132,16 @@ def design_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, pole
     out = d.to_dict()
     out.update({"reduced_eigenvalues_open": red.to_dict()["eigenvalues"], "tau_z": red.tau_z,
                 "equilibrium": eq.to_dict()})
+    from ..control.resolve import Loop
+
+    lp = Loop.of(d.F, 0.0, None, "design")
+    out.update({k: v for k, v in loop_report(lp).items() if k not in ("gain", "delay")})
 
     def text():
         F = d.F
+        from ._shared import paragraph
+
+        click.echo(paragraph(f"loop of the closed-loop poles: {out['loop_text']} (reduced model)"))
         click.echo(f"F = [[{F[0, 0]:.6g}, {F[0, 1]:.6g}], [{F[1, 0]:.6g}, {F[1, 1]:.6g}]]  (rad/rad, rad·s/rad)")
         click.echo(f"closed-loop reduced poles: {_fmt_eigs(out['closed_loop_eigenvalues'])} 1/s")
         click.echo(f"τ_X* = {d.tau_X_closed:.6g} s, τ_z/τ_X* = {d.ratio_closed:.4g}")

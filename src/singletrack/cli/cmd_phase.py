@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from ._shared import loop_options
-from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, main
+from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, loop_report, main
 
 __all__ = ["phase_cmd", "equilibria_cmd"]
 
@@ -67,8 +67,10 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
                "trajectories": {"reduced": len(P.reduced), "full": len(P.full)},
                "separatrices": len(P.separatrices),
                "files": {"phase.png": str(folder / "phase.png"), "phase.json": str(folder / "phase.json")}}
+    summary.update({k: v for k, v in loop_report(loop).items() if k != "loop"})  # "loop": the portrait's
 
     def text():
+        click.echo(f"loop: {summary['loop_text']}")
         for e in P.equilibria:
             click.echo(f"{e['type']:>15}: β* = {e['beta']:.6g} rad, r* = {e['r']:.6g} rad/s")
         click.echo(f"{len(P.reduced)} reduced and {len(P.full)} full trajectories, {len(P.separatrices)} separatrix "
@@ -86,6 +88,7 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
 @click.option("--no-spectra", is_flag=True, help="Skip the full model's spectra (faster).")
 def equilibria_cmd(config, preset, sets, as_json, delta1, delta2, beta_range, r_range, no_spectra):
     """Every equilibrium at a constant steering, with its type, reduced eigenvalues and full spectrum."""
+    from ..control.resolve import Loop
     from ..model import SingleTrack
     from ..regional import equilibria
 
@@ -95,9 +98,11 @@ def equilibria_cmd(config, preset, sets, as_json, delta1, delta2, beta_range, r_
     E = equilibria(SingleTrack(cfg.params), (delta1, delta2),
                    beta=None if beta_range is None else _range(beta_range, "--beta"),
                    r=None if r_range is None else _range(r_range, "--r"), spectra=not no_spectra)
+    open_loop = loop_report(Loop.of(None))
     if as_json:
-        finish(True, E.to_dict(), failed=not E.success)
+        finish(True, {**E.to_dict(), **open_loop}, failed=not E.success)
         return
+    click.echo(f"loop: {open_loop['loop_text']} (the equilibria of a constant steering)")
     click.echo(E.message)
     for p in E:
         ev = ", ".join(f"{e.real:.6g}{e.imag:+.3g}j" for e in sorted(p.reduced_eigenvalues, key=lambda e: -e.real))

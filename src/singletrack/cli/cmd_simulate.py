@@ -13,7 +13,20 @@ import sys
 
 import click
 
-from .app import common_options, files_of, finish, load_from_cli, main
+from .app import common_options, files_of, finish, load_from_cli, loop_report, main
+
+
+def run_loop(cfg, res):
+    """The loop a run applied (its resolved ``[controller]``), as a :class:`~singletrack.control.resolve.Loop`."""
+    from ..control.resolve import Loop
+
+    c = res.config.get("controller", {})
+    sat = c.get("saturation")
+    sat = None if sat in (None, "none") else float(sat)
+    if "gain" not in c:
+        return Loop.of(None, 0.0, sat)
+    src = "controller.poles" if "poles" in cfg["controller"] and "gain" not in cfg["controller"] else "controller.gain"
+    return Loop.of(c["gain"], c["delay"], sat, src, delay_initial=c.get("delay_initial", "zero"))
 
 
 @main.command("simulate")
@@ -30,10 +43,12 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
     res = simulate(cfg, progress=False if quiet else None)
     files = res.export(out, plot=not no_plot)
     summary = res.summary()
+    summary.update(loop_report(run_loop(cfg, res), res.config.get("observer")))
     summary["files"] = files_of(files, out)
 
     def text():
         click.echo(f"{'ok' if res.success else 'STOPPED'}: {res.message}")
+        click.echo(f"loop: {summary['loop_text']}")
         d1 = summary["max_abs_delta1_deg"]
         click.echo(f"scheme {res.scheme}, Δt = {res.grid['dt']:.4g} s, cells {res.grid['cells']}, "
                    f"{res.stats['steps']} steps in {res.stats['wall_time_s']:.3g} s")

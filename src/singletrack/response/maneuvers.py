@@ -50,7 +50,15 @@ from ..simulation import StopRule, prepare_run
 from ..spectra import spectrum
 from ..steady import equilibrium
 from .frequency import evaluate_response, frequency_response
-from .metrics import FMVSS126_LIMITS, G, crossing_time, sine_with_dwell_metrics, steady_circle_metrics, step_metrics
+from .metrics import (
+    FMVSS126_LIMITS,
+    LINEAR_TOLERANCE,
+    G,
+    crossing_time,
+    sine_with_dwell_metrics,
+    steady_circle_metrics,
+    step_metrics,
+)
 
 __all__ = ["ManeuverResult", "MANEUVERS", "step_maneuver", "frequency_maneuver", "sine_with_dwell_maneuver",
            "steady_circle_maneuver", "h1_estimate", "fmvss126_amplitudes", "FMVSS126", "ManeuverLoop",
@@ -393,7 +401,9 @@ def step_maneuver(cfg, *, delta=None, lateral_acceleration: float = 4.0, rise_ti
                "vx": model.params.vehicle.vx, "rise_time": rise_time, "t_end": t_end, **lp.describe()}
     units = {"t50": "s", "response_time_*": "s", "peak_response_time_*": "s", "overshoot_*": "-", "r_ss": "rad/s",
              "ay_ss": "m/s^2", "beta_ss": "rad", "yaw_rate_gain": "1/s", "lateral_acceleration_gain": "m/s^2/rad",
-             "tb_factor": "s deg", "delta": "rad"}
+             "tb_factor": "s deg", "delta": "rad", "delta_ss": "rad", "peak_r": "rad/s", "peak_ay": "m/s^2",
+             "delta_handwheel_deg": "deg", "vx": "m/s", "rise_time": "s", "t_end": "s",
+             "exact_zero_frequency_yaw_rate_gain": "1/s"}
     return ManeuverResult("step", metrics, [], [run], [red], {"profile": prof}, units, status, msg,
                           time.perf_counter() - wall)
 
@@ -556,14 +566,25 @@ def fmvss126_amplitudes(A_deg: float) -> list[float]:
     return amps
 
 
+#: the relative gap between the two A's of FMVSS 126 above which the series is flagged
+A_GAP_FLAG = 0.10
+
+#: where the sine-with-dwell series takes A from: the regulation's slowly increasing steer, or the
+#: equilibrium solver's steady 0.3 g turn
+A_SOURCES = ("slowly-increasing", "equilibrium")
+
+
 def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.2,
-                             max_runs: int | None = None, loop=None) -> ManeuverResult:
+                             max_runs: int | None = None, loop=None,
+                             a_source: str = "slowly-increasing") -> ManeuverResult:
     """FMVSS 126 sine with dwell, the whole amplitude series, full and reduced model.
 
-    1. A: the handwheel angle of a steady 0.3 g turn, from the equilibrium solver
-       (:func:`singletrack.steady.equilibrium`; in closed loop the driver's share δ* − (F X*)₁),
-       compared with a slowly increasing steer run (13.5 °/s at the handwheel; A is read where a_y
-       first reaches 0.3 g).
+    1. A (S7.6): the handwheel angle at which a slowly increasing steer (13.5 °/s at the
+       handwheel) first reaches a_y = 0.3 g, on the full model: the regulation's A, used for the
+       series by default. Beside it the angle of a steady 0.3 g turn from the equilibrium solver
+       (:func:`singletrack.steady.equilibrium`; in closed loop the driver's share δ* − (F X*)₁).
+       A gap above :data:`A_GAP_FLAG` between them is flagged (``A_gap_flagged``, status 1 and a
+       warning): the ramp is not slow enough for the vehicle to follow it quasi-statically.
     2. The runs 1.5A, 2A, … (:func:`fmvss126_amplitudes`) of the sine with dwell (0.7 Hz, 0.5 s),
        each followed 1.75 s past the completion of steer, with the S5.2 metrics
        (:func:`~singletrack.response.metrics.sine_with_dwell_metrics`).
@@ -579,8 +600,13 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
     loop : Loop or dict, optional
         The steering loop (:func:`maneuver_loop`; default the config's ``[controller]``): FMVSS 126
         certifies the vehicle with its stability control active.
+    a_source : {"slowly-increasing", "equilibrium"}
+        The A of the series: the slowly increasing steer's (the regulation's; the equilibrium's
+        when the ramp never reaches 0.3 g, with a note) or the equilibrium solver's.
     """
     cfg = _config(cfg)
+    if a_source not in A_SOURCES:
+        raise ConfigError("a_source", a_source, " or ".join(repr(a) for a in A_SOURCES))
 
     wall = time.perf_counter()
     c = FMVSS126
@@ -607,7 +633,20 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         return None if t03 is None else math.degrees(float(sis.value(t03)[0])) * ratio
 
     A_sis, A_sis_red = a_sis(sis_run), a_sis(sis_red)
-    amps = fmvss126_amplitudes(A_eq) if amplitudes is None else [float(a) for a in amplitudes]
+    notes = []
+    gap = None if A_sis is None else A_sis / A_eq - 1.0
+    if a_source == "slowly-increasing" and A_sis is not None:
+        A, a_from = A_sis, "slowly increasing steer (full model)"
+    else:
+        A, a_from = A_eq, "equilibrium solver (steady 0.3 g turn)"
+        if a_source == "slowly-increasing":
+            notes.append("the slowly increasing steer never reached 0.3 g: A from the equilibrium solver")
+    flagged = gap is not None and abs(gap) > A_GAP_FLAG
+    if flagged:
+        notes.append(f"A of the slowly increasing steer {A_sis:.4g}° and of the steady 0.3 g turn {A_eq:.4g}° "
+                     f"differ by {100 * gap:+.1f} % (more than {100 * A_GAP_FLAG:.0f} %): the series uses "
+                     f"A = {A:.4g}° ({a_from})")
+    amps = fmvss126_amplitudes(A) if amplitudes is None else [float(a) for a in amplitudes]
     planned = len(amps)
     if max_runs is not None:
         amps = amps[: int(max_runs)]
@@ -622,7 +661,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         d = math.radians(a) / ratio
         prof = SineWithDwell(d, 0.0, c["frequency"], c["dwell"], t0)
         run, red = _run_pair(model, prof, t_end, lp, 1e-3)
-        kw = dict(t_bos=t0, t_cos=prof.t_cos, t_reversal=prof.t_reversal, amplitude_ratio=a / A_eq)
+        kw = dict(t_bos=t0, t_cos=prof.t_cos, t_reversal=prof.t_reversal, amplitude_ratio=a / A)
         for res, rows in ((run, rows_full), (red, rows_red)):
             try:
                 row = sine_with_dwell_metrics(res.t, res.r, res.path[:, 2], **kw)
@@ -630,7 +669,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
                 row = {"pass": False, "error": str(e)}
             if res.status < 0:
                 row.update({"pass": False, "run_status": res.status, "run_message": res.message})
-            row.update({"amplitude_deg": a, "amplitude_over_A": a / A_eq, "delta_rad": d})
+            row.update({"amplitude_deg": a, "amplitude_over_A": a / A, "delta_rad": d})
             rows.append(row)
         for res, which in ((run, "full"), (red, "reduced")):
             if res.status < 0:
@@ -640,9 +679,9 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
     differs = [f"{a:.4g}° ({'pass' if f['pass'] else 'fail'} full, {'pass' if r['pass'] else 'fail'} reduced)"
                for a, f, r in zip(amps, rows_full, rows_red, strict=True) if f["pass"] != r["pass"]]
     metrics = {
-        "A_deg": A_eq, "A_equilibrium_deg": A_eq, "A_slowly_increasing_deg": A_sis,
-        "A_slowly_increasing_reduced_deg": A_sis_red,
-        "A_relative_difference": None if A_sis is None else A_sis / A_eq - 1.0,
+        "A_deg": A, "A_source": a_from, "A_equilibrium_deg": A_eq, "A_slowly_increasing_deg": A_sis,
+        "A_slowly_increasing_reduced_deg": A_sis_red, "A_relative_difference": gap,
+        "A_gap_flag_level": A_GAP_FLAG, "A_gap_flagged": flagged,
         "vx": model.params.vehicle.vx, "steering_ratio": ratio, "amplitudes_deg": amps,
         "limits": dict(FMVSS126_LIMITS), "t_bos": t0, "t_cos": unit.t_cos, **lp.describe(),
         # a series cut short (max_runs) has no verdict: None, said "incomplete"
@@ -657,6 +696,11 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         status = max(status, 1)  # a success with a remark: every run is right, the series is not whole
         msg = (f"incomplete: {len(amps)} of the series' {planned} amplitudes (max_runs = {max_runs}); FMVSS 126 "
                f"passes or fails only on the whole series" + ("" if msg == "ok" else f"; {msg}"))
+    if notes:
+        status = max(status, 1) if status >= 0 else status
+        for n_ in notes:
+            warnings.warn(n_, stacklevel=2)
+        msg = "; ".join(notes) if msg == "ok" else f"{msg}; " + "; ".join(notes)
     return ManeuverResult("sine-with-dwell", metrics, differs, runs, reds,
                           {"sis": sis_run, "sis_reduced": sis_red, "amplitudes": amps}, units, status, msg,
                           time.perf_counter() - wall)
@@ -737,12 +781,27 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
         raise ConfigError("steady-circle", len(rows), "at least three converged steady turns",
                           "Lower the speed or check the friction coefficients.")
     A = {k: np.array([r_[k] for r_ in rows]) for k in ("ay", "vx", "delta", "beta", "r")}
+    # the gradients: on the stable branch (never across a fold), in its linear range, beside l·K
+    stable_key = "full_stable" if stability else "reduced_stable"
+    stable = np.array([r_[stable_key] for r_ in rows])
+    fit = None if steer is not None else _gradient_points(cfg, base, rows, stable, radius)
+    C0 = zero_equilibrium(base).C
+    lK = v0.m * (v0.l2 * C0[1] - v0.l1 * C0[0]) / (l * C0[0] * C0[1])
     full = steady_circle_metrics(A["ay"], A["delta"], A["beta"], A["r"], vx=A["vx"],
-                                 steering_ratio=v0.steering_ratio, l=l)
+                                 steering_ratio=v0.steering_ratio, l=l, stable=stable, fit=fit, linear_gradient=lK)
     red_m = dict(full)
     if stability:
         full["stable_up_to"] = _stable_up_to(rows, "full_stable")
     red_m["stable_up_to"] = _stable_up_to(rows, "reduced_stable")
+    status, msg = 0, "ok"
+    if full["understeer_gradient_warning"]:
+        status = 1
+        msg = (f"the fitted understeer gradient {full['understeer_gradient_deg_per_g']:.4g} °/g differs from the "
+               f"linear value l·K = {full['understeer_gradient_linear_deg_per_g']:.4g} °/g by "
+               f"{100 * full['understeer_gradient_difference']:+.1f} % (more than "
+               f"{100 * LINEAR_TOLERANCE:.0f} %): the fit range {full['fit_range'][0]:.3g} to "
+               f"{full['fit_range'][1]:.3g} m/s² is not linear")
+        warnings.warn(msg, stacklevel=2)
     differs = [f"a_y = {r_['ay']:.4g} m/s²: full {r_.get('full_verdict')}, reduced "
                f"{'stable' if r_['reduced_stable'] else 'unstable'}" for r_ in rows
                if stability and r_["full_stable"] != r_["reduced_stable"]]
@@ -754,9 +813,38 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
                "steering_ratio": v0.steering_ratio, "wheelbase": l,
                "limit_reached": len(rows) < len(ays)}
     units = {"ay": "m/s^2", "delta": "rad", "beta": "rad", "understeer_gradient": "rad/(m/s^2)",
-             "understeer_gradient_deg_per_g": "deg/g", "max_lateral_acceleration": "m/s^2"}
-    return ManeuverResult("steady-circle", metrics, differs, [], [], {"points": rows}, units, 0, "ok",
+             "understeer_gradient_deg_per_g": "deg/g", "understeer_gradient_linear": "rad/(m/s^2)",
+             "understeer_gradient_linear_deg_per_g": "deg/g", "understeer_gradient_difference": "-",
+             "steering_gradient_handwheel_deg_per_g": "deg/g", "sideslip_gradient_deg_per_g": "deg/g",
+             "yaw_rate_gain": "1/s", "max_lateral_acceleration": "m/s^2", "linear_max": "m/s^2",
+             "fit_range": "m/s^2", "stable_up_to": "m/s^2", "vx": "m/s", "radius": "m", "wheelbase": "m"}
+    return ManeuverResult("steady-circle", metrics, differs, [], [], {"points": rows}, units, status, msg,
                           time.perf_counter() - wall)
+
+
+#: equilibria solved for ISO 4138's gradients: a_y halving from the end of the stable branch (or 0.4 g)
+GRADIENT_POINTS = 12
+
+
+def _gradient_points(cfg, base, rows, stable, radius) -> dict:
+    """Equilibria for the gradients of a constant-speed or constant-radius sweep: :data:`GRADIENT_POINTS`
+    values of a_y, each half the next, up to min(0.4 g, the last stable point before the first
+    unstable one) (the first point when none is stable). The tire's nonlinearity is of first order
+    in the slip (the kink of F̂ at α = 0), so the linear range lies at small a_y: the points resolve
+    it finer than the sweep."""
+    bad = np.flatnonzero(~stable)
+    last = (int(bad[0]) - 1) if bad.size else len(rows) - 1
+    top = min(0.4 * G, rows[max(last, 0)]["ay"])
+    out = {k: [] for k in ("ay", "delta", "beta", "r", "vx")}
+    for ay in top * 2.0 ** -np.arange(GRADIENT_POINTS - 1, -1, -1.0):
+        model = base if radius is None else _model(cfg, math.sqrt(ay * radius))
+        eq = equilibrium(model, lateral_acceleration=float(ay))
+        if not eq.success:
+            break
+        for k, v in (("ay", ay), ("delta", eq.U[0]), ("beta", eq.X[0]), ("r", eq.X[1]),
+                     ("vx", model.params.vehicle.vx)):
+            out[k].append(float(v))
+    return {k: np.array(v) for k, v in out.items()}
 
 
 def _stable_up_to(rows, key):

@@ -23,7 +23,7 @@ import numpy as np
 from .frequency import evaluate_response
 
 __all__ = ["frequency_metrics", "step_metrics", "sine_with_dwell_metrics", "steady_circle_metrics",
-           "G", "FMVSS126_LIMITS", "crossing_time"]
+           "G", "FMVSS126_LIMITS", "crossing_time", "linear_range", "LINEAR_TOLERANCE"]
 
 #: standard gravity [m/s²] (FMVSS 126 states 0.3 g; ISO 4138 plots a_y in m/s²)
 G = 9.80665
@@ -285,8 +285,30 @@ def sine_with_dwell_metrics(t, r, y, *, t_bos: float, t_cos: float, t_reversal: 
 # ------------------------------------------------------------------------------------------
 
 
-def steady_circle_metrics(ay, delta, beta, r, *, vx: float, steering_ratio: float, l: float,
-                          linear_max: float = 0.4 * G) -> dict:
+#: the linear range of ISO 4138's gradients: the local slope of δ − l/R against a_y stays within
+#: this fraction of its value at the smallest a_y; and the largest gap allowed between the fitted
+#: understeer gradient and the linear value l·K before a warning [-]
+LINEAR_TOLERANCE = 0.05
+
+
+def linear_range(ay, y, tolerance: float = LINEAR_TOLERANCE):
+    """The indices of the linear range of a curve y(a_y), a_y increasing: the first points up to the
+    last one where the local slope Δy/Δa_y is within ``tolerance`` of the first slope (at least
+    the first two points)."""
+    ay = np.asarray(ay, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if ay.size < 3:
+        return np.arange(ay.size)
+    slope = np.diff(y) / np.diff(ay)
+    ok = np.abs(slope / slope[0] - 1.0) <= tolerance if slope[0] != 0 else np.abs(slope) <= 0
+    bad = np.flatnonzero(~ok)
+    end = ay.size if bad.size == 0 else int(bad[0]) + 1  # slope k joins points k and k + 1
+    return np.arange(max(end, 2))
+
+
+def steady_circle_metrics(ay, delta, beta, r, *, vx, steering_ratio: float, l: float,
+                          linear_max: float = 0.4 * G, stable=None, fit=None, linear_gradient=None,
+                          tolerance: float = LINEAR_TOLERANCE) -> dict:
     r"""ISO 4138 characteristics of a steady-state sweep (ay increasing, from the equilibrium solver).
 
     Parameters
@@ -296,39 +318,67 @@ def steady_circle_metrics(ay, delta, beta, r, *, vx: float, steering_ratio: floa
         the converged equilibria, in increasing a_y.
     steering_ratio : float
         Handwheel to road-wheel ratio [-].
-    vx : float
-        Speed [m/s] (constant-speed test; the Ackermann angle is l/R = l r/v_x).
+    vx : float or array (n,)
+        Speed [m/s] (the Ackermann angle is l/R = l r/v_x).
     l : float
         Wheelbase l₁ + l₂ [m].
     linear_max : float
-        The understeer gradient is the slope dδ/da_y fitted over 0 < a_y ≤ ``linear_max``
-        (the linear range; ISO 4138 reports the gradient of the steer angle curve) [m/s²].
+        The gradients are fitted at most up to this a_y [m/s²] (0.4 g).
+    stable : array of bool (n,), optional
+        Stability of each point: the gradients are fitted on the stable branch only (the points
+        before the first unstable one), never across a fold.
+    fit : dict, optional
+        Denser equilibria for the gradients (keys ``ay``, ``delta``, ``beta``, ``r``, ``vx``; on the
+        stable branch, a_y increasing): fitted instead of the sweep's points.
+    linear_gradient : float, optional
+        The linear understeer gradient l·K from the cornering stiffnesses C̃ at straight running
+        [rad/(m/s²)] (K = m(l₂C̃₂ − l₁C̃₁)/(l²C̃₁C̃₂)), reported beside the fit.
+    tolerance : float
+        The linear range (:func:`linear_range`) and the largest relative gap between the fit and
+        ``linear_gradient`` before ``understeer_gradient_warning`` is set.
 
     Returns
     -------
     dict
-        ``understeer_gradient`` = dδ/da_y − d(l/R)/da_y [rad/(m/s²)] and in °/g, the
-        ``steering_gradient_handwheel`` [°/g of handwheel], ``sideslip_gradient`` [°/g],
-        ``yaw_rate_gain`` r/δ at the lowest a_y [1/s], ``max_lateral_acceleration`` [m/s²] of the
-        converged points, and ``folds``: indices where dδ/da_y changes sign (a fold of the
-        equilibrium branch: beyond it the steady state needs less steering, or none exists).
+        ``understeer_gradient`` = dδ/da_y − d(l/R)/da_y [rad/(m/s²)] and in °/g, fitted over the
+        linear range of the stable branch (``fit_range`` [m/s²], ``fit_points``); beside it
+        ``understeer_gradient_linear`` (l·K) in both units, ``understeer_gradient_difference``
+        (fit / l·K − 1) and ``understeer_gradient_warning``; the ``steering_gradient_handwheel``
+        [°/g of handwheel], ``sideslip_gradient`` [°/g], ``yaw_rate_gain`` r/δ at the lowest a_y
+        [1/s], ``max_lateral_acceleration`` [m/s²] of the converged points, and ``folds``: indices
+        where dδ/da_y changes sign (a fold of the equilibrium branch: beyond it the steady state
+        needs less steering, or none exists).
     """
     ay = np.asarray(ay, dtype=float)
     delta = np.asarray(delta, dtype=float)
     beta = np.asarray(beta, dtype=float)
     r = np.asarray(r, dtype=float)
-    lin = (ay > 0) & (ay <= linear_max)
-    if np.count_nonzero(lin) < 2:
-        lin = np.argsort(np.abs(ay))[:3]
-    kin = l * r / vx  # Ackermann steer angle l/R with R = v_x/r
-    p = np.polyfit(ay[lin], delta[lin], 1)
-    pk = np.polyfit(ay[lin], kin[lin], 1)
-    pb = np.polyfit(ay[lin], beta[lin], 1)
+    vxs = np.broadcast_to(np.asarray(vx, dtype=float), ay.shape)
+    if fit is not None:
+        fa, fd, fb, fr = (np.asarray(fit[k], dtype=float) for k in ("ay", "delta", "beta", "r"))
+        fv = np.broadcast_to(np.asarray(fit["vx"], dtype=float), fa.shape)
+        keep = (fa > 0) & (fa <= linear_max)
+    else:
+        fa, fd, fb, fr, fv = ay, delta, beta, r, vxs
+        keep = (ay > 0) & (ay <= linear_max)
+        if stable is not None:
+            st = np.asarray(stable, dtype=bool)
+            first_bad = np.flatnonzero(~st)
+            if first_bad.size:
+                keep &= np.arange(ay.size) < first_bad[0]
+    idx = np.flatnonzero(keep)
+    if idx.size < 2:
+        idx = np.argsort(np.abs(fa))[:3]
+    kin_f = l * fr / fv  # Ackermann steer angle l/R with R = v_x/r
+    lin = idx[linear_range(fa[idx], (fd - kin_f)[idx], tolerance)]
+    p = np.polyfit(fa[lin], fd[lin], 1)
+    pk = np.polyfit(fa[lin], kin_f[lin], 1)
+    pb = np.polyfit(fa[lin], fb[lin], 1)
     K = float(p[0] - pk[0])
     d = np.diff(delta)
     folds = [int(i + 1) for i in np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1]))]
     j0 = int(np.argmin(np.where(ay > 0, ay, np.inf)))
-    return {
+    out = {
         "understeer_gradient": K,
         "understeer_gradient_deg_per_g": math.degrees(K) * G,
         "steering_gradient_handwheel_deg_per_g": math.degrees(p[0]) * G * steering_ratio,
@@ -337,4 +387,13 @@ def steady_circle_metrics(ay, delta, beta, r, *, vx: float, steering_ratio: floa
         "max_lateral_acceleration": float(np.max(ay)),
         "folds": folds,
         "linear_max": linear_max,
+        "fit_range": [float(fa[lin].min()), float(fa[lin].max())],
+        "fit_points": int(lin.size),
     }
+    if linear_gradient is not None:
+        lk = float(linear_gradient)
+        gap = K / lk - 1.0 if lk != 0 else math.inf
+        out.update({"understeer_gradient_linear": lk, "understeer_gradient_linear_deg_per_g": math.degrees(lk) * G,
+                    "understeer_gradient_difference": gap,
+                    "understeer_gradient_warning": bool(abs(gap) > tolerance)})
+    return out
