@@ -37,7 +37,9 @@ __all__ = ["Axis", "parse_axis", "chart_keys"]
 _VEHICLE_NUM = ("vx", "m", "Iz", "l1", "l2")
 _TIRE_FIELDS = ("Fz", "L", "sigma0", "sigma1", "sigma2", "phi", "eps")  # plain dataclass fields
 _TIRE_LAWS = ("mu", "g")  # a number becomes a constant law
-_TIRE_CONFIG_ONLY = ("pressure_decay",)  # built through the config loader per cell
+#: built through the config loader for every cell: the exponential pressure's decay, and the data-sheet
+#: keys, which the loader maps onto σ0, φ and L (singletrack.config.tire_data, docs/vehicle.md)
+_TIRE_CONFIG_ONLY = ("pressure_decay", "cornering_stiffness", "relaxation_length", "contact_length")
 _NON_EIGEN_SECTIONS = ("initial", "input", "simulation")
 
 

@@ -48,7 +48,7 @@ from ..batch import (
     plan_chunks,
     progress_bar,
 )
-from ..checks import check_delay, check_key, check_poles
+from ..checks import check_delay, check_gain, check_key, check_poles
 from ..config import Config, params_to_dict
 from ..control.observer import design_observer
 from ..control.synthesis import design
@@ -74,15 +74,19 @@ _Y_AXES = {"poles": ("observer_pole_scale", "observer pole scale ρ [1/s]"),
 
 
 def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
-                  delay: float = 0.0, tol: float = 1e-6) -> dict:
-    """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``."""
+                  delay: float = 0.0, tol: float = 1e-6, controller_gain=None) -> dict:
+    """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``.
+
+    The state-feedback gain is ``controller_gain`` (2×2, the same at every speed) when given, else
+    the gain placing ``controller_poles`` on the reduced model at the cell's speed.
+    """
 
     out = {"max_real": math.nan, "max_imag": math.nan, "verdict": "unresolved", "separation_max_real": math.nan,
            "status": -1, "message": ""}
     try:
         m = SingleTrack(params)
         red = reduce(m)
-        F = design(red, controller_poles).F
+        F = design(red, controller_poles).F if controller_gain is None else np.asarray(controller_gain, float)
         if kind == "poles":
             ob = design_observer(m, red, outputs or ["r"], poles=[-y_value, -1.25 * y_value])
         else:
@@ -175,7 +179,8 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
             try:
                 c = spec.cell(spec.params.with_vx(float(spec.x.values[ix])), float(spec.y.values[iy]),
                               kind=st["kind"], outputs=st["outputs"], controller_poles=tuple(st["controller_poles"]),
-                              delay=st["delay"], tol=st["tol"])
+                              delay=st["delay"], tol=st["tol"],
+                              **({"controller_gain": st["controller_gain"]} if "controller_gain" in st else {}))
             except Exception as e:  # noqa: BLE001 - recorded per cell, see docstring
                 raised += 1
                 c = {"verdict": "unresolved", "status": CELL_RAISED,
@@ -315,7 +320,7 @@ class ObserverChartResult(BatchResult):
 
 def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
                    delay: float = 0.0, tol: float = 1e-6, execution: ExecutionOptions | None = None,
-                   cell: Callable = observer_cell, **deprecated) -> ObserverChartResult:
+                   cell: Callable = observer_cell, controller_gain=None, **deprecated) -> ObserverChartResult:
     """Max Re λ of the full observer-based loop over (v_x, y) (module docstring).
 
     Parameters
@@ -326,8 +331,9 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         Speeds [m/s].
     y : sequence of float
         Observer pole scale ρ [1/s] (``kind="poles"``) or log10 of the noise ratio q/n (``"kalman"``).
-    kind, outputs, controller_poles, delay, tol
-        The cell's design (:func:`observer_cell`).
+    kind, outputs, controller_poles, delay, tol, controller_gain
+        The cell's design (:func:`observer_cell`): a ``controller_gain`` F (2×2) is used at every
+        speed instead of the gain placing ``controller_poles``.
     execution : ExecutionOptions, optional
         Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`; ``out/chart.nc``,
         ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (one spectrum each:
@@ -367,6 +373,8 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         resolved = params_to_dict(params)
     settings = {"kind": kind, "outputs": None if outputs is None else [str(o) for o in outputs],
                 "controller_poles": [float(p) for p in controller_poles], "delay": float(delay), "tol": float(tol)}
+    if controller_gain is not None:  # only then: the checkpoint keys of the pole-placed charts stay as they were
+        settings["controller_gain"] = check_gain(controller_gain, "controller_gain", chi=params.vehicle.chi).tolist()
     spec = ObserverChartSpec(params=params, resolved=resolved, x=_Values("vx", vx), y=_Values(_Y_AXES[kind][0], y),
                              settings=settings, cell=cell)
     t_start = time.perf_counter()

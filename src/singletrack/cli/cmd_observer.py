@@ -51,6 +51,24 @@ def observer_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay):
     click.echo(f"observable: {ob.detectability.observable}, detectable: {ob.detectability.detectable}")
 
 
+def _chart_loop_text(gain, poles, delay, source) -> str:
+    """The observer chart's loop in words (the form of :func:`~singletrack.cli.app.loop_text`): a gain
+    at every speed, or the gain placing the reduced poles at each speed; the delay; the observer per cell."""
+    import numpy as np
+
+    from ..control.resolve import Loop
+    from .app import loop_text
+
+    if gain is not None:
+        text = loop_text(Loop.of(np.asarray(gain, float), delay, None, source))
+    else:
+        whose = {"--controller-poles": "--controller-poles", "controller.poles": "the config's controller",
+                 "default": "the chart's default (the config has no controller)"}[source]
+        text = (f"closed loop with F placing the reduced poles {poles[0]:g}, {poles[1]:g} 1/s at each speed "
+                f"({whose}; δ_U = {delay:.4g} s)")
+    return text + ", observer designed per cell"
+
+
 def _values(text: str, name: str, log: bool = False):
     """``LO:HI:N[:log]`` → the values (N ≥ 1; geometric with ``:log``)."""
     import numpy as np
@@ -76,9 +94,10 @@ def _values(text: str, name: str, log: bool = False):
 @click.option("--y", "y_axis", default=None, metavar="LO:HI:N[:log]",
               help="y values (default 5:200:6:log for poles [1/s], -2:4:7 for kalman).")
 @click.option("--outputs", default=None, metavar="r[,ay]", help="Measured outputs (default r; r,ay for kalman).")
-@click.option("--controller-poles", nargs=2, type=float, default=(-10.0, -15.0), show_default=True,
-              help="Reduced closed-loop poles of the gain designed at each speed [1/s].")
-@click.option("--delay", type=float, default=0.0, show_default=True, help="Input delay δ_U [s].")
+@click.option("--controller-poles", nargs=2, type=float, default=None,
+              help="Reduced closed-loop poles of the gain designed at each speed [1/s] (default: the config's "
+                   "[controller]: its gain at every speed, or its poles at each speed; -10 -15 without one).")
+@click.option("--delay", type=float, default=None, help="Input delay δ_U [s] (default: the config's controller.delay).")
 @click.option("--out", type=click.Path(file_okay=False), default="observer-chart", show_default=True,
               help="Output folder: chart.nc, chart.png, chart.log and checkpoints/.")
 @dask_options
@@ -88,9 +107,10 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
                        scheduler, scheduler_file, workers, serial, local, chunk, no_resume, no_progress, no_plot):
     """Chart of the observer-based loop: max Re λ of the full model over observer design × v_x.
 
-    Per cell a gain (reduced poles --controller-poles) and an observer are designed on the
-    reduced model at that speed; the cell is the rightmost eigenvalue of the full ODE-PDE loop
-    with the observer, beside the separation prediction. Runs on the chart's Dask machinery:
+    The controller is the config's [controller] (its gain F at every speed, or the gain placing
+    its poles at each speed) with its delay, unless --controller-poles / --delay are given; per
+    cell an observer is designed on the reduced model at that speed; the cell is the rightmost
+    eigenvalue of the full ODE-PDE loop with the observer, beside the separation prediction. Runs on the chart's Dask machinery:
     a local cluster for big grids (or --serial, --local, --scheduler), checkpoints in
     OUT/checkpoints (an interrupted chart resumes), OUT/chart.nc and OUT/chart.png. Example:
 
@@ -101,6 +121,7 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
     from pathlib import Path
 
     from ..charts.observer import observer_chart
+    from ..checks import check_delay, check_poles
 
     execution = execution_from_cli(out, serial=serial, local=local, scheduler=scheduler, scheduler_file=scheduler_file,
                                    workers=workers, no_resume=no_resume, no_progress=no_progress, chunk=chunk)
@@ -108,16 +129,32 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
     vx = _values(vx_axis, "--vx")
     y = _values(y_axis or ("5:200:6:log" if kind == "poles" else "-2:4:7"), "--y")
     outs = None if outputs is None else [o.strip() for o in outputs.split(",") if o.strip()]
+    sec = cfg["controller"]
+    gain = None
+    if controller_poles is not None:
+        poles, source = tuple(check_poles(list(controller_poles), "--controller-poles")), "--controller-poles"
+    elif "gain" in sec:
+        poles, gain, source = (-10.0, -15.0), sec["gain"], "controller.gain"
+    elif "poles" in sec:
+        poles, source = tuple(float(p) for p in sec["poles"]), "controller.poles"
+    else:
+        poles, source = (-10.0, -15.0), "default"
+    d_u = float(sec["delay"]) if delay is None else check_delay(delay, "--delay")
+    loop = _chart_loop_text(gain, poles, d_u, source)
     folder = Path(out)
     with interrupt_note(folder):
-        res = observer_chart(cfg, vx, y, kind=kind, outputs=outs, controller_poles=controller_poles, delay=delay,
-                             execution=execution)
+        res = observer_chart(cfg, vx, y, kind=kind, outputs=outs, controller_poles=poles, delay=d_u,
+                             execution=execution, controller_gain=gain)
     ds = res.to_xarray()
     files = {"chart.nc": str(folder / "chart.nc")}
     if not no_plot:
         from ..plotting.observer import plot_observer_chart
 
-        fig = plot_observer_chart(ds)
+        import textwrap
+
+        title = textwrap.fill(f"observer-based loop ({ds.attrs.get('kind')} observer of {ds.attrs.get('outputs')}), "
+                              f"{loop}; black: max Re λ = 0", 80, break_long_words=False)
+        fig = plot_observer_chart(ds, title=title)
         fig.savefig(folder / "chart.png", dpi=150)
         files["chart.png"] = str(folder / "chart.png")
     st = ds["status"].values
@@ -126,9 +163,11 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
               "unstable": int((ds["max_real"].values > 0).sum()), "files": files,
               "vx": ds["vx"].values.tolist(), "y": ds["y"].values.tolist(),
               "max_real": ds["max_real"].values.tolist(),
-              "separation_max_real": ds["separation_max_real"].values.tolist()})
+              "separation_max_real": ds["separation_max_real"].values.tolist(),
+              "loop": "closed", "gain": gain, "delay": d_u, "gain_source": source, "loop_text": loop})
 
     def text():
+        click.echo(f"loop: {loop}")
         click.echo(f"{d['cells']} cells ({y.size} × {vx.size}) in {d['wall_time_s']:.3g} s on {d['execution']}: "
                    f"{d['chunks_computed']} chunks computed, {d['chunks_resumed']} resumed from checkpoints")
         click.echo(f"full loop unstable in {d['unstable']} cells; {d['cells_failed']} cells failed, "

@@ -282,14 +282,81 @@ def _types_along(model, alpha):
     return np.array(out, dtype=object)
 
 
-def _folds(branches):
+def _type_function(a: str, b: str):
+    """The function of the reduced Jacobian J whose sign changes between the types ``a`` and ``b``:
+    det J (a real eigenvalue through 0: a saddle on one side, the fold of δ₁), tr J (a complex pair
+    through the imaginary axis), or the discriminant tr² − 4 det (a node becoming a focus); None
+    when the change is none of these (a non-hyperbolic point)."""
+    if "non-hyperbolic" in (a, b):
+        return None
+    if (a == "saddle") != (b == "saddle"):
+        return lambda J: float(np.linalg.det(J))
+    if a.split()[0] != b.split()[0]:
+        return lambda J: float(np.trace(J))
+    return lambda J: float(np.trace(J) ** 2 - 4.0 * np.linalg.det(J))
+
+
+def _refine_change(model, b, k, fn, delta2: float = 0.0):
+    """The point between the branch points k and k + 1 where ``fn`` of the reduced Jacobian vanishes
+    (a branch in the steering, parametrized by α₂): (δ₁, β, r, a_y) there, or None.
+
+    Along the branch α₁(α₂) solves F̂₁(α₁) = (l₂/l₁)F̂₂(α₂) (the exact steady forces of
+    :func:`~singletrack.steady.steady_state`), and the change of type is the root in α₂ of
+    ``fn(Ã₁(α₁(α₂), α₂))`` (``eq:A1tilde``), by Brent's method: a fold in δ₁ is a root of det Ã₁,
+    located to round-off rather than at a grid point (an odd-symmetric model gets symmetric folds).
+    """
+    from scipy.optimize import brentq
+
+    v = model.params.vehicle
+    lo2, hi2 = float(b.alpha[k, 1]), float(b.alpha[k + 1, 1])
+    a1k, a1n = float(b.alpha[k, 0]), float(b.alpha[k + 1, 0])
+    w = abs(a1n - a1k) + 1e-12
+
+    def front(a1, a2):
+        return steady_state(model, np.array([[a1, a2]])).Fy[0]
+
+    def alpha1(a2):
+        t = front(0.0, a2)[1] * v.l2 / v.l1
+        guess = a1k + (a1n - a1k) * (a2 - lo2) / (hi2 - lo2) if hi2 != lo2 else a1k
+        lo1, hi1 = guess - 2.0 * w, guess + 2.0 * w
+        h = lambda a1: front(a1, a2)[0] - t  # noqa: E731
+        if h(lo1) * h(hi1) > 0:
+            raise ValueError("no bracket of α₁")
+        return brentq(h, lo1, hi1, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+
+    def g(a2):
+        C = steady_state(model, np.array([[alpha1(a2), a2]])).C[0]
+        return fn(reduced_jacobian(model, C))
+
+    try:
+        if g(lo2) * g(hi2) > 0:
+            return None
+        a2 = brentq(g, lo2, hi2, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        a1 = alpha1(a2)
+    except ValueError:
+        return None
+    r = -front(a1, a2)[1] / (v.m * v.vx * v.l1 / (v.l1 + v.l2))  # as in _in_slip: r = −F̂₂/w₂
+    beta = a2 + v.l2 * r / v.vx + v.chi * delta2
+    d1 = beta + v.l1 * r / v.vx - a1
+    return {"delta1": float(d1), "beta": float(beta), "r": float(r), "ay": float(v.vx * r), "vx": float(v.vx),
+            "alpha1": float(a1), "alpha2": float(a2)}
+
+
+def _folds(branches, model=None, delta2: float = 0.0):
+    """The changes of type along each branch; with ``model`` (branches in the steering) each is
+    refined to the root between its two grid points (:func:`_refine_change`, ``refined`` True)."""
     out = []
     for i, b in enumerate(branches):
         t, st = b.types, b.stable
         for k in np.nonzero(t[1:] != t[:-1])[0]:
-            out.append({"branch": i, "index": int(k), "delta1": float(b.delta1[k]), "beta": float(b.beta[k]),
-                        "r": float(b.r[k]), "ay": float(b.ay[k]), "vx": float(b.vx[k]), "from": str(t[k]),
-                        "to": str(t[k + 1]), "stability_changes": bool(st[k] != st[k + 1])})
+            f = {"branch": i, "index": int(k), "delta1": float(b.delta1[k]), "beta": float(b.beta[k]),
+                 "r": float(b.r[k]), "ay": float(b.ay[k]), "vx": float(b.vx[k]), "from": str(t[k]),
+                 "to": str(t[k + 1]), "stability_changes": bool(st[k] != st[k + 1]), "refined": False}
+            fn = None if model is None else _type_function(str(t[k]), str(t[k + 1]))
+            ref = None if fn is None else _refine_change(model, b, int(k), fn, delta2)
+            if ref is not None:
+                f.update({n: ref[n] for n in _VARS}, refined=True)
+            out.append(f)
     return out
 
 
@@ -439,7 +506,7 @@ def equilibrium_branches(model: SingleTrack, parameter: str = "delta1", values=N
         settings.update({k: [float(x) for x in v] for k, v in (("delta1_range", delta1_range),
                                                                  ("ay_range", ay_range)) if v is not None})
         br = _in_slip(model, alpha_max, n, float(delta2), delta1_range, ay_range)
-    folds = _folds(br)
+    folds = _folds(br, model if parameter != "vx" else None, float(delta2))
     msg = (f"{len(br)} branch{'' if len(br) == 1 else 'es'}, {len(folds)} change{'' if len(folds) == 1 else 's'} "
            f"of type along {'it' if len(br) == 1 else 'them'}")
     return EquilibriumBranches(parameter, tuple(br), folds, settings=settings,
