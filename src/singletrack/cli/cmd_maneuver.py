@@ -318,8 +318,8 @@ def maneuver_text(d) -> str:
                          quantity(r["max_abs_phase_difference_to_full_deg"], "°")])
         out.append(table(rows, ["output", "H1 gain error", "phase error", "min coherence", "reduced gain",
                                 "reduced phase"]))
-        out.append("errors: max |H1/G − 1| and max |arg(H1/G)| against the exact full response G; "
-                   "reduced: its difference to G")
+        out.append(paragraph("errors: max |H1/G − 1| and max |arg(H1/G)| against the exact full response G; "
+                             "reduced: its difference to G"))
     elif d["maneuver"] == "sine-with-dwell":
         gap = m["A_relative_difference"]
         out.append(paragraph(
