@@ -171,7 +171,7 @@ def test_sine_with_dwell_text_gives_each_verdict_with_its_margin():
          "verdict_differs": ["120° (fail full, pass reduced)"]}
     text = maneuver_text(d).replace("…", "")
     check_lines(text)
-    assert "FAIL: 1.75 s 0.27 not ≤ 0.2" in text
+    assert "FAIL: 1.75 s 0.27 > 0.2" in text
     assert "pass (closest: 1.75 s 0.15 ≤ 0.2)" in text
     assert "full ODE-PDE: series FAIL" in text and "reduced (τ_z → 0): series pass" in text
     assert "A = 20° handwheel from the slowly increasing steer" in text and "FLAGGED" in text

@@ -272,18 +272,19 @@ def _swd_run(row: dict, lim: dict) -> list[str]:
     if "error" in row or row.get("ratio_1_00") is None:
         return [number(row["amplitude_deg"]), number(row["amplitude_over_A"], 3), "—", "—", "—",
                 f"FAIL: {row.get('run_message') or row.get('error', 'no metrics')}"]
-    crit = [("1.00 s", row["ratio_1_00"], lim["ratio_1_00"], row["pass_ratio_1_00"], "≤"),
-            ("1.75 s", row["ratio_1_75"], lim["ratio_1_75"], row["pass_ratio_1_75"], "≤")]
+    crit = [("1.00 s", row["ratio_1_00"], lim["ratio_1_00"], row["pass_ratio_1_00"], "≤", ">"),
+            ("1.75 s", row["ratio_1_75"], lim["ratio_1_75"], row["pass_ratio_1_75"], "≤", ">")]
     if row["pass_responsiveness"] is not None:
-        crit.append(("Y", row["lateral_displacement"], lim["lateral_displacement"], row["pass_responsiveness"], "≥"))
+        crit.append(("Y", row["lateral_displacement"], lim["lateral_displacement"], row["pass_responsiveness"], "≥",
+                     "<"))
     failed = [c for c in crit if not c[3]]
     if row.get("run_status", 0) < 0:
         why = f"FAIL: {row.get('run_message', 'the run stopped')}"
     elif failed:
-        why = "FAIL: " + ", ".join(f"{n} {number(v, 3)} not {op} {number(lm, 3)}" for n, v, lm, _, op in failed)
+        why = "FAIL: " + ", ".join(f"{n} {number(v, 3)} {bad} {number(lm, 3)}" for n, v, lm, _, _, bad in failed)
     else:
         # the closest criterion: the smallest margin relative to its limit
-        n, v, lm, _, op = min(crit, key=lambda c: abs(c[2] - c[1]) / c[2])
+        n, v, lm, _, op, _ = min(crit, key=lambda c: abs(c[2] - c[1]) / c[2])
         why = f"pass (closest: {n} {number(v, 3)} {op} {number(lm, 3)})"
     return [number(row["amplitude_deg"]), number(row["amplitude_over_A"], 3), number(row["ratio_1_00"], 3),
             number(row["ratio_1_75"], 3), number(row["lateral_displacement"], 3), why]
@@ -333,7 +334,7 @@ def maneuver_text(d) -> str:
         out.append(paragraph(f"limits (S5.2): r(COS + 1.00 s)/ψ̇_peak ≤ {lim['ratio_1_00']:g}, r(COS + 1.75 s)/ψ̇_peak "
                              f"≤ {lim['ratio_1_75']:g}, Y(BOS + 1.07 s) ≥ {lim['lateral_displacement']:g} m from "
                              f"{lim['responsiveness_from']:g}A on"))
-        hdr = ["amplitude [°]", "/A", "ratio 1.00 s", "ratio 1.75 s", "Y [m]", "verdict"]
+        hdr = ["amp. [°]", "/A", "ratio 1.00", "ratio 1.75", "Y [m]", "verdict"]
         for which, mm in (("full ODE-PDE", full), ("reduced (τ_z → 0)", red)):
             out.append(f"{which}: series {_verdict(mm['pass'])}"
                        + ("" if m["complete"] else f" ({len(mm['runs'])} of {m['runs_planned']} runs)"))

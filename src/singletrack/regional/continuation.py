@@ -141,8 +141,10 @@ class EquilibriumBranches(Outcome, GriddedResult):
     branches : tuple of Branch
     folds : list of dict
         Points where the type changes along a branch: ``branch`` (its index), ``index`` (the
-        last point of the old type), ``delta1``, ``beta``, ``r``, ``ay``, ``vx`` at that point,
-        ``from`` and ``to`` (the types) and ``stability_changes`` (stable on one side only).
+        last point of the old type), ``delta1``, ``beta``, ``r``, ``ay``, ``vx`` at the change,
+        ``from`` and ``to`` (the types), ``stability_changes`` (stable on one side only) and
+        ``refined``: the values are those of the root between the points ``index`` and
+        ``index + 1`` (:func:`_refine_change`; in the steering), else of the point ``index``.
         A fold in δ₁ (two equilibria merge) is such a point: a real eigenvalue of Ã₁ crosses 0.
     settings : dict
         The arguments of the continuation (``alpha_max``, ``n``, ``delta1``, ``delta2``, ``values``).
@@ -199,7 +201,7 @@ class EquilibriumBranches(Outcome, GriddedResult):
         Per point: ``branch`` (coordinate: the branch index), ``delta1``, ``beta``, ``r``, ``ay``,
         ``vx``, ``alpha`` (on ``axle``), ``type`` and ``stable`` (1 where the reduced model is
         stable, ``eq:A1tilde``). Per fold: ``fold_branch``, ``fold_index`` (the point within its
-        branch), ``fold_delta1``, …, ``fold_from``, ``fold_to``, ``fold_stability_changes``.
+        branch), ``fold_delta1``, …, ``fold_from``, ``fold_to``, ``fold_stability_changes``, ``fold_refined``.
         Attributes: ``parameter``, ``status``, ``message``, ``settings`` and ``extra`` (JSON),
         ``config_toml`` (:data:`~singletrack.protocol.ATTR_CONFIG`: TOML) and
         ``singletrack_version``.
@@ -232,6 +234,9 @@ class EquilibriumBranches(Outcome, GriddedResult):
                                  {"long_name": f"type {'before' if k == 'from' else 'after'} the change"})
         data["fold_stability_changes"] = ("fold", np.array([f["stability_changes"] for f in F], dtype=np.int8),
                                           {"long_name": "stable on one side of the change only"})
+        data["fold_refined"] = ("fold", np.array([f.get("refined", False) for f in F], dtype=np.int8),
+                                {"long_name": "located at the root between two branch points (1) or at the "
+                                              "last point before the change (0)"})
         return xr.Dataset(
             data, coords={"branch": ("point", idx.astype(np.int64), {"long_name": "branch index"}),
                           "axle": ["front", "rear"]},
@@ -254,7 +259,8 @@ class EquilibriumBranches(Outcome, GriddedResult):
             f = {"branch": int(ds["fold_branch"].values[j]), "index": int(ds["fold_index"].values[j])}
             f.update({k: float(ds[f"fold_{k}"].values[j]) for k in _VARS})
             f.update({"from": str(ds["fold_from"].values[j]), "to": str(ds["fold_to"].values[j]),
-                      "stability_changes": bool(ds["fold_stability_changes"].values[j])})
+                      "stability_changes": bool(ds["fold_stability_changes"].values[j]),
+                      "refined": bool(ds["fold_refined"].values[j]) if "fold_refined" in ds else False})
             folds.append(f)
         a = ds.attrs
         return cls(str(a["parameter"]), tuple(branches), folds, settings=read_json_attr(a["settings"]),

@@ -672,8 +672,8 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
             row.update({"amplitude_deg": a, "amplitude_over_A": a / A, "delta_rad": d})
             rows.append(row)
         for res, which in ((run, "full"), (red, "reduced")):
-            if res.status < 0:
-                msgs.append(f"{a:.4g}° ({which}): {res.message}")
+            if res.status < 0:  # each run's own message is in its row (run_message)
+                msgs.append(f"{a:.4g}° {which} at t = {res.t[-1]:.4g} s" if res.t.size else f"{a:.4g}° {which}")
         runs.append(run)
         reds.append(red)
     differs = [f"{a:.4g}° ({'pass' if f['pass'] else 'fail'} full, {'pass' if r['pass'] else 'fail'} reduced)"
@@ -691,7 +691,8 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
     }
     units = {"A_deg": "deg (handwheel)", "amplitude_deg": "deg (handwheel)", "peak_yaw_rate": "rad/s",
              "ratio_1_00": "-", "ratio_1_75": "-", "lateral_displacement": "m", "vx": "m/s"}
-    msg = "ok" if not msgs else "some runs stopped early (spin or divergence): " + "; ".join(msgs)
+    msg = "ok" if not msgs else ("some runs stopped early (a spin or a divergence; each run's message in its row): "
+                                 + ", ".join(msgs))
     if not complete:
         status = max(status, 1)  # a success with a remark: every run is right, the series is not whole
         msg = (f"incomplete: {len(amps)} of the series' {planned} amplitudes (max_runs = {max_runs}); FMVSS 126 "
