@@ -110,9 +110,10 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
     The controller is the config's [controller] (its gain F at every speed, or the gain placing
     its poles at each speed) with its delay, unless --controller-poles / --delay are given; per
     cell an observer is designed on the reduced model at that speed; the cell is the rightmost
-    eigenvalue of the full ODE-PDE loop with the observer, beside the separation prediction. Runs on the chart's Dask machinery:
-    a local cluster for big grids (or --serial, --local, --scheduler), checkpoints in
-    OUT/checkpoints (an interrupted chart resumes), OUT/chart.nc and OUT/chart.png. Example:
+    eigenvalue of the full ODE-PDE loop with the observer, beside the separation prediction.
+    Runs on the chart's Dask machinery: a local cluster for big grids (or --serial, --local,
+    --scheduler), checkpoints in OUT/checkpoints (an interrupted chart resumes), OUT/chart.nc
+    and OUT/chart.png. Example:
 
     \b
         singletrack observer-chart --vx 1:60:12:log --y 5:200:6:log --out observer-chart
@@ -148,9 +149,9 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
     ds = res.to_xarray()
     files = {"chart.nc": str(folder / "chart.nc")}
     if not no_plot:
-        from ..plotting.observer import plot_observer_chart
-
         import textwrap
+
+        from ..plotting.observer import plot_observer_chart
 
         title = textwrap.fill(f"observer-based loop ({ds.attrs.get('kind')} observer of {ds.attrs.get('outputs')}), "
                               f"{loop}; black: max Re λ = 0", 80, break_long_words=False)

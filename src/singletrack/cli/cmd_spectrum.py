@@ -17,11 +17,11 @@ from ..errors import ConfigError
 from .app import (
     command_loop,
     common_options,
-    loop_report,
     files_of,
     finish,
     load_from_cli,
     loop_options,
+    loop_report,
     main,
     op_options,
     operating_point,
