@@ -244,3 +244,32 @@ def test_cli_frequency_bad_input_exits_2(args):
     r = CliRunner().invoke(main, ["frequency", *args])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output
+
+
+def test_observer_based_response_separation_steady_gain_and_poles():
+    """With an observer of r the reduced response is the state feedback's (the error is not excited
+    by the steering) and so is the steady gain of the full one (H(0) = C̃); the full response has its
+    poles at the observer-based loop's eigenvalues (spectrum(..., observer=))."""
+    from singletrack.control.observer import design_observer
+    from singletrack.reduced import reduce
+    from singletrack.response.frequency import evaluate_response
+
+    model = SingleTrack(paper())
+    ob = design_observer(model, reduce(model), ["r"], poles=[-20.0, -25.0])
+    w = 2 * math.pi * np.geomspace(0.05, 20.0, 60)
+    a = frequency_response(model, omega=w, gain=PAPER_GAIN, delay=0.02, observer=ob, outputs=ALL)
+    b = frequency_response(model, omega=w, gain=PAPER_GAIN, delay=0.02, outputs=ALL)
+    assert a.observer_outputs == ["r"] and a.to_dict()["observer_outputs"] == ["r"]
+    for o in ALL:
+        np.testing.assert_allclose(a.reduced[o], b.reduced[o], rtol=1e-9, atol=1e-12 * np.abs(b.reduced[o]).max())
+        np.testing.assert_allclose(a.steady_full[o], b.steady_full[o], rtol=1e-9)
+    assert np.max(np.abs(a.full["r"] / b.full["r"] - 1)) > 0.05
+    sp = spectrum(model, gain=PAPER_GAIN, delay=0.02, observer=ob, count=4)
+    for lam in sp.eigenvalues[:4]:
+        near = evaluate_response(a.linearization, np.array([lam + 1e-7j]), observer=ob)["r"][0, 0]
+        away = evaluate_response(a.linearization, np.array([lam + 1.0]), observer=ob)["r"][0, 0]
+        assert abs(near) > 1e4 * abs(away)
+        plain = [evaluate_response(a.linearization, np.array([x]))["r"][0, 0] for x in (lam + 1e-7j, lam + 1.0)]
+        assert abs(plain[0]) < 10 * abs(plain[1])  # not a pole of the state feedback's loop
+    with pytest.raises(ConfigError, match="controller gain"):
+        frequency_response(model, omega=w, observer=ob)
