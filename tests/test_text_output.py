@@ -65,7 +65,7 @@ def test_a_table_fits_the_width_wraps_text_only_and_cuts_nothing():
 # ------------------------------------------------------------------------------------------
 
 
-def test_every_linearizing_command_states_its_loop_in_text_and_json():
+def test_every_command_states_its_loop_in_text_and_json(tmp_path):
     closed = "closed loop with the config's controller (F = [[2.038,-0.458],[0,0]], δ_U = 0.02 s)"
     for args, loop in ((["spectrum"], closed), (["frequency", "--open-loop"], "open loop"),
                        (["analyze"], "open loop"), (["equilibria", "--no-spectra"], "open loop")):
@@ -74,6 +74,8 @@ def test_every_linearizing_command_states_its_loop_in_text_and_json():
         text = run(*args)
         assert loop in " ".join(text.split()), (args, text)  # wrapped at spaces: join the lines
         check_lines(text)
+    d = json.loads(run("simulate", "--set", "simulation.t_end=0.05", "--no-plot", "--json", "--out", str(tmp_path)))
+    assert d["loop_text"] == closed and d["observer_outputs"] is None   # the resolved [observer] names no outputs
     d = json.loads(run("design", "--poles", "-3", "-4", "--json"))
     assert d["loop_text"].startswith("closed loop with the designed gain (F = [[0.1045,-0.04821],[0,0]]")
 

@@ -43,7 +43,8 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
     res = simulate(cfg, progress=False if quiet else None)
     files = res.export(out, plot=not no_plot)
     summary = res.summary()
-    summary.update(loop_report(run_loop(cfg, res), res.config.get("observer")))
+    obs = res.config.get("observer")  # the resolved config always holds the table; a run's observer has a method
+    summary.update(loop_report(run_loop(cfg, res), obs if isinstance(obs, dict) and "method" in obs else None))
     summary["files"] = files_of(files, out)
 
     def text():
