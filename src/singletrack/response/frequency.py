@@ -224,8 +224,8 @@ class FrequencyResponse(GriddedResult):
     linearization : LinearizedSystem or None
         The loop it was computed on (:meth:`evaluate` needs it; None for a loaded result).
     observer : ObserverDesign or None
-        The observer whose estimate the feedback reads (None: the state itself); a loaded
-        result keeps its outputs only (``observer_outputs``).
+        The observer whose estimate the feedback reads (None: the state itself). The file of
+        :meth:`save` records its outputs (attribute ``observer_outputs``); a loaded result has none.
     """
 
     omega: np.ndarray
@@ -304,6 +304,7 @@ class FrequencyResponse(GriddedResult):
                    "status": int(self.status), "message": self.message, "vx": self.vx, "tau_z": self.tau_z,
                    "outputs": json_attr(list(self.outputs)),
                    "loop": "open" if self.gain is None else "closed", "delay": self.delay,
+                   "observer_outputs": json_attr(self.observer_outputs),
                    "gain": [] if self.gain is None else np.asarray(self.gain).ravel().tolist(),
                    "equilibrium_beta": float(self.equilibrium.X[0]), "equilibrium_r": float(self.equilibrium.X[1]),
                    "equilibrium_delta1": float(self.equilibrium.U[0]),
