@@ -34,7 +34,7 @@ class Room(NamedTuple):
 ROOMS: tuple[Room, ...] = (
     Room("layers", "this list of rooms and the rules of their imports"),
     Room("version", "the package version, in one place"),
-    Room("jitcache", "numba's on-disk cache dropped when any package source changed, checked at the first kernel load"),
+    Room("jitcache", "numba's on-disk cache dropped when a source the kernels can depend on changed, checked at the first kernel load"),
     Room("errors", "exception types built on the built-ins (ConfigError(ValueError), …)"),
     Room("protocol", "the result protocol: status, message, to_dict; to_xarray, save, load; one JSON encoder"),
     Room("checks", "number, gain, delay, pole and key checks with their messages and ranges"),
@@ -70,9 +70,10 @@ ROOMS: tuple[Room, ...] = (
     Room("regional", "equilibria, branches, certificates, phase portraits and basins",
          "eq:equilibrium, eq:X_deltaRed0"),
     Room("response", "frequency response and the handling-test maneuvers"),
+    Room("rational", "certified finite-order (rational) models of the exact loop, and the Padé comparison"),
     Room("reproduce", "the paper's reproduction: stages and report", "sect:numerical"),
     Room("cli", "the command line: one module per command"),
-    Room("singletrack", "the public names (heavy ones load on first use)"),
+    Room("singletrack", "the public names, each loaded on first use"),
 )
 
 #: (importing module, imported module) → why the import sits inside a function
