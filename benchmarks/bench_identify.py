@@ -195,7 +195,8 @@ def run(quick: bool = False) -> list[dict]:
         worst = max(abs(r["error_%"]) for r in rec)
         rows.append({"case": "identify/recovery", "what": f"in process, {res.optimizer['evaluations']} simulations",
                      "wall_s": time.perf_counter() - t0,
-                     "result": f"worst error {worst:.2f} %, all ci95 hold the truth: {all(r['contains'] for r in rec)}"})
+                     "result": f"worst error {worst:.2f} %, all ci95 hold the truth: "
+                               f"{all(r['contains'] for r in rec)}"})
         if not quick:
             hits, wall = coverage()
             rows.append({"case": "identify/coverage", "what": f"{REPEATS} seeded noise draws", "wall_s": wall,

@@ -14,7 +14,9 @@ column both sides report (``*_s``, ``s_per_*``, ``us_per_*``) for the rows both 
 are matched by their leading text columns (``scheme``, ``settings``; ``case``; ...).
 
 Only the harness contract is assumed of either side: ``benchmarks/bench_<name>.py`` defines
-``run(quick: bool) -> list[dict]``.
+``run(quick: bool) -> list[dict]``. A module that times only what any tree's package offers (whole
+commands in fresh processes) says so with ``PORTABLE = True``; when the base tree has no such
+module, the current tree's runs against the base's package (its ``src`` first on the path).
 """
 
 from __future__ import annotations
@@ -76,12 +78,22 @@ def _modules(tree: Path) -> list[str]:
     return sorted(p.stem.removeprefix("bench_") for p in (tree / "benchmarks").glob("bench_*.py"))
 
 
-def _run_child(tree: Path, name: str, quick: bool, python: str, timeout: float | None) -> dict:
+def _portable(tree: Path, name: str) -> bool:
+    """``benchmarks/bench_<name>.py`` of ``tree`` declares ``PORTABLE = True`` (module docstring)."""
+    p = tree / "benchmarks" / f"bench_{name}.py"
+    return p.is_file() and any(ln.strip() == "PORTABLE = True" for ln in p.read_text(encoding="utf-8").splitlines())
+
+
+def _run_child(tree: Path, name: str, quick: bool, python: str, timeout: float | None,
+               bench_tree: Path | None = None) -> dict:
+    """One module on one side: ``tree``'s package, the benchmarks of ``bench_tree`` (default ``tree``)."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(tree / "src"), str(tree)])
+    env["PYTHONPATH"] = os.pathsep.join([str(tree / "src"), str(bench_tree or tree)])
     t0 = time.perf_counter()
     try:
-        p = subprocess.run([python, "-c", CHILD, str(tree), name, "1" if quick else "0", MARK], cwd=tree, env=env,
+        # the working directory comes first on the child's path: the tree whose benchmarks run
+        p = subprocess.run([python, "-c", CHILD, str(tree), name, "1" if quick else "0", MARK], cwd=bench_tree or tree,
+                           env=env,
                            capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {"error": f"timed out after {timeout:g} s", "wall_s": time.perf_counter() - t0}
@@ -182,7 +194,9 @@ def main(argv=None) -> int:
         labels = {"base": f"{args.base} ({base_sha[:9]})", "current": cur_label}
         common = sorted(set(_modules(base_tree)) & set(_modules(cur_tree)))
         names = [n.removeprefix("bench_") for n in args.names] or common
-        missing = {s: [n for n in names if n not in _modules(t)] for s, t in sides.items()}
+        borrowed = {n for n in names if n not in _modules(base_tree) and _portable(cur_tree, n)}
+        missing = {s: [n for n in names if n not in _modules(t) and not (s == "base" and n in borrowed)]
+                   for s, t in sides.items()}
         if any(missing.values()):
             print(f"benchmark modules missing: {missing}; on both sides: {common}", file=sys.stderr)
             return 2
@@ -196,7 +210,8 @@ def main(argv=None) -> int:
             for n in names:
                 for side in order:
                     print(f"[round {rnd + 1}/{args.rounds}] {n}: {side} ...", file=sys.stderr, flush=True)
-                    r = _run_child(sides[side], n, args.quick, args.python, args.timeout)
+                    r = _run_child(sides[side], n, args.quick, args.python, args.timeout,
+                                   cur_tree if (side == "base" and n in borrowed) else None)
                     if "error" in r:
                         errors.append(f"{n} ({side}, round {rnd + 1}): {r['error']}")
                     else:

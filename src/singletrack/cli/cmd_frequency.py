@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import click
-import numpy as np
 
 from ..errors import ConfigError
 from .app import common_options, files_of, finish, load_from_cli, loop_options, main, op_options, operating_point
@@ -172,6 +171,8 @@ def metric_value(d, key, which="full"):
 
 def frequency_text(d) -> str:
     """The text report of ``singletrack frequency`` (and of ``maneuver frequency``'s exact response)."""
+    import numpy as np
+
     from ._shared import paragraph, table
 
     rows = [[k, metric_value(d, k, "full"), metric_value(d, k, "reduced")] for k in METRIC_UNITS]

@@ -5,9 +5,7 @@ from __future__ import annotations
 import math
 
 import click
-import numpy as np
 
-from ..params import DEFAULT_PRESET
 from ..version import __version__
 from .app import common_options, finish, load_from_cli, loop_report, main, op_options, operating_point
 
@@ -19,6 +17,7 @@ __all__ = ["analysis_dict"]
 def config_cmd(config, preset, sets, as_json):
     """Print a complete, commented config (it loads back to the same parameters)."""
     from ..config import commented_config
+    from ..params import DEFAULT_PRESET
 
     cfg = load_from_cli(config, preset, sets)
     name = preset or cfg.resolved.get("preset", DEFAULT_PRESET)
@@ -196,6 +195,8 @@ def steady_cmd(config, preset, sets, as_json, alphas, out):
     Example: singletrack steady --alpha 0 0.01 0.05 --json. Without --json it plots the tire
     curves to OUT/steady.png.
     """
+    import numpy as np
+
     from ..model import SingleTrack
     from ..steady import steady_state
 

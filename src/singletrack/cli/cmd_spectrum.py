@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import click
-import numpy as np
 
 from ..errors import ConfigError
 from .app import (
@@ -141,6 +140,8 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
 
 
 def _print(d):
+    import numpy as np
+
     from ._shared import paragraph, table
 
     out = []
