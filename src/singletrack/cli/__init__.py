@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 from . import (  # noqa: F401 - they register commands
+    cmd_atlas,
     cmd_basin,
     cmd_branches,
     cmd_chart,

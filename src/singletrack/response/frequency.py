@@ -41,6 +41,7 @@ from ..model import SingleTrack
 from ..params import Params
 from ..protocol import ATTR_VERSION, GriddedResult, json_attr, open_dataset, read_json_attr
 from ..spectra.characteristic import transfer_function
+from ..spectra.variants import tire_variant, variant_transfer_function
 from ..steady import Equilibrium
 from ..version import __version__
 
@@ -81,7 +82,7 @@ def check_omega(omega, path: str = "omega") -> np.ndarray:
     return w
 
 
-def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]:
+def evaluate_response(lin, s, *, reduced: bool = False, tire="exact") -> dict[str, np.ndarray]:
     r"""Transfer functions of every output at the Laplace variables ``s`` (module docstring).
 
     Parameters
@@ -92,6 +93,9 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
         Laplace variables (s = iω for the frequency response; s = 0 gives the steady gains).
     reduced : bool
         Use the quasi-static tire :math:`H = \tilde C(\alpha^*)` (τ_z → 0).
+    tire : str or TireVariant
+        The tire dynamics of the response when not ``reduced``: a name of
+        `singletrack.spectra.variants.TIRE_VARIANTS` (``exact``, ``relaxation``, ``steady``).
 
     Returns
     -------
@@ -102,6 +106,8 @@ def evaluate_response(lin, s, *, reduced: bool = False) -> dict[str, np.ndarray]
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     if reduced:
         H = [np.full(s.shape, complex(ax.C)) for ax in lin.axles]
+    elif tire != "exact":
+        H = [variant_transfer_function(ax, s, tire) for ax in lin.axles]
     else:
         H = [transfer_function(ax, s) for ax in lin.axles]
     z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
@@ -157,6 +163,8 @@ class FrequencyResponse(GriddedResult):
     message : str
     linearization : LinearizedSystem or None
         The loop it was computed on (:meth:`evaluate` needs it; None for a loaded result).
+    tire : str
+        The tire dynamics of ``full`` (`singletrack.spectra.variants.TIRE_VARIANTS`; default ``exact``).
     """
 
     omega: np.ndarray
@@ -172,6 +180,7 @@ class FrequencyResponse(GriddedResult):
     vx: float = 0.0
     tau_z: float = 0.0
     linearization: object = field(default=None, repr=False, compare=False)
+    tire: str = "exact"
 
     @property
     def frequency(self) -> np.ndarray:
@@ -195,7 +204,7 @@ class FrequencyResponse(GriddedResult):
             raise ConfigError("linearization", None, "the linearized loop of the response",
                               "A response read from a file has none: compute it with frequency_response().")
         w = check_omega(omega)
-        return evaluate_response(self.linearization, 1j * w, reduced=reduced)
+        return evaluate_response(self.linearization, 1j * w, reduced=reduced, tire=self.tire)
 
     def to_xarray(self):
         """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate.
@@ -227,6 +236,7 @@ class FrequencyResponse(GriddedResult):
                     "input": list(self.inputs)},
             attrs={"title": "singletrack exact frequency response", ATTR_VERSION: __version__,
                    "status": int(self.status), "message": self.message, "vx": self.vx, "tau_z": self.tau_z,
+                   "tire": self.tire,
                    "outputs": json_attr(list(self.outputs)),
                    "loop": "open" if self.gain is None else "closed", "delay": self.delay,
                    "gain": [] if self.gain is None else np.asarray(self.gain).ravel().tolist(),
@@ -256,7 +266,8 @@ class FrequencyResponse(GriddedResult):
                    inputs=tuple(str(i) for i in ds["input"].values), steady_full=col("_steady"),
                    steady_reduced=col("_steady_reduced"), gain=gain.reshape(2, -1) if gain.size else None,
                    delay=float(a["delay"]), equilibrium=Equilibrium.from_xarray(eq), vx=float(a["vx"]),
-                   tau_z=float(a["tau_z"]), status=int(a["status"]), message=str(a["message"]))
+                   tau_z=float(a["tau_z"]), status=int(a["status"]), message=str(a["message"]),
+                   tire=str(a.get("tire", "exact")))
 
     def _payload(self) -> dict:
         """The CLI's JSON: ``omega``, ``f`` and ``outputs.<name>.full`` / ``.reduced`` as [re, im] lists (δ1)."""
@@ -266,7 +277,7 @@ class FrequencyResponse(GriddedResult):
             "outputs": {n: {"full": self.full[n][0], "reduced": self.reduced[n][0],
                             "steady": self.steady_full[n][0], "unit": OUTPUTS[n][0]}
                         for n in self.outputs},
-            "vx": self.vx, "tau_z": self.tau_z, "loop": "open" if self.gain is None else "closed",
+            "vx": self.vx, "tau_z": self.tau_z, "tire": self.tire, "loop": "open" if self.gain is None else "closed",
             "gain": self.gain, "delay": self.delay,
             "equilibrium": self.equilibrium.to_dict(),
         }
@@ -277,7 +288,7 @@ class FrequencyResponse(GriddedResult):
 
 
 def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: float = 0.0,
-                       outputs=("beta", "r", "ay")) -> FrequencyResponse:
+                       outputs=("beta", "r", "ay"), tire="exact") -> FrequencyResponse:
     """Exact frequency response of the full ODE-PDE, and beside it the reduced model's (module docstring).
 
     Parameters
@@ -294,6 +305,10 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
         Input delay δ_U ≥ 0 [s] of the feedback.
     outputs : sequence of str
         Any of ``beta``, ``r``, ``ay``, ``Fy1``, ``Fy2`` (:data:`OUTPUTS`).
+    tire : str
+        The tire dynamics of ``full``: ``exact`` (default, the distributed tire), ``relaxation``
+        (first-order relaxation-length tire) or ``steady`` (= the reduced model), the registry
+        `singletrack.spectra.variants.TIRE_VARIANTS`; ``reduced`` is always the steady tire.
 
     Returns
     -------
@@ -320,12 +335,13 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
         raise ConfigError("outputs", [], "at least one of " + ", ".join(repr(k) for k in OUTPUTS))
     F = check_gain(gain, "gain", chi=model.params.vehicle.chi)
     d = check_delay(delay, "delay")
+    tire = tire_variant(tire).name
     lin = linearize(model, equilibrium, gain=F, delay=d)
     k = 2 if model.params.vehicle.chi == 1 else 1
     s = 1j * w
-    full = evaluate_response(lin, s)
+    full = evaluate_response(lin, s, tire=tire)
     red = evaluate_response(lin, s, reduced=True)
-    st_full = evaluate_response(lin, np.zeros(1))
+    st_full = evaluate_response(lin, np.zeros(1), tire=tire)
     st_red = evaluate_response(lin, np.zeros(1), reduced=True)
     pick = lambda d_: {o: np.ascontiguousarray(d_[o][:k]) for o in outputs}  # noqa: E731
     full, red = pick(full), pick(red)
@@ -343,7 +359,7 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     return FrequencyResponse(omega=w, full=full, reduced=red, outputs=outputs, inputs=INPUTS[:k],
                              steady_full=st_full, steady_reduced=st_red, gain=F, delay=d,
                              equilibrium=lin.equilibrium, vx=model.params.vehicle.vx, tau_z=model.tau_z,
-                             status=status, message=msg, linearization=lin)
+                             status=status, message=msg, linearization=lin, tire=tire)
 
 
 def read_netcdf(path):
