@@ -115,7 +115,8 @@ class TireAtlas(GriddedResult):
         return self.omega_fail[self.variants.index(variant), self.outputs.index(output)]
 
     def to_xarray(self):
-        """:class:`xarray.Dataset` over (``variant``, ``output``, ``vx``): ``omega_fail``, ``f_fail``, ``kind``; ``relaxation_length`` over (``axle``, ``vx``)."""
+        """An `xarray.Dataset`: ``omega_fail``, ``f_fail``, ``kind`` over (``variant``, ``output``, ``vx``),
+        ``relaxation_length`` over (``axle``, ``vx``)."""
         import xarray as xr
 
         dims = ("variant", "output", "vx")
@@ -181,9 +182,8 @@ def _errors_at(lin, pending, names, omega, gain_tol, phase_tol_deg):
     s = 1j * omega
     ex = evaluate_response(lin, s)
     va = {v: evaluate_response(lin, s, tire=v) for v in names}
-    m = np.arange(len(pending))
-    H = np.array([ex[o][0, i] for i, (_, o) in zip(m, pending)])
-    Hv = np.array([va[v][o][0, i] for i, (v, o) in zip(m, pending)])
+    H = np.array([ex[o][0, i] for i, (_, o) in enumerate(pending)])
+    Hv = np.array([va[v][o][0, i] for i, (v, o) in enumerate(pending)])
     return atlas_error(H, Hv, gain_tol, phase_tol_deg)
 
 
@@ -305,7 +305,8 @@ def _wrap(text: str, width: int = 42) -> str:
 
 
 #: line styles of the variants in the figure
-_STYLE = {"relaxation": dict(color="tab:blue", ls="-", marker="o"), "steady": dict(color="tab:red", ls="--", marker="s")}
+_STYLE = {"relaxation": dict(color="tab:blue", ls="-", marker="o"),
+          "steady": dict(color="tab:red", ls="--", marker="s")}
 
 
 def plot_atlas(atlas: TireAtlas):
