@@ -186,6 +186,7 @@ FACTORIES = {
                                                 attractors=[{"x_star": (0.0, 0.0), "P": np.eye(2), "c": 1e-4}]),
     "RationalModel": lambda: st.rational_model(_model(), omega_max=20.0, tol=1e-3),
     "PadeComparison": lambda: _pade(),
+    "TireAtlas": lambda: st.tire_atlas(_model().params, [5.0, 20.0], outputs=("r", "ay"), n_omega=30),
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,
