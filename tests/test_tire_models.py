@@ -16,6 +16,7 @@ from singletrack.model import SingleTrack
 from singletrack.params import paper
 from singletrack.response.atlas import TireAtlas, atlas_error, tire_atlas
 from singletrack.response.frequency import evaluate_response, frequency_response
+from singletrack.spectra import spectrum
 from singletrack.spectra.characteristic import transfer_function
 from singletrack.spectra.variants import (TIRE_VARIANTS, relaxation_length, relaxation_time, tire_variant,
                                           variant_characteristic, variant_eigenvalues, variant_matrix)
@@ -124,8 +125,8 @@ def test_lumped_spectra(lin20):
 
 def test_lumped_spectrum_with_delay():
     m = SingleTrack(paper().with_vx(20.0))
-    F = np.array([[-0.2, -0.1], [0.0, 0.0]])
-    lin = linearize(m, gain=F, delay=0.05)
+    F = np.array([[2.038, -0.458], [0.0, 0.0]])
+    lin = linearize(m, gain=F, delay=0.02)
     ev = variant_eigenvalues(lin, "relaxation", n=32)
     top = ev[:4]
     chi = np.abs(variant_characteristic(lin, top, "relaxation"))
@@ -135,6 +136,16 @@ def test_lumped_spectrum_with_delay():
     assert A0.shape == Ad.shape == (4, 4) and np.any(Ad != 0)
     with pytest.raises(ConfigError, match="lumped"):
         variant_matrix(lin, "exact")
+    # the spectrum engine with the variant: two resolutions, Newton, the certificate
+    sp = spectrum(m, gain=F, delay=0.02, count=3, tire="relaxation")
+    assert sp.certified and sp.extra["tire"] == "relaxation"
+    assert sp.eigenvalues[0] == pytest.approx(top[0], rel=1e-9)
+    sp_steady = spectrum(m, gain=F, delay=0.02, count=2, tire="steady")
+    assert sp_steady.certified
+    exact = spectrum(m, gain=F, delay=0.02, count=2)
+    assert "tire" not in exact.extra
+    # the relaxation tire is the closer one at this speed
+    assert abs(sp.eigenvalues[0] - exact.eigenvalues[0]) < abs(sp_steady.eigenvalues[0] - exact.eigenvalues[0])
 
 
 def _error(lin, variant, output, w):

@@ -1,17 +1,17 @@
 r"""The atlas of the lumped tire models: where each one leaves the exact frequency response (``docs/tire_models.md``).
 
-For every speed :math:`v_x` of a grid, every lumped tire variant of
+For every speed \(v_x\) of a grid, every lumped tire variant of
 `singletrack.spectra.variants.TIRE_VARIANTS` (``relaxation``, ``steady``) and every output
 (β, r, a_y, F_y1, F_y2 per front steering δ1), the **frequency of failure** is the lowest
-ω > 0 at which the variant's response :math:`H_v(i\omega)` leaves the exact one
-:math:`H(i\omega)` (the distributed tire, same loop, same equilibrium) by more than the
+ω > 0 at which the variant's response \(H_v(i\omega)\) leaves the exact one
+\(H(i\omega)\) (the distributed tire, same loop, same equilibrium) by more than the
 tolerances:
 
 $$ e(\omega) = \max\Bigl(\frac{\bigl||H_v|/|H| - 1\bigr|}{\varepsilon_g},\
    \frac{|\arg(H_v/H)|}{\varepsilon_\varphi}\Bigr) \ge 1, \qquad
    \varepsilon_g = 5\,\%, \quad \varepsilon_\varphi = 5°. $$
 
-Every variant has the exact steady gain (:math:`H_v(0) = H(0) = \tilde C(\alpha^*)`), so
+Every variant has the exact steady gain (\(H_v(0) = H(0) = \tilde C(\alpha^*)\)), so
 e(ω) → 0 as ω → 0 and the frequency is well defined. It is found on a logarithmic grid of
 ``n_omega`` frequencies in [ω_min, ω_max] (the first grid point with e ≥ 1) and refined by
 bisection on the exact functions (in log ω, to a relative width of 10⁻⁹), so it is where e
@@ -136,7 +136,7 @@ class TireAtlas(GriddedResult):
 
     @classmethod
     def from_xarray(cls, ds) -> "TireAtlas":
-        """The inverse of :meth:`to_xarray`."""
+        """The inverse of `to_xarray`."""
         a = ds.attrs
         return cls(vx=np.asarray(ds["vx"].values, dtype=float), variants=tuple(str(v) for v in ds["variant"].values),
                    outputs=tuple(str(o) for o in ds["output"].values),

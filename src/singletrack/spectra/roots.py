@@ -54,6 +54,7 @@ from .collocation import (
 )
 from .kernels import nb_chart_core, nb_count_right, nb_rightmost
 from .observed import observed_loop
+from .variants import lumped_loop, tire_variant
 from .verdicts import verdict_of
 
 __all__ = ["SpectrumResult", "spectrum", "chart_cell", "chart_cells"]
@@ -226,7 +227,8 @@ def _omega_scale(lin: LinearizedSystem, ev) -> float:
 
 def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay: float = 0.0, count: int = 6,
              n: int | None = None, m: int | None = None, tol: float = 1e-6, rtol: float = 1e-7,
-             polish: bool = True, certify: bool = True, throw: bool = True, observer=None) -> SpectrumResult:
+             polish: bool = True, certify: bool = True, throw: bool = True, observer=None,
+             tire="exact") -> SpectrumResult:
     """Rightmost eigenvalues of the full linearized ODE-PDE (routes 1 and 2, module docstring).
 
     Parameters
@@ -256,6 +258,10 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         Feed back the observer's estimate instead of X, :math:`U = U^* + F\\hat x(t-\\delta_U)`
         (:mod:`singletrack.spectra.observed`): both routes then include the observer states, and
         ``reduced_eigenvalues`` is the separation-principle prediction. Needs a gain.
+    tire : str
+        The tire dynamics (`singletrack.spectra.variants.TIRE_VARIANTS`): ``exact`` (default, the
+        distributed tire), or a lumped one, ``relaxation`` or ``steady``, whose loop is a delay
+        equation of finite order (`singletrack.spectra.variants.LumpedLoop`; ``extra`` names it).
     """
     t0 = time.perf_counter()
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
@@ -270,6 +276,10 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
     if observer is not None:
 
         ol = observed_loop(lin, observer)
+    if tire_variant(tire).lumped:
+        if observer is not None:
+            raise ConfigError("tire", tire, "'exact' with an observer (the observer-based loop has the exact tire)")
+        ol = lumped_loop(lin, tire)
     disc = (lambda n_, m_: discrete_eigenvalues(lin, n_, m_)) if ol is None else ol.discrete_eigenvalues
     red_eigs = np.linalg.eigvals(lin.reduced_matrix()) if ol is None else ol.reduced_eigenvalues()
     extra = {} if ol is None else ol.describe()

@@ -1,11 +1,11 @@
 r"""The tire dynamics as model variants: the exact distributed tire and two lumped ones (``docs/tire_models.md``).
 
-Each variant is one per-axle tire transfer function :math:`H(s) = \delta\hat F/\delta\hat\alpha`
+Each variant is one per-axle tire transfer function \(H(s) = \delta\hat F/\delta\hat\alpha\)
 [N/rad] built from the same parameters and the same linearization
 (`singletrack.linearization.AxleLinearization`); the vehicle and the loop around it are the
 same for all of them (``eq:originalSystems`` linearized):
 
-* ``exact`` — the distributed FrBD tire, :math:`H(s) = \hat H(s)/D(s)` of
+* ``exact`` — the distributed FrBD tire, \(H(s) = \hat H(s)/D(s)\) of
   `singletrack.spectra.characteristic.transfer_function` (the PDE solved in the Laplace domain);
 * ``relaxation`` — the first-order relaxation-length tire
 
@@ -13,31 +13,31 @@ same for all of them (``eq:originalSystems`` linearized):
      H_\sigma(s) = \frac{\tilde C(\alpha^*)}{1 + s\tau}, \qquad
      \tau = -\frac{H'(0)}{H(0)}, \quad \sigma = v_x\tau, $$
 
-  the one first-order lag with the exact steady gain :math:`H(0) = \tilde C(\alpha^*)`
-  (``eq:matrixCorn``) *and* the exact first moment: :math:`H_\sigma(s) = H(0)(1 - s\tau) + O(s^2)`
+  the one first-order lag with the exact steady gain \(H(0) = \tilde C(\alpha^*)\)
+  (``eq:matrixCorn``) *and* the exact first moment: \(H_\sigma(s) = H(0)(1 - s\tau) + O(s^2)\)
   matches the Taylor series of the exact H to first order. σ [m] is the relaxation length;
-* ``steady`` — the quasi-static tire :math:`H = \tilde C(\alpha^*)`, the reduced model of
+* ``steady`` — the quasi-static tire \(H = \tilde C(\alpha^*)\), the reduced model of
   ``eq:X_deltaRed0`` (τ_z → 0).
 
 **The derivative H′(0).** H is analytic in a disc about s = 0 (its only singularities are the
-zeros of the entire D, the tire's own poles, which lie at :math:`|q - a^*| \gtrsim 3.9` for the
-paper's tires, :math:`q = s/c + a^*`). The Cauchy integral on the circle :math:`|s| = \rho`,
-:math:`\rho = c/5` (:math:`|q - a^*| = 0.2`), sampled at N = 32 equispaced points, gives
+zeros of the entire D, the tire's own poles, which lie at \(|q - a^*| \gtrsim 3.9\) for the
+paper's tires, \(q = s/c + a^*\)). The Cauchy integral on the circle \(|s| = \rho\),
+\(\rho = c/5\) (\(|q - a^*| = 0.2\)), sampled at N = 32 equispaced points, gives
 
 $$ H'(0) = \frac{1}{N}\sum_{k} \frac{H(\rho e^{2\pi ik/N})}{\rho e^{2\pi ik/N}} + O\bigl((\rho/R)^{N}\bigr), $$
 
-R the distance to the nearest tire pole: an aliasing error of :math:`(0.2/3.9)^{32} \approx 10^{-41}`,
-so only rounding, about :math:`10^{-15}` relative, remains. The tests compare it with a central
+R the distance to the nearest tire pole: an aliasing error of \((0.2/3.9)^{32} \approx 10^{-41}\),
+so only rounding, about \(10^{-15}\) relative, remains. The tests compare it with a central
 finite difference of the exact H.
 
 **The linear loop of a lumped variant is finite-dimensional.** With the relaxation tire the
-forces are states: :math:`\dot F = T^{-1}(\tilde C\,\delta\alpha - F)`,
-:math:`T = \operatorname{diag}(\tau_1, \tau_2)`, and
-:math:`\delta\alpha = K_x\delta X(t) + K_d\delta X(t - \delta_U)`: a 4-state ODE (with the delay, a
+forces are states: \(\dot F = T^{-1}(\tilde C\,\delta\alpha - F)\),
+\(T = \operatorname{diag}(\tau_1, \tau_2)\), and
+\(\delta\alpha = K_x\delta X(t) + K_d\delta X(t - \delta_U)\): a 4-state ODE (with the delay, a
 retarded delay equation). Its characteristic function is the one formula
-`singletrack.spectra.characteristic.vehicle_det` with :math:`D_i = 1 + s\tau_i`,
-:math:`\hat H_i = \tilde C_i` (an exponential polynomial; :func:`variant_terms`). The steady
-tire gives the 2-state reduced model, :math:`D_i = 1`, :math:`\hat H_i = \tilde C_i`.
+`singletrack.spectra.characteristic.vehicle_det` with \(D_i = 1 + s\tau_i\),
+\(\hat H_i = \tilde C_i\) (an exponential polynomial; `variant_terms`). The steady
+tire gives the 2-state reduced model, \(D_i = 1\), \(\hat H_i = \tilde C_i\).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ from .chebyshev import cheb_grid
 
 __all__ = ["TireVariant", "TIRE_VARIANTS", "tire_variant", "variant_transfer_function", "variant_terms",
            "relaxation_time", "relaxation_length", "variant_matrix", "variant_characteristic",
-           "variant_eigenvalues", "DERIVATIVE_POINTS", "DERIVATIVE_RADIUS"]
+           "variant_eigenvalues", "LumpedLoop", "lumped_loop", "DERIVATIVE_POINTS", "DERIVATIVE_RADIUS"]
 
 #: points N and radius ρ/c of the Cauchy integral of H′(0) (module docstring)
 DERIVATIVE_POINTS = 32
@@ -66,15 +66,15 @@ _TAU_CACHE: dict[int, tuple] = {}
 
 
 def _stiffness(ax: AxleLinearization) -> float:
-    """:math:`\\tilde C(\\alpha^*)`, or H(0) where the linearization skipped it (C is NaN)."""
+    """C̃(α*), or H(0) where the linearization skipped it (C is NaN)."""
     return float(ax.C) if math.isfinite(ax.C) else float(transfer_function(ax, 0.0).real)
 
 
 def relaxation_time(ax: AxleLinearization) -> float:
-    r"""The relaxation time :math:`\tau = -H'(0)/H(0)` [s] of one axle (module docstring).
+    r"""The relaxation time \(\tau = -H'(0)/H(0)\) [s] of one axle (module docstring).
 
-    H′(0) is the Cauchy integral of the exact transfer function on :math:`|s| = 0.2c`
-    (:data:`DERIVATIVE_POINTS` points), H(0) the exact value.
+    H′(0) is the Cauchy integral of the exact transfer function on \(|s| = 0.2c\)
+    (`DERIVATIVE_POINTS` points), H(0) the exact value.
     """
     hit = _TAU_CACHE.get(id(ax))
     if hit is not None and hit[0] is ax:
@@ -92,7 +92,7 @@ def relaxation_time(ax: AxleLinearization) -> float:
 
 
 def relaxation_length(ax: AxleLinearization) -> float:
-    r"""The relaxation length :math:`\sigma = v_x\tau = -v_xH'(0)/H(0)` [m] of one axle."""
+    r"""The relaxation length \(\sigma = v_x\tau = -v_xH'(0)/H(0)\) [m] of one axle."""
     return float(ax.axle.vx) * relaxation_time(ax)
 
 
@@ -160,7 +160,7 @@ def variant_transfer_function(ax: AxleLinearization, s, variant="exact") -> np.n
 
 
 def variant_terms(ax: AxleLinearization, s, variant) -> tuple:
-    r"""(D, Ĥ) of a lumped variant with :math:`H = \hat H/D` entire: (1 + sτ, C̃) or (1, C̃)."""
+    r"""(D, Ĥ) of a lumped variant with \(H = \hat H/D\) entire: (1 + sτ, C̃) or (1, C̃)."""
     v = tire_variant(variant)
     s = np.asarray(s, dtype=complex)
     C = _stiffness(ax)
@@ -172,20 +172,24 @@ def variant_terms(ax: AxleLinearization, s, variant) -> tuple:
                                                                            if x.lumped))
 
 
-def variant_characteristic(lin: LinearizedSystem, s, variant) -> np.ndarray:
-    r"""The entire characteristic function :math:`D_1D_2\det(sI - A_1 - G_1HM(s))` of a lumped variant's loop."""
+def variant_characteristic(lin: LinearizedSystem, s, variant, *, z=None) -> np.ndarray:
+    r"""The entire characteristic function \(D_1D_2\det(sI - A_1 - G_1HM(s))\) of a lumped variant's loop.
+
+    ``z`` replaces the delay factor \(e^{-s\delta_U}\) where given.
+    """
     s = np.asarray(s, dtype=complex)
     (D1, H1), (D2, H2) = (variant_terms(ax, s, variant) for ax in lin.axles)
-    z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
+    if z is None:
+        z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
     return vehicle_det(s, D1, H1, D2, H2, z, lin.A1, lin.G1, lin.Kx, lin.Kd)
 
 
 def variant_matrix(lin: LinearizedSystem, variant) -> tuple[np.ndarray, np.ndarray]:
-    r"""(A₀, A_d) of a lumped variant's linear loop :math:`\dot x = A_0x(t) + A_dx(t - \delta_U)`.
+    r"""(A₀, A_d) of a lumped variant's linear loop \(\dot x = A_0x(t) + A_dx(t - \delta_U)\).
 
-    ``relaxation``: :math:`x = (\delta X, \delta F)`, 4 states; ``steady``: :math:`x = \delta X`,
-    2 states (the reduced model, :math:`A_0 + A_d = \tilde A_1 + \tilde G_1F`). Without delay
-    :math:`A_d = 0` and A₀ holds the whole loop.
+    ``relaxation``: \(x = (\delta X, \delta F)\), 4 states; ``steady``: \(x = \delta X\),
+    2 states (the reduced model, \(A_0 + A_d = \tilde A_1 + \tilde G_1F\)). Without delay
+    \(A_d = 0\) and A₀ holds the whole loop.
     """
     v = tire_variant(variant)
     C = np.diag([_stiffness(ax) for ax in lin.axles])
@@ -201,31 +205,90 @@ def variant_matrix(lin: LinearizedSystem, variant) -> tuple[np.ndarray, np.ndarr
     raise AssertionError("unreachable")
 
 
-def variant_eigenvalues(lin: LinearizedSystem, variant, *, n: int = 24) -> np.ndarray:
-    r"""The rightmost eigenvalues of a lumped variant's loop, sorted by real part (descending).
+@dataclass(frozen=True)
+class LumpedLoop:
+    r"""The linear loop of a lumped tire variant, in the interface `singletrack.spectra.spectrum` runs.
 
-    Without delay: the eigenvalues of :func:`variant_matrix`'s A₀. With a delay: the
-    Chebyshev collocation of the delay equation's generator on :math:`[-\delta_U, 0]`
-    (``n`` intervals, the state at each node; the row at θ = 0 is the equation, the others
-    :math:`\partial_t x = \partial_\theta x`), then each eigenvalue polished by Newton on
-    :func:`variant_characteristic` (`singletrack.spectra.characteristic.polish_roots`).
+    `spectrum(..., tire="relaxation")` hands it the loop as it hands the observer-based loop
+    (`singletrack.spectra.observed.ObservedLoop`): route 1 is `discrete_eigenvalues` (the
+    eigenvalues of `variant_matrix` without delay, exact; with a delay the Chebyshev collocation
+    of the delay equation's generator on \([-\delta_U, 0]\), ``m`` intervals, the state at each
+    node, the row at θ = 0 the equation and the others \(\partial_tx = \partial_\theta x\)),
+    route 2 is Newton on `chi` and the certificate counts the zeros of `certificate_function`.
     """
-    A0, Ad = variant_matrix(lin, variant)
-    if not lin.delayed:
-        ev = np.linalg.eigvals(A0)
-    else:
-        d = lin.delay
-        grid = cheb_grid(n)                  # θ = δ_U(ξ − 1) ∈ [−δ_U, 0]
-        Dm = grid.D / d
-        m = A0.shape[0]
-        k = grid.nodes.size
-        i0, im = k - 1, 0                    # θ = 0, θ = −δ_U
-        G = np.kron(Dm, np.eye(m))
-        G[i0 * m:(i0 + 1) * m, :] = 0.0
-        G[i0 * m:(i0 + 1) * m, i0 * m:(i0 + 1) * m] = A0
-        G[i0 * m:(i0 + 1) * m, im * m:(im + 1) * m] += Ad
-        ev = np.linalg.eigvals(G)
-        ev = ev[np.argsort(-ev.real)][: max(2 * m, k // 2)]
-        scale = max(1.0, float(np.max(np.abs(np.linalg.eigvals(A0)))))
-        ev, _ = polish_roots(lin, ev, scale=scale, f=lambda s: variant_characteristic(lin, s, variant))
+
+    lin: LinearizedSystem
+    variant: TireVariant
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A₀, A_d) of `variant_matrix`."""
+        return variant_matrix(self.lin, self.variant)
+
+    def discrete_eigenvalues(self, n: int, m: int | None = None) -> np.ndarray:
+        """The eigenvalues of the loop (``n`` is unused: the tire is lumped; ``m`` intervals of the delay line)."""
+        A0, Ad = self.matrices()
+        if not self.lin.delayed:
+            return np.linalg.eigvals(A0)
+        grid = cheb_grid(int(m) if m else 24)       # θ = δ_U(ξ − 1) ∈ [−δ_U, 0]
+        k, size = grid.nodes.size, A0.shape[0]
+        G = np.kron(grid.D / self.lin.delay, np.eye(size))
+        last = slice((k - 1) * size, k * size)        # the node θ = 0 holds the equation
+        G[last, :] = 0.0
+        G[last, last] = A0
+        G[last, 0:size] += Ad                          # the node θ = −δ_U
+        return np.linalg.eigvals(G)
+
+    def chi(self, s, z=None):
+        """`variant_characteristic` at s (``z`` replaces the delay factor e^{−sδ_U} where given)."""
+        return variant_characteristic(self.lin, s, self.variant, z=z)
+
+    def degree(self) -> int:
+        """The degree of χ in s: 2 plus one per relaxation tire."""
+        return 2 + (2 if self.variant.name == "relaxation" else 0)
+
+    def certificate_function(self, sigma: float, scale: float):
+        """χ / (lead·(s + ω₀)^{degree − 2}), ω₀ = |σ| + scale + 1: ≈ s² at ∞ as the certificate needs."""
+        w0 = abs(sigma) + scale + 1.0
+        extra = self.degree() - 2
+        lead = float(np.prod([relaxation_time(ax) for ax in self.lin.axles])) if extra else 1.0
+        return lambda s: self.chi(s) / (lead * (np.asarray(s, dtype=complex) + w0) ** extra)
+
+    def reduced_eigenvalues(self) -> np.ndarray:
+        """The reduced model's eigenvalues (delay ignored), as for the exact tire."""
+        return np.linalg.eigvals(self.lin.reduced_matrix())
+
+    def scale(self, ev) -> float:
+        """Frequency scale [rad/s]: the largest of 1, the reduced poles, 1/τ and |λ| of ``ev[:4]``."""
+        inv = [1.0 / relaxation_time(ax) for ax in self.lin.axles] if self.variant.name == "relaxation" else []
+        return float(max([1.0, *np.abs(self.reduced_eigenvalues()), *inv] + [abs(e) for e in np.asarray(ev)[:4]]))
+
+    def describe(self) -> dict:
+        """The ``extra`` entries of the spectrum: the tire and its relaxation lengths [m]."""
+        return {"tire": self.variant.name,
+                "relaxation_length": [relaxation_length(ax) for ax in self.lin.axles]}
+
+
+def lumped_loop(lin: LinearizedSystem, variant) -> LumpedLoop:
+    """The `LumpedLoop` of a lumped variant (ConfigError for ``exact`` or an unknown name)."""
+    v = tire_variant(variant)
+    if not v.lumped:
+        raise ConfigError("tire", v.name, "a lumped variant: " + ", ".join(
+            repr(k) for k, x in TIRE_VARIANTS.items() if x.lumped))
+    return LumpedLoop(lin, v)
+
+
+def variant_eigenvalues(lin: LinearizedSystem, variant, *, n: int = 24) -> np.ndarray:
+    r"""The eigenvalues of a lumped variant's loop, rightmost first.
+
+    Without delay: the eigenvalues of `variant_matrix`'s A₀ (all of them). With a delay: the
+    `LumpedLoop` collocation with ``n`` intervals of the delay line, the right half of them
+    polished by Newton on `variant_characteristic`
+    (`singletrack.spectra.characteristic.polish_roots`). `singletrack.spectra.spectrum` with
+    ``tire=`` adds the convergence check between two resolutions and the certificate.
+    """
+    loop = lumped_loop(lin, variant)
+    ev = loop.discrete_eigenvalues(0, n)
+    if lin.delayed:
+        ev = ev[np.argsort(-ev.real)][: max(8, ev.size // 2)]
+        ev, _ = polish_roots(lin, ev, scale=loop.scale(ev), f=loop.chi)
     return ev[np.argsort(-ev.real, kind="stable")]
