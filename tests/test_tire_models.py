@@ -18,8 +18,15 @@ from singletrack.response.atlas import TireAtlas, atlas_error, tire_atlas
 from singletrack.response.frequency import evaluate_response, frequency_response
 from singletrack.spectra import spectrum
 from singletrack.spectra.characteristic import transfer_function
-from singletrack.spectra.variants import (TIRE_VARIANTS, relaxation_length, relaxation_time, tire_variant,
-                                          variant_characteristic, variant_eigenvalues, variant_matrix)
+from singletrack.spectra.variants import (
+    TIRE_VARIANTS,
+    relaxation_length,
+    relaxation_time,
+    tire_variant,
+    variant_characteristic,
+    variant_eigenvalues,
+    variant_matrix,
+)
 from singletrack.steady import equilibrium
 
 W = np.geomspace(0.1, 600.0, 40)
@@ -220,3 +227,15 @@ def test_cli_bad_input_names_the_option(args, option, tmp_path):
     assert r.exit_code == 2, r.output
     assert option in r.output
     assert "Traceback" not in r.output
+
+
+def test_iso7401_metrics_with_a_variant():
+    from singletrack.response.metrics import frequency_metrics
+
+    lin = linearize(SingleTrack(paper().with_vx(30.0)))
+    ex, rel, stdy = (frequency_metrics(lin, tire=t, n=600) for t in ("exact", "relaxation", "steady"))
+    red = frequency_metrics(lin, reduced=True, n=600)
+    assert stdy == red
+    assert rel["yaw_rate_gain"] == pytest.approx(ex["yaw_rate_gain"], rel=1e-12)      # steady gains agree
+    # the phase lag at 1 Hz: the relaxation tire is closer to the exact one than the steady tire
+    assert abs(rel["phase_lag_r_1hz"] - ex["phase_lag_r_1hz"]) < abs(stdy["phase_lag_r_1hz"] - ex["phase_lag_r_1hz"])

@@ -63,7 +63,7 @@ def _refine(fun, f_lo, f_hi, target=None):
 
 
 def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | None = None, f_max: float = 10.0,
-                      n: int = 4000) -> dict:
+                      n: int = 4000, tire="exact") -> dict:
     r"""ISO 7401 frequency-response characteristics from the exact transfer functions.
 
     Parameters
@@ -72,6 +72,9 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
         The linearized loop (:func:`singletrack.linearization.linearize`).
     reduced : bool
         The reduced model (τ_z → 0) instead of the full one.
+    tire : str
+        The tire dynamics of the full model (`singletrack.spectra.variants.TIRE_VARIANTS`:
+        ``exact``, ``relaxation``, ``steady``), as in `evaluate_response`.
     steering_ratio : float, optional
         Handwheel to road-wheel ratio i_s [-] (default: the model's ``vehicle.steering_ratio``):
         the handwheel gains are the road-wheel ones / i_s.
@@ -97,9 +100,10 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
         steering_ratio = lin.model.params.vehicle.steering_ratio
 
     def resp(f):
-        return evaluate_response(lin, 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float)), reduced=reduced)
+        return evaluate_response(lin, 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float)), reduced=reduced,
+                                 tire=tire)
 
-    st = evaluate_response(lin, np.zeros(1), reduced=reduced)
+    st = evaluate_response(lin, np.zeros(1), reduced=reduced, tire=tire)
     r0, ay0, b0 = st["r"][0, 0].real, st["ay"][0, 0].real, st["beta"][0, 0].real
     f = np.geomspace(1e-3, f_max, int(n))
     R = resp(f)
