@@ -30,6 +30,7 @@ nav:
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
   - Certified rational models: rational.md
+  - Lumped tire models and the atlas: tire_models.md
   - Beyond local stability: regional.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md

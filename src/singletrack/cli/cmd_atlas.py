@@ -55,11 +55,10 @@ def tire_models_dict(cfg, *, vx_min=1.0, vx_max=60.0, n=60, op=None, open_loop=F
 
     def loop(model, eq):
         F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
-        sources.append(source)
+        sources.append((source, d))
         return F, d
 
     eq_of = None if op is None else (lambda model: operating_point(model, *op))
-    # the loop's text: resolved once at the first speed for the message (the atlas resolves it per speed)
     try:
         atlas = tire_atlas(cfg.params, np.linspace(lo, hi, n), variants=variants, outputs=outputs,
                            equilibrium=eq_of, loop=loop, omega_min=omega_min, omega_max=omega_max,
@@ -68,8 +67,8 @@ def tire_models_dict(cfg, *, vx_min=1.0, vx_max=60.0, n=60, op=None, open_loop=F
         if e.path in _OPTION_OF:
             raise ConfigError(_OPTION_OF[e.path], e.value, e.allowed, e.hint) from None
         raise
-    src = sources[0] if sources else "open loop"
-    text = "open loop" if src == "open loop" else f"closed loop ({src} at every speed)"
+    src, d = sources[0] if sources else ("open loop", 0.0)
+    text = "open loop" if src == "open loop" else f"closed loop ({src}, δ_U = {d:g} s, at every speed)"
     from dataclasses import replace
 
     atlas = replace(atlas, loop=text)
