@@ -7,17 +7,19 @@ same for all of them (``eq:originalSystems`` linearized):
 
 * ``exact`` — the distributed FrBD tire, \(H(s) = \hat H(s)/D(s)\) of
   `singletrack.spectra.characteristic.transfer_function` (the PDE solved in the Laplace domain);
-* ``relaxation`` — the first-order relaxation-length tire
-
-  $$ \tau\,\dot F + F = \tilde C(\alpha^*)\,\alpha, \qquad
-     H_\sigma(s) = \frac{\tilde C(\alpha^*)}{1 + s\tau}, \qquad
-     \tau = -\frac{H'(0)}{H(0)}, \quad \sigma = v_x\tau, $$
-
-  the one first-order lag with the exact steady gain \(H(0) = \tilde C(\alpha^*)\)
-  (``eq:matrixCorn``) *and* the exact first moment: \(H_\sigma(s) = H(0)(1 - s\tau) + O(s^2)\)
-  matches the Taylor series of the exact H to first order. σ [m] is the relaxation length;
+* ``relaxation`` — the first-order relaxation-length tire (below);
 * ``steady`` — the quasi-static tire \(H = \tilde C(\alpha^*)\), the reduced model of
   ``eq:X_deltaRed0`` (τ_z → 0).
+
+The relaxation tire is
+
+$$ \tau\,\dot F + F = \tilde C(\alpha^*)\,\alpha, \qquad
+   H_\sigma(s) = \frac{\tilde C(\alpha^*)}{1 + s\tau}, \qquad
+   \tau = -\frac{H'(0)}{H(0)}, \quad \sigma = v_x\tau, $$
+
+the one first-order lag with the exact steady gain \(H(0) = \tilde C(\alpha^*)\)
+(``eq:matrixCorn``) *and* the exact first moment: \(H_\sigma(s) = H(0)(1 - s\tau) + O(s^2)\)
+matches the Taylor series of the exact H to first order. σ [m] is the relaxation length.
 
 **The derivative H′(0).** H is analytic in a disc about s = 0 (its only singularities are the
 zeros of the entire D, the tire's own poles, which lie at \(|q - a^*| \gtrsim 3.9\) for the
