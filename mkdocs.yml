@@ -32,6 +32,7 @@ nav:
   - Certified rational models: rational.md
   - Lumped tire models and the atlas: tire_models.md
   - Beyond local stability: regional.md
+  - Identifying a car from test data: identification.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md
   - Architecture: architecture.md
@@ -53,6 +54,7 @@ nav:
       - Response: api/response.md
       - Rational models: api/rational.md
       - Regional: api/regional.md
+      - Identification: api/identification.md
       - Plotting: api/plotting.md
       - Reproduction: api/reproduce.md
       - Command line: api/cli.md
