@@ -250,12 +250,12 @@ class FrequencyResponse(GriddedResult):
     tau_z: float = 0.0
     linearization: object = field(default=None, repr=False, compare=False)
     observer: object = field(default=None, repr=False, compare=False)
+    tire: str = "exact"
 
     @property
     def observer_outputs(self) -> list | None:
         """The observer's measured outputs, None without an observer."""
         return None if self.observer is None else list(self.observer.outputs)
-    tire: str = "exact"
 
     @property
     def frequency(self) -> np.ndarray:
