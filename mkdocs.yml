@@ -30,6 +30,7 @@ nav:
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
   - Certified rational models: rational.md
+  - Lumped tire models and the atlas: tire_models.md
   - Beyond local stability: regional.md
   - Identifying a car from test data: identification.md
   - Reproducing the paper: reproduce.md
