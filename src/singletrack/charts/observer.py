@@ -53,10 +53,12 @@ from ..config import Config, params_to_dict
 from ..control.observer import design_observer
 from ..control.synthesis import design
 from ..errors import ConfigError, SingletrackError
+from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
 from ..protocol import ATTR_MESSAGE, ATTR_STATUS, to_jsonable
 from ..reduced import reduce
 from ..spectra import spectrum
+from ..spectra.observed import observed_loop
 from ..spectra.verdicts import VERDICTS
 from .driver import LOGGER
 from .tasks import CELL_RAISED
@@ -75,13 +77,22 @@ _Y_AXES = {"poles": ("observer_pole_scale", "observer pole scale ρ [1/s]"),
 
 def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, controller_poles=(-10.0, -15.0),
                   delay: float = 0.0, tol: float = 1e-6) -> dict:
-    """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``."""
+    """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``.
+
+    The controller and the observer are designed on the reduced model at the exact zero
+    equilibrium (module docstring). The rightmost root of det 𝓜 comes from the compiled route
+    ([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled]:
+    Newton from the separation prediction and argument-principle sweeps, no matrix;
+    ``docs/observer.md``, "The chart's compiled route"). A cell it does not certify, or one with
+    a non-uniform pressure, goes through :func:`singletrack.spectra.spectrum` with ``observer=``
+    (both routes), and its message starts with ``compiled route: <why>;``.
+    """
 
     out = {"max_real": math.nan, "max_imag": math.nan, "verdict": "unresolved", "separation_max_real": math.nan,
            "status": -1, "message": ""}
     try:
         m = SingleTrack(params)
-        red = reduce(m)
+        red = reduce(m, zero_equilibrium(m))
         F = design(red, controller_poles).F
         if kind == "poles":
             ob = design_observer(m, red, outputs or ["r"], poles=[-y_value, -1.25 * y_value])
@@ -90,6 +101,14 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
             q = n0 * 10.0 ** y_value
             outs = outputs or ["r", "ay"]
             ob = design_observer(m, red, outs, process_noise=[q, q], measurement_noise=[n0] * len(outs))
+        loop = observed_loop(linearize(m, gain=F, delay=delay), ob)
+        fast = loop.rightmost_compiled(tol)
+        separation = float(np.max(loop.reduced_eigenvalues().real))
+        if fast is not None and fast["status"] == 0:
+            out.update(max_real=fast["max_real"], max_imag=fast["max_imag"], verdict=fast["verdict"],
+                       separation_max_real=separation, status=0, message=fast["message"])
+            return out
+        why = "non-uniform pressure" if fast is None else fast["message"]
         sp = spectrum(m, gain=F, delay=delay, observer=ob, count=2, tol=tol, throw=False)
     except (SingletrackError, np.linalg.LinAlgError, ValueError, FloatingPointError) as e:
         out["message"] = f"{type(e).__name__}: {e}"
@@ -97,7 +116,7 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
     out.update(max_real=sp.max_real, max_imag=sp.max_imag, verdict=sp.verdict,
                separation_max_real=float(np.max(sp.reduced_eigenvalues.real)),
                status=0 if (sp.status == 0 and sp.certified) else (sp.status if sp.status < 0 else 1),
-               message=sp.message)
+               message=f"compiled route: {why}; {sp.message}")
     return out
 
 

@@ -5,20 +5,32 @@ pressure p' = 0, so g_D and F_D never act. The vehicle enters as A1, G1, Kx, Kd 
 vehicle determinant is :func:`singletrack.spectra.characteristic.vehicle_det` compiled from the
 same source; the φ-functions are :func:`singletrack.special.phi12_scalar`, compiled here. ``tests/test_spectrum.py``
 compares :func:`nb_chi` with the numpy χ and the chart cell with :func:`~singletrack.spectra.spectrum`.
+
+Newton, the argument-principle sweep and the rightmost-root search take the loop as a
+*parameter block* ``P``: the tuple ``(co, A1, G1, Kx, Kd, δ_U)`` of state feedback (χ), or an
+:class:`ObservedBlock` (the observer-based loop's det 𝓜 of :mod:`singletrack.spectra.observed`);
+:func:`loop_chi`, :func:`loop_cert` and :func:`loop_tail` resolve the loop's functions by the
+block's type when a kernel is compiled, so one search serves both loops.
+``tests/test_observer_kernel.py`` compares :func:`nb_chi_observed` with ``ObservedLoop.chi`` and
+:func:`nb_observed_core` with :func:`~singletrack.spectra.spectrum` with ``observer=``.
 """
 
 from __future__ import annotations
 
 import cmath
+from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from .. import jitcache  # noqa: F401 - the cache check runs before this room's kernels load
 from ..special import phi12_scalar
 from .characteristic import vehicle_det
 
-__all__ = ["nb_chi", "nb_newton", "nb_count_right", "nb_find_rightmost", "nb_rightmost", "nb_chart_core"]
+__all__ = ["nb_chi", "nb_newton", "nb_count_right", "nb_find_rightmost", "nb_rightmost", "nb_chart_core",
+           "ObservedBlock", "nb_chi_observed", "nb_observed_core", "loop_chi", "loop_cert", "loop_tail"]
 
 _NB = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
@@ -50,20 +62,23 @@ def nb_chi(s, co, A1, G1, Kx, Kd, delay):
 
 
 @numba.njit(**_NB)
-def nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter):
-    """Newton on χ with a 4-point derivative; real seeds stay real. Returns (root, converged, χ evaluations)."""
+def _newton_p(s0, P, maxiter):
+    """Newton on the loop function of ``P`` (:func:`loop_chi`) with a 4-point derivative; real seeds stay real.
+
+    Returns (root, converged, evaluations).
+    """
     s = s0
     real = s0.imag == 0.0
     nev = 0
     for _ in range(maxiter):
         h = 1e-4 * max(1.0, abs(s))
-        f = nb_chi(s, co, A1, G1, Kx, Kd, delay)
+        f = loop_chi(s, P)
         nev += 5
         if f == 0:
             return s, True, nev
-        d = (nb_chi(s + h, co, A1, G1, Kx, Kd, delay) - nb_chi(s - h, co, A1, G1, Kx, Kd, delay)
-             - 1j * (nb_chi(s + 1j * h, co, A1, G1, Kx, Kd, delay)
-                     - nb_chi(s - 1j * h, co, A1, G1, Kx, Kd, delay))) / (4.0 * h)
+        d = (loop_chi(s + h, P) - loop_chi(s - h, P)
+             - 1j * (loop_chi(s + 1j * h, P)
+                     - loop_chi(s - 1j * h, P))) / (4.0 * h)
         if d == 0 or not (np.isfinite(d.real) and np.isfinite(d.imag)):
             return s, False, nev
         step = f / d
@@ -81,10 +96,29 @@ def nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter):
 
 
 @numba.njit(**_NB)
+def nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter):
+    """Newton on χ with a 4-point derivative; real seeds stay real. Returns (root, converged, χ evaluations)."""
+    return _newton_p(s0, (co, A1, G1, Kx, Kd, delay), maxiter)
+
+
+@numba.njit(**_NB)
 def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
     """Newton on χ (:func:`nb_newton_it` without the count). Returns (root, converged)."""
     s, ok, _ = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, maxiter)
     return s, ok
+
+
+@numba.njit(**_NB)
+def _nb_axle_bounds(sigma, w, co, i):
+    """Bounds (b_D, b_H) of :math:`|D_i - 1|` and :math:`|\\hat H_i|` on s = σ + iω (``docs/spectrum.md``)."""
+    c = co[i, 0]
+    E = np.exp(-(sigma / c + co[i, 1]))
+    rho = max(w / c, 1e-300)
+    B1 = (1.0 + E) / rho
+    B2 = (rho + 1.0 + E) / (rho * rho)
+    bD = abs(co[i, 2]) * B2 + abs(co[i, 3]) * B1
+    bH = abs(co[i, 7]) * (1.0 + bD) + abs(co[i, 4]) * (abs(co[i, 5]) * B2 + abs(co[i, 6]) * B1)
+    return bD, bH
 
 
 @numba.njit(**_NB)
@@ -94,13 +128,7 @@ def _nb_tail_bound(sigma, w, co, A1, G1, Kx, Kd, delay):
     bD = np.zeros(2)
     bH = np.zeros(2)
     for i in range(2):
-        c = co[i, 0]
-        E = np.exp(-(sigma / c + co[i, 1]))
-        rho = max(w / c, 1e-300)
-        B1 = (1.0 + E) / rho
-        B2 = (rho + 1.0 + E) / (rho * rho)
-        bD[i] = abs(co[i, 2]) * B2 + abs(co[i, 3]) * B1
-        bH[i] = abs(co[i, 7]) * (1.0 + bD[i]) + abs(co[i, 4]) * (abs(co[i, 5]) * B2 + abs(co[i, 6]) * B1)
+        bD[i], bH[i] = _nb_axle_bounds(sigma, w, co, i)
     trA = abs(A1[0, 0] + A1[1, 1])
     dA = abs(A1[0, 0] * A1[1, 1] - A1[0, 1] * A1[1, 0])
     nA = np.sqrt(np.sum(A1 * A1))
@@ -118,13 +146,279 @@ def _nb_tail_bound(sigma, w, co, A1, G1, Kx, Kd, delay):
     return b
 
 
-@numba.njit(**_NB)
-def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
-    """Argument-principle count of the roots of χ with Re s > σ, and seeds from the sweep.
+# ------------------------------------------------------------------------------------------
+# the observer-based loop: det M(s) of ``singletrack.spectra.observed`` (route 2), compiled
+# ------------------------------------------------------------------------------------------
 
-    The phase of χ(σ + iω) is tracked from ω = 0 with steps that change it by less than π/4
-    and its modulus by less than a factor e (halving otherwise; steps at most ``hcap``); the
-    sweep stops where the bound of :func:`_nb_tail_bound` is below 1/2 and reads the rest of
+
+class ObservedBlock(NamedTuple):
+    r"""Parameter block of the observer-based loop for the compiled kernels (``docs/observer.md``).
+
+    The loop function is :math:`\det\mathcal M(s)` of
+    [ObservedLoop.chi][singletrack.spectra.observed.ObservedLoop.chi] for uniform pressure at
+    α* = 0 (:func:`nb_chi_observed`), balanced the same way; the certificate function is
+    :math:`\det\mathcal M(s)/(s + \omega_0)^2`. Built by
+    [observed_block][singletrack.spectra.observed.observed_block].
+
+    Attributes
+    ----------
+    co : ndarray (2, 8)
+        Axle rows ``[c, a, gP, g1, galpha, FP, F1, Falpha]`` (module docstring).
+    cbal : ndarray (2,)
+        Balancing factors |C̃_i| of the force unknowns [N/rad].
+    A1, G1, A2 : ndarray (2, 2)
+        Vehicle matrices of ``eq:originalSystems``.
+    G2F : ndarray (2, 2)
+        :math:`G_2F`.
+    LCX, LCF : ndarray (2, 2)
+        :math:`LC_X`, :math:`LC_F` (the full model's outputs, y = C_X δX + C_F δF).
+    Ao : ndarray (2, 2)
+        :math:`\tilde A_1 - LC_y`.
+    BoF : ndarray (2, 2)
+        :math:`(\tilde G_1 - LD_y)F`.
+    delay : float
+        δ_U [s] when the delayed estimate enters, else 0 (then :math:`K = F`).
+    scale : float
+        Frequency scale of the loop [rad/s] (ω₀ of the certificate function).
+    work : ndarray (6, 6) complex
+        Scratch of the determinant (one block per thread).
+    """
+
+    co: np.ndarray
+    cbal: np.ndarray
+    A1: np.ndarray
+    G1: np.ndarray
+    A2: np.ndarray
+    G2F: np.ndarray
+    LCX: np.ndarray
+    LCF: np.ndarray
+    Ao: np.ndarray
+    BoF: np.ndarray
+    delay: float
+    scale: float
+    work: np.ndarray
+
+
+@numba.njit(**_NB)
+def _nb_det_lu(M):
+    """Determinant of a square complex matrix by LU with partial pivoting (overwrites ``M``)."""
+    n = M.shape[0]
+    det = 1.0 + 0j
+    for k in range(n):
+        p = k
+        best = abs(M[k, k])
+        for r in range(k + 1, n):
+            a = abs(M[r, k])
+            if a > best:
+                best = a
+                p = r
+        if best == 0.0:
+            for r in range(k, n):
+                if M[r, k] != M[r, k]:
+                    return complex(np.nan, np.nan)
+            return 0j
+        if p != k:
+            for j in range(k, n):
+                t = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = t
+            det = -det
+        piv = M[k, k]
+        det *= piv
+        for r in range(k + 1, n):
+            f = M[r, k] / piv
+            if f != 0:
+                for j in range(k + 1, n):
+                    M[r, j] -= f * M[k, j]
+    return det
+
+
+@numba.njit(**_NB)
+def nb_chi_observed(s, P):
+    r""":math:`\det\mathcal M(s)` of the observer-based loop (``P`` an :class:`ObservedBlock`).
+
+    The force unknowns are balanced by C̃_i (column × C̃_i, row ÷ C̃_i) as in
+    [ObservedLoop.chi][singletrack.spectra.observed.ObservedLoop.chi]; the determinant is
+    unchanged.
+    """
+    D1, H1 = _nb_axle(s, P.co, 0)
+    D2, H2 = _nb_axle(s, P.co, 1)
+    z = cmath.exp(-s * P.delay) if P.delay > 0.0 else 1.0 + 0j
+    M = P.work
+    c = P.cbal
+    for r in range(2):
+        for k in range(2):
+            M[r, k] = -P.A1[r, k]
+            M[r, 2 + k] = -P.G1[r, k] * c[k]
+            M[r, 4 + k] = 0.0
+            M[4 + r, k] = -P.LCX[r, k]
+            M[4 + r, 2 + k] = -P.LCF[r, k] * c[k]
+            M[4 + r, 4 + k] = -P.Ao[r, k] - P.BoF[r, k] * z
+        M[r, r] += s
+        M[4 + r, 4 + r] += s
+    for i in range(2):
+        hi = (H1 if i == 0 else H2) / c[i]
+        for k in range(2):
+            M[2 + i, k] = -hi * P.A2[i, k]
+            M[2 + i, 2 + k] = 0.0
+            M[2 + i, 4 + k] = -hi * P.G2F[i, k] * z
+        M[2 + i, 2 + i] = D1 if i == 0 else D2
+    return _nb_det_lu(M)
+
+
+@numba.njit(**_NB)
+def _nb_observed_w0(sigma, scale):
+    """ω₀ of the certificate function: its double pole −ω₀ lies left of the line Re s = σ."""
+    return max(-sigma, 0.0) + scale + 1.0
+
+
+@numba.njit(**_NB)
+def _nb_cert_observed(s, sigma, P):
+    r""":math:`\det\mathcal M(s)/(s + \omega_0)^2` (≈ s² at ∞) on the line Re s = σ."""
+    d = s + _nb_observed_w0(sigma, P.scale)
+    return nb_chi_observed(s, P) / (d * d)
+
+
+@numba.njit(**_NB)
+def _nb_fro(A):
+    return np.sqrt(np.sum(A * A))
+
+
+@numba.njit(**_NB)
+def _nb_det2_bound(X, Y, ez):
+    """Bound of |det(X + zY)| for 2×2 X, Y and |z| ≤ ez (det is quadratic in z)."""
+    d0 = X[0, 0] * X[1, 1] - X[0, 1] * X[1, 0]
+    d1 = X[0, 0] * Y[1, 1] + X[1, 1] * Y[0, 0] - X[0, 1] * Y[1, 0] - X[1, 0] * Y[0, 1]
+    d2 = Y[0, 0] * Y[1, 1] - Y[0, 1] * Y[1, 0]
+    return abs(d0) + abs(d1) * ez + abs(d2) * ez * ez
+
+
+@numba.njit(**_NB)
+def _nb_tail_bound_observed(sigma, w, P):
+    r"""Upper bound of :math:`|g/s^2 - 1|`, :math:`g = \det\mathcal M/(s + \omega_0)^2`, on s = σ + iω.
+
+    ``docs/observer.md`` ("The chart's compiled route") derives it:
+    :math:`\mathcal M = \mathcal M_0(I + X)` with :math:`\mathcal M_0` the block diagonal
+    (T, diag D, S), T = sI − A₁, S = sI − A_o − B_oFz, so that :math:`g/s^2 = (\det T/s^2)\,
+    D_1D_2\,(\det S/(s + \omega_0)^2)\det(I + X)`. X has zero diagonal blocks (trace zero)
+    and a zero (x̂ → δX) block; a diagonal similarity diag(1, t, u) of its three blocks, chosen
+    by a few steps of coordinate descent, balances its two 2-cycles and its 3-cycle, and
+    :math:`|\det(I + X) - 1| \le \exp(\|X\|_F^2/(2(1 - \|X\|_F))) - 1`. The bound decreases
+    with ω; it is infinite where a premise fails (|s| too small).
+    """
+    r = (sigma * sigma + w * w) ** 0.5
+    w0 = _nb_observed_w0(sigma, P.scale)
+    rw = ((sigma + w0) * (sigma + w0) + w * w) ** 0.5  # |s + ω₀|
+    ez = np.exp(-sigma * P.delay) if P.delay > 0.0 else 1.0
+    nA = _nb_fro(P.A1)
+    nN = _nb_fro(P.Ao) + _nb_fro(P.BoF) * ez  # ‖A_o + B_oFz‖_F
+    Aw = P.Ao.copy()
+    Aw[0, 0] += w0
+    Aw[1, 1] += w0
+    # det S/(s + ω₀)² = det(I − N_w/(s + ω₀)), N_w = A_o + ω₀I + B_oFz
+    trNw = abs(Aw[0, 0] + Aw[1, 1]) + abs(P.BoF[0, 0] + P.BoF[1, 1]) * ez
+    dS = (trNw * rw + _nb_det2_bound(Aw, P.BoF, ez)) / (rw * rw)
+    A1 = P.A1
+    dT = (abs(A1[0, 0] + A1[1, 1]) * r + abs(A1[0, 0] * A1[1, 1] - A1[0, 1] * A1[1, 0])) / (r * r)
+    if dT >= 1.0 or dS >= 1.0:
+        return np.inf
+    # ‖T⁻¹‖₂ ≤ ‖adj T‖_F/|det T| (also by the Neumann series); ‖S⁻¹‖₂ likewise
+    tT = (2.0 ** 0.5 * r + nA) / (r * r * (1.0 - dT))
+    if r > nA:
+        tT = min(tT, 1.0 / (r - nA))
+    tS = (2.0 ** 0.5 * r + nN) / (rw * rw * (1.0 - dS))
+    if r > nN:
+        tS = min(tS, 1.0 / (r - nN))
+    a1 = (tT * _nb_fro(P.G1)) ** 2  # δF → δX
+    a3 = (tS * _nb_fro(P.LCF)) ** 2  # δF → x̂
+    c31 = (tS * _nb_fro(P.LCX)) ** 2  # δX → x̂
+    b1 = 0.0  # δX → δF
+    b3 = 0.0  # x̂ → δF
+    dprod = 1.0
+    for i in range(2):
+        bD, bH = _nb_axle_bounds(sigma, w, P.co, i)
+        if bD >= 1.0:
+            return np.inf
+        hD = bH / (1.0 - bD)
+        b1 += hD * hD * (P.A2[i, 0] ** 2 + P.A2[i, 1] ** 2)
+        b3 += hD * hD * (P.G2F[i, 0] ** 2 + P.G2F[i, 1] ** 2) * ez * ez
+        dprod *= 1.0 + bD
+    # ‖X‖_F² = T a1 + b1/T + (U/T) b3 + (T/U) a3 + c31/U for the similarity diag(1, √T, √U)
+    T = 1.0
+    U = 1.0
+    for _ in range(12):
+        den = a1 + a3 / U
+        if den > 0.0 and b1 + U * b3 > 0.0:
+            T = np.sqrt((b1 + U * b3) / den)
+        if b3 > 0.0 and T * a3 + c31 > 0.0:
+            U = np.sqrt((T * a3 + c31) * T / b3)
+        elif b3 == 0.0:
+            U = 1e150
+    x2 = T * a1 + b1 / T + (U / T) * b3 + (T / U) * a3 + c31 / U
+    x = np.sqrt(x2)
+    if not x < 1.0:
+        return np.inf
+    eX = np.exp(x2 / (2.0 * (1.0 - x))) - 1.0
+    return (1.0 + dT) * (1.0 + dS) * (1.0 + eX) * dprod - 1.0
+
+
+# ------------------------------------------------------------------------------------------
+# the loop of a parameter block: state feedback (a 6-tuple) or the observer (ObservedBlock)
+# ------------------------------------------------------------------------------------------
+
+
+def loop_chi(s, P):
+    """The loop function that Newton polishes: χ(s) for ``P = (co, A1, G1, Kx, Kd, δ_U)``,
+    det 𝓜(s) for an :class:`ObservedBlock` (resolved by type at compile time; compiled code only)."""
+    raise NotImplementedError("loop_chi is resolved by numba when a kernel is compiled")
+
+
+def loop_cert(s, sigma, P):
+    """The function the argument principle counts on Re s = σ (≈ s² at ∞): χ, or det 𝓜/(s + ω₀)²."""
+    raise NotImplementedError("loop_cert is resolved by numba when a kernel is compiled")
+
+
+def loop_tail(sigma, w, P):
+    """Bound of |loop_cert/s² − 1| on s = σ + iω, decreasing in ω (:func:`_nb_tail_bound` or
+    :func:`_nb_tail_bound_observed`)."""
+    raise NotImplementedError("loop_tail is resolved by numba when a kernel is compiled")
+
+
+def _observed(P) -> bool:
+    return isinstance(P, types.BaseNamedTuple) and P.instance_class is ObservedBlock
+
+
+_OV = dict(nogil=True, fastmath=False, error_model="numpy")
+
+
+@overload(loop_chi, jit_options=_OV)
+def _ov_loop_chi(s, P):
+    if _observed(P):
+        return lambda s, P: nb_chi_observed(s, P)
+    return lambda s, P: nb_chi(s, P[0], P[1], P[2], P[3], P[4], P[5])
+
+
+@overload(loop_cert, jit_options=_OV)
+def _ov_loop_cert(s, sigma, P):
+    if _observed(P):
+        return lambda s, sigma, P: _nb_cert_observed(s, sigma, P)
+    return lambda s, sigma, P: nb_chi(s, P[0], P[1], P[2], P[3], P[4], P[5])
+
+
+@overload(loop_tail, jit_options=_OV)
+def _ov_loop_tail(sigma, w, P):
+    if _observed(P):
+        return lambda sigma, w, P: _nb_tail_bound_observed(sigma, w, P)
+    return lambda sigma, w, P: _nb_tail_bound(sigma, w, P[0], P[1], P[2], P[3], P[4], P[5])
+
+
+@numba.njit(**_NB)
+def _sweep_p(sigma, P, hcap, maxeval, mins):
+    """Argument-principle count of the roots of the loop in ``P`` with Re s > σ, and seeds from the sweep.
+
+    The phase of :func:`loop_cert` (χ for state feedback) on s = σ + iω is tracked from ω = 0
+    with steps that change it by less than π/4 and its modulus by less than a factor e
+    (halving otherwise; steps at most ``hcap``); the sweep stops where the bound of :func:`loop_tail` is below 1/2 and reads the rest of
     the phase off the s² asymptote: :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
 
     A simple root r = σ + d + iω_r right of the line (d > 0) turns the phase clockwise by π,
@@ -136,10 +430,10 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
     """
     wend = 1.0
     for _ in range(200):
-        if _nb_tail_bound(sigma, wend, co, A1, G1, Kx, Kd, delay) < 0.5:
+        if loop_tail(sigma, wend, P) < 0.5:
             break
         wend *= 1.5
-    f0 = nb_chi(complex(sigma, 0.0), co, A1, G1, Kx, Kd, delay)
+    f0 = loop_cert(complex(sigma, 0.0), sigma, P)
     if f0 == 0 or not np.isfinite(f0.real):
         return np.nan, 1, 0
     w = 0.0
@@ -155,12 +449,12 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
     # cluster of roots near the line cannot hide inside one step (endpoint checks alone could
     # alias two phase turns of π into none)
     dlt = 1e-7 * max(1.0, abs(sigma))
-    fd = nb_chi(complex(sigma, dlt), co, A1, G1, Kx, Kd, delay)
+    fd = loop_cert(complex(sigma, dlt), sigma, P)
     nev += 1
     hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
     while w < wend:
         hh = min(h, hcap, hloc, wend - w)
-        fn = nb_chi(complex(sigma, w + hh), co, A1, G1, Kx, Kd, delay)
+        fn = loop_cert(complex(sigma, w + hh), sigma, P)
         nev += 1
         if nev > maxeval or not (np.isfinite(fn.real) and np.isfinite(fn.imag)) or fn == 0:
             return np.nan, nev, nmin
@@ -182,7 +476,7 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
         w += hh
         fw = fn
         dlt = 1e-7 * max(1.0, abs(complex(sigma, w)))
-        fd = nb_chi(complex(sigma, w + dlt), co, A1, G1, Kx, Kd, delay)
+        fd = loop_cert(complex(sigma, w + dlt), sigma, P)
         nev += 1
         hloc = (np.pi / 4.0) / max(abs(fd - fw) / (dlt * abs(fw)), 1e-300)
         if abs(dph) < np.pi / 16:
@@ -202,6 +496,12 @@ def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
 
 
 @numba.njit(**_NB)
+def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
+    """:func:`_sweep_p` on χ of the state-feedback loop. Returns (count, evaluations, number of seeds)."""
+    return _sweep_p(sigma, (co, A1, G1, Kx, Kd, delay), hcap, maxeval, mins)
+
+
+@numba.njit(**_NB)
 def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
     """Count of the roots of χ with Re s > σ (:func:`nb_sweep` without the seeds). Returns (count, evaluations)."""
     mins = np.empty(0, dtype=np.complex128)
@@ -210,8 +510,8 @@ def nb_count_right(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval):
 
 
 @numba.njit(**_NB)
-def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_floor):
-    """Rightmost root of χ without a matrix: Newton from ``seeds``, then argument-principle sweeps.
+def _find_rightmost_p(seeds, P, hcap, maxeval, sigma_floor):
+    """Rightmost root of the loop in ``P`` without a matrix: Newton from ``seeds``, then argument-principle sweeps.
 
     1. Polish the seeds (the reduced eigenvalues) by Newton; the best is the candidate.
     2. Sweep the line Re s = max(candidate + η, σ_floor) (σ_floor keeps |e^{-s/c}| moderate).
@@ -226,7 +526,7 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
     found = False
     nev = 0
     for k in range(seeds.size):
-        r, ok, k1 = nb_newton_it(seeds[k], co, A1, G1, Kx, Kd, delay, 40)
+        r, ok, k1 = _newton_p(seeds[k], P, 40)
         nev += k1
         if ok and ((not found) or r.real > best.real):
             best = r
@@ -235,7 +535,7 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
     for _it in range(12):
         target = best.real + 1e-6 * max(1.0, abs(best)) if found else sigma_floor
         line = max(target, sigma_floor)
-        cnt, k, nmin = nb_sweep(line, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+        cnt, k, nmin = _sweep_p(line, P, hcap, maxeval, mins)
         nev += k
         if np.isnan(cnt):
             return best.real, abs(best.imag), 1, nev
@@ -245,7 +545,7 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
             if not found:
                 return np.nan, np.nan, 3, nev
             # nothing right of the floor and the candidate lies left of it: certify on its own line
-            cnt2, k2, nmin = nb_sweep(target, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins)
+            cnt2, k2, nmin = _sweep_p(target, P, hcap, maxeval, mins)
             nev += k2
             if np.isnan(cnt2):
                 return best.real, abs(best.imag), 1, nev
@@ -268,7 +568,7 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
                     if s0.imag > s0.real - line:
                         continue
                     s0 = complex(s0.real, 0.0)
-                r, ok, k1 = nb_newton_it(s0, co, A1, G1, Kx, Kd, delay, 30)
+                r, ok, k1 = _newton_p(s0, P, 30)
                 nev += k1
                 if not (ok and r.real > line):
                     continue
@@ -292,6 +592,12 @@ def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_flo
         if not improved:
             return best.real, abs(best.imag), 2, nev
     return best.real, abs(best.imag), 2, nev
+
+
+@numba.njit(**_NB)
+def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_floor):
+    """:func:`_find_rightmost_p` on χ of the state-feedback loop (the chart kernel)."""
+    return _find_rightmost_p(seeds, (co, A1, G1, Kx, Kd, delay), hcap, maxeval, sigma_floor)
 
 
 @numba.njit(**_NB)
@@ -386,3 +692,21 @@ def nb_chart_core(co, A1, G1, A2, G2, F, closed, delay):
         hcap = min(hcap, 2.0 * np.pi / dd / 16.0)
     mr, mi, st, _nev = nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, dd, hcap, 200000, -2.0 * cmin)
     return mr, mi, st, C1, C2, e1, e2
+
+
+@numba.njit(**_NB)
+def nb_observed_core(seeds, P):
+    """Certified rightmost root of the observer-based loop in ``P`` (an :class:`ObservedBlock`).
+
+    The same route as :func:`nb_chart_core`: Newton from ``seeds`` (the separation prediction),
+    argument-principle sweeps of :math:`\\det\\mathcal M/(s + \\omega_0)^2` with the tail bound of
+    :func:`_nb_tail_bound_observed`, steps capped at :math:`2\\pi c_{\\min}/16` (and
+    :math:`2\\pi/(16\\delta_U)`), lines no further left than :math:`-2c_{\\min}`.
+
+    Returns (max_real, max_imag, status, evaluations); status as :func:`nb_find_rightmost`.
+    """
+    cmin = min(P.co[0, 0], P.co[1, 0])
+    hcap = 2.0 * np.pi * cmin / 16.0
+    if P.delay > 0.0:
+        hcap = min(hcap, 2.0 * np.pi / P.delay / 16.0)
+    return _find_rightmost_p(seeds, P, hcap, 200000, -2.0 * cmin)

@@ -50,9 +50,19 @@ from ..errors import ConfigError
 from ..linearization import LinearizedSystem
 from .characteristic import axle_terms
 from .chebyshev import cheb_grid
-from .collocation import axle_rows, collocation_matrix
+from .collocation import _auto_m, _auto_n, axle_rows, collocation_matrix
+from .kernels import ObservedBlock, nb_observed_core
+from .verdicts import verdict_of
 
-__all__ = ["ObservedLoop", "observed_loop", "separation_prediction"]
+__all__ = ["ObservedLoop", "observed_loop", "separation_prediction", "COMPILED_STATUS"]
+
+
+#: route-1 eigenvalues (Im ≥ 0, rightmost first) that seed the compiled route's second try
+_CHEB_SEEDS = 8
+#: status of :meth:`ObservedLoop.rightmost_compiled` → its message (the codes of ``nb_find_rightmost``)
+COMPILED_STATUS = {0: "certified (compiled route)", 1: "an argument-principle sweep was inconclusive",
+                   2: "the argument principle finds roots right of the best one that no sweep seed reached",
+                   3: "no seed converged under Newton on det M"}
 
 
 def separation_prediction(lin: LinearizedSystem, obs) -> np.ndarray:
@@ -198,6 +208,74 @@ class ObservedLoop:
         p1 = self.chi(s, np.ones_like(s))
         pm = self.chi(s, -np.ones_like(s))
         return p0, 0.5 * (p1 - pm), 0.5 * (p1 + pm) - p0
+
+    # --- route 2 compiled (the chart's route) ----------------------------------------------
+
+    def block(self) -> ObservedBlock | None:
+        """The loop as a parameter block of the compiled kernels (``docs/observer.md``, "The
+        chart's compiled route"); None unless both axles have uniform pressure and no ξ-dependent
+        forcing (the zero equilibrium α* = 0)."""
+        lin, ob = self.lin, self.observer
+        if not all(ax.uniform and not ax.forced for ax in lin.axles):
+            return None
+        co = np.array([[ax.c, ax.a, ax.gP, ax.g1, ax.galpha, ax.FP, ax.F1, ax.Falpha] for ax in lin.axles])
+        cbal = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
+        CX, CF = self._output_split()
+        L = ob.L
+        F = lin.gain
+        sep = self.reduced_eigenvalues()
+        return ObservedBlock(co=co, cbal=cbal, A1=np.ascontiguousarray(lin.A1, dtype=float),
+                             G1=np.ascontiguousarray(lin.G1, dtype=float),
+                             A2=np.ascontiguousarray(lin.A2, dtype=float), G2F=lin.G2 @ F, LCX=L @ CX, LCF=L @ CF,
+                             Ao=ob.A - L @ ob.C, BoF=(ob.B - L @ ob.D) @ F,
+                             delay=float(lin.delay) if self.delayed else 0.0,
+                             scale=float(max([1.0, *np.abs(sep)])), work=np.zeros((6, 6), dtype=complex))
+
+    def rightmost_compiled(self, tol: float = 1e-6) -> dict | None:
+        r"""The certified rightmost root of det 𝓜 by the compiled route (no collocation matrix).
+
+        Newton from the separation prediction, then argument-principle sweeps of
+        :math:`\det\mathcal M(s)/(s + \omega_0)^2` with a rigorous tail bound, as the
+        state-feedback chart cell does (``docs/spectrum.md``, "Chart kernel"). None where
+        :meth:`block` is None.
+
+        Returns
+        -------
+        dict or None
+            ``max_real``, ``max_imag`` [1/s] (Im ≥ 0), ``verdict`` (``unresolved`` unless
+            ``status`` is 0), ``status`` (0 certified; 1, 2, 3 of :data:`COMPILED_STATUS`),
+            ``message``, ``evaluations`` (of det 𝓜).
+        """
+        P = self.block()
+        if P is None:
+            return None
+        # seeds: the separation prediction, and the compensator's own poles eig(A_o + B_oF) (where
+        # the lagging tire stops feeding the plant back, the compensator runs on its own: the
+        # large real roots at low speed, docs/observer.md)
+        ev = np.concatenate([self.reduced_eigenvalues(), np.linalg.eigvals(P.Ao + P.BoF)])
+        up = ev[ev.imag >= 0]
+        # real seeds stay real under Newton; two close real predictions (an observer as fast
+        # as the controller) split into a complex pair on the full model, so each real seed
+        # is also tried a tenth of its modulus off the axis
+        real = up[up.imag == 0]
+        seeds = np.ascontiguousarray(np.concatenate([up, real + 0.1j * np.maximum(1.0, np.abs(real))]),
+                                     dtype=complex)
+        with np.errstate(all="ignore"):
+            mr, mi, status, nev = nb_observed_core(seeds, P)
+        message = COMPILED_STATUS[int(status)]
+        if status != 0:
+            # as the state-feedback chart cell does: seeds from a route-1 matrix instead (the
+            # rightmost few of one resolution; the certificate decides, not their convergence)
+            with np.errstate(all="ignore"):
+                ev = self.discrete_eigenvalues(_auto_n(self.lin), _auto_m(self.lin) or None)
+                ev = ev[ev.imag >= 0][:_CHEB_SEEDS]
+                mr, mi, status, nev2 = nb_observed_core(np.ascontiguousarray(ev, dtype=complex), P)
+            nev += nev2
+            message = COMPILED_STATUS[int(status)] + (" (Chebyshev seeds)" if status == 0 else "")
+        status = int(status)
+        return {"max_real": float(mr), "max_imag": float(mi),
+                "verdict": verdict_of(float(mr), tol) if status == 0 else "unresolved", "status": status,
+                "message": message, "evaluations": int(nev)}
 
     def with_delay(self, delay: float) -> "ObservedLoop":
         return ObservedLoop(self.lin.with_delay(delay), self.observer)
