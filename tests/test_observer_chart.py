@@ -142,6 +142,7 @@ def test_real_cells_are_observer_cell():
     for j, v in enumerate((20.0, 50.0)):
         c = observer_cell(paper().with_vx(v), 20.0)
         assert res.max_real[0, j] == c["max_real"] and res.cell_status[0, j] == c["status"] == 0
+        assert res.cell_message[0, j] == c["message"] == "certified (compiled route)"
         assert res.separation_max_real[0, j] == pytest.approx(-10.0, rel=1e-9)  # the controller poles
 
 

@@ -8,9 +8,13 @@ Per cell the controller is designed on the reduced model at that speed (poles
 * ``kind = "kalman"``: outputs ``["r", "ay"]``, process noise :math:`(q, q)` with
   :math:`\log_{10}(q/n)` on the y axis and measurement noise :math:`(n, n)`, n = 10⁻⁴.
 
-The cell value is the rightmost eigenvalue of the full observer-based loop
-(:func:`singletrack.spectra.spectrum` with ``observer=``), with the separation-principle
-prediction and a status per cell (never a silent NaN: a failed cell says why).
+The cell value is the rightmost eigenvalue of the full observer-based loop, with the
+separation-principle prediction and a status per cell (never a silent NaN: a failed cell says
+why). It comes from the compiled route of the state-feedback chart run on the loop's det 𝓜(s)
+([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled],
+``docs/observer.md``, "The chart's compiled route"; a few ms per cell), certified by the
+argument principle; a cell it cannot certify, or one with a non-uniform pressure, falls back to
+:func:`singletrack.spectra.spectrum` with ``observer=`` (both routes; 0.1–1 s).
 
 The chart runs on the batch engine (:mod:`singletrack.batch`), as
 :func:`singletrack.charts.stability_chart` does: the grid (y slow, v_x fast) is cut into chunks
@@ -92,7 +96,8 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
            "status": -1, "message": ""}
     try:
         m = SingleTrack(params)
-        red = reduce(m, zero_equilibrium(m))
+        eq = zero_equilibrium(m)
+        red = reduce(m, eq)
         F = design(red, controller_poles).F
         if kind == "poles":
             ob = design_observer(m, red, outputs or ["r"], poles=[-y_value, -1.25 * y_value])
@@ -101,7 +106,7 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
             q = n0 * 10.0 ** y_value
             outs = outputs or ["r", "ay"]
             ob = design_observer(m, red, outs, process_noise=[q, q], measurement_noise=[n0] * len(outs))
-        loop = observed_loop(linearize(m, gain=F, delay=delay), ob)
+        loop = observed_loop(linearize(m, eq, gain=F, delay=delay), ob)
         fast = loop.rightmost_compiled(tol)
         separation = float(np.max(loop.reduced_eigenvalues().real))
         if fast is not None and fast["status"] == 0:
@@ -349,8 +354,9 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         The cell's design (:func:`observer_cell`).
     execution : ExecutionOptions, optional
         Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`; ``out/chart.nc``,
-        ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (one spectrum each:
-        ~0.05 s at highway speed, ~1 s at 1 m/s), ``progress`` to False.
+        ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (a compiled cell
+        takes ~2–5 ms at highway speed, up to ~0.15 s at 1 m/s with a fast Kalman observer),
+        ``progress`` to False.
     cell : callable
         ``cell(params, y_value, *, kind, outputs, controller_poles, delay, tol) -> dict`` with
         the keys of :func:`observer_cell` (default that function; importable by the workers).

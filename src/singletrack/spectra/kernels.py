@@ -1,4 +1,4 @@
-r"""Compiled twins of route 2 for the stability chart: uniform pressure, no ξ-dependent forcing (α* = 0).
+r"""Compiled twins of route 2 for the charts: uniform pressure, no ξ-dependent forcing (α* = 0).
 
 Axle coefficients are packed as ``co[i] = [c, a, gP, g1, galpha, FP, F1, Falpha]``; for uniform
 pressure p' = 0, so g_D and F_D never act. The vehicle enters as A1, G1, Kx, Kd and δ_U. The
@@ -201,14 +201,17 @@ class ObservedBlock(NamedTuple):
 
 @numba.njit(**_NB)
 def _nb_det_lu(M):
-    """Determinant of a square complex matrix by LU with partial pivoting (overwrites ``M``)."""
+    """Determinant of a square complex matrix by LU with partial pivoting (overwrites ``M``).
+
+    The pivot is the entry of largest |Re| + |Im| in its column (as BLAS ``izamax``).
+    """
     n = M.shape[0]
     det = 1.0 + 0j
     for k in range(n):
         p = k
-        best = abs(M[k, k])
+        best = abs(M[k, k].real) + abs(M[k, k].imag)
         for r in range(k + 1, n):
-            a = abs(M[r, k])
+            a = abs(M[r, k].real) + abs(M[r, k].imag)
             if a > best:
                 best = a
                 p = r
@@ -225,8 +228,9 @@ def _nb_det_lu(M):
             det = -det
         piv = M[k, k]
         det *= piv
+        inv = 1.0 / piv
         for r in range(k + 1, n):
-            f = M[r, k] / piv
+            f = M[r, k] * inv
             if f != 0:
                 for j in range(k + 1, n):
                     M[r, j] -= f * M[k, j]
@@ -418,8 +422,9 @@ def _sweep_p(sigma, P, hcap, maxeval, mins):
 
     The phase of :func:`loop_cert` (χ for state feedback) on s = σ + iω is tracked from ω = 0
     with steps that change it by less than π/4 and its modulus by less than a factor e
-    (halving otherwise; steps at most ``hcap``); the sweep stops where the bound of :func:`loop_tail` is below 1/2 and reads the rest of
-    the phase off the s² asymptote: :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
+    (halving otherwise; steps at most ``hcap``); the sweep stops where the bound of
+    :func:`loop_tail` is below 1/2 and reads the rest of the phase off the s² asymptote:
+    :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
 
     A simple root r = σ + d + iω_r right of the line (d > 0) turns the phase clockwise by π,
     at the rate :math:`-d/(d^2 + (\\omega - \\omega_r)^2)`; every local minimum of the phase rate
