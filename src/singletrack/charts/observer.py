@@ -14,7 +14,7 @@ why). It comes from the compiled route of the state-feedback chart run on the lo
 ([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled],
 ``docs/observer.md``, "The chart's compiled route"; a few ms per cell), certified by the
 argument principle; a cell it cannot certify, or one with a non-uniform pressure, falls back to
-:func:`singletrack.spectra.spectrum` with ``observer=`` (both routes; 0.1–1 s).
+`spectrum` with ``observer=`` (both routes; 0.1–1 s).
 
 The chart runs on the batch engine (:mod:`singletrack.batch`), as
 :func:`singletrack.charts.stability_chart` does: the grid (y slow, v_x fast) is cut into chunks
@@ -88,7 +88,7 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
     ([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled]:
     Newton from the separation prediction and argument-principle sweeps, no matrix;
     ``docs/observer.md``, "The chart's compiled route"). A cell it does not certify, or one with
-    a non-uniform pressure, goes through :func:`singletrack.spectra.spectrum` with ``observer=``
+    a non-uniform pressure, goes through `spectrum` with ``observer=``
     (both routes), and its message starts with ``compiled route: <why>;``.
     """
 

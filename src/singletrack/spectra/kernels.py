@@ -8,11 +8,11 @@ compares :func:`nb_chi` with the numpy χ and the chart cell with :func:`~single
 
 Newton, the argument-principle sweep and the rightmost-root search take the loop as a
 *parameter block* ``P``: the tuple ``(co, A1, G1, Kx, Kd, δ_U)`` of state feedback (χ), or an
-:class:`ObservedBlock` (the observer-based loop's det 𝓜 of :mod:`singletrack.spectra.observed`);
-:func:`loop_chi`, :func:`loop_cert` and :func:`loop_tail` resolve the loop's functions by the
+`ObservedBlock` (the observer-based loop's det 𝓜 of `singletrack.spectra.observed`);
+`loop_chi`, `loop_cert` and `loop_tail` resolve the loop's functions by the
 block's type when a kernel is compiled, so one search serves both loops.
-``tests/test_observer_kernel.py`` compares :func:`nb_chi_observed` with ``ObservedLoop.chi`` and
-:func:`nb_observed_core` with :func:`~singletrack.spectra.spectrum` with ``observer=``.
+``tests/test_observer_kernel.py`` compares `nb_chi_observed` with ``ObservedLoop.chi`` and
+`nb_observed_core` with `spectrum` with ``observer=``.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def nb_chi(s, co, A1, G1, Kx, Kd, delay):
 
 @numba.njit(**_NB)
 def _newton_p(s0, P, maxiter):
-    """Newton on the loop function of ``P`` (:func:`loop_chi`) with a 4-point derivative; real seeds stay real.
+    """Newton on the loop function of ``P`` (`loop_chi`) with a 4-point derivative; real seeds stay real.
 
     Returns (root, converged, evaluations).
     """
@@ -110,7 +110,7 @@ def nb_newton(s0, co, A1, G1, Kx, Kd, delay, maxiter):
 
 @numba.njit(**_NB)
 def _nb_axle_bounds(sigma, w, co, i):
-    """Bounds (b_D, b_H) of :math:`|D_i - 1|` and :math:`|\\hat H_i|` on s = σ + iω (``docs/spectrum.md``)."""
+    """Bounds (b_D, b_H) of |D_i − 1| and |Ĥ_i| on s = σ + iω (``docs/spectrum.md``)."""
     c = co[i, 0]
     E = np.exp(-(sigma / c + co[i, 1]))
     rho = max(w / c, 1e-300)
@@ -154,11 +154,11 @@ def _nb_tail_bound(sigma, w, co, A1, G1, Kx, Kd, delay):
 class ObservedBlock(NamedTuple):
     r"""Parameter block of the observer-based loop for the compiled kernels (``docs/observer.md``).
 
-    The loop function is :math:`\det\mathcal M(s)` of
+    The loop function is det 𝓜(s) of
     [ObservedLoop.chi][singletrack.spectra.observed.ObservedLoop.chi] for uniform pressure at
-    α* = 0 (:func:`nb_chi_observed`), balanced the same way; the certificate function is
-    :math:`\det\mathcal M(s)/(s + \omega_0)^2`. Built by
-    [observed_block][singletrack.spectra.observed.observed_block].
+    α* = 0 (`nb_chi_observed`), balanced the same way; the certificate function is
+    det 𝓜(s)/(s + ω₀)². Built by
+    [ObservedLoop.block][singletrack.spectra.observed.ObservedLoop.block].
 
     Attributes
     ----------
@@ -169,15 +169,15 @@ class ObservedBlock(NamedTuple):
     A1, G1, A2 : ndarray (2, 2)
         Vehicle matrices of ``eq:originalSystems``.
     G2F : ndarray (2, 2)
-        :math:`G_2F`.
+        G₂F.
     LCX, LCF : ndarray (2, 2)
-        :math:`LC_X`, :math:`LC_F` (the full model's outputs, y = C_X δX + C_F δF).
+        LC_X, LC_F (the full model's outputs, y = C_X δX + C_F δF).
     Ao : ndarray (2, 2)
-        :math:`\tilde A_1 - LC_y`.
+        Ã₁ − LC_y.
     BoF : ndarray (2, 2)
-        :math:`(\tilde G_1 - LD_y)F`.
+        (G̃₁ − LD_y)F.
     delay : float
-        δ_U [s] when the delayed estimate enters, else 0 (then :math:`K = F`).
+        δ_U [s] when the delayed estimate enters, else 0 (then K = F).
     scale : float
         Frequency scale of the loop [rad/s] (ω₀ of the certificate function).
     work : ndarray (6, 6) complex
@@ -239,7 +239,7 @@ def _nb_det_lu(M):
 
 @numba.njit(**_NB)
 def nb_chi_observed(s, P):
-    r""":math:`\det\mathcal M(s)` of the observer-based loop (``P`` an :class:`ObservedBlock`).
+    r"""det 𝓜(s) of the observer-based loop (``P`` an `ObservedBlock`).
 
     The force unknowns are balanced by C̃_i (column × C̃_i, row ÷ C̃_i) as in
     [ObservedLoop.chi][singletrack.spectra.observed.ObservedLoop.chi]; the determinant is
@@ -278,7 +278,7 @@ def _nb_observed_w0(sigma, scale):
 
 @numba.njit(**_NB)
 def _nb_cert_observed(s, sigma, P):
-    r""":math:`\det\mathcal M(s)/(s + \omega_0)^2` (≈ s² at ∞) on the line Re s = σ."""
+    r"""det 𝓜(s)/(s + ω₀)² (≈ s² at ∞) on the line Re s = σ."""
     d = s + _nb_observed_w0(sigma, P.scale)
     return nb_chi_observed(s, P) / (d * d)
 
@@ -299,15 +299,14 @@ def _nb_det2_bound(X, Y, ez):
 
 @numba.njit(**_NB)
 def _nb_tail_bound_observed(sigma, w, P):
-    r"""Upper bound of :math:`|g/s^2 - 1|`, :math:`g = \det\mathcal M/(s + \omega_0)^2`, on s = σ + iω.
+    r"""Upper bound of |g/s² − 1|, g = det 𝓜/(s + ω₀)², on s = σ + iω.
 
-    ``docs/observer.md`` ("The chart's compiled route") derives it:
-    :math:`\mathcal M = \mathcal M_0(I + X)` with :math:`\mathcal M_0` the block diagonal
-    (T, diag D, S), T = sI − A₁, S = sI − A_o − B_oFz, so that :math:`g/s^2 = (\det T/s^2)\,
-    D_1D_2\,(\det S/(s + \omega_0)^2)\det(I + X)`. X has zero diagonal blocks (trace zero)
-    and a zero (x̂ → δX) block; a diagonal similarity diag(1, t, u) of its three blocks, chosen
-    by a few steps of coordinate descent, balances its two 2-cycles and its 3-cycle, and
-    :math:`|\det(I + X) - 1| \le \exp(\|X\|_F^2/(2(1 - \|X\|_F))) - 1`. The bound decreases
+    ``docs/observer.md`` ("The chart's compiled route") derives it: 𝓜 = 𝓜₀(I + X), with 𝓜₀
+    the block diagonal (T, diag D, S), T = sI − A₁, S = sI − A_o − B_oFz, so that
+    g/s² = (det T/s²) · D₁D₂ · (det S/(s + ω₀)²) · det(I + X). X has zero diagonal blocks
+    (trace zero) and a zero (x̂ → δX) block; a diagonal similarity diag(1, t, u) of its three
+    blocks, chosen by a few steps of coordinate descent, balances its two 2-cycles and its
+    3-cycle, and |det(I + X) − 1| ≤ exp(‖X‖²_F/(2(1 − ‖X‖_F))) − 1. The bound decreases
     with ω; it is infinite where a premise fails (|s| too small).
     """
     r = (sigma * sigma + w * w) ** 0.5
@@ -373,7 +372,7 @@ def _nb_tail_bound_observed(sigma, w, P):
 
 def loop_chi(s, P):
     """The loop function that Newton polishes: χ(s) for ``P = (co, A1, G1, Kx, Kd, δ_U)``,
-    det 𝓜(s) for an :class:`ObservedBlock` (resolved by type at compile time; compiled code only)."""
+    det 𝓜(s) for an `ObservedBlock` (resolved by type at compile time; compiled code only)."""
     raise NotImplementedError("loop_chi is resolved by numba when a kernel is compiled")
 
 
@@ -383,8 +382,8 @@ def loop_cert(s, sigma, P):
 
 
 def loop_tail(sigma, w, P):
-    """Bound of |loop_cert/s² − 1| on s = σ + iω, decreasing in ω (:func:`_nb_tail_bound` or
-    :func:`_nb_tail_bound_observed`)."""
+    """Bound of |loop_cert/s² − 1| on s = σ + iω, decreasing in ω (`_nb_tail_bound` or
+    `_nb_tail_bound_observed`)."""
     raise NotImplementedError("loop_tail is resolved by numba when a kernel is compiled")
 
 
@@ -420,11 +419,11 @@ def _ov_loop_tail(sigma, w, P):
 def _sweep_p(sigma, P, hcap, maxeval, mins):
     """Argument-principle count of the roots of the loop in ``P`` with Re s > σ, and seeds from the sweep.
 
-    The phase of :func:`loop_cert` (χ for state feedback) on s = σ + iω is tracked from ω = 0
+    The phase of `loop_cert` (χ for state feedback) on s = σ + iω is tracked from ω = 0
     with steps that change it by less than π/4 and its modulus by less than a factor e
     (halving otherwise; steps at most ``hcap``); the sweep stops where the bound of
-    :func:`loop_tail` is below 1/2 and reads the rest of the phase off the s² asymptote:
-    :math:`N = 1 - \\Delta\\arg\\chi/\\pi`.
+    `loop_tail` is below 1/2 and reads the rest of the phase off the s² asymptote:
+    N = 1 − Δarg/π.
 
     A simple root r = σ + d + iω_r right of the line (d > 0) turns the phase clockwise by π,
     at the rate :math:`-d/(d^2 + (\\omega - \\omega_r)^2)`; every local minimum of the phase rate
@@ -502,7 +501,7 @@ def _sweep_p(sigma, P, hcap, maxeval, mins):
 
 @numba.njit(**_NB)
 def nb_sweep(sigma, co, A1, G1, Kx, Kd, delay, hcap, maxeval, mins):
-    """:func:`_sweep_p` on χ of the state-feedback loop. Returns (count, evaluations, number of seeds)."""
+    """`_sweep_p` on χ of the state-feedback loop. Returns (count, evaluations, number of seeds)."""
     return _sweep_p(sigma, (co, A1, G1, Kx, Kd, delay), hcap, maxeval, mins)
 
 
@@ -601,7 +600,7 @@ def _find_rightmost_p(seeds, P, hcap, maxeval, sigma_floor):
 
 @numba.njit(**_NB)
 def nb_find_rightmost(seeds, co, A1, G1, Kx, Kd, delay, hcap, maxeval, sigma_floor):
-    """:func:`_find_rightmost_p` on χ of the state-feedback loop (the chart kernel)."""
+    """`_find_rightmost_p` on χ of the state-feedback loop (the chart kernel)."""
     return _find_rightmost_p(seeds, (co, A1, G1, Kx, Kd, delay), hcap, maxeval, sigma_floor)
 
 
@@ -701,14 +700,14 @@ def nb_chart_core(co, A1, G1, A2, G2, F, closed, delay):
 
 @numba.njit(**_NB)
 def nb_observed_core(seeds, P):
-    """Certified rightmost root of the observer-based loop in ``P`` (an :class:`ObservedBlock`).
+    """Certified rightmost root of the observer-based loop in ``P`` (an `ObservedBlock`).
 
-    The same route as :func:`nb_chart_core`: Newton from ``seeds`` (the separation prediction),
-    argument-principle sweeps of :math:`\\det\\mathcal M/(s + \\omega_0)^2` with the tail bound of
-    :func:`_nb_tail_bound_observed`, steps capped at :math:`2\\pi c_{\\min}/16` (and
-    :math:`2\\pi/(16\\delta_U)`), lines no further left than :math:`-2c_{\\min}`.
+    The same route as `nb_chart_core`: Newton from ``seeds`` (the separation prediction),
+    argument-principle sweeps of det 𝓜/(s + ω₀)² with the tail bound of
+    `_nb_tail_bound_observed`, steps capped at 2πc_min/16 (and
+    2π/(16δ_U)), lines no further left than −2c_min.
 
-    Returns (max_real, max_imag, status, evaluations); status as :func:`nb_find_rightmost`.
+    Returns (max_real, max_imag, status, evaluations); status as `nb_find_rightmost`.
     """
     cmin = min(P.co[0, 0], P.co[1, 0])
     hcap = 2.0 * np.pi * cmin / 16.0

@@ -59,7 +59,7 @@ __all__ = ["ObservedLoop", "observed_loop", "separation_prediction", "COMPILED_S
 
 #: route-1 eigenvalues (Im ≥ 0, rightmost first) that seed the compiled route's second try
 _CHEB_SEEDS = 8
-#: status of :meth:`ObservedLoop.rightmost_compiled` → its message (the codes of ``nb_find_rightmost``)
+#: status of `ObservedLoop.rightmost_compiled` → its message (the codes of ``nb_find_rightmost``)
 COMPILED_STATUS = {0: "certified (compiled route)", 1: "an argument-principle sweep was inconclusive",
                    2: "the argument principle finds roots right of the best one that no sweep seed reached",
                    3: "no seed converged under Newton on det M"}
@@ -234,16 +234,17 @@ class ObservedLoop:
     def rightmost_compiled(self, tol: float = 1e-6) -> dict | None:
         r"""The certified rightmost root of det 𝓜 by the compiled route (no collocation matrix).
 
-        Newton from the separation prediction, then argument-principle sweeps of
-        :math:`\det\mathcal M(s)/(s + \omega_0)^2` with a rigorous tail bound, as the
-        state-feedback chart cell does (``docs/spectrum.md``, "Chart kernel"). None where
-        :meth:`block` is None.
+        Newton from the separation prediction and the compensator's poles eig(A_o + B_oF), then
+        argument-principle sweeps of det 𝓜(s)/(s + ω₀)² with a rigorous tail bound, as the
+        state-feedback chart cell does (``docs/spectrum.md``, "Chart kernel"). If that leaves
+        roots no seed reaches, the rightmost route-1 eigenvalues seed a second search. None
+        where [block][singletrack.spectra.observed.ObservedLoop.block] is None.
 
         Returns
         -------
         dict or None
             ``max_real``, ``max_imag`` [1/s] (Im ≥ 0), ``verdict`` (``unresolved`` unless
-            ``status`` is 0), ``status`` (0 certified; 1, 2, 3 of :data:`COMPILED_STATUS`),
+            ``status`` is 0), ``status`` (0 certified; 1, 2, 3 of `COMPILED_STATUS`),
             ``message``, ``evaluations`` (of det 𝓜).
         """
         P = self.block()
