@@ -11,6 +11,9 @@ theme:
     - search.highlight
     - toc.follow
 strict: true
+# the griffe extension of the API reference (docs/_ext/roles.py) and its site check are tooling, not pages
+exclude_docs: |
+  _ext/
 validation:
   links:
     anchors: warn
@@ -26,7 +29,9 @@ nav:
   - Stability charts: charts.md
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
+  - Certified rational models: rational.md
   - Beyond local stability: regional.md
+  - Identifying a car from test data: identification.md
   - Reproducing the paper: reproduce.md
   - Discrepancies with the paper: discrepancies.md
   - Architecture: architecture.md
@@ -46,7 +51,9 @@ nav:
       - Spectra: api/spectra.md
       - Charts: api/charts.md
       - Response: api/response.md
+      - Rational models: api/rational.md
       - Regional: api/regional.md
+      - Identification: api/identification.md
       - Plotting: api/plotting.md
       - Reproduction: api/reproduce.md
       - Command line: api/cli.md
@@ -71,10 +78,18 @@ plugins:
             heading_level: 2
             merge_init_into_class: true
             docstring_section_style: table
+            # numpydoc's reST roles and math directives as Markdown cross-references and MathJax
+            extensions:
+              - docs/_ext/roles.py:RolesToMarkdown
 markdown_extensions:
+  - pymdownx.arithmatex:
+      generic: true
   - admonition
   - attr_list
   - pymdownx.highlight
   - pymdownx.superfences
   - toc:
       permalink: true
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js

@@ -158,6 +158,24 @@ def _observer_chart():
                           execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
+def _pade():
+    from singletrack.rational.pade import pade_comparison
+
+    return pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=20.0, tol=1e-3, n_check=100, sweep=(1,))
+
+
+def _identification():
+    """A one-parameter fit (I_z) to a short noisy log of the paper's car at 10 m/s, open loop."""
+    from singletrack.identification import Log
+
+    cfg = st.load_config(preset="paper", overrides=["vehicle.vx=10.0"])
+    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0], output_dt=0.01,
+                    controller=None, gain=None)
+    noise = 1e-3 * np.random.default_rng(0).standard_normal(r.t.size)
+    log = Log(source="step", t=r.t, delta=r.U, channels={"r": r.X[:, 1] + noise})
+    return st.identify(cfg, [log], ["vehicle.Iz"], profile=False)
+
+
 #: class name -> a factory of one instance (a class without one fails test_every_result_class_has_a_factory)
 FACTORIES = {
     "SimulationResult": _simulation,
@@ -178,10 +196,13 @@ FACTORIES = {
     "FrictionFit": lambda: _tir().fit,
     "TrajectoryBatch": lambda: st.reduced_batch(_model(), np.array([[0.0, 0.0], [0.3, -0.2]]), t_end=2.0,
                                                 attractors=[{"x_star": (0.0, 0.0), "P": np.eye(2), "c": 1e-4}]),
+    "RationalModel": lambda: st.rational_model(_model(), omega_max=20.0, tol=1e-3),
+    "PadeComparison": lambda: _pade(),
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,
     "ObserverChartResult": _observer_chart,
+    "IdentificationResult": _identification,
 }
 
 CLASSES = result_classes()
