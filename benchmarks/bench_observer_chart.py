@@ -1,13 +1,16 @@
 """Observer-chart benchmark: the compiled cell against the spectrum route, in one process.
 
-``python -m benchmarks observer_chart [--quick]``. Rows, per kind (``poles``, ``kalman``):
+``python -m benchmarks observer_chart [--quick]``. Rows per controller and kind. The
+controllers: the gain placing poles −10, −15 at each speed, without delay; the paper preset's
+``[controller]`` gain and delay (the command's default). The kinds: ``poles`` and ``kalman``.
 
-* ``<kind>/spectrum route``: :func:`observer_chart` with the cell as it was before the compiled
-  route (``spectrum_route_cell``: the reduced model at the equilibrium found by
-  :func:`singletrack.steady.equilibrium`, then :func:`singletrack.spectra.spectrum` with
-  ``observer=``, both routes, per cell);
-* ``<kind>/compiled route``: the default cell, :func:`singletrack.charts.observer.observer_cell`
-  (the reduced model at the exact zero equilibrium, det 𝓜 in numba, ``docs/observer.md``).
+* ``<kind>, <controller>/spectrum route``: `observer_chart` with the cell as it was before the
+  compiled route (`spectrum_route_cell`: the reduced model at the equilibrium found by
+  `singletrack.steady.equilibrium`, then `singletrack.spectra.spectrum` with ``observer=``, both
+  routes, per cell);
+* ``<kind>, <controller>/compiled route``: the default cell,
+  `singletrack.charts.observer.observer_cell` (the reduced model at the exact zero equilibrium,
+  det 𝓜 in numba, ``docs/observer.md``).
 
 Grid: the command's default v_x axis (1:60:12:log) and y axis (poles: 5:200:6:log, kalman:
 -2:4:7); ``--quick`` takes every third v_x and three y values. Serial, in this process, after one
@@ -34,7 +37,7 @@ Y = {"poles": np.geomspace(5.0, 200.0, 6), "kalman": np.linspace(-2.0, 4.0, 7)}
 
 
 def spectrum_route_cell(params, y_value, *, kind="poles", outputs=None, controller_poles=(-10.0, -15.0),
-                        delay=0.0, tol=1e-6):
+                        delay=0.0, tol=1e-6, controller_gain=None):
     """The observer chart's cell before the compiled route: both routes of `spectrum` per cell."""
     import math
 
@@ -44,7 +47,7 @@ def spectrum_route_cell(params, y_value, *, kind="poles", outputs=None, controll
 
     m = SingleTrack(params)
     red = reduce(m)
-    F = design(red, controller_poles).F
+    F = design(red, controller_poles).F if controller_gain is None else np.asarray(controller_gain, float)
     if kind == "poles":
         ob = design_observer(m, red, outputs or ["r"], poles=[-y_value, -1.25 * y_value])
     else:
@@ -61,39 +64,48 @@ def spectrum_route_cell(params, y_value, *, kind="poles", outputs=None, controll
 def run(quick: bool = False) -> list[dict]:
     from singletrack.batch import ExecutionOptions
     from singletrack.charts.observer import observer_cell, observer_chart
+    from singletrack.config import load_config
     from singletrack.params import paper
 
     serial = ExecutionOptions(scheduler="serial", progress=False)
     p = paper()
+    sec = load_config(None, preset="paper")["controller"]
+    controllers = {"poles -10,-15": {},  # the gain placed per speed, no delay
+                   "preset gain, delay": {"controller_gain": sec["gain"], "delay": float(sec["delay"])}}
     vx = VX[::3] if quick else VX
     rows = []
-    for kind, ys in Y.items():
-        y = ys[[0, len(ys) // 2, -1]] if quick else ys
-        observer_cell(p.with_vx(20.0), float(y[0]), kind=kind)  # python-control, numba cache
-        spectrum_route_cell(p.with_vx(20.0), float(y[0]), kind=kind)
-        results = {}
-        for case, cell, repeats in (("spectrum route", spectrum_route_cell, 1),
-                                    ("compiled route", observer_cell, 1 if quick else 3)):
-            runs, cpus = [], []
+    for label, ctl in controllers.items():
+        for kind, ys in Y.items():
+            y = ys[[0, len(ys) // 2, -1]] if quick else ys
+            observer_cell(p.with_vx(20.0), float(y[0]), kind=kind, **ctl)  # python-control, numba cache
+            spectrum_route_cell(p.with_vx(20.0), float(y[0]), kind=kind, **ctl)
+            rows += _compare(p, vx, y, kind, ctl, label, serial, quick, observer_chart, observer_cell)
+    return rows
 
-            def once(cell=cell, runs=runs, cpus=cpus, kind=kind, y=y):
-                c0 = time.process_time()
-                runs.append(observer_chart(p, vx, y, kind=kind, cell=cell, execution=serial))
-                cpus.append(time.process_time() - c0)
 
-            t, _ = median_time(once, repeats=repeats, warmup=0)
-            r = runs[-1]
-            results[case] = r
-            cells = r.max_real.size
-            cpu = statistics.median(cpus)
-            msgs = r.cell_message.ravel()
-            fallback = int(sum(str(mm).startswith("compiled route:") for mm in msgs))
-            note = r.message + (f"; {fallback} fell back to spectrum()" if cell is observer_cell else "")
-            rows.append({"case": f"{kind}/{case}", "cells": cells, "wall_s": t, "ms_per_cell": 1e3 * cpu / cells,
-                         "note": note})
-        a, b = results["spectrum route"], results["compiled route"]
-        ok = (a.cell_status == 0) & (b.cell_status == 0)
-        rel = np.abs(a.max_real - b.max_real) / np.maximum(1.0, np.abs(a.max_real))
-        rows[-1]["note"] += (f"; agree: max rel Δ max Re λ {np.max(rel[ok]):.1e} on {int(ok.sum())} cells "
-                             f"certified by both, verdicts differ in {int(np.sum(a.verdict != b.verdict))}")
+def _compare(p, vx, y, kind, ctl, label, serial, quick, observer_chart, observer_cell) -> list[dict]:
+    """The two rows of one grid: the spectrum route, then the compiled route with the agreement."""
+    rows, results = [], {}
+    for case, cell, repeats in (("spectrum route", spectrum_route_cell, 1),
+                                ("compiled route", observer_cell, 1 if quick else 3)):
+        runs, cpus = [], []
+
+        def once(cell=cell, runs=runs, cpus=cpus):
+            c0 = time.process_time()
+            runs.append(observer_chart(p, vx, y, kind=kind, cell=cell, execution=serial, **ctl))
+            cpus.append(time.process_time() - c0)
+
+        t, _ = median_time(once, repeats=repeats, warmup=0)
+        r = runs[-1]
+        results[case] = r
+        cells = r.max_real.size
+        fallback = int(sum(str(mm).startswith("compiled route:") for mm in r.cell_message.ravel()))
+        note = r.message + (f"; {fallback} fell back to spectrum()" if cell is observer_cell else "")
+        rows.append({"case": f"{kind}, {label}/{case}", "cells": cells, "wall_s": t,
+                     "ms_per_cell": 1e3 * statistics.median(cpus) / cells, "note": note})
+    a, b = results["spectrum route"], results["compiled route"]
+    ok = (a.cell_status == 0) & (b.cell_status == 0)
+    rel = np.abs(a.max_real - b.max_real) / np.maximum(1.0, np.abs(a.max_real))
+    rows[-1]["note"] += (f"; agree: max rel Δ max Re λ {np.max(rel[ok]):.1e} on {int(ok.sum())} cells "
+                         f"certified by both, verdicts differ in {int(np.sum(a.verdict != b.verdict))}")
     return rows
