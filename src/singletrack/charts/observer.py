@@ -216,6 +216,24 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
         return run.stamp(res)
 
 
+def _warm_up(spec: ObserverChartSpec, index: int) -> None:
+    """Run cell ``index`` once and drop it, before the engine times the first chunk.
+
+    With ``scheduler=None`` the first chunk's time per cell decides between serial and a local
+    cluster (`singletrack.batch.Engine`). Its first cell would also import python-control and
+    load the compiled kernels, about 1–4 s, the cost of hundreds of compiled cells; this call pays
+    that first, so the decision sees the cells' own cost.
+    """
+    st = spec.settings
+    try:
+        spec.cell(spec.params.with_vx(float(spec.x.values[index % spec.x.n])), float(spec.y.values[index // spec.x.n]),
+                  kind=st["kind"], outputs=st["outputs"], controller_poles=tuple(st["controller_poles"]),
+                  delay=st["delay"], tol=st["tol"],
+                  **({"controller_gain": st["controller_gain"]} if "controller_gain" in st else {}))
+    except Exception:  # noqa: BLE001 - the chunk computes this cell again and records what it raises
+        pass
+
+
 def _status_of(cell_status: np.ndarray, raised: int) -> tuple[int, str]:
     """The chart's ``status`` and ``message`` from its cells (see :class:`ObserverChartResult`)."""
     size = cell_status.size
@@ -413,6 +431,8 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
     todo = cells.read_back(chunks, opts.resume)
     cells.bar = bar = progress_bar("observer chart", opts.progress, spec.size,
                                    spec.size - sum(c.size for c in todo))
+    if todo and opts.scheduler is None and opts.scheduler_file is None:
+        _warm_up(spec, todo[0].start)
     try:
         with Engine(opts) as engine:
             cells.compute(engine, spec, todo, compute_observer_chunk)
