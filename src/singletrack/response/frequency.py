@@ -58,6 +58,7 @@ from ..model import SingleTrack
 from ..params import Params
 from ..protocol import ATTR_VERSION, GriddedResult, json_attr, open_dataset, read_json_attr
 from ..spectra.characteristic import transfer_function
+from ..spectra.variants import tire_variant, variant_transfer_function
 from ..steady import Equilibrium
 from ..version import __version__
 
@@ -98,7 +99,7 @@ def check_omega(omega, path: str = "omega") -> np.ndarray:
     return w
 
 
-def evaluate_response(lin, s, *, reduced: bool = False, observer=None) -> dict[str, np.ndarray]:
+def evaluate_response(lin, s, *, reduced: bool = False, observer=None, tire="exact") -> dict[str, np.ndarray]:
     r"""Transfer functions of every output at the Laplace variables ``s`` (module docstring).
 
     Parameters
@@ -111,6 +112,9 @@ def evaluate_response(lin, s, *, reduced: bool = False, observer=None) -> dict[s
         Use the quasi-static tire :math:`H = \tilde C(\alpha^*)` (τ_z → 0).
     observer : ObserverDesign, optional
         The feedback reads this observer's estimate (module docstring); ``lin`` must hold the gain.
+    tire : str or TireVariant
+        The tire dynamics of the response when not ``reduced``: a name of
+        `singletrack.spectra.variants.TIRE_VARIANTS` (``exact``, ``relaxation``, ``steady``).
 
     Returns
     -------
@@ -121,6 +125,8 @@ def evaluate_response(lin, s, *, reduced: bool = False, observer=None) -> dict[s
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     if reduced:
         H = [np.full(s.shape, complex(ax.C)) for ax in lin.axles]
+    elif tire != "exact":
+        H = [variant_transfer_function(ax, s, tire) for ax in lin.axles]
     else:
         H = [transfer_function(ax, s) for ax in lin.axles]
     if observer is not None:
@@ -226,6 +232,8 @@ class FrequencyResponse(GriddedResult):
     observer : ObserverDesign or None
         The observer whose estimate the feedback reads (None: the state itself). The file of
         :meth:`save` records its outputs (attribute ``observer_outputs``); a loaded result has none.
+    tire : str
+        The tire dynamics of ``full`` (`singletrack.spectra.variants.TIRE_VARIANTS`; default ``exact``).
     """
 
     omega: np.ndarray
@@ -242,6 +250,7 @@ class FrequencyResponse(GriddedResult):
     tau_z: float = 0.0
     linearization: object = field(default=None, repr=False, compare=False)
     observer: object = field(default=None, repr=False, compare=False)
+    tire: str = "exact"
 
     @property
     def observer_outputs(self) -> list | None:
@@ -270,7 +279,8 @@ class FrequencyResponse(GriddedResult):
             raise ConfigError("linearization", None, "the linearized loop of the response",
                               "A response read from a file has none: compute it with frequency_response().")
         w = check_omega(omega)
-        return evaluate_response(self.linearization, 1j * w, reduced=reduced, observer=self.observer)
+        return evaluate_response(self.linearization, 1j * w, reduced=reduced, observer=self.observer,
+                                 tire=self.tire)
 
     def to_xarray(self):
         """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate.
@@ -302,6 +312,7 @@ class FrequencyResponse(GriddedResult):
                     "input": list(self.inputs)},
             attrs={"title": "singletrack exact frequency response", ATTR_VERSION: __version__,
                    "status": int(self.status), "message": self.message, "vx": self.vx, "tau_z": self.tau_z,
+                   "tire": self.tire,
                    "outputs": json_attr(list(self.outputs)),
                    "loop": "open" if self.gain is None else "closed", "delay": self.delay,
                    "observer_outputs": json_attr(self.observer_outputs),
@@ -332,7 +343,8 @@ class FrequencyResponse(GriddedResult):
                    inputs=tuple(str(i) for i in ds["input"].values), steady_full=col("_steady"),
                    steady_reduced=col("_steady_reduced"), gain=gain.reshape(2, -1) if gain.size else None,
                    delay=float(a["delay"]), equilibrium=Equilibrium.from_xarray(eq), vx=float(a["vx"]),
-                   tau_z=float(a["tau_z"]), status=int(a["status"]), message=str(a["message"]))
+                   tau_z=float(a["tau_z"]), status=int(a["status"]), message=str(a["message"]),
+                   tire=str(a.get("tire", "exact")))
 
     def _payload(self) -> dict:
         """The CLI's JSON: ``omega``, ``f`` and ``outputs.<name>.full`` / ``.reduced`` as [re, im] lists (δ1)."""
@@ -342,7 +354,7 @@ class FrequencyResponse(GriddedResult):
             "outputs": {n: {"full": self.full[n][0], "reduced": self.reduced[n][0],
                             "steady": self.steady_full[n][0], "unit": OUTPUTS[n][0]}
                         for n in self.outputs},
-            "vx": self.vx, "tau_z": self.tau_z, "loop": "open" if self.gain is None else "closed",
+            "vx": self.vx, "tau_z": self.tau_z, "tire": self.tire, "loop": "open" if self.gain is None else "closed",
             "gain": self.gain, "delay": self.delay, "observer_outputs": self.observer_outputs,
             "equilibrium": self.equilibrium.to_dict(),
         }
@@ -353,7 +365,7 @@ class FrequencyResponse(GriddedResult):
 
 
 def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: float = 0.0,
-                       outputs=("beta", "r", "ay"), observer=None) -> FrequencyResponse:
+                       outputs=("beta", "r", "ay"), observer=None, tire="exact") -> FrequencyResponse:
     """Exact frequency response of the full ODE-PDE, and beside it the reduced model's (module docstring).
 
     Parameters
@@ -373,6 +385,10 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     observer : ObserverDesign, optional
         The feedback reads this observer's estimate, U = U_ol + F x̂(t − δ_U) (module docstring;
         :func:`singletrack.control.resolve.resolve_observer` designs it from an ``[observer]`` table).
+    tire : str
+        The tire dynamics of ``full``: ``exact`` (default, the distributed tire), ``relaxation``
+        (first-order relaxation-length tire) or ``steady`` (= the reduced model), the registry
+        `singletrack.spectra.variants.TIRE_VARIANTS`; ``reduced`` is always the steady tire.
 
     Returns
     -------
@@ -399,13 +415,14 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
         raise ConfigError("outputs", [], "at least one of " + ", ".join(repr(k) for k in OUTPUTS))
     F = check_gain(gain, "gain", chi=model.params.vehicle.chi)
     d = check_delay(delay, "delay")
+    tire = tire_variant(tire).name
     lin = linearize(model, equilibrium, gain=F, delay=d)
     k = 2 if model.params.vehicle.chi == 1 else 1
     s = 1j * w
     kw = {"observer": observer}
-    full = evaluate_response(lin, s, **kw)
+    full = evaluate_response(lin, s, tire=tire, **kw)
     red = evaluate_response(lin, s, reduced=True, **kw)
-    st_full = evaluate_response(lin, np.zeros(1), **kw)
+    st_full = evaluate_response(lin, np.zeros(1), tire=tire, **kw)
     st_red = evaluate_response(lin, np.zeros(1), reduced=True, **kw)
     pick = lambda d_: {o: np.ascontiguousarray(d_[o][:k]) for o in outputs}  # noqa: E731
     full, red = pick(full), pick(red)
@@ -423,7 +440,7 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     return FrequencyResponse(omega=w, full=full, reduced=red, outputs=outputs, inputs=INPUTS[:k],
                              steady_full=st_full, steady_reduced=st_red, gain=F, delay=d,
                              equilibrium=lin.equilibrium, vx=model.params.vehicle.vx, tau_z=model.tau_z,
-                             status=status, message=msg, linearization=lin, observer=observer)
+                             status=status, message=msg, linearization=lin, observer=observer, tire=tire)
 
 
 def read_netcdf(path):
