@@ -8,9 +8,13 @@ Per cell the controller is designed on the reduced model at that speed (poles
 * ``kind = "kalman"``: outputs ``["r", "ay"]``, process noise :math:`(q, q)` with
   :math:`\log_{10}(q/n)` on the y axis and measurement noise :math:`(n, n)`, n = 10⁻⁴.
 
-The cell value is the rightmost eigenvalue of the full observer-based loop
-(:func:`singletrack.spectra.spectrum` with ``observer=``), with the separation-principle
-prediction and a status per cell (never a silent NaN: a failed cell says why).
+The cell value is the rightmost eigenvalue of the full observer-based loop, with the
+separation-principle prediction and a status per cell (never a silent NaN: a failed cell says
+why). It comes from the compiled route of the state-feedback chart run on the loop's det 𝓜(s)
+([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled],
+``docs/observer.md``, "The chart's compiled route"; a few ms per cell), certified by the
+argument principle; a cell it cannot certify, or one with a non-uniform pressure, falls back to
+`spectrum` with ``observer=`` (both routes; 0.1–1 s).
 
 The chart runs on the batch engine (:mod:`singletrack.batch`), as
 :func:`singletrack.charts.stability_chart` does: the grid (y slow, v_x fast) is cut into chunks
@@ -53,10 +57,12 @@ from ..config import Config, params_to_dict
 from ..control.observer import design_observer
 from ..control.synthesis import design
 from ..errors import ConfigError, SingletrackError
+from ..linearization import linearize, zero_equilibrium
 from ..model import SingleTrack
 from ..protocol import ATTR_MESSAGE, ATTR_STATUS, to_jsonable
 from ..reduced import reduce
 from ..spectra import spectrum
+from ..spectra.observed import observed_loop
 from ..spectra.verdicts import VERDICTS
 from .driver import LOGGER
 from .tasks import CELL_RAISED
@@ -78,14 +84,22 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
     """One cell: ``max_real``, ``max_imag``, ``verdict``, ``separation_max_real``, ``status``, ``message``.
 
     The state-feedback gain is ``controller_gain`` (2×2, the same at every speed) when given, else
-    the gain placing ``controller_poles`` on the reduced model at the cell's speed.
+    the gain placing ``controller_poles`` on the reduced model at the cell's speed. The controller
+    and the observer are designed on the reduced model at the exact zero equilibrium (module
+    docstring). The rightmost root of det 𝓜 comes from the compiled route
+    ([ObservedLoop.rightmost_compiled][singletrack.spectra.observed.ObservedLoop.rightmost_compiled]:
+    Newton and argument-principle sweeps, no matrix; ``docs/observer.md``, "The chart's compiled
+    route"). A cell it does not certify, or one with a non-uniform pressure, goes through
+    `spectrum` with ``observer=`` (both routes), and its message starts with
+    ``compiled route: <why>;``.
     """
 
     out = {"max_real": math.nan, "max_imag": math.nan, "verdict": "unresolved", "separation_max_real": math.nan,
            "status": -1, "message": ""}
     try:
         m = SingleTrack(params)
-        red = reduce(m)
+        eq = zero_equilibrium(m)
+        red = reduce(m, eq)
         F = design(red, controller_poles).F if controller_gain is None else np.asarray(controller_gain, float)
         if kind == "poles":
             ob = design_observer(m, red, outputs or ["r"], poles=[-y_value, -1.25 * y_value])
@@ -94,6 +108,14 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
             q = n0 * 10.0 ** y_value
             outs = outputs or ["r", "ay"]
             ob = design_observer(m, red, outs, process_noise=[q, q], measurement_noise=[n0] * len(outs))
+        loop = observed_loop(linearize(m, eq, gain=F, delay=delay), ob)
+        fast = loop.rightmost_compiled(tol)
+        separation = float(np.max(loop.reduced_eigenvalues().real))
+        if fast is not None and fast["status"] == 0:
+            out.update(max_real=fast["max_real"], max_imag=fast["max_imag"], verdict=fast["verdict"],
+                       separation_max_real=separation, status=0, message=fast["message"])
+            return out
+        why = "non-uniform pressure" if fast is None else fast["message"]
         sp = spectrum(m, gain=F, delay=delay, observer=ob, count=2, tol=tol, throw=False)
     except (SingletrackError, np.linalg.LinAlgError, ValueError, FloatingPointError) as e:
         out["message"] = f"{type(e).__name__}: {e}"
@@ -101,7 +123,7 @@ def observer_cell(params, y_value: float, *, kind: str = "poles", outputs=None, 
     out.update(max_real=sp.max_real, max_imag=sp.max_imag, verdict=sp.verdict,
                separation_max_real=float(np.max(sp.reduced_eigenvalues.real)),
                status=0 if (sp.status == 0 and sp.certified) else (sp.status if sp.status < 0 else 1),
-               message=sp.message)
+               message=f"compiled route: {why}; {sp.message}")
     return out
 
 
@@ -192,6 +214,24 @@ def compute_observer_chunk(spec: ObserverChartSpec, start: int, stop: int) -> di
             res["message"][j] = messages.setdefault(str(c["message"]), len(messages))
         res.update(messages=list(messages), raised=raised)
         return run.stamp(res)
+
+
+def _warm_up(spec: ObserverChartSpec, index: int) -> None:
+    """Run cell ``index`` once and drop it, before the engine times the first chunk.
+
+    With ``scheduler=None`` the first chunk's time per cell decides between serial and a local
+    cluster (`singletrack.batch.Engine`). Its first cell would also import python-control and
+    load the compiled kernels, about 1–4 s, the cost of hundreds of compiled cells; this call pays
+    that first, so the decision sees the cells' own cost.
+    """
+    st = spec.settings
+    try:
+        spec.cell(spec.params.with_vx(float(spec.x.values[index % spec.x.n])), float(spec.y.values[index // spec.x.n]),
+                  kind=st["kind"], outputs=st["outputs"], controller_poles=tuple(st["controller_poles"]),
+                  delay=st["delay"], tol=st["tol"],
+                  **({"controller_gain": st["controller_gain"]} if "controller_gain" in st else {}))
+    except Exception:  # noqa: BLE001 - the chunk computes this cell again and records what it raises
+        pass
 
 
 def _status_of(cell_status: np.ndarray, raised: int) -> tuple[int, str]:
@@ -336,8 +376,9 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
         speed instead of the gain placing ``controller_poles``.
     execution : ExecutionOptions, optional
         Where and how the chunks run (:class:`singletrack.batch.ExecutionOptions`; ``out/chart.nc``,
-        ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (one spectrum each:
-        ~0.05 s at highway speed, ~1 s at 1 m/s), ``progress`` to False.
+        ``out/chart.log``, ``out/checkpoints``). ``chunk`` defaults to 8 cells (a compiled cell
+        takes ~2–5 ms at highway speed, up to ~0.15 s at 1 m/s with a fast Kalman observer),
+        ``progress`` to False.
     cell : callable
         ``cell(params, y_value, *, kind, outputs, controller_poles, delay, tol) -> dict`` with
         the keys of :func:`observer_cell` (default that function; importable by the workers).
@@ -390,6 +431,8 @@ def observer_chart(params, vx, y, *, kind: str = "poles", outputs=None, controll
     todo = cells.read_back(chunks, opts.resume)
     cells.bar = bar = progress_bar("observer chart", opts.progress, spec.size,
                                    spec.size - sum(c.size for c in todo))
+    if todo and opts.scheduler is None and opts.scheduler_file is None:
+        _warm_up(spec, todo[0].start)
     try:
         with Engine(opts) as engine:
             cells.compute(engine, spec, todo, compute_observer_chunk)
