@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
+from benchmarks import bench_identify as bi
 from click.testing import CliRunner
 
 import singletrack as st
-from benchmarks import bench_identify as bi
 from singletrack.cli import main
 from singletrack.identification import identify, read_frequency, read_log
 
@@ -143,7 +143,7 @@ def test_simulate_timeseries_and_steering_wheel_are_read(tmp_path, short_runs):
     lg = read_log(r.to_csv(tmp_path / "timeseries.csv"))
     assert set(lg.channels) == {"beta", "r"} and lg.t.size == r.t.size
     t, d, yr, _ = short_runs["step"]
-    p = _write(tmp_path / "sw.csv", "t,steering_wheel,r", zip(t, 16.0 * d, yr))
+    p = _write(tmp_path / "sw.csv", "t,steering_wheel,r", zip(t, 16.0 * d, yr, strict=False))
     lg2 = read_log(p, steering_ratio=16.0)
     assert np.allclose(lg2.delta[:, 0], d) and list(lg2.channels) == ["r"]
 
@@ -155,7 +155,7 @@ def _case(tmp_path, short_runs):
     (tmp_path / "car.toml").write_text(bi.truth_config().replace("Iz = 2300.0", "Iz = 2600.0"))
     paths = {}
     for lg in _logs(short_runs, noise=0.003, seed=5):
-        rows = zip(lg.t, lg.delta[:, 0], lg.channels["r"], lg.channels["ay"])
+        rows = zip(lg.t, lg.delta[:, 0], lg.channels["r"], lg.channels["ay"], strict=False)
         paths[lg.source] = _write(tmp_path / f"{lg.source}.csv", "t,delta1,r,ay", rows)
     return tmp_path / "car.toml", paths
 
@@ -183,9 +183,10 @@ def _bad(tmp_path, short_runs):
     """The seven bad inputs: (name, args, what the message names)."""
     car, paths = _case(tmp_path, short_runs)
     t, d, yr, ay = short_runs["step"]
-    rows = [list(x) for x in zip(t, d, yr, ay)]
+    rows = [list(x) for x in zip(t, d, yr, ay, strict=False)]
     cases = []
-    cases.append(("missing column", _write(tmp_path / "m.csv", "t,delta1,yaw", [r[:3] for r in rows]), ["row 1", "`r`"]))
+    cases.append(("missing column", _write(tmp_path / "m.csv", "t,delta1,yaw", [r[:3] for r in rows]),
+                  ["row 1", "`r`"]))
     bad_t = [list(r) for r in rows]
     bad_t[10][0] = bad_t[9][0]
     cases.append(("t not increasing", _write(tmp_path / "t.csv", "t,delta1,r,ay", bad_t), ["row 12", "`t`"]))

@@ -169,7 +169,8 @@ def _identification():
     from singletrack.identification import Log
 
     cfg = st.load_config(preset="paper", overrides=["vehicle.vx=10.0"])
-    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0], output_dt=0.01,
+    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0],
+                    output_dt=0.01,
                     controller=None, gain=None)
     noise = 1e-3 * np.random.default_rng(0).standard_normal(r.t.size)
     log = Log(source="step", t=r.t, delta=r.U, channels={"r": r.X[:, 1] + noise})

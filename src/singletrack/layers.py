@@ -34,7 +34,8 @@ class Room(NamedTuple):
 ROOMS: tuple[Room, ...] = (
     Room("layers", "this list of rooms and the rules of their imports"),
     Room("version", "the package version, in one place"),
-    Room("jitcache", "numba's on-disk cache dropped when a source the kernels can depend on changed, checked at the first kernel load"),
+    Room("jitcache", "numba's on-disk cache dropped when a source the kernels can depend on changed, checked at "
+         "the first kernel load"),
     Room("errors", "exception types built on the built-ins (ConfigError(ValueError), …)"),
     Room("protocol", "the result protocol: status, message, to_dict; to_xarray, save, load; one JSON encoder"),
     Room("checks", "number, gain, delay, pole and key checks with their messages and ranges"),

@@ -34,10 +34,10 @@ def describe_direction(keys, v, log) -> dict:
     v = np.asarray(v, dtype=float)
     big = np.abs(v) >= MEMBER_RTOL * np.max(np.abs(v))
     v = v / v[np.argmax(np.abs(v))]
-    members = [k for k, b in zip(keys, big) if b]
-    exps = {k: float(round(x, 3)) for k, x, b in zip(keys, v, big) if b}
-    scaled = [k for k, b, lg in zip(keys, big, log) if b and lg]
-    shifted = [k for k, b, lg in zip(keys, big, log) if b and not lg]
+    members = [k for k, b in zip(keys, big, strict=False) if b]
+    exps = {k: float(round(x, 3)) for k, x, b in zip(keys, v, big, strict=False) if b}
+    scaled = [k for k, b, lg in zip(keys, big, log, strict=False) if b and lg]
+    shifted = [k for k, b, lg in zip(keys, big, log, strict=False) if b and not lg]
     if len(members) == 1:
         k = members[0]
         return {"parameters": members, "exponents": exps, "combination": f"{k} alone",

@@ -184,7 +184,7 @@ def _read_table(path, *, needed=(), label="a CSV file") -> tuple[list[str], dict
         cells = next(csv.reader([ln]))
         if len(cells) != len(header):
             raise ConfigError(_where(path, row), len(cells), f"{len(header)} cells, one per header column")
-        for h, c in zip(header, cells):
+        for h, c in zip(header, cells, strict=False):
             cols[h].append(c.strip())
         rows.append(row)
     if len(rows) < 2:
@@ -193,7 +193,7 @@ def _read_table(path, *, needed=(), label="a CSV file") -> tuple[list[str], dict
 
 
 def _column(cols, rows, name, path) -> np.ndarray:
-    return np.array([_number(v, path, r, name) for v, r in zip(cols[name], rows)])
+    return np.array([_number(v, path, r, name) for v, r in zip(cols[name], rows, strict=False)])
 
 
 def _increasing(t, rows, path, name="t"):

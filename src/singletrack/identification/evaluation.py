@@ -140,7 +140,7 @@ class EvalSpec:
 def evaluate_cell(spec: EvalSpec, cell: int) -> dict | str:
     """One cell's channels, or the message of the error that stopped it."""
     i, e = divmod(cell, len(spec.data))
-    values = {k: float(v) for k, v in zip(spec.keys, spec.candidates[i]) if not k.startswith("bias.")}
+    values = {k: float(v) for k, v in zip(spec.keys, spec.candidates[i], strict=False) if not k.startswith("bias.")}
     d = spec.data[e]
     try:
         cfg = spec.base.load(values, vx=d.vx)

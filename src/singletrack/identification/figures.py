@@ -32,8 +32,8 @@ def _short(key: str) -> str:
 def plot_fit(res: IdentificationResult):
     """Measured and fitted channels with residuals, a column per experiment (held-out ones included)."""
     plt = style()
-    cols = [(s, q, False) for s, q in zip(res.series, res.quality)]
-    cols += [(s, q, True) for s, q in zip(res.validation_series, res.validation) if s]
+    cols = [(s, q, False) for s, q in zip(res.series, res.quality, strict=False)]
+    cols += [(s, q, True) for s, q in zip(res.validation_series, res.validation, strict=False) if s]
     chans = []
     for s, _, _ in cols:
         for k in s:
@@ -78,7 +78,7 @@ def plot_fit(res: IdentificationResult):
                 title += f"\n{c}: fit {fit:.1f} %"
             ax.set_title(title, fontsize=10)
             for a in (ax, axr):
-                for h, lab in zip(*a.get_legend_handles_labels()):
+                for h, lab in zip(*a.get_legend_handles_labels(), strict=False):
                     legend.setdefault(lab, h)
         axes[-1, j].set_xlabel("frequency f [Hz]" if freq else "time t [s]")
     fig.legend(list(legend.values()), list(legend.keys()), loc="outside lower center", ncol=len(legend), fontsize=9,
@@ -119,7 +119,7 @@ def plot_parameters(res: IdentificationResult, truth: dict | None = None):
     for i, k in enumerate(keys):
         p = res.parameters[k]
         v = p["value"]
-        rel = (lambda x: 100 * (x / v - 1)) if v != 0 and not k.startswith("bias.") else (lambda x: x)
+        rel = (lambda x, v=v: 100 * (x / v - 1)) if v != 0 and not k.startswith("bias.") else (lambda x: x)
         if p["ci95"]:
             lo, hi = p["ci95"]
             ax.plot([rel(lo), rel(hi)], [i, i], "-", color="C0", lw=3, label="95 % interval" if i == 0 else None)

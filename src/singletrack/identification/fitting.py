@@ -43,7 +43,7 @@ from ..model import SingleTrack
 from .analysis import identifiability
 from .data import FrequencyData, Log, read_data
 from .evaluation import EvalSpec, evaluate_cells, log_grid, slowest_time
-from .parameters import Base, FitParameter, fit_parameters
+from .parameters import Base, fit_parameters
 from .result import IdentificationResult
 
 __all__ = ["identify", "FD_STEP", "PROFILE_ASYMMETRY", "Z95", "CHI2_95", "fit_quality"]
@@ -117,7 +117,7 @@ class _Problem:
     # -- evaluations ----------------------------------------------------------------------
 
     def values(self, theta) -> dict:
-        return {p.key: float(p.from_theta(t)) for p, t in zip(self.params, theta)}
+        return {p.key: float(p.from_theta(t)) for p, t in zip(self.params, theta, strict=False)}
 
     def outputs(self, thetas) -> list:
         """The model's channels for each θ in ``thetas`` (a list per θ, one entry per experiment)."""
@@ -142,7 +142,7 @@ class _Problem:
         """Unweighted residuals per experiment and channel (model + bias − measured)."""
         b = {self.params[i].key.split(".")[1]: float(theta[i]) for i in self.bias}
         res = []
-        for d, o in zip(self.data, outs):
+        for d, o in zip(self.data, outs, strict=False):
             per = {}
             for c, y in d.channels.items():
                 if isinstance(o, str):
@@ -345,7 +345,8 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
     logged = {c for d in items if isinstance(d, Log) for c in d.channels}
     for p in params:
         if p.is_bias and p.key.split(".")[1] not in logged:
-            raise ConfigError("--fit", p.key, f"the offset of a channel measured by a log ({', '.join(sorted(logged))})",
+            raise ConfigError("--fit", p.key,
+                              f"the offset of a channel measured by a log ({', '.join(sorted(logged))})",
                               "A frequency response holds no sensor offset.")
     init = {p.key: p.initial for p in params}
     grids = []
@@ -413,7 +414,7 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
         # fit quality and series
         quality, series = [], []
         bias = {p.key.split(".")[1]: float(theta[i]) for i, p in enumerate(params) if p.is_bias}
-        for e, (d, o) in enumerate(zip(items, outs)):
+        for e, (d, o) in enumerate(zip(items, outs, strict=False)):
             quality.append(_quality(d, o, bias, prob.sigma[e]))
             series.append(_series(d, o, bias))
         vq, vseries = [], []
@@ -422,7 +423,7 @@ def identify(config, data, fit, *, channels=None, overrides=(), validate=(), exe
             spec = EvalSpec(base, prob.sim_keys, np.array([[vals[k] for k in prob.sim_keys]]), tuple(held),
                             tuple(held_grids))
             vouts = evaluate_cells(engine, spec)
-            for d, o in zip(held, vouts):
+            for d, o in zip(held, vouts, strict=False):
                 if isinstance(o, str):
                     vq.append({"source": d.source, "error": o})
                     vseries.append(None)

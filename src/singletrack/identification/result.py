@@ -143,7 +143,8 @@ class IdentificationResult(GriddedResult):
                 "validation_series": [s if s is not None else {} for s in self.validation_series],
                 "fitted_values": self.fitted_values, "config_path": self.config_path,
                 "config_data": self.config_data, "overrides": self.overrides, "optimizer": self.optimizer}
-        return tree_to_dataset(_plain(tree), {"title": "singletrack identification", "wall_time": float(self.wall_time)})
+        return tree_to_dataset(_plain(tree), {"title": "singletrack identification",
+                                              "wall_time": float(self.wall_time)})
 
     @classmethod
     def from_xarray(cls, ds) -> IdentificationResult:

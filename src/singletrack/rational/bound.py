@@ -307,7 +307,7 @@ def sample_grid(lin: LinearizedSystem, omega_max: float, outputs, inputs, scale:
         raise ValueError(f"the certification grid would need {int(counts.sum())} frequencies "
                          f"(more than {max_points}): lower omega_max or loosen tol")
     lo_b, hi_b = centers - widths, centers + widths
-    pieces = [np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(lo_b, hi_b, counts)]
+    pieces = [np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(lo_b, hi_b, counts, strict=False)]
     omega = np.concatenate(pieces + [np.array([hi_b[-1]])])
     idx = np.repeat(np.arange(centers.size), counts)
     m2 = {k: M2[k][idx] for k in keys}

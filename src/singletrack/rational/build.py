@@ -31,8 +31,8 @@ from ..protocol import ATTR_VERSION, GriddedResult, json_attr, read_json_attr
 from ..response.frequency import INPUTS, OUTPUTS, evaluate_response
 from ..spectra import count_roots_right, spectrum
 from ..spectra.characteristic import characteristic_entire
-from ..spectra.collocation import axle_rows, collocation_matrix
 from ..spectra.chebyshev import cheb_grid
+from ..spectra.collocation import axle_rows, collocation_matrix
 from ..version import __version__
 from .bound import interval_bound, rational_curvature, sample_grid
 from .fit import aaa_poles, fit_residues, residues_of, vector_fit
@@ -208,7 +208,8 @@ class RationalModel(GriddedResult):
                    tol=float(a["tol"]), channel_bounds=read_json_attr(a["channel_bounds"]),
                    sampled_errors=read_json_attr(a["sampled_errors"]), above_errors=read_json_attr(a["above_errors"]),
                    peaks=read_json_attr(a["peaks"]),
-                   exact_roots=np.asarray(ds["exact_roots_real"].values) + 1j * np.asarray(ds["exact_roots_imag"].values),
+                   exact_roots=np.asarray(ds["exact_roots_real"].values)
+                   + 1j * np.asarray(ds["exact_roots_imag"].values),
                    pole_distance=np.asarray(ds["pole_distance"].values, float), rhp_exact=int(a["rhp_exact"]),
                    rhp_model=int(a["rhp_model"]), method=str(a["method"]),
                    gain=None if gain is None else np.asarray(gain, float), delay=float(a["delay"]), vx=float(a["vx"]),
@@ -609,8 +610,8 @@ def rational_model(model_or_config, equilibrium=None, *, gain=None, delay: float
                           f"{why} over 0 ≤ ω ≤ {omega_max:g} rad/s; allow a higher order, loosen the tolerance or "
                           "lower omega_max.")
     keys = [_channel(o, inputs[j]) for j in range(len(idx_in)) for o in outputs]
-    bounds = {k: float(v) for k, v in zip(keys, b)}
-    sampled = {k: float(v) for k, v in zip(keys, smp)}
+    bounds = {k: float(v) for k, v in zip(keys, b, strict=False)}
+    sampled = {k: float(v) for k, v in zip(keys, smp, strict=False)}
     A, B, C = (np.real_if_close(x).astype(float) for x in (A, B, C))
     poles = np.linalg.eigvals(A)
     rhp_model = int(np.sum(poles.real > 0))

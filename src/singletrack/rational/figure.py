@@ -87,6 +87,7 @@ def plot_rational(model, *, figsize=None):
         a_err.set_ylim(max(lo, 1e-14), 1e3)
     loop = "open loop" if model.gain is None else f"closed loop, δ_U = {model.delay:g} s"
     fig.suptitle(f"Certified rational model ({model.method}), v_x = {model.vx:g} m/s, {loop}: "
-                 f"certified error ≤ {model.error_bound:.2g} (dashed) for ω ≤ {wmax:g} rad/s (vertical line)", fontsize=11)
+                 f"certified error ≤ {model.error_bound:.2g} (dashed) for ω ≤ {wmax:g} rad/s (vertical line)",
+                 fontsize=11)
     fig.tight_layout()
     return fig
