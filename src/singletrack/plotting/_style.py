@@ -1,6 +1,21 @@
-"""Shared figure style."""
+"""Shared figure style and the legend rule of every figure.
+
+The rule: a legend lies where no artist of the figure lies. :func:`place_legends` is called by
+every figure function before it returns: it lays the figure out, measures each legend's box
+against the drawn data (:func:`legend_overlaps`), moves a legend that covers data to the free
+corner of its axes and, where there is none, outside the axes, to the right of the axes and its
+twins. :func:`legend_overlaps` is public so that a test can hold every figure to the rule.
+"""
 
 from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside"]
+
+#: the corners and edges tried, in this order, for a legend inside its axes
+_INSIDE = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
+           "upper center", "lower center")
 
 
 def style():
@@ -19,3 +34,226 @@ def style():
         "savefig.dpi": 150,
     })
     return plt
+
+
+def _renderer(fig):
+    fig.canvas.draw()
+    return fig.canvas.get_renderer()
+
+
+def _data_artists(ax):
+    """The artists of ``ax`` that show data: lines, collections, patches and images (no legend,
+    no axes background, no text)."""
+    out = [a for a in ax.lines if a.get_visible()]
+    out += [c for c in ax.collections if c.get_visible()]
+    out += [p for p in ax.patches if p.get_visible()]
+    out += [im for im in ax.images if im.get_visible()]
+    return out
+
+
+def _line_hits(line, box) -> bool:
+    """Does a drawn line (its segments, or its markers) lie in the display box ``box``?"""
+    from matplotlib.path import Path
+
+    xy = np.asarray(line.get_xydata(), dtype=float)
+    if xy.size == 0:
+        return False
+    ok = np.all(np.isfinite(xy), axis=1)
+    trans = line.get_transform()
+    pts = trans.transform(xy[ok]) if np.any(ok) else np.empty((0, 2))
+    if line.get_marker() not in (None, "None", "none", "", " ") and pts.size:
+        pad = 0.5 * float(line.get_markersize()) * line.figure.dpi / 72.0
+        grown = box.padded(pad)
+        if np.any((pts[:, 0] >= grown.x0) & (pts[:, 0] <= grown.x1) & (pts[:, 1] >= grown.y0)
+                  & (pts[:, 1] <= grown.y1)):
+            return True
+    if line.get_linestyle() in ("None", "none", "", " ") or pts.shape[0] == 0:
+        return False
+    if pts.shape[0] == 1:
+        p = pts[0]
+        return bool(box.x0 <= p[0] <= box.x1 and box.y0 <= p[1] <= box.y1)
+    # each unbroken run of finite vertices is one polyline (NaN breaks the line)
+    idx = np.nonzero(ok)[0]
+    runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
+    full = trans.transform(np.where(ok[:, None], xy, 0.0))
+    for run in runs:
+        if run.size == 1:
+            p = full[run[0]]
+            if box.x0 <= p[0] <= box.x1 and box.y0 <= p[1] <= box.y1:
+                return True
+        elif run.size > 1 and Path(full[run]).intersects_bbox(box, filled=False):
+            return True
+    return False
+
+
+def _collection_hits(coll, box) -> bool:
+    """Scatter offsets in ``box``, or a drawn path (contour, fill, mesh) crossing or covering it."""
+    from matplotlib.collections import PathCollection, QuadMesh
+
+    if isinstance(coll, QuadMesh):
+        return bool(coll.get_window_extent().overlaps(box))
+    if isinstance(coll, PathCollection) and len(coll.get_sizes()):   # scatter: markers at the offsets
+        offsets = np.asarray(coll.get_offsets(), dtype=float).reshape(-1, 2)
+        offsets = offsets[np.all(np.isfinite(offsets), axis=1)]
+        if not offsets.size:
+            return False
+        pts = coll.get_offset_transform().transform(offsets)
+        pad = 0.5 * float(np.sqrt(np.max(coll.get_sizes()))) * coll.figure.dpi / 72.0
+        g = box.padded(pad)
+        return bool(np.any((pts[:, 0] >= g.x0) & (pts[:, 0] <= g.x1) & (pts[:, 1] >= g.y0) & (pts[:, 1] <= g.y1)))
+    fc = np.asarray(coll.get_facecolor()).reshape(-1, 4)
+    filled = bool(fc.size and np.any(fc[:, 3] > 0))
+    trans = coll.get_transform()
+    for p in coll.get_paths():
+        tp = trans.transform_path(p)
+        if len(tp.vertices) and tp.intersects_bbox(box, filled=filled):
+            return True
+    return False
+
+
+def _patch_hits(patch, box) -> bool:
+    path = patch.get_transform().transform_path(patch.get_path())
+    return bool(len(path.vertices) and path.intersects_bbox(box, filled=patch.get_fill()))
+
+
+def _hits(artist, box) -> bool:
+    from matplotlib.collections import Collection
+    from matplotlib.image import AxesImage
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    if isinstance(artist, Line2D):
+        return _line_hits(artist, box)
+    if isinstance(artist, Collection):
+        return _collection_hits(artist, box)
+    if isinstance(artist, AxesImage):
+        return bool(artist.get_window_extent().overlaps(box))
+    if isinstance(artist, Patch):
+        return _patch_hits(artist, box)
+    return False
+
+
+def _legends(fig):
+    """(legend, its axes or None for a figure legend) of every legend of the figure."""
+    out = [(ax.get_legend(), ax) for ax in fig.axes if ax.get_legend() is not None]
+    out += [(lg, None) for lg in fig.legends]
+    return out
+
+
+def _describe(artist) -> str:
+    lab = artist.get_label() if hasattr(artist, "get_label") else ""
+    lab = "" if lab is None or str(lab).startswith("_") else f" {lab!r}"
+    return f"{type(artist).__name__}{lab}"
+
+
+def legend_overlaps(fig, draw: bool = True) -> list[str]:
+    """Every (legend, data artist) pair of ``fig`` whose boxes overlap on the drawn figure.
+
+    A legend's window extent is compared with the display geometry of every data artist of
+    every axes of the figure (twins and insets included), clipped to that axes: the vertices and
+    segments of lines, the offsets of scatter collections, the paths of contour lines and filled
+    areas, meshes, images and patches. Text and the axes' own spines and grid are not data.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    draw : bool
+        Lay the figure out and draw it first (the extents are those of the last draw).
+
+    Returns
+    -------
+    list of str
+        One line per overlap, "axes title: legend over artist"; empty when no legend covers data.
+    """
+    renderer = _renderer(fig) if draw else fig.canvas.get_renderer()
+    found = []
+    for lg, owner in _legends(fig):
+        if not lg.get_visible():
+            continue
+        box = lg.get_window_extent(renderer)
+        for ax in fig.axes:
+            inter = box.intersection(box, ax.bbox)
+            if inter is None or inter.width <= 0 or inter.height <= 0:
+                continue
+            for art in _data_artists(ax):
+                if _hits(art, inter):
+                    where = (owner.get_title() or owner.get_title(loc="left")) if owner is not None else "figure"
+                    found.append(f"{where or 'axes'}: legend over {_describe(art)} of axes "
+                                 f"{ax.get_title() or ax.get_title(loc='left') or fig.axes.index(ax)}")
+    return found
+
+
+def _legend_hits(fig, lg, renderer) -> bool:
+    box = lg.get_window_extent(renderer)
+    for ax in fig.axes:
+        inter = box.intersection(box, ax.bbox)
+        if inter is None or inter.width <= 0 or inter.height <= 0:
+            continue
+        if any(_hits(a, inter) for a in _data_artists(ax)):
+            return True
+    return False
+
+
+def _twins(ax):
+    fig = ax.figure
+    return [a for a in fig.axes if a is not ax and np.allclose(a.get_position().bounds, ax.get_position().bounds)]
+
+
+def legend_outside(ax, renderer=None):
+    """Move the legend of ``ax`` outside it, to the right of the axes and of its twins' tick labels."""
+    lg = ax.get_legend()
+    if lg is None:
+        return
+    fig = ax.figure
+    renderer = renderer or _renderer(fig)
+    right = ax.bbox.x1
+    for a in [ax, *_twins(ax)]:
+        lg_in = a.get_legend()
+        vis = None
+        if lg_in is not None:
+            vis = lg_in.get_visible()
+            lg_in.set_visible(False)
+        right = max(right, a.get_tightbbox(renderer).x1)
+        if lg_in is not None:
+            lg_in.set_visible(vis)
+    x = (right - ax.bbox.x0) / max(ax.bbox.width, 1.0) + 0.02
+    lg.set_loc("upper left")
+    lg.set_bbox_to_anchor((x, 1.0), transform=ax.transAxes)
+
+
+def place_legends(fig, outside: bool = False):
+    """The legend rule: every legend of ``fig`` where no data lies; returns ``fig``.
+
+    A legend inside an axes stays where it is when it covers no data; else it moves to the first
+    free place of :data:`_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
+    right of its axes (and of their twins). Figure legends are left where they are (they sit
+    outside the axes by construction). The figure is laid out and drawn to measure (constrained
+    layout then makes room for the legends moved outside).
+    """
+    items = [(lg, ax) for lg, ax in _legends(fig) if ax is not None]
+    if not items:
+        return fig
+    renderer = _renderer(fig)
+    moved = []
+    for lg, ax in items:
+        if outside:
+            moved.append(ax)
+            continue
+        if not _legend_hits(fig, lg, renderer):
+            continue
+        for loc in _INSIDE:
+            lg.set_loc(loc)
+            lg.set_bbox_to_anchor(None)
+            renderer = _renderer(fig)
+            if not _legend_hits(fig, lg, renderer):
+                break
+        else:
+            moved.append(ax)
+    for _ in range(3):   # the layout shrinks the axes for the legends outside: place them again
+        if not moved:
+            break
+        for ax in moved:
+            legend_outside(ax, renderer)
+        renderer = _renderer(fig)
+        moved = [ax for ax in moved if _legend_hits(fig, ax.get_legend(), renderer)]
+    return fig
