@@ -51,7 +51,9 @@ class FloatList(click.Option):
 def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None,
                    outputs=("beta", "r", "ay", "Fy1", "Fy2")):
     """(JSON dict, FrequencyResponse, metrics) of ``singletrack frequency`` for a config."""
-    from ..linearization import zero_equilibrium
+    import numpy as np
+
+    from ..linearization import linearize, zero_equilibrium
     from ..model import SingleTrack
     from ..response.frequency import default_omega, frequency_response
     from ..response.metrics import frequency_metrics
@@ -62,7 +64,11 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
     F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
-    w = default_omega() if omega is None else omega
+    if omega is None:   # the band starts a decade below the slowest pole of the (reduced, delay-free) loop
+        lam = np.linalg.eigvals(linearize(model, eq, gain=F, delay=d).reduced_matrix())
+        w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
+    else:
+        w = omega
     fr = frequency_response(model, eq, omega=w, gain=F, delay=d, outputs=outputs)
     ratio = cfg.params.vehicle.steering_ratio
     met = {"full": frequency_metrics(fr.linearization, steering_ratio=ratio),
@@ -121,7 +127,9 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
 
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
-        fig = plot_bode(fr, metrics=met["full"])
+        loop = {"loop": "open" if fr.gain is None else "closed", "gain": fr.gain, "delay": fr.delay,
+                "gain_source": d.get("gain_source")}
+        fig = plot_bode(fr, metrics=met["full"], reduced_metrics=met["reduced"], loop=loop)
         fig.savefig(folder / "bode.png", dpi=150)
         plt.close(fig)
         fr.to_netcdf(folder / "frequency.nc")

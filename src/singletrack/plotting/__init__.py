@@ -1,11 +1,14 @@
 """Figures from results. Plotting only draws; it computes nothing of its own (docs/architecture.md).
 
-Every function returns a :class:`matplotlib.figure.Figure`; the caller saves it. One module
-per kind of result: ``steady``, ``simulation``, ``spectrum``, ``chart``.
+Every function returns a `matplotlib.figure.Figure`; the caller saves it. One module per kind of
+result (``steady``, ``simulation``, ``spectrum``, ``chart``, …). Every figure follows one legend
+rule before it is returned: [place_legends][singletrack.plotting.place_legends] puts each legend
+where no data lies (inside when a corner is free, else outside the axes), and
+[legend_overlaps][singletrack.plotting.legend_overlaps] is the check a test holds every figure to.
 """
 
-from ._style import style
+from ._style import legend_outside, legend_overlaps, place_legends, style
 from .steady import plot_steady
 from .tire import plot_tire_fit
 
-__all__ = ["style", "plot_steady", "plot_tire_fit"]
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "plot_steady", "plot_tire_fit"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside"]
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "loop_text", "log_ticks"]
 
 #: the corners and edges tried, in this order, for a legend inside its axes
 _INSIDE = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
@@ -34,6 +34,48 @@ def style():
         "savefig.dpi": 150,
     })
     return plt
+
+
+def loop_text(loop) -> str:
+    """The loop of a result in words, for a title: "open loop" or "closed loop with the config's
+    controller (F = …, δ_U = … s)".
+
+    ``loop`` is a [Loop.describe][singletrack.control.resolve.Loop.describe] dictionary (``loop``,
+    ``gain``, ``delay``, ``saturation``, ``gain_source``) or None (nothing known: "").
+    """
+    if not loop:
+        return ""
+    gain = loop.get("gain")
+    if loop.get("loop") == "open" or gain is None:
+        return "open loop"
+    F = np.asarray(gain, dtype=float)
+    parts = ["F = [" + "; ".join(" ".join(f"{v:.3g}" for v in row) for row in F) + "]",
+             f"δ_U = {float(loop.get('delay') or 0.0):g} s"]
+    if loop.get("saturation") is not None:
+        parts.append(f"|δ| ≤ {np.degrees(float(loop['saturation'])):.3g}°")
+    src = str(loop.get("gain_source") or "")
+    who = {"poles": " with placed poles", "gain": " with the given gain"}.get(src, "")
+    if src.startswith("controller"):
+        who = " with the config's controller"
+    return f"closed loop{who} ({', '.join(parts)})"
+
+
+def log_ticks(axis):
+    """Decade ticks labelled 10ⁿ (or plain numbers between 0.01 and 1000), minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    def fmt(v, _):
+        if v <= 0:
+            return ""
+        if 1e-2 <= v <= 1e3:
+            return f"{v:g}"
+        e = int(round(np.log10(v)))
+        return f"$10^{{{e}}}$"
+
+    axis.set_major_locator(LogLocator(base=10.0, numticks=12))
+    axis.set_major_formatter(FuncFormatter(fmt))
+    axis.set_minor_locator(LogLocator(base=10.0, subs=np.arange(2.0, 10.0), numticks=12))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def _renderer(fig):

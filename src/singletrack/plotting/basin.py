@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 
-from ._style import style
+from ._style import place_legends, style
 from .phase import draw_equilibria
 
 __all__ = ["plot_basin"]
@@ -31,8 +31,33 @@ def _rgb(codes, n_attr):
     return out
 
 
+def _hatch_inferred(ax, ds, xs, ys, dx, dy, transposed: bool):
+    """Hatch the full-model cells inferred from a refinement block's corners (not simulated)."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    if "full_inferred" not in ds:
+        return 0
+    inf = np.asarray(ds["full_inferred"].values, dtype=bool)
+    jy, jx = np.nonzero(inf)
+    if not jy.size:
+        return 0
+    cx, cy = (ys[jy], xs[jx]) if transposed else (xs[jx], ys[jy])
+    wx, wy = (2 * dy, 2 * dx) if transposed else (2 * dx, 2 * dy)
+    rects = [Rectangle((a - wx / 2, b - wy / 2), wx, wy) for a, b in zip(cx, cy, strict=True)]
+    ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor="0.35", hatch="////", lw=0.0, zorder=2))
+    return int(jy.size)
+
+
 def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
-    """Panels: full model, reduced model (those that ran) and the disagreement map; β, r in degrees."""
+    """Panels: full model, reduced model (those that ran) and the disagreement map; β, r in degrees.
+
+    Each panel's colour key sits right of it; below the panels one legend names the equilibria
+    by type, the paper's X₀ and its ray k·X₀, the separatrices (the saddles' stable manifolds of
+    the delay-free reduced loop, ``separatrices`` of the dataset) and the hatching of the
+    full-model cells inferred from the reduced map (``full_inferred``), not simulated.
+    """
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     plt = style()
@@ -49,7 +74,9 @@ def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
     both = len(panels) == 2
     if both:
         panels.append((None, "disagreement"))
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 5.4), squeeze=False)
+    seps = json.loads(ds.attrs.get("separatrices", "[]"))
+    common = {}
     dx = (xs[1] - xs[0]) / 2 if xs.size > 1 else 0.5
     dy = (ys[1] - ys[0]) / 2 if ys.size > 1 else 0.5
     ext = [xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy]
@@ -81,27 +108,42 @@ def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
         if xd == "r":
             img = np.transpose(img, (1, 0, 2))
         ax.imshow(img, origin="lower", extent=ext, aspect="auto", interpolation="nearest")
+        if v is None or lab.startswith("full"):
+            n_inf = _hatch_inferred(ax, ds, xs, ys, dx, dy, xd == "r")
+            if n_inf:
+                common["inferred"] = Patch(fc="white", ec="0.35", hatch="////",
+                                           label=f"full-model cell inferred from the reduced map, not simulated "
+                                                 f"({n_inf} of {ds['full_inferred'].size})")
+        for sp in seps:
+            ax.plot(np.degrees(sp["beta"]), np.degrees(sp["r"]), "-", color="k", lw=1.8, zorder=4)
+            common.setdefault("sep", Line2D([], [], color="k", lw=1.8,
+                                            label="separatrix (stable manifold of a saddle, reduced loop)"))
         if settings.get("gain") is None:   # open loop: every equilibrium at the steering
             shown = equilibria
         else:                              # closed loop: its target (the open-loop saddles are no equilibria)
             shown = [{"beta": a["x_star"][0], "r": a["x_star"][1], "type": "stable node"} for a in attractors]
-        draw_equilibria(ax, [e for e in shown if ext[0] <= np.degrees(e["beta"]) <= ext[1]
-                             and ext[2] <= np.degrees(e["r"]) <= ext[3]])
+        for h in draw_equilibria(ax, [e for e in shown if ext[0] <= np.degrees(e["beta"]) <= ext[1]
+                                      and ext[2] <= np.degrees(e["r"]) <= ext[3]]):
+            common.setdefault("eq:" + h.get_label(), h)
         if ray is not None:
             k = np.linspace(0, 3, 200)
             rb, rr = np.degrees(k * ray[0]), np.degrees(k * ray[1])
             keep = (rb >= ext[0]) & (rb <= ext[1]) & (rr >= ext[2]) & (rr <= ext[3])
             if keep.any():
-                ax.plot(rb[keep], rr[keep], ":", color="#9467bd", lw=1.5)
+                (h,) = ax.plot(rb[keep], rr[keep], ":", color="#9467bd", lw=1.5,
+                               label="ray k·X₀, 0 ≤ k ≤ 3")
+                common.setdefault("ray", h)
             if ext[0] <= np.degrees(ray[0]) <= ext[1] and ext[2] <= np.degrees(ray[1]) <= ext[3]:
-                ax.plot(*np.degrees(ray), "*", ms=13, mfc="#9467bd", mec="k", linestyle="none")
+                (h,) = ax.plot(*np.degrees(ray), "*", ms=13, mfc="#9467bd", mec="k", linestyle="none",
+                               label=f"paper's X₀ = ({ray[0]:g}, {ray[1]:g})")
+                common.setdefault("x0", h)
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
         ax.set_xlabel("initial sideslip β₀ [deg]")
         ax.set_ylabel("initial yaw rate r₀ [deg/s]")
         ax.set_title(lab)
         ax.grid(False)
-        ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     if title is None:
         g = settings.get("gain")
         loop = "open loop" if g is None else (
@@ -110,4 +152,6 @@ def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
         title = (f"Basin of attraction, {loop}, z₀ {settings.get('z0', 'steady')}, "
                  f"horizon {settings.get('t_end', 0):g} s")
     fig.suptitle(title)
-    return fig
+    if common:
+        fig.legend(handles=list(common.values()), loc="outside lower center", ncols=min(3, len(common)), fontsize=8)
+    return place_legends(fig)

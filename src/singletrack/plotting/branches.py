@@ -115,6 +115,15 @@ def _inset(ax, branches, fx, fy, gx, gy, box, corner):
     ax.indicate_inset_zoom(axi, edgecolor="0.4")
 
 
+def _labels(ax, xlabel: str, ylabel: str):
+    """Axis labels on ``ax`` and on its enlarged inset (smaller, same words)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    for axi in ax.child_axes:
+        axi.set_xlabel(xlabel, fontsize=8, labelpad=1)
+        axi.set_ylabel(ylabel, fontsize=8, labelpad=1)
+
+
 def _speed(branches) -> str:
     return f", $v_x$ = {branches.branches[0].vx[0]:g} m/s" if branches.branches else ""
 
@@ -130,8 +139,7 @@ def plot_handling(branches, title: str | None = None):
     ax.axhline(0, color="k", lw=0.6)
     _diagram(ax, branches, lambda b: b.ay, lambda b: np.degrees(b.delta1),
              lambda f: f["ay"], lambda f: np.degrees(f["delta1"]))
-    ax.set_xlabel("lateral acceleration $a_y = v_x r^*$ [m/s²]")
-    ax.set_ylabel("front steering angle δ₁ [deg]")
+    _labels(ax, "lateral acceleration $a_y = v_x r^*$ [m/s²]", "front steering angle δ₁ [deg]")
     ax.set_title(title or f"Handling diagram (understeer characteristic){_speed(branches)}")
     return fig
 
@@ -146,14 +154,14 @@ def plot_bifurcation(branches, title: str | None = None):
     if branches.parameter == "vx":
         _diagram(ax, branches, lambda b: b.vx, lambda b: np.degrees(b.beta),
                  lambda f: f["vx"], lambda f: np.degrees(f["beta"]))
-        ax.set_xlabel("longitudinal speed $v_x$ [m/s]")
+        xl = "longitudinal speed $v_x$ [m/s]"
         t = f"Bifurcation diagram in the speed, δ₁ = {np.degrees(branches.branches[0].delta1[0]):.3g}°" \
             if branches.branches else "Bifurcation diagram in the speed"
     else:
         _diagram(ax, branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta),
                  lambda f: np.degrees(f["delta1"]), lambda f: np.degrees(f["beta"]))
-        ax.set_xlabel("front steering angle δ₁ [deg]")
+        xl = "front steering angle δ₁ [deg]"
         t = f"Bifurcation diagram in the steering{_speed(branches)}"
-    ax.set_ylabel("equilibrium sideslip β* [deg]")
+    _labels(ax, xl, "equilibrium sideslip β* [deg]")
     ax.set_title(title or t)
     return fig

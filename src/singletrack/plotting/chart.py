@@ -95,6 +95,12 @@ def _categorical(ax, ds, codes, colours):
     norm = BoundaryNorm(np.arange(len(colours) + 1) - 0.5, len(colours))
     ax.pcolormesh(ds[xd].values, ds[yd].values, codes, cmap=cmap, norm=norm, shading="nearest",
                   rasterized=True)
+    _categorical_axes(ax, ds)
+
+
+def _categorical_axes(ax, ds):
+    """Labels, log scales with plain tick labels, no grid: the axes of both chart panels."""
+    yd, xd = ds["max_real"].dims
     ax.set_xlabel(_axis_label(ds[xd]))
     ax.set_ylabel(_axis_label(ds[yd]))
     from matplotlib.ticker import FuncFormatter, LogLocator
@@ -133,6 +139,42 @@ def _setting_text(ds) -> str:
     return f"{loop}, zero equilibrium; kernel n = {n}, marginal band {tol:g} 1/s"
 
 
+def _max_real_panel(fig, ax, ds, full):
+    """max Re λ of the full model per cell on a symmetric-log colour scale (red unstable, blue
+    stable), the line max Re λ = 0, the marginal and unresolved cells marked; the legend handles."""
+    from matplotlib.colors import SymLogNorm
+    from matplotlib.lines import Line2D
+
+    yd, xd = ds["max_real"].dims
+    xs, ys = ds[xd].values, ds[yd].values
+    mr = np.asarray(ds["max_real"].values, dtype=float)
+    fin = np.isfinite(mr)
+    lim = float(np.max(np.abs(mr[fin]))) if np.any(fin) else 1.0
+    lim = max(lim, 1e-9)
+    tol = float(ds.attrs.get("tolerance", 0.0) or 0.0)
+    thresh = min(1.0, lim) if tol <= 0 else min(max(tol, 1e-6), lim)
+    pc = ax.pcolormesh(xs, ys, np.where(fin, mr, np.nan), cmap="RdBu_r", shading="nearest", rasterized=True,
+                       norm=SymLogNorm(linthresh=thresh, vmin=-lim, vmax=lim))
+    fig.colorbar(pc, ax=ax, label="max Re λ of the full model [1/s] (red: unstable)", pad=0.01)
+    _categorical_axes(ax, ds)
+    handles = []
+    if np.any(fin) and np.nanmin(mr) < 0 < np.nanmax(mr) and min(mr.shape) >= 2:
+        ax.contour(xs, ys, np.where(fin, mr, 0.0), levels=[0.0], colors="k", linewidths=1.5)
+        handles.append(Line2D([], [], color="k", lw=1.5, label="max Re λ = 0 (stability boundary)"))
+    for name, mk, col in (("marginal", "o", "#e6b422"), ("unresolved", "x", "#b2182b")):
+        sel = full == name
+        if np.any(sel):
+            jy, jx = np.nonzero(sel)
+            (h,) = ax.plot(xs[jx], ys[jy], mk, color=col, ms=5, mfc="none" if mk == "o" else col, linestyle="none",
+                           label=f"{name} ({np.sum(sel)} cells)")
+            handles.append(h)
+    if not handles:
+        state = "stable" if np.all(full == "stable") else "unstable" if np.all(full == "unstable") else None
+        if state:
+            handles.append(Line2D([], [], color="none", label=f"every cell {state}"))
+    return handles
+
+
 def plot_chart(ds):
     """Stability chart: full-model verdicts, and where the reduced model disagrees.
 
@@ -144,8 +186,9 @@ def plot_chart(ds):
     Returns
     -------
     matplotlib.figure.Figure
-        Left: the full ODE-PDE verdict per cell (stable shaded, unstable white, as in
-        ``figureForcePostdocrg``). Right: reduced vs full verdicts, with the cells the reduced
+        Left: the full ODE-PDE's rightmost eigenvalue max Re λ per cell on a symmetric-log
+        colour scale (blue stable, red unstable) with the line max Re λ = 0, as the observer
+        chart draws it (the verdict shares are in the title). Right: reduced vs full verdicts, with the cells the reduced
         model gets wrong in colour. Both panels carry the reduced model's critical speed
         (the oversteer divergence boundary).
     """
@@ -159,15 +202,11 @@ def plot_chart(ds):
     total = full.size
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(14, 7.0), sharey=True)
 
-    codes = np.zeros(full.shape, dtype=int)
-    for i, (name, _, _) in enumerate(_FULL):
-        codes[full == name] = i
-    _categorical(a1, ds, codes, [c for _, c, _ in _FULL])
-    handles = [Patch(facecolor=c, edgecolor="k", lw=0.6, label=f"{lab} ({np.sum(full == n) / total:.1%})")
-               for n, c, lab in _FULL if np.any(full == n) or n in ("stable", "unstable")]
+    handles = _max_real_panel(fig, a1, ds, full)
     line = _critical_speed_curve(a1, ds)
     _neutral_line(a1, ds)
-    a1.set_title("(a) Full ODE-PDE model: rightmost eigenvalue")
+    counts = ", ".join(f"{n} {np.sum(full == n) / total:.1%}" for n, _, _ in _FULL if np.any(full == n))
+    a1.set_title(f"(a) Full ODE-PDE model: rightmost eigenvalue max Re λ\n({counts})", fontsize=11)
     a1.legend(handles=handles + ([line] if line is not None else []), loc="upper center",
               bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False, fontsize=9)
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._style import style
+from ._style import log_ticks, loop_text, place_legends, style
 
 __all__ = ["plot_bode"]
 
@@ -14,24 +14,29 @@ _LABEL = {"r": ("r/δ₁", "1/s"), "ay": ("a_y/δ₁", "(m/s²)/rad"), "beta": (
           "Fy1": ("F_y1/δ₁", "N/rad"), "Fy2": ("F_y2/δ₁", "N/rad")}
 
 
-def plot_bode(result, outputs=("r", "ay"), input: str = "delta1", metrics: dict | None = None):
-    """Gain (dB re the steady gain and absolute) and phase of each output, full and reduced model.
+def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metrics: dict | None = None,
+              reduced_metrics: dict | None = None, loop: dict | None = None):
+    """Gain and phase of each output, full and reduced model, one column per output.
 
     Parameters
     ----------
     result : FrequencyResponse
     outputs : sequence of str
-        Outputs to draw, one column each (default r and a_y).
+        Outputs to draw, one column each (default r, a_y and β).
     input : str
         Input channel ("delta1", or "delta2" where χ = 1).
-    metrics : dict, optional
-        ISO 7401 metrics of the full model (``frequency_metrics``): the resonance and the −3 dB
-        bandwidths are marked.
+    metrics, reduced_metrics : dict, optional
+        ISO 7401 metrics of the full and of the reduced model (``frequency_metrics``): each
+        model's resonance of r/δ₁ and the full model's −3 dB bandwidths are marked, and the 1 Hz
+        line carries the ISO 7401 phase lags at 1 Hz.
+    loop : dict, optional
+        The loop ([Loop.describe][singletrack.control.resolve.Loop.describe]) for the title
+        (default: from the result's gain and delay).
     """
     plt = style()
     outs = [o for o in outputs if o in result.outputs]
     f = result.frequency
-    fig, axes = plt.subplots(2, len(outs), figsize=(5.6 * len(outs), 6.4), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(outs), figsize=(5.2 * len(outs), 6.6), sharex=True, squeeze=False)
     for k, name in enumerate(outs):
         lab, unit = _LABEL[name]
         g_full = result.response(name, "full", input)
@@ -48,17 +53,28 @@ def plot_bode(result, outputs=("r", "ay"), input: str = "delta1", metrics: dict 
         if metrics is not None:
             bw = metrics.get(f"bandwidth_{name}")
             if bw is not None:
-                axg.axvline(bw, color="0.5", ls=":", lw=1.2, label=f"−3 dB: {bw:.3g} Hz")
-            if name == "r" and metrics.get("resonance_frequency") is not None:
-                fr = metrics["resonance_frequency"]
-                axg.axvline(fr, color="C3", ls=":", lw=1.2, label=f"resonance: {fr:.3g} Hz")
-        axg.axvline(1.0, color="0.8", lw=0.8)
-        axp.axvline(1.0, color="0.8", lw=0.8)
+                axg.axvline(bw, color="0.5", ls=":", lw=1.2, label=f"−3 dB (full): {bw:.3g} Hz")
+        if name == "r":
+            for met, col, ls, who in ((metrics, "C3", ":", "full"), (reduced_metrics, "C1", "-.", "reduced")):
+                fr = None if met is None else met.get("resonance_frequency")
+                if fr is not None:
+                    axg.axvline(fr, color=col, ls=ls, lw=1.3, label=f"resonance ({who}): {fr:.3g} Hz")
+        lag = None if metrics is None else metrics.get(f"phase_lag_{name}_1hz")
+        one = "1 Hz" + ("" if lag is None else f": ISO 7401 phase lag {lag:.3g}° (full)")
+        if reduced_metrics is not None and reduced_metrics.get(f"phase_lag_{name}_1hz") is not None:
+            one += f", {reduced_metrics[f'phase_lag_{name}_1hz']:.3g}° (reduced)"
+        axg.axvline(1.0, color="0.55", lw=1.0, ls="-")
+        axp.axvline(1.0, color="0.55", lw=1.0, ls="-", label=one)
         axg.set_ylabel(f"|{lab}| [{unit}]")
         axp.set_ylabel(f"phase of {lab} [°]")
         axp.set_xlabel("frequency f [Hz]")
         axg.set_title(f"{lab} at v_x = {result.vx:g} m/s")
-        axg.legend(fontsize=9, loc="lower left")
-    loop = "open loop" if result.gain is None else f"closed loop, δ_U = {result.delay:g} s"
-    fig.suptitle(f"Steering frequency response ({loop})")
-    return fig
+        log_ticks(axg.yaxis)
+        log_ticks(axp.xaxis)
+        axg.legend(fontsize=8)
+        axp.legend(fontsize=8)
+    if loop is None:
+        loop = {"loop": "open"} if result.gain is None else {"loop": "closed", "gain": result.gain,
+                                                                  "delay": result.delay}
+    fig.suptitle(f"Steering frequency response ({loop_text(loop)}), {f[0]:.3g} to {f[-1]:.3g} Hz")
+    return place_legends(fig)

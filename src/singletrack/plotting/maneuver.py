@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._style import style
+from ._style import log_ticks, loop_text, place_legends, style
 
 __all__ = ["plot_step", "plot_frequency_check", "plot_sine_with_dwell_run", "plot_sine_with_dwell_summary",
            "plot_steady_circle", "sine_with_dwell_run_figures"]
@@ -34,9 +34,10 @@ def plot_step(result):
     if closed:
         ax[0, 0].legend(fontsize=9, loc="center right")
     ax[0, 0].set_ylabel("handwheel angle δ_H [°]")
-    loop = (f"closed loop (δ_U = {m['delay']:g} s)" if closed else "open loop") if "loop" in m else ""
-    ax[0, 0].set_title(f"ISO 7401 step, v_x = {m['vx']:g} m/s, rise time {m['rise_time']:g} s, {loop}".rstrip(", "),
-                       fontsize=11)
+    ax[0, 0].set_title("(a) steering", loc="left", fontsize=10)
+    lt = loop_text(m) if "loop" in m else ""
+    fig.suptitle(f"ISO 7401 step, v_x = {m['vx']:g} m/s, rise time {m['rise_time']:g} s"
+                 + (f", {lt}" if lt else ""), fontsize=11)
     for a, yf, yr, lab in ((ax[0, 1], np.degrees(run.r), np.degrees(red.r), "yaw rate r [°/s]"),
                            (ax[1, 0], ay_f, -(red.Fy[:, 0] + red.Fy[:, 1]) / run.config["vehicle"]["m"],
                             "lateral acceleration a_y [m/s²]"),
@@ -55,11 +56,15 @@ def plot_step(result):
         a.legend(fontsize=9, loc="lower right")
     for a in ax[1]:
         a.set_xlabel("time t [s]")
-    return fig
+    return place_legends(fig)
 
 
-def plot_frequency_check(result):
-    """ISO 7401 random/swept steer: H1 estimate against the exact response, errors and coherence."""
+def plot_frequency_check(result, gain_tolerance: float = 0.01, phase_tolerance: float = 1.0):
+    """ISO 7401 random/swept steer: H1 estimate against the exact response, errors and coherence.
+
+    The errors are drawn as |error| on log axes with the tolerance as a dashed line
+    (``gain_tolerance`` [-] on |H1|/|exact| − 1, ``phase_tolerance`` [°]).
+    """
     plt = style()
     per = result.data["per_frequency"]
     f = per["f"]
@@ -73,15 +78,19 @@ def plot_frequency_check(result):
                           label=f"{name}: exact (reduced)")
         ax[0, 0].semilogx(f, 20 * np.log10(np.abs(d["H1"]) / g0), "o", color=c, ms=4, mfc="none",
                           label=f"{name}: H1 of the simulation")
-        ax[0, 1].semilogx(f, 100 * d["gain_error"], "o-", color=c, ms=3, label=f"{name}/δ₁")
-        ax[1, 0].semilogx(f, d["phase_error_deg"], "o-", color=c, ms=3, label=f"{name}/δ₁")
+        for a, err, what in ((ax[0, 1], 100 * np.abs(np.asarray(d["gain_error"], dtype=float)), "gain"),
+                             (ax[1, 0], np.abs(np.asarray(d["phase_error_deg"], dtype=float)), "phase")):
+            pos = err > 0   # an exact zero has no place on a log axis
+            a.loglog(np.asarray(f)[pos], err[pos], "o-", color=c, ms=3, label=f"{name}/δ₁")
         ax[1, 1].semilogx(f, d["coherence"], "o-", color=c, ms=3, label=f"{name}/δ₁")
-    for a, lim in ((ax[0, 1], 1.0), (ax[1, 0], 1.0)):
-        a.axhline(lim, color="C3", ls=":", lw=1)
-        a.axhline(-lim, color="C3", ls=":", lw=1)
+    for a, lim, unit in ((ax[0, 1], 100 * gain_tolerance, "%"), (ax[1, 0], phase_tolerance, "°")):
+        a.axhline(lim, color="C3", ls="--", lw=1.2, label=f"tolerance {lim:g} {unit}")
+        lo = min([lim] + [float(np.min(ln.get_ydata())) for ln in a.get_lines() if len(ln.get_ydata())])
+        a.set_ylim(lo / 3.0, lim * 3.0)
+        log_ticks(a.yaxis)
     ax[0, 0].set_ylabel("gain re lowest line [dB]")
-    ax[0, 1].set_ylabel("gain error H1/exact − 1 [%]")
-    ax[1, 0].set_ylabel("phase error [°]")
+    ax[0, 1].set_ylabel("|gain error| |H1/exact| − 1 [%]")
+    ax[1, 0].set_ylabel("|phase error| of H1 [°]")
     ax[1, 1].set_ylabel("coherence γ² [-]")
     coh = np.asarray(per["r"]["coherence"], dtype=float)
     if np.any(np.isfinite(coh)):
@@ -98,73 +107,143 @@ def plot_frequency_check(result):
         a.legend(fontsize=8)
         a.xaxis.set_minor_formatter(NullFormatter())   # decade labels only: the minor ones overlap
     m = result.metrics
-    loop = (f", closed loop (δ_U = {m['delay']:g} s)" if m.get("loop") == "closed" else ", open loop") \
-        if "loop" in m else ""
-    fig.suptitle(f"ISO 7401 {m['kind']} steer at v_x = {m['vx']:g} m/s{loop}, amplitude {m['amplitude']:.3g} rad: "
-                 "estimated vs exact response", fontsize=11)
+    lt = loop_text(m) if "loop" in m else ""
+    fig.suptitle(f"ISO 7401 {m['kind']} steer at v_x = {m['vx']:g} m/s, amplitude {m['amplitude']:.3g} rad: "
+                 "estimated vs exact response" + (f"\n{lt}" if lt else ""), fontsize=11)
+    return place_legends(fig)
+
+
+def _pct(v) -> str:
+    return "—" if v is None or not math.isfinite(v) else f"{100 * v:.1f} %"
+
+
+def _verdict_words(row, limits) -> str:
+    """"pass", or "FAIL" with the criteria that failed and their values against the limits."""
+    if row.get("error"):
+        return f"FAIL ({row['error']})"
+    bad = []
+    if row.get("pass_ratio_1_00") is False:
+        bad.append(f"r(COS+1.00 s)/ψ̇_peak = {_pct(row['ratio_1_00'])} > {_pct(limits['ratio_1_00'])}")
+    if row.get("pass_ratio_1_75") is False:
+        bad.append(f"r(COS+1.75 s)/ψ̇_peak = {_pct(row['ratio_1_75'])} > {_pct(limits['ratio_1_75'])}")
+    if row.get("pass_responsiveness") is False:
+        bad.append(f"Y(BOS+1.07 s) = {row['lateral_displacement']:.3g} m < {limits['lateral_displacement']:g} m")
+    if row.get("run_status", 0) < 0:
+        bad.append(f"the run stopped: {row.get('run_message', '')}")
+    if row.get("pass") and not bad:
+        return "pass"
+    return "FAIL (" + "; ".join(bad or ["see the metrics"]) + ")"
+
+
+def _draw_sine_with_dwell_run(fig, run, red, row_full, row_red, *, steering_ratio, t_bos, t_cos, limits,
+                              driver=None, loop=None):
+    """Draw one FMVSS 126 run into ``fig`` (cleared first); the layout of :func:`plot_sine_with_dwell_run`."""
+    fig.clear()
+    a0, a1, a2 = fig.subplots(3, 1, sharex=True)
+    out = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    closed = bool(loop) and loop.get("loop") == "closed"
+    # (a) steering: the driver's sine with dwell, and in closed loop the applied steering beside it
+    if driver is not None:
+        a0.plot(run.t, np.degrees(driver) * steering_ratio, color="k", lw=1.6,
+                label="driver's sine with dwell δ_H")
+    if closed or driver is None:
+        a0.plot(run.t, np.degrees(run.U[:, 0]) * steering_ratio, color="0.5", lw=1.2, ls="--",
+                label="applied steering δ₁·i_s (driver + feedback)" if closed else "handwheel δ_H = δ₁·i_s")
+    a0.set_ylabel("handwheel angle [°]")
+    a0.set_title("(a) steering", loc="left", fontsize=10)
+    # (b) yaw rate: BOS, COS, ψ̇_peak and the two ratios
+    a1.plot(run.t, np.degrees(run.r), **_FULL)
+    a1.plot(red.t, np.degrees(red.r), **_RED)
+    lim = limits
+    for a in (a0, a1, a2):
+        a.axvline(t_bos, color="0.4", ls="-.", lw=1)
+        a.axvline(t_cos, color="0.4", ls=(0, (1, 1)), lw=1.2)
+    a1.plot([], [], color="0.4", ls="-.", lw=1, label=f"BOS (beginning of steer), t = {t_bos:.3g} s")
+    a1.plot([], [], color="0.4", ls=(0, (1, 1)), lw=1.2, label=f"COS (completion of steer), t = {t_cos:.3g} s")
+    if row_full.get("peak_yaw_rate") is not None:
+        a1.plot([row_full["t_peak"]], [math.degrees(row_full["peak_yaw_rate"])], "v", color="C3", ms=8, mec="k",
+                linestyle="none", label=f"ψ̇_peak = {math.degrees(row_full['peak_yaw_rate']):.3g} °/s (full)")
+    for dt_, key, col in ((1.0, "ratio_1_00", "C3"), (1.75, "ratio_1_75", "C4")):
+        a1.axvline(t_cos + dt_, color=col, ls=":", lw=1.4,
+                   label=f"COS + {dt_:.2f} s: r/ψ̇_peak = {_pct(row_full.get(key))} full, "
+                         f"{_pct(row_red.get(key))} reduced (limit {_pct(lim[key])})")
+    a1.set_ylabel("yaw rate r [°/s]")
+    a1.set_title("(b) yaw rate: lateral stability", loc="left", fontsize=10)
+    # (c) lateral displacement at BOS + 1.07 s, the 1.83 m responsiveness limit
+    a2.plot(run.t, run.path[:, 2], **_FULL)
+    a2.plot(red.t, red.path[:, 2], **_RED)
+    t107 = t_bos + 1.07
+    yf, yr = row_full.get("lateral_displacement"), row_red.get("lateral_displacement")
+    applies = row_full.get("pass_responsiveness") is not None
+    a2.axvline(t107, color="C3", ls=":", lw=1.4,
+               label=f"BOS + 1.07 s: |Y| = {yf:.3g} m full, {yr:.3g} m reduced" if yf is not None and yr is not None
+               else "BOS + 1.07 s")
+    if yf is not None and math.isfinite(yf):
+        a2.plot([t107], [np.interp(t107, run.t, run.path[:, 2])], "o", color="C3", mec="k", ms=6, linestyle="none",
+                label="Y(BOS + 1.07 s), full")
+    sgn = 1.0 if np.interp(t107, run.t, run.path[:, 2]) >= 0 else -1.0
+    a2.axhline(sgn * lim["lateral_displacement"], color="C2", ls="--", lw=1.2,
+               label=f"responsiveness: |Y| ≥ {lim['lateral_displacement']:g} m "
+                     + ("(applies: ≥ 5A)" if applies else "(applies from 5A only)"))
+    a2.set_ylabel("lateral displacement Y [m]")
+    a2.set_xlabel("time t [s]")
+    a2.set_title("(c) lateral displacement: responsiveness", loc="left", fontsize=10)
+    for a in (a0, a1, a2):
+        a.legend(**out)
+    lt = loop_text(loop)
+    fig.suptitle(f"Sine with dwell {row_full['amplitude_deg']:.1f}° ({row_full['amplitude_over_A']:.2f} A)"
+                 + (f", {lt}" if lt else "") + f"\nfull {_verdict_words(row_full, lim)}; "
+                 f"reduced {_verdict_words(row_red, lim)}", fontsize=10)
     return fig
 
 
-def plot_sine_with_dwell_run(run, red, row_full, row_red, *, steering_ratio: float, t_bos: float, t_cos: float):
-    """One FMVSS 126 run: handwheel angle, yaw rate (full, reduced) and lateral displacement."""
+def plot_sine_with_dwell_run(run, red, row_full, row_red, *, steering_ratio: float, t_bos: float, t_cos: float,
+                             limits: dict | None = None, driver=None, loop: dict | None = None):
+    """One FMVSS 126 run: (a) the steering, (b) the yaw rate, (c) the lateral displacement.
+
+    Marked: BOS and COS, ψ̇_peak, the lines COS + 1.00 s and COS + 1.75 s with the ratios
+    r/ψ̇_peak of both models and their limits, BOS + 1.07 s with Y and the 1.83 m limit. The title
+    says which criterion failed. In closed loop (a) shows the driver's sine with dwell ``driver``
+    [rad, road wheel] beside the applied steering.
+
+    Parameters
+    ----------
+    run, red : SimulationResult
+        The full and the reduced model's run.
+    row_full, row_red : dict
+        Their metrics (:func:`~singletrack.response.metrics.sine_with_dwell_metrics` and the amplitude).
+    limits : dict
+        FMVSS 126 limits (``ratio_1_00``, ``ratio_1_75``, ``lateral_displacement``); the result's ``metrics["limits"]``.
+    driver : array, optional
+        The driver's road-wheel steering at ``run.t`` [rad].
+    loop : dict, optional
+        The loop ([Loop.describe][singletrack.control.resolve.Loop.describe]).
+    """
     plt = style()
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
-    a0 = ax[0]
-    a0.plot(run.t, np.degrees(run.r), **_FULL)
-    a0.plot(red.t, np.degrees(red.r), **_RED)
-    a0.set_ylabel("yaw rate r [°/s]")
-    a0.set_xlabel("time t [s]")
-    tw = a0.twinx()
-    tw.plot(run.t, np.degrees(run.U[:, 0]) * steering_ratio, color="0.55", lw=1.0)
-    tw.set_ylabel("handwheel δ_H [°]", color="0.45")
-    tw.grid(False)
-    for dt_ in (1.0, 1.75):
-        a0.axvline(t_cos + dt_, color="C3", ls=":", lw=1)
-    a0.legend(fontsize=8, loc="upper right")
-    a1 = ax[1]
-    a1.plot(run.t, run.path[:, 2], **_FULL)
-    a1.plot(red.t, red.path[:, 2], **_RED)
-    a1.axvline(t_bos + 1.07, color="C3", ls=":", lw=1)
-    a1.set_ylabel("lateral displacement Y [m]")
-    a1.set_xlabel("time t [s]")
-    verdict = "pass" if row_full["pass"] else "FAIL"
-    vr = "pass" if row_red["pass"] else "FAIL"
-    fig.suptitle(f"Sine with dwell {row_full['amplitude_deg']:.1f}° ({row_full['amplitude_over_A']:.2f} A): "
-                 f"full {verdict}, reduced {vr}", fontsize=11)
-    return fig
+    lim = {"ratio_1_00": 0.35, "ratio_1_75": 0.20, "lateral_displacement": 1.83} if limits is None else limits
+    fig = plt.figure(figsize=(11, 8.0))
+    return _draw_sine_with_dwell_run(fig, run, red, row_full, row_red, steering_ratio=steering_ratio, t_bos=t_bos,
+                                     t_cos=t_cos, limits=lim, driver=driver, loop=loop)
 
 
 def sine_with_dwell_run_figures(result):
     """Yield ``(k, figure)`` for every run of a sine-with-dwell series, one figure redrawn in place.
 
-    The first run is drawn by :func:`plot_sine_with_dwell_run`; later runs replace the line data,
-    limits and title of the same figure (saving is the caller's), which halves the cost of the
-    series' figures against building one per run.
+    The first run makes the figure (:func:`plot_sine_with_dwell_run`); each later run clears it and
+    draws into it again (saving is the caller's). The legends sit outside the axes, right of them.
     """
     m = result.metrics
-    kw = dict(steering_ratio=m["steering_ratio"], t_bos=m["t_bos"], t_cos=m["t_cos"])
+    drivers = result.data.get("driver_steering")
+    kw = dict(steering_ratio=m["steering_ratio"], t_bos=m["t_bos"], t_cos=m["t_cos"], limits=m["limits"],
+              loop=m if "loop" in m else None)
     fig = None
     for k, (run, red, rf, rr) in enumerate(zip(result.runs, result.reduced_runs, m["full"]["runs"],
                                                m["reduced"]["runs"], strict=True)):
+        drv = None if drivers is None else np.asarray(drivers[k])
         if fig is None:
-            fig = plot_sine_with_dwell_run(run, red, rf, rr, **kw)
-            a0, a1 = fig.axes[0], fig.axes[1]
-            tw = fig.axes[2]
+            fig = plot_sine_with_dwell_run(run, red, rf, rr, driver=drv, **kw)
         else:
-            lf, lr = a0.get_lines()[:2]
-            lf.set_data(run.t, np.degrees(run.r))
-            lr.set_data(red.t, np.degrees(red.r))
-            tw.get_lines()[0].set_data(run.t, np.degrees(run.U[:, 0]) * kw["steering_ratio"])
-            yf, yr = a1.get_lines()[:2]
-            yf.set_data(run.t, run.path[:, 2])
-            yr.set_data(red.t, red.path[:, 2])
-            for a in (a0, tw, a1):
-                a.relim()
-                a.autoscale_view()
-            verdict = "pass" if rf["pass"] else "FAIL"
-            vr = "pass" if rr["pass"] else "FAIL"
-            fig.suptitle(f"Sine with dwell {rf['amplitude_deg']:.1f}° ({rf['amplitude_over_A']:.2f} A): "
-                         f"full {verdict}, reduced {vr}", fontsize=11)
+            _draw_sine_with_dwell_run(fig, run, red, rf, rr, driver=drv, **kw)
         yield k, fig
 
 
@@ -192,41 +271,71 @@ def plot_sine_with_dwell_summary(result):
     for a in ax:
         a.set_xlabel("handwheel amplitude [°]")
         a.legend(fontsize=8)
-    fig.suptitle(f"FMVSS 126 sine with dwell at v_x = {m['vx']:.3g} m/s, A = {m['A_deg']:.2f}° "
-                 f"(slowly increasing steer: {m['A_slowly_increasing_deg']:.2f}°)", fontsize=11)
-    return fig
+    lt = loop_text(m) if "loop" in m else ""
+    sis = m.get("A_slowly_increasing_deg")
+    fig.suptitle(f"FMVSS 126 sine with dwell at v_x = {m['vx']:.3g} m/s, A = {m['A_deg']:.2f}°"
+                 + ("" if sis is None else f" (slowly increasing steer: {sis:.2f}°)")
+                 + (f"\n{lt}" if lt else ""), fontsize=11)
+    return place_legends(fig)
+
+
+#: |β| beyond which the model's small-angle kinematics (tan β ≈ β, off by 1 % at 10°) are no longer accurate [°]
+SMALL_ANGLE_DEG = 10.0
 
 
 def plot_steady_circle(result):
-    """ISO 4138: handwheel angle and sideslip against a_y, stability of each equilibrium, folds."""
+    """ISO 4138: handwheel angle and sideslip against a_y, stability of each equilibrium, folds.
+
+    Drawn: the equilibria (full model stable or not, where the reduced verdict differs), each
+    fold as a labelled line, the fitted steering gradient over the fit range, and the a_y where
+    |β| exceeds :data:`SMALL_ANGLE_DEG` shaded (the small-angle model is outside its range there).
+    """
     plt = style()
-    pts = result.metrics["points"]
-    ratio = result.metrics.get("steering_ratio", 1.0)
+    m = result.metrics
+    pts = m["points"]
+    ratio = m.get("steering_ratio", 1.0)
     ay = np.array([p["ay"] for p in pts])
     dh = np.degrees([p["delta"] for p in pts]) * ratio
     be = np.degrees([p["beta"] for p in pts])
     lab0 = "handwheel angle δ_H [°]"
-    if result.metrics.get("method") == "constant steer angle":
+    constant_steer = m.get("method") == "constant steer angle"
+    if constant_steer:
         # δ is fixed: the curve is the Ackermann angle l/R = l r/v_x, whose slope is −K (handwheel degrees)
-        l = result.metrics["wheelbase"]
+        l = m["wheelbase"]
         dh = np.degrees([l * p["r"] / p["vx"] for p in pts]) * ratio
         lab0 = "Ackermann angle i_s·l/R [°]"
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.6))
+    wide = np.abs(be) > SMALL_ANGLE_DEG
+    folds = m["full"]["folds"]
     for a, y, lab in ((ax[0], dh, lab0), (ax[1], be, "sideslip β [°]")):
         a.plot(ay, y, "-", color="0.3", lw=1.2)
         fs = np.array([p.get("full_stable", True) for p in pts])
         rs = np.array([p["reduced_stable"] for p in pts])
         a.plot(ay[fs], y[fs], "o", color="C0", ms=5, label="full: stable")
         a.plot(ay[~fs], y[~fs], "o", color="C3", ms=5, label="full: unstable")
-        a.plot(ay[rs != fs], y[rs != fs], "x", color="k", ms=8, label="reduced verdict differs")
-        for k in result.metrics["full"]["folds"]:
-            a.axvline(ay[k], color="C4", ls="--", lw=1)
+        if np.any(rs != fs):
+            a.plot(ay[rs != fs], y[rs != fs], "x", color="k", ms=8, label="reduced verdict differs")
+        for j, k in enumerate(folds):
+            a.axvline(ay[k], color="C4", ls="--", lw=1.2,
+                      label=f"fold of the equilibrium branch (a_y = {ay[k]:.3g} m/s²)" if j == 0 else None)
+        if np.any(wide):
+            x0 = float(ay[np.argmax(wide)])
+            a.axvspan(x0, float(ay.max()), color="C1", alpha=0.12, lw=0,
+                      label=f"|β| > {SMALL_ANGLE_DEG:g}°: beyond the small-angle model (max |β| {np.max(np.abs(be)):.3g}°)")
         a.set_xlabel("lateral acceleration a_y [m/s²]")
         a.set_ylabel(lab)
-    ax[0].legend(fontsize=8)
-    m = result.metrics
+    slope = m["full"].get("steering_gradient_handwheel_deg_per_g")
+    lin_max = m["full"].get("linear_max")
+    if not constant_steer and slope is not None and lin_max is not None and ay.size:
+        j0 = int(np.argmin(np.abs(ay)))
+        xs = np.array([0.0, float(lin_max)])
+        ax[0].plot(xs, dh[j0] + slope / 9.80665 * (xs - ay[j0]), "-", color="C2", lw=2.2, alpha=0.8,
+                   label=f"fitted steering gradient {slope:.3g} °/g over a_y ≤ {lin_max:.3g} m/s²")
+    for a in ax:
+        a.legend(fontsize=8)
     K = m["full"]["understeer_gradient_deg_per_g"]
     held = f", δ_H = {m['steer_handwheel_deg']:.3g}° held" if m.get("steer_handwheel_deg") is not None else ""
+    note = (f"; |β| up to {np.max(np.abs(be)):.3g}°, beyond the small-angle range (shaded)" if np.any(wide) else "")
     fig.suptitle(f"ISO 4138 steady-state circular driving ({m['method']}{held}): understeer gradient {K:.3g} °/g, "
-                 f"max a_y {m['full']['max_lateral_acceleration']:.3g} m/s²", fontsize=11)
-    return fig
+                 f"max a_y {m['full']['max_lateral_acceleration']:.3g} m/s²{note}", fontsize=10)
+    return place_legends(fig)

@@ -1,7 +1,8 @@
 """Figures of output-feedback runs and spectra (drawing only, no computation).
 
-:func:`plot_estimate` draws an observer-based run: (a) β and β̂, (b) r and r̂, (c) the
-estimation errors, (d) the steering, optionally beside a state-feedback run.
+:func:`plot_estimate` draws an observer-based run: (a) β and β̂, (b) r and r̂, (c) and (d) the
+estimation errors (rad and rad/s on their own axes), (e) the steering, optionally beside a
+state-feedback run.
 :func:`plot_observer_spectrum` draws the full spectrum of the observer-based loop beside the
 separation-principle prediction of the reduced model.
 """
@@ -10,31 +11,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import style
+from ._style import place_legends, style
 
 __all__ = ["plot_estimate", "plot_observer_spectrum", "plot_observer_chart", "plot_distributed_estimate"]
 
 
 def plot_estimate(result, reference=None, title: str | None = None):
-    """Four stacked panels of an observer-based :class:`~singletrack.results.SimulationResult`.
+    """Five stacked panels of an observer-based :class:`~singletrack.results.SimulationResult`:
+    (a) β and β̂ [rad], (b) r and r̂ [rad/s], (c) β̂ − β [rad], (d) r̂ − r [rad/s] (one unit per
+    axis), (e) the steering [deg].
 
     Parameters
     ----------
     result : SimulationResult
         A run with an observer (its ``X_hat``).
     reference : SimulationResult, optional
-        A state-feedback run of the same case, drawn dashed in (a), (b) and (d).
+        A state-feedback run of the same case, drawn dashed in (a), (b) and (e).
     """
     plt = style()
-    fig, (a, b, c, d) = plt.subplots(4, 1, figsize=(8.5, 11.0), sharex=True)
+    fig, (a, b, c, c2, d) = plt.subplots(5, 1, figsize=(8.5, 12.5), sharex=True)
     t = result.t
     Xh = result.X if result.X_hat is None else result.X_hat
     a.plot(t, result.beta, color="C0", lw=1.6, label="β (true)")
     a.plot(t, Xh[:, 0], color="C1", lw=1.3, label="β̂ (estimate)")
     b.plot(t, result.r, color="C0", lw=1.6, label="r (true)")
     b.plot(t, Xh[:, 1], color="C1", lw=1.3, label="r̂ (estimate)")
-    c.plot(t, Xh[:, 0] - result.beta, color="C2", lw=1.3, label="β̂ − β [rad]")
-    c.plot(t, Xh[:, 1] - result.r, color="C3", lw=1.3, label="r̂ − r [rad/s]")
+    c.plot(t, Xh[:, 0] - result.beta, color="C2", lw=1.3, label="β̂ − β")
+    c2.plot(t, Xh[:, 1] - result.r, color="C3", lw=1.3, label="r̂ − r")
     d.plot(t, np.degrees(result.U[:, 0]), color="C0", lw=1.6, label="front δ$_1$ (output feedback)")
     if reference is not None:
         a.plot(reference.t, reference.beta, color="k", lw=1.0, ls="--", label="β (state feedback)")
@@ -45,19 +48,21 @@ def plot_estimate(result, reference=None, title: str | None = None):
     a.set_title("(a) sideslip angle and its estimate", loc="left")
     b.set_ylabel("yaw rate r [rad/s]")
     b.set_title("(b) yaw rate and its estimate", loc="left")
-    c.set_ylabel("estimation error")
-    c.set_title("(c) estimation error", loc="left")
+    c.set_ylabel("β̂ − β [rad]")
+    c.set_title("(c) estimation error of the sideslip", loc="left")
+    c2.set_ylabel("r̂ − r [rad/s]")
+    c2.set_title("(d) estimation error of the yaw rate", loc="left")
     d.set_ylabel("steering angle [deg]")
     d.set_xlabel("time t [s]")
-    d.set_title("(d) steering", loc="left")
-    for ax in (a, b, c, d):
+    d.set_title("(e) steering", loc="left")
+    for ax in (a, b, c, c2, d):
         ax.legend(loc="best")
     obs = result.config.get("observer", {})
     vx = result.config.get("vehicle", {}).get("vx")
     head = title or ("observer-based loop" + (f" — v$_x$ = {vx:g} m/s" if vx is not None else "")
                      + (f", {obs.get('method')} on {', '.join(obs.get('outputs', []))}" if obs else ""))
     fig.suptitle(head, fontsize=12)
-    return fig
+    return place_legends(fig)
 
 
 def plot_observer_spectrum(sp, title: str | None = None, xlim=None):
@@ -90,7 +95,7 @@ def plot_observer_spectrum(sp, title: str | None = None, xlim=None):
     obs = sp.extra.get("observer", {})
     ax.set_title(title or (f"v$_x$ = {sp.vx:g} m/s, δ$_U$ = {sp.delay:g} s, "
                            f"{obs.get('method', '')} on {', '.join(obs.get('outputs', []))}: {sp.verdict}"))
-    return fig
+    return place_legends(fig)
 
 
 def plot_observer_chart(ds, title: str | None = None):
@@ -120,7 +125,7 @@ def plot_observer_chart(ds, title: str | None = None):
     ax.set_title(title or (f"observer-based loop ({ds.attrs.get('kind')}, outputs {ds.attrs.get('outputs')}), "
                            f"controller poles {ds.attrs.get('controller_poles')}; black: max Re λ = 0"),
                  fontsize=10)
-    return fig
+    return place_legends(fig)
 
 
 def plot_distributed_estimate(ds, title: str | None = None):
@@ -147,4 +152,4 @@ def plot_distributed_estimate(ds, title: str | None = None):
     b.set_title("(b) tire forces and their estimate", loc="left")
     b.legend(loc="best", fontsize=8)
     fig.suptitle(title or "distributed estimate from the observer", fontsize=12)
-    return fig
+    return place_legends(fig)

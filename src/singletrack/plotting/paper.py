@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import style
+from ._style import place_legends, style
 
 __all__ = ["plot_typical_force"]
 
@@ -28,8 +28,8 @@ def plot_typical_force(d: dict, decay: float):
     ax.set_title(r"Steady axle force; dotted: $\tilde C(0)\,\alpha$ (uniform)")
     lim = 1.15 * np.max(np.abs(np.asarray(d["uniform"]["Fy"]))) / 1e3
     ax.set_ylim(-lim, lim)
-    ax.legend(ncol=2, loc="lower right")
-    return fig
+    ax.legend(ncol=2)
+    return place_legends(fig)
 
 
 def plot_spectra(d: dict):
@@ -57,8 +57,8 @@ def plot_spectra(d: dict):
         ax.set_title(title)
         ax.set_xlabel("Re λ [1/s]")
         ax.set_ylabel("Im λ [rad/s]")
-        ax.legend(loc="upper left", fontsize=9)
-    return fig
+        ax.legend(fontsize=9)
+    return place_legends(fig)
 
 
 def plot_states(d: dict, title: str):
@@ -87,7 +87,7 @@ def plot_states(d: dict, title: str):
     c.set_title("(c) steering inputs")
     c.legend()
     fig.suptitle(title)
-    return fig
+    return place_legends(fig)
 
 
 def plot_pde(d: dict):
@@ -121,6 +121,7 @@ def plot_pde(d: dict):
         b.set_ylabel(r"$z_{\delta}$ [-]")
         b.set_title(f"{name} axle: profiles (initial condition thick blue)")
         b.legend(fontsize=7, ncol=2)
+    place_legends(fig)
     fig.suptitle("Closed loop at 50 m/s: $z_\\delta = z - \\hat z(\\xi, \\alpha(t))$; the delayed feedback "
                  "switches on at t = 20 ms; transit time L/v_x ≈ 2 ms")
     return fig
@@ -140,7 +141,7 @@ def plot_ics(runs: dict):
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     _norm_plot(ax, runs, [f"k = {k}" for k in runs])
     ax.set_title(r"Closed loop at 50 m/s, $X_0 = -k\,(0.03, -0.25)$")
-    return fig
+    return place_legends(fig)
 
 
 def plot_speeds(runs: dict):
@@ -148,7 +149,7 @@ def plot_speeds(runs: dict):
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     _norm_plot(ax, runs, [f"v_x = {k} m/s" for k in runs])
     ax.set_title("Closed loop, reduced poles −10, −15 at each speed")
-    return fig
+    return place_legends(fig)
 
 
 def plot_vx1(op: dict, cl: dict):
@@ -164,4 +165,4 @@ def plot_vx1(op: dict, cl: dict):
     axs[1].set_ylabel("β [rad], r [rad/s]")
     axs[1].set_title("v_x = 1 m/s: states")
     axs[1].legend(ncol=2, fontsize=9)
-    return fig
+    return place_legends(fig)

@@ -2,7 +2,7 @@
 
 :func:`plot_simulation` draws the three panels of the paper's ``figure:StatesOpen`` /
 ``figure:StatesClosed``: (a) kinematic variables β, r; (b) axle forces F_y1, F_y2;
-(c) steering inputs δ1, δ2. :func:`plot_bristles` draws z_δ(ξ, t) (``figure:PDEs``) and
+(c) steering inputs δ1, δ2; and (d) the norm ‖(X − X*, z_δ)‖_𝒳 of ``figure:ICs``. :func:`plot_bristles` draws z_δ(ξ, t) (``figure:PDEs``) and
 :func:`plot_norm` the norm ‖(X − X*, z_δ)‖_𝒳 of one or more runs (``figure:ICs``).
 """
 
@@ -12,15 +12,38 @@ import math
 
 import numpy as np
 
-from ._style import style
+from ._style import place_legends, style
 
-__all__ = ["plot_simulation", "plot_bristles", "plot_norm"]
+__all__ = ["plot_simulation", "plot_bristles", "plot_norm", "align_zeros"]
+
+
+def align_zeros(ax, twin):
+    """Set the y limits of ``ax`` and its twin ``twin`` so that y = 0 lies at the same height on both.
+
+    Each range is widened to hold zero; both then put zero at the larger of their two fractions of
+    the height below zero (a range only grows, so no data leaves the axes).
+    """
+    lims = []
+    for a in (ax, twin):
+        lo, hi = a.get_ylim()
+        lo, hi = min(lo, 0.0), max(hi, 0.0)
+        lims.append((lo, hi) if hi > lo else (-1.0, 1.0))
+    f = max(-lo / (hi - lo) for lo, hi in lims)
+    for a, (lo, hi) in zip((ax, twin), lims, strict=True):
+        if f <= 0.0:
+            a.set_ylim(0.0, hi)
+        elif f >= 1.0:
+            a.set_ylim(lo, 0.0)
+        else:
+            top = max(hi, -lo * (1.0 - f) / f)
+            a.set_ylim(-top * f / (1.0 - f), top)
 
 
 def plot_simulation(result, title: str | None = None):
-    """Three stacked panels: (a) β [rad] and r [rad/s]; (b) F_y [kN]; (c) δ [deg]."""
+    """Four stacked panels: (a) β [rad] and r [rad/s] (zeros aligned); (b) F_y [kN]; (c) δ [deg];
+    (d) the norm ‖(X − X*, z_δ)‖_𝒳 (log scale)."""
     plt = style()
-    fig, (a, b, c) = plt.subplots(3, 1, figsize=(8.5, 9.0), sharex=True)
+    fig, (a, b, c, d) = plt.subplots(4, 1, figsize=(8.5, 11.0), sharex=True)
     t = result.t
     lb = a.plot(t, result.beta, color="C0", lw=1.6, label="β (sideslip) [rad]")
     a.set_ylabel("sideslip angle β [rad]", color="C0")
@@ -30,8 +53,10 @@ def plot_simulation(result, title: str | None = None):
     lr = a2.plot(t, result.r, color="C3", lw=1.6, label="r (yaw rate) [rad/s]")
     a2.set_ylabel("yaw rate r [rad/s]", color="C3")
     a2.tick_params(axis="y", labelcolor="C3")
+    align_zeros(a, a2)
+    a.axhline(0.0, color="0.5", lw=0.8)
     a.legend(lb + lr, [ln.get_label() for ln in lb + lr], loc="best")
-    a.set_title("(a) kinematic variables", loc="left")
+    a.set_title("(a) kinematic variables (both zeros on the grey line)", loc="left")
     b.plot(t, result.Fy[:, 0] / 1e3, color="C0", lw=1.6, label="front axle F$_{y1}$")
     b.plot(t, result.Fy[:, 1] / 1e3, color="C1", lw=1.6, label="rear axle F$_{y2}$")
     b.set_ylabel("axle force [kN]")
@@ -40,9 +65,17 @@ def plot_simulation(result, title: str | None = None):
     c.plot(t, np.degrees(result.U[:, 0]), color="C0", lw=1.6, label="front δ$_1$")
     c.plot(t, np.degrees(result.U[:, 1]), color="C1", lw=1.6, ls="--", label="rear δ$_2$")
     c.set_ylabel("steering angle [deg]")
-    c.set_xlabel("time t [s]")
     c.legend(loc="best")
     c.set_title("(c) steering inputs", loc="left")
+    n = np.asarray(result.norm, dtype=float)
+    ok = np.isfinite(n) & (n > 0)
+    if np.any(ok):
+        d.semilogy(t[ok], n[ok], color="k", lw=1.6, label="‖(X − X*, z$_δ$)‖$_𝒳$")
+    else:
+        d.text(0.5, 0.5, "the norm is zero or not finite throughout", ha="center", va="center", transform=d.transAxes)
+    d.set_ylabel("‖(X − X*, z$_δ$)‖$_𝒳$ [-]")
+    d.set_xlabel("time t [s]")
+    d.set_title("(d) distance from the equilibrium X*", loc="left")
     vx = result.config.get("vehicle", {}).get("vx")
     head = title or (f"singletrack simulation — v$_x$ = {vx:g} m/s, scheme {result.scheme}" if vx is not None
                      else f"singletrack simulation — scheme {result.scheme}")
@@ -51,7 +84,7 @@ def plot_simulation(result, title: str | None = None):
         fig.suptitle(head, fontsize=10, color="C3")
     else:
         fig.suptitle(head, fontsize=12)
-    return fig
+    return place_legends(fig)
 
 
 def _wrap(text, width):
@@ -91,4 +124,4 @@ def plot_norm(results, labels=None):
     ax.legend(loc="best")
     if math.isfinite(ax.get_ylim()[0]):
         ax.set_title("distance from the equilibrium")
-    return fig
+    return place_legends(fig)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import style
+from ._style import loop_text, place_legends, style
 
 __all__ = ["plot_spectrum"]
 
@@ -50,8 +50,9 @@ def plot_spectrum(result, highlight: int = 6):
             pad = 0.1 * max(re_hi - re_lo, 1e-3)
             ax.set_xlim(re_lo - pad, re_hi + pad)
             ax.set_ylim(-1.15 * im, 1.15 * im)
-    gain = "open loop" if result.gain is None else f"closed loop, δ_U = {result.delay:g} s"
-    axes[0].set_title(f"Spectrum at v_x = {result.vx:g} m/s ({gain})")
-    axes[1].set_title(f"Slow part: verdict {result.verdict}, max Re λ = {result.max_real:.4g}")
-    axes[0].legend(loc="lower left", fontsize=9)
-    return fig
+    loop = {"loop": "open"} if result.gain is None else {"loop": "closed", "gain": result.gain, "delay": result.delay}
+    fig.suptitle(f"Spectrum at v_x = {result.vx:g} m/s ({loop_text(loop)})", fontsize=11)
+    axes[0].set_title("every reported eigenvalue")
+    axes[1].set_title(f"slow part: verdict {result.verdict}, max Re λ = {result.max_real:.4g} 1/s")
+    axes[0].legend(fontsize=9)
+    return place_legends(fig)

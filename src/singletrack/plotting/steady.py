@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..steady import steady_state
-from ._style import style
+from ._style import place_legends, style
 
 __all__ = ["plot_steady"]
 
@@ -37,4 +37,4 @@ def plot_steady(model, alpha=None, marks=()):
     a2.set_ylabel(r"cornering stiffness $\tilde C$ [kN/rad]")
     a2.set_title("Generalized cornering stiffness")
     a2.legend()
-    return fig
+    return place_legends(fig)

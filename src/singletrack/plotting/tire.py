@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..calibration.fitting import per_tire_force
-from ._style import style
+from ._style import place_legends, style
 
 __all__ = ["plot_tire_fit"]
 
@@ -41,8 +41,8 @@ def plot_tire_fit(imp, span: float = 2.0):
     ax.set_ylabel("lateral force per tire [kN]")
     ax.set_title(f"F_z = {imp.load:.0f} N: RMS error {fit.rms_percent:.2g} %, "
                  f"peak-force error {fit.peak_error_percent:+.2g} %")
-    ax.legend(loc="lower right")
-    return fig
+    ax.legend(fontsize=9)
+    return place_legends(fig)
 
 
 def _law_words(law) -> str:

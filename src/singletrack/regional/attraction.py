@@ -86,6 +86,7 @@ from ..simulation import (
 )
 from ..version import __version__
 from .certificate import certify
+from .manifolds import separatrices_of
 from .search import equilibria
 
 __all__ = ["basin", "BasinResult", "BasinSpec", "StateAxis", "parse_state_axis", "compute_basin_chunk",
@@ -408,6 +409,10 @@ class BasinResult(BatchResult):
     message : str
     full_inferred : ndarray of bool, optional
         Full-model cells filled from a refinement block's corners (``refine``), not simulated.
+    separatrices : tuple of dict
+        The saddles' stable manifolds of the delay-free reduced loop over the box (``beta`` [rad],
+        ``r`` [rad/s] lists, ``saddle``; :func:`~singletrack.regional.manifolds.separatrices_of`),
+        drawn over the map.
     chunks_total, chunks_computed, chunks_resumed, computed_chunks, execution, wall_time, extra
         How the basin ran (:class:`~singletrack.batch.BatchResult`).
     """
@@ -425,6 +430,7 @@ class BasinResult(BatchResult):
     config_toml: str
     basin_key: str
     full_inferred: np.ndarray | None = None
+    separatrices: tuple = ()
 
     #: the attribute names of ``basin.nc`` before the result protocol (``save(path, legacy=True)``)
     _legacy_attrs = {ATTR_VERSION: "version", ATTR_CONFIG: "config"}
@@ -551,7 +557,7 @@ class BasinResult(BatchResult):
                    "message": self.message, "settings": js(self.settings), "attractors": js(list(self.attractors)),
                    "equilibria": js(list(self.equilibria)), ATTR_CONFIG: self.config_toml,
                    "basin_key": self.basin_key, **self.provenance_attrs(), "wall_time": self.wall_time,
-                   "cell_area": self.cell_area},
+                   "cell_area": self.cell_area, "separatrices": js(list(self.separatrices))},
         )
         return ds
 
@@ -570,7 +576,8 @@ class BasinResult(BatchResult):
                    cell_message=arr("cell_message").astype(object), attractors=tuple(json.loads(a["attractors"])),
                    equilibria=tuple(json.loads(a["equilibria"])), settings=json.loads(a["settings"]),
                    config_toml=str(a[ATTR_CONFIG]), basin_key=str(a["basin_key"]),
-                   full_inferred=arr("full_inferred").astype(bool), status=int(a["status"]),
+                   full_inferred=arr("full_inferred").astype(bool),
+                   separatrices=tuple(json.loads(a.get("separatrices", "[]"))), status=int(a["status"]),
                    message=str(a["message"]), **{"wall_time": float(a.get("wall_time", 0.0)), **cls.provenance_from(a)})
 
     def to_dict(self, nonfinite: str = "null") -> dict:
@@ -717,6 +724,17 @@ def validate_basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="
                 "attractors": [dict(a) for a in attractors]}
     return BasinSpec(params=cfg.params, resolved=cfg.resolved, x=xa, y=ya, settings=settings,
                      cell=compute_basin_chunk), eqs
+
+
+def _separatrices(spec) -> tuple:
+    """The separatrices over the basin's box (for the figure), as JSON-ready lists."""
+    axes = {a.name: (a.lo, a.hi) for a in (spec.x, spec.y)}
+    st = spec.settings
+    gain = None if st["gain"] is None else np.asarray(st["gain"], dtype=float)
+    seps = separatrices_of(SingleTrack(spec.params), (axes["beta"], axes["r"]), np.asarray(st["delta"], dtype=float),
+                           gain, np.asarray(st["x_target"], dtype=float), st["saturation"])
+    return tuple({"beta": np.asarray(s["beta"]).tolist(), "r": np.asarray(s["r"]).tolist(), "saddle": s["saddle"]}
+                 for s in seps)
 
 
 def _coarse(n: int, stride: int) -> list:
@@ -1002,7 +1020,7 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
         attractors=tuple(spec.settings["attractors"]), equilibria=tuple(eqs), settings=settings,
         config_toml=tomli_w.dumps(toml_clean(resolved)), basin_key=key, status=status, message=message,
         chunks_total=cells.total, chunks_computed=len(cells.computed), chunks_resumed=cells.resumed,
-        execution=cells.execution, full_inferred=inferred.reshape(shape))
+        execution=cells.execution, full_inferred=inferred.reshape(shape), separatrices=_separatrices(spec))
     cells.log(f"basin {key}: {len(cells.computed)} chunks computed, {cells.resumed} resumed; {message}")
     if opts.out is not None:
         res.save(opts.out / "basin.nc")

@@ -19,33 +19,20 @@ r"""Phase portraits in the β–r plane: trajectories, equilibria by type, separ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize
-from scipy.integrate import solve_ivp
 
 from ..checks import check_key, check_number
-from ..control.laws import feedback_law
 from ..errors import ConfigError
 from ..model import SingleTrack
-from ..reduced import reduced_rhs
 from ..simulation import simulate
 from ._outcome import Outcome
 from .attraction import PAPER_X0, _config_of
-from .search import equilibria, planar_type
+from .manifolds import closed_loop_equilibria, reduced_field, saddle_manifolds
+from .search import equilibria
 
 __all__ = ["phase_portrait", "PhasePortrait", "reduced_field"]
-
-
-def reduced_field(model: SingleTrack, X, delta=(0.0, 0.0), gain=None, x_star=(0.0, 0.0), saturation=None):
-    """The delay-free reduced vector field ``eq:X_deltaRed0`` of the loop at states X (..., 2) (tabulated F̂).
-
-    :func:`singletrack.reduced.reduced_rhs` (``force="table"``) under the law
-    :func:`singletrack.control.laws.feedback_law` ``(delta, gain, X, x_star, saturation)``; a
-    batch gives exactly the values of single states.
-    """
-    return reduced_rhs(model, X, feedback_law(delta, gain, X, x_star, saturation), force="table")
 
 
 @dataclass(frozen=True)
@@ -65,6 +52,9 @@ class PhasePortrait(Outcome):
     loop : dict
         ``gain``, ``delay``, ``saturation``, ``delta``.
     status, message
+    unstable_manifolds : list of dict
+        ``beta``, ``r`` arrays of each branch of each saddle's unstable manifold (forward in time
+        from the saddle, until it leaves the enlarged box or ``t_back``), ``saddle``.
     """
 
     box: dict
@@ -73,11 +63,13 @@ class PhasePortrait(Outcome):
     full: list
     separatrices: list
     loop: dict
+    unstable_manifolds: list = field(default_factory=list)
 
     def _payload(self) -> dict:
         return {"status": self.status, "message": self.message, "box": self.box, "loop": self.loop,
                 "equilibria": self.equilibria, "reduced": self.reduced, "full": self.full,
-                "separatrices": self.separatrices, "extra": dict(self.extra)}
+                "separatrices": self.separatrices, "unstable_manifolds": self.unstable_manifolds,
+                "extra": dict(self.extra)}
 
 
 def _range(v, path):
@@ -89,64 +81,6 @@ def _range(v, path):
         raise ConfigError(path, list(v), "a range (lo, hi) of finite numbers with lo < hi",
                           "The range is empty or inverted.")
     return lo, hi
-
-
-def _closed_loop_equilibria(model, box, delta, gain, x_star, saturation):
-    (b0, b1), (r0, r1) = box
-    seeds = [(b, r) for b in np.linspace(b0, b1, 9) for r in np.linspace(r0, r1, 9)]
-    found = []
-    for s in seeds:
-        sol = optimize.root(lambda X: reduced_field(model, X, delta, gain, x_star, saturation), s, method="hybr",
-                            tol=1e-13)
-        if not sol.success or np.linalg.norm(reduced_field(model, sol.x, delta, gain, x_star, saturation)) > 1e-7:
-            continue
-        if not (b0 - 0.5 * (b1 - b0) <= sol.x[0] <= b1 + 0.5 * (b1 - b0)):
-            continue
-        if any(np.allclose(sol.x, q, atol=1e-8) for q in found):
-            continue
-        found.append(sol.x)
-    out = []
-    for x in found:
-        h = 1e-7
-        J = np.column_stack([(reduced_field(model, x + h * e, delta, gain, x_star, saturation)
-                              - reduced_field(model, x - h * e, delta, gain, x_star, saturation)) / (2 * h)
-                             for e in np.eye(2)])
-        ev = np.linalg.eigvals(J)
-        out.append({"beta": float(x[0]), "r": float(x[1]), "type": planar_type(ev), "jacobian": J})
-    return out
-
-
-def _separatrices(model, eqs, box, delta, gain, x_star, saturation, t_back, eps=1e-6):
-    (b0, b1), (r0, r1) = box
-    wb, wr = b1 - b0, r1 - r0
-    lo = np.array([b0 - 0.5 * wb, r0 - 0.5 * wr])
-    hi = np.array([b1 + 0.5 * wb, r1 + 0.5 * wr])
-    scale = np.array([wb, wr])
-    out = []
-    for e in eqs:
-        if e["type"] != "saddle":
-            continue
-        J = e["jacobian"]
-        ev, V = np.linalg.eig(J)
-        k = int(np.argmin(ev.real))
-        v = np.real(V[:, k]) * scale
-        v /= np.linalg.norm(v / scale)
-        xs = np.array([e["beta"], e["r"]])
-
-        def back(t, X):
-            return -reduced_field(model, X, delta, gain, x_star, saturation)
-
-        def leave(t, X):
-            return float(np.min(np.concatenate([X - lo, hi - X])))
-
-        leave.terminal = True
-        for sgn in (1.0, -1.0):
-            sol = solve_ivp(back, (0.0, t_back), xs + sgn * eps * v, method="DOP853", rtol=1e-9, atol=1e-12,
-                            events=leave, dense_output=True)
-            y = sol.sol(np.linspace(0.0, sol.t[-1], 400))
-            out.append({"beta": np.concatenate([[xs[0]], y[0]]), "r": np.concatenate([[xs[1]], y[1]]),
-                        "saddle": [float(xs[0]), float(xs[1])]})
-    return out
 
 
 def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_end: float = 6.0, gain=None,
@@ -208,8 +142,9 @@ def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_e
             if len(E):
                 st = E.of_type("stable") or list(E)
                 x_star = min(st, key=lambda p: float(np.linalg.norm(p.X))).X
-        eqs = _closed_loop_equilibria(model, (bb, rb), d, gain, x_star, sat)
-    seps = _separatrices(model, eqs, (bb, rb), d, gain, x_star, sat, t_back)
+        eqs = closed_loop_equilibria(model, (bb, rb), d, gain, x_star, sat)
+    seps = saddle_manifolds(model, eqs, (bb, rb), d, gain, x_star, sat, t_back)
+    unstable = saddle_manifolds(model, eqs, (bb, rb), d, gain, x_star, sat, t_back, stable=False)
     bounds = (max(1.5, 3 * max(abs(bb[0]), abs(bb[1]))), max(20.0, 3 * max(abs(rb[0]), abs(rb[1]))), 50.0)
     common = dict(t_end=t_end, inputs=tuple(d), output_dt=min(0.002, t_end / 50), bounds=bounds,
                   x_star=x_star)
@@ -236,4 +171,4 @@ def phase_portrait(cfg=None, *, beta=(-0.1, 0.1), r=(-0.3, 0.3), n: int = 8, t_e
         note = "separatrices and equilibrium types of the delay-free reduced loop"
     return PhasePortrait({"beta": list(bb), "r": list(rb)}, eq_out, red, fl, seps, loop,
                          message="ok" + (f"; {note}" if note else ""),
-                         extra={"note": note, "paper_x0": list(PAPER_X0)})
+                         extra={"note": note, "paper_x0": list(PAPER_X0)}, unstable_manifolds=unstable)

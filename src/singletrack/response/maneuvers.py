@@ -86,7 +86,9 @@ class ManeuverResult(GriddedResult):
         The reduced model's :class:`~singletrack.results.SimulationResult` (scheme ``quasi-static``).
     data : dict
         Arrays of the maneuver (e.g. the H1 estimate, the steady-circle sweep), the exact
-        response, the SIS runs and the steering ``profile``.
+        response, the SIS runs and the steering ``profile``; for the sine with dwell,
+        ``driver_steering``: the driver's road-wheel steering [rad] at each run's samples (in
+        closed loop the applied steering adds the feedback).
     status : int
         0 success; < 0 a run failed (``message`` says which; the metrics computed are kept).
     message : str
@@ -614,7 +616,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
     complete = len(amps) == planned
     for a in amps:
         _check_amplitude(math.radians(a) / ratio, lp.saturation, f"the sine-with-dwell amplitude {a:.4g}° (handwheel)")
-    rows_full, rows_red, runs, reds = [], [], [], []
+    rows_full, rows_red, runs, reds, drivers = [], [], [], [], []
     status, msgs = 0, []
     unit = SineWithDwell(1.0, 0.0, c["frequency"], c["dwell"], t0)
     t_end = unit.t_cos + c["after_cos"] + 0.05
@@ -637,6 +639,7 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
                 msgs.append(f"{a:.4g}° ({which}): {res.message}")
         runs.append(run)
         reds.append(red)
+        drivers.append(_driver_steering(prof, run.t))
     differs = [f"{a:.4g}° ({'pass' if f['pass'] else 'fail'} full, {'pass' if r['pass'] else 'fail'} reduced)"
                for a, f, r in zip(amps, rows_full, rows_red, strict=True) if f["pass"] != r["pass"]]
     metrics = {
@@ -658,7 +661,8 @@ def sine_with_dwell_maneuver(cfg, *, speed=None, amplitudes=None, t0: float = 0.
         msg = (f"incomplete: {len(amps)} of the series' {planned} amplitudes (max_runs = {max_runs}); FMVSS 126 "
                f"passes or fails only on the whole series" + ("" if msg == "ok" else f"; {msg}"))
     return ManeuverResult("sine-with-dwell", metrics, differs, runs, reds,
-                          {"sis": sis_run, "sis_reduced": sis_red, "amplitudes": amps}, units, status, msg,
+                          {"sis": sis_run, "sis_reduced": sis_red, "amplitudes": amps,
+                           "driver_steering": drivers}, units, status, msg,
                           time.perf_counter() - wall)
 
 
