@@ -79,7 +79,8 @@ def _observer_case():
     m = _model()
     red = st.reduce(m)
     F = st.design(red, (-10, -15)).F
-    ob = design_observer(m, red, ["r"], poles=(-20.0, -25.0), sim={"initial": "equilibrium"})
+    ob = design_observer(m, red, ["r", "ay"], sim={"initial": "equilibrium"}, process_noise=[1e-4, 1e-2],
+                         measurement_noise=[1e-6, 1e-3])
     res = st.simulate(m, t_end=0.4, gain=F, observer=ob, x0=(0.003, -0.025), z0="steady")
     ref = st.simulate(m, t_end=0.4, gain=F, x0=(0.003, -0.025), z0="steady")
     return m, F, ob, res, ref
@@ -145,7 +146,7 @@ def _figures_of(name):
         return [phase.plot_phase(st.phase_portrait(paper(), n=2, t_end=1.0, full=True, gain=F, delay=0.0,
                                                    saturation=0.2))]
     if name == "basin":
-        res = st.basin(None, "beta:-0.1:0.1:5", "r:-0.3:0.3:5", t_end=1.0, refine=2, execution=SERIAL)
+        res = st.basin(None, "beta:-0.1:0.1:7", "r:-0.3:0.3:7", t_end=1.0, refine=2, execution=SERIAL)
         return [basin.plot_basin(res.to_xarray())]
     if name == "branches":
         B = st.equilibrium_branches(_model(), "delta1", alpha_max=0.3)
@@ -163,7 +164,8 @@ def _figures_of(name):
         import xarray as xr
 
         d = distributed_estimate(res, m)
-        dz = xr.Dataset({k: (("t_z", "axle"), np.asarray(d[k], dtype=float)) for k in d if k != "t_z"},
+        keep = [k for k in ("error_observer", "error_quasi_static", "Fy", "Fy_hat") if k in d]
+        dz = xr.Dataset({k: (("t_z", "axle"), np.asarray(d[k], dtype=float)) for k in keep},
                         coords={"t_z": np.asarray(d["t_z"], dtype=float)})
         sp = types.SimpleNamespace(eigenvalues=np.array([-3 + 4j, -10 + 0j, -40 + 80j]),
                                    reduced_eigenvalues=np.array([-10 + 0j, -15 + 0j, -20 + 0j, -25 + 0j]),
@@ -285,3 +287,153 @@ def _labels(fig):
 def _texts(fig):
     return [t.get_text() for ax in fig.axes for t in ax.texts] + [t.get_text() for t in fig.texts] + \
         [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
+
+
+def _fig(name, k=0):
+    """The k-th figure of a case (drawn and checked once, by `drawn`)."""
+    return drawn(name)[k].fig
+
+
+def test_sine_with_dwell_run_marks_the_criteria_and_the_driver_steering():
+    """The lines COS + 1.00 s, COS + 1.75 s, BOS + 1.07 s labelled with their values, BOS, COS and
+    ψ̇_peak marked, the 1.83 m limit drawn; in closed loop the driver's sine with dwell beside the
+    applied steering; the size of the other figures."""
+    res = _maneuver("sine-with-dwell")
+    fig = _fig("sine_with_dwell")   # the series' figure, redrawn in place: it shows the last run
+    labels = " | ".join(_labels(fig))
+    row = res.metrics["full"]["runs"][-1]
+    for words in ("COS + 1.00 s: r/ψ̇_peak", "COS + 1.75 s: r/ψ̇_peak", "BOS + 1.07 s: |Y| =", "BOS (beginning",
+                  "COS (completion", "ψ̇_peak =", "1.83 m", "driver's sine with dwell", "applied steering"):
+        assert words in labels, words
+    assert f"COS + 1.00 s: r/ψ̇_peak = {round(100 * row['ratio_1_00'], 1) + 0.0:.1f} % full" in labels
+    assert tuple(fig.get_size_inches()) == (11.0, 8.0)
+    # the driver's steering is the maneuver's (A/i_s sine with dwell), the applied one adds the feedback
+    drv = np.asarray(res.data["driver_steering"][-1])
+    run = res.runs[-1]
+    assert np.max(np.abs(drv)) == pytest.approx(math.radians(row["amplitude_deg"]) / res.metrics["steering_ratio"])
+    assert np.max(np.abs(run.U[:, 0] - drv)) > 1e-3
+    # open loop: one steering line, the handwheel angle
+    assert "driver's sine with dwell" in " | ".join(_labels(_fig("sine_with_dwell_open")))
+
+
+def test_a_failed_sine_with_dwell_run_says_which_criterion_failed():
+    from singletrack.plotting.maneuver import plot_sine_with_dwell_run
+
+    res = _maneuver("sine-with-dwell")
+    m = res.metrics
+    bad = dict(m["full"]["runs"][0], ratio_1_75=0.31, pass_ratio_1_75=False, **{"pass": False})
+    fig = plot_sine_with_dwell_run(res.runs[0], res.reduced_runs[0], bad, m["reduced"]["runs"][0],
+                                   steering_ratio=m["steering_ratio"], t_bos=m["t_bos"], t_cos=m["t_cos"],
+                                   limits=m["limits"], loop=m)
+    head = fig.get_suptitle()
+    assert "full FAIL (r(COS+1.75 s)/ψ̇_peak = 31.0 % > 20.0 %)" in head and "reduced pass" in head
+    style().close(fig)
+
+
+def test_bode_starts_below_the_slowest_pole_draws_beta_and_labels_1_hz():
+    fr, met = _frequency()
+    fig = _fig("bode")
+    titles = [ax.get_title() for ax in fig.axes]
+    assert any(t.startswith("β/δ₁") for t in titles)
+    labels = " | ".join(_labels(fig))
+    assert f"1 Hz: ISO 7401 phase lag {met['full']['phase_lag_r_1hz']:.3g}°" in labels
+    assert "resonance (full)" in labels or "full: no resonance" in labels
+    assert "resonance (reduced)" in labels or "reduced: no resonance" in labels
+    # the default band starts two decades below the slowest pole: the phase of r/δ₁ within 1° of its steady value
+    g = fr.response("r", "full", "delta1")
+    assert abs(math.degrees(np.angle(g[0] / fr.steady_full["r"][0]))) < 1.0
+    # one tick style per axis: all decades plain or all 10ⁿ
+    for ax in fig.axes:
+        texts = [t.get_text() for t in ax.xaxis.get_ticklabels() + ax.yaxis.get_ticklabels() if t.get_text()]
+        sup = [("⁰" in t or "¹" in t or "⁻" in t) for t in texts if t.startswith("10")]
+        assert all(sup) or not any(sup), texts
+
+
+def test_bode_marks_each_models_resonance_where_there_is_one():
+    from singletrack.cli.cmd_frequency import frequency_dict
+    from singletrack.plotting.frequency import plot_bode
+
+    _, fr, met = frequency_dict(load_config(preset="paper"))   # the config's controller: a resonance
+    assert met["full"]["resonance_frequency"] is not None and met["reduced"]["resonance_frequency"] is not None
+    fig = plot_bode(fr, metrics=met["full"], reduced_metrics=met["reduced"])
+    labels = " | ".join(_labels(fig))
+    assert f"resonance (full): {met['full']['resonance_frequency']:.3g} Hz" in labels
+    assert f"resonance (reduced): {met['reduced']['resonance_frequency']:.3g} Hz" in labels
+    assert "closed loop" in fig.get_suptitle()
+    style().close(fig)
+
+
+def test_frequency_check_errors_on_log_axes_with_the_tolerance():
+    fig = _fig("frequency_check")
+    gain_ax, phase_ax = fig.axes[1], fig.axes[2]
+    for ax in (gain_ax, phase_ax):
+        assert ax.get_yscale() == "log"
+        assert any(str(ln.get_label()).startswith("tolerance") for ln in ax.get_lines())
+        ys = np.concatenate([ln.get_ydata() for ln in ax.get_lines() if str(ln.get_label()).endswith("/δ₁")])
+        lo, hi = ax.get_ylim()
+        assert np.all(ys > 0) and lo <= ys.min() and hi >= ys.max()
+
+
+def test_steady_circle_labels_the_fold_draws_the_fit_and_flags_large_sideslip():
+    res = _maneuver("steady-circle")
+    fig = _fig("steady_circle")
+    labels = " | ".join(_labels(fig))
+    assert "fitted steering gradient" in labels
+    if res.metrics["full"]["folds"]:
+        assert "fold of the equilibrium branch" in labels
+    beta = np.degrees([p["beta"] for p in res.metrics["points"]])
+    assert np.max(np.abs(beta)) > 10.0    # this small case reaches beyond the small-angle range
+    assert "beyond the small-angle model" in labels and "small-angle range" in fig.get_suptitle()
+
+
+def test_phase_portrait_marks_undecided_ends_unstable_manifolds_and_the_closed_loop_from_x0():
+    fig = _fig("phase_open")
+    labels = " | ".join(_labels(fig))
+    assert "unstable manifold of a saddle" in labels and "separatrix" in labels
+    assert "undecided" in labels           # t_end = 1.5 s: some trajectories end between attractors
+    closed = _fig("phase_closed")
+    labels = " | ".join(_labels(closed))
+    assert "trajectories from X₀" in labels
+    assert any(type(t).__name__ == "Annotation" for t in closed.axes[0].texts)   # arrows
+
+
+def test_basin_legend_names_every_marker_hatches_inferred_cells_and_overlays_separatrices():
+    from matplotlib.collections import PatchCollection
+
+    fig = _fig("basin")
+    labels = " | ".join(t.get_text() for lg in fig.legends for t in lg.get_texts())
+    for words in ("saddle", "stable node", "X₀", "ray", "separatrix", "inferred from the reduced map"):
+        assert words in labels, words
+    assert any(isinstance(c, PatchCollection) and c.get_hatch() for c in fig.axes[0].collections)
+
+
+def test_branch_insets_have_axis_labels():
+    fig = _fig("branches")
+    insets = [a for ax in fig.axes for a in ax.child_axes]
+    assert insets and all(a.get_xlabel() and a.get_ylabel() for a in insets)
+
+
+def test_observer_errors_one_unit_per_axis():
+    fig = _fig("observer")
+    ylabels = [ax.get_ylabel() for ax in fig.axes]
+    assert "β̂ − β [rad]" in ylabels and "r̂ − r [rad/s]" in ylabels
+
+
+def test_simulation_has_the_norm_panel_and_aligned_zeros():
+    fig = _fig("simulation")
+    assert any("‖" in ax.get_ylabel() for ax in fig.axes)
+    a = fig.axes[0]
+    twin = next(ax for ax in fig.axes[1:] if np.allclose(ax.get_position().bounds, a.get_position().bounds))
+    assert a.transData.transform((0.0, 0.0))[1] == pytest.approx(twin.transData.transform((0.0, 0.0))[1], abs=0.5)
+
+
+def test_chart_panel_a_is_coloured_by_max_real():
+    """An all-stable chart shows the values of max Re λ (a colour per cell), not one grey square."""
+    from matplotlib.collections import QuadMesh
+
+    for name in ("chart", "chart_stable"):
+        fig = _fig(name)
+        mesh = next(c for c in fig.axes[0].collections if isinstance(c, QuadMesh))
+        vals = np.asarray(mesh.get_array(), dtype=float)
+        assert np.unique(vals[np.isfinite(vals)]).size > 2, name
+        assert any("max Re λ" in ax.get_ylabel() for ax in fig.axes)   # the colour bar

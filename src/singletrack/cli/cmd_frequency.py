@@ -64,7 +64,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
     F, d, source = _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
-    if omega is None:   # the band starts a decade below the slowest pole of the (reduced, delay-free) loop
+    if omega is None:   # the band starts two decades below the slowest pole of the (reduced, delay-free) loop
         lam = np.linalg.eigvals(linearize(model, eq, gain=F, delay=d).reduced_matrix())
         w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
     else:

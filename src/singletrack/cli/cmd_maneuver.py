@@ -56,7 +56,7 @@ def save_maneuver(res, folder, plot: bool = True) -> list[str]:
             for k, fig in pm.sine_with_dwell_run_figures(res):
                 amp = res.metrics["full"]["runs"][k]["amplitude_deg"]
                 path = folder / f"run_{k:02d}_{amp:.0f}deg.png"
-                fig.savefig(path, dpi=90)
+                fig.savefig(path)   # the figures' common resolution (savefig.dpi of plotting.style)
                 files.append(str(path))
             if fig is not None:
                 plt.close(fig)

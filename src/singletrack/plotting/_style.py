@@ -1,10 +1,11 @@
 """Shared figure style and the legend rule of every figure.
 
-The rule: a legend lies where no artist of the figure lies. :func:`place_legends` is called by
-every figure function before it returns: it lays the figure out, measures each legend's box
-against the drawn data (:func:`legend_overlaps`), moves a legend that covers data to the free
-corner of its axes and, where there is none, outside the axes, to the right of the axes and its
-twins. :func:`legend_overlaps` is public so that a test can hold every figure to the rule.
+The rule: a legend lies where no artist of the figure lies. `place_legends` is called by every
+figure function before it returns: it lays the figure out, measures each legend's box against
+the drawn data (`legend_overlaps`), moves a legend that covers data to a free corner of its
+axes and, where there is none, outside the axes: right of the axes and their twins, or below
+them for a wide legend. `legend_overlaps` is public so that a test can hold every figure to the
+rule. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style.
 """
 
 from __future__ import annotations
@@ -60,22 +61,50 @@ def loop_text(loop) -> str:
     return f"closed loop{who} ({', '.join(parts)})"
 
 
+_SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _sup(n: int) -> str:
+    """The integer ``n`` in superscript digits (no mathtext: tick labels stay cheap to draw)."""
+    return str(n).translate(_SUP)
+
+
 def log_ticks(axis):
-    """Decade ticks labelled 10ⁿ (or plain numbers between 0.01 and 1000), minor ticks unlabelled."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    """Decade ticks, one style per axis: plain numbers (0.001 … 10000) when every decade in view is
+    among them, else 10ⁿ throughout; minor ticks unlabelled, except 2 and 5 × 10ⁿ where the view
+    spans less than two decades (and every one where it spans less than 0.7 of a decade); a view
+    of less than 0.3 of a decade gets evenly spaced plain ticks."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, ScalarFormatter
+
+    def plain():
+        lo, hi = sorted(axis.get_view_interval())
+        return lo > 0 and lo >= 0.99e-3 and hi <= 1.01e4
 
     def fmt(v, _):
         if v <= 0:
             return ""
-        if 1e-2 <= v <= 1e3:
-            return f"{v:g}"
-        e = int(round(np.log10(v)))
-        return f"$10^{{{e}}}$"
+        return f"{v:g}" if plain() else "10" + _sup(int(round(np.log10(v))))
 
+    def minor(v, _):
+        lo, hi = sorted(axis.get_view_interval())
+        if v <= 0 or lo <= 0 or np.log10(hi / lo) >= 2.0:
+            return ""
+        m = v / 10.0 ** np.floor(np.log10(v) + 1e-9)
+        keep = range(2, 10) if np.log10(hi / lo) < 0.7 else (2, 5)   # a narrow view: every minor tick
+        if round(m) not in keep or abs(m - round(m)) > 1e-6:
+            return ""
+        return f"{v:g}" if plain() else f"{round(m)}·10" + _sup(int(np.floor(np.log10(v) + 1e-9)))
+
+    lo, hi = sorted(axis.get_view_interval())
+    if lo > 0 and np.log10(hi / lo) < 0.3:   # a sliver of a decade: evenly spaced plain ticks
+        axis.set_major_locator(MaxNLocator(5))
+        axis.set_major_formatter(ScalarFormatter())
+        axis.set_minor_formatter(NullFormatter())
+        return
     axis.set_major_locator(LogLocator(base=10.0, numticks=12))
     axis.set_major_formatter(FuncFormatter(fmt))
     axis.set_minor_locator(LogLocator(base=10.0, subs=np.arange(2.0, 10.0), numticks=12))
-    axis.set_minor_formatter(NullFormatter())
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def _renderer(fig):
@@ -225,8 +254,8 @@ def legend_overlaps(fig, draw: bool = True) -> list[str]:
     return found
 
 
-def _legend_hits(fig, lg, renderer) -> bool:
-    box = lg.get_window_extent(renderer)
+def _box_hits(fig, box) -> bool:
+    """Does any data artist of any axes of ``fig`` lie in the display box ``box``?"""
     for ax in fig.axes:
         inter = box.intersection(box, ax.bbox)
         if inter is None or inter.width <= 0 or inter.height <= 0:
@@ -236,31 +265,67 @@ def _legend_hits(fig, lg, renderer) -> bool:
     return False
 
 
+def _legend_hits(fig, lg, renderer) -> bool:
+    return _box_hits(fig, lg.get_window_extent(renderer))
+
+
+def _free_inside(fig, ax, lg, renderer):
+    """The first place of :data:`_INSIDE` where the legend's box would cover no data, or None."""
+    from matplotlib.transforms import Bbox
+
+    w, h = lg.get_window_extent(renderer).size
+    pad = lg.borderaxespad * lg.prop.get_size_in_points() * fig.dpi / 72.0
+    B = ax.bbox
+    xs = {"left": B.x0 + pad, "right": B.x1 - pad - w, "center": B.x0 + 0.5 * (B.width - w)}
+    ys = {"upper": B.y1 - pad - h, "lower": B.y0 + pad, "center": B.y0 + 0.5 * (B.height - h)}
+    if w + 2 * pad > B.width or h + 2 * pad > B.height:
+        return None
+    for loc in _INSIDE:
+        v, u = loc.split()
+        if not _box_hits(fig, Bbox.from_bounds(xs[u], ys[v], w, h)):
+            return loc
+    return None
+
+
 def _twins(ax):
     fig = ax.figure
     return [a for a in fig.axes if a is not ax and np.allclose(a.get_position().bounds, ax.get_position().bounds)]
 
 
-def legend_outside(ax, renderer=None):
-    """Move the legend of ``ax`` outside it, to the right of the axes and of its twins' tick labels."""
+def legend_outside(ax, renderer=None, where: str = "right"):
+    """Move the legend of ``ax`` outside it, right of it (``where="right"``: its upper left corner
+    beside the axes' upper right one, past the tick labels of the axes and of its twins) or below
+    it (``"below"``: centred under the x tick labels and label). The offset is in inches, so it
+    holds when the layout resizes the axes."""
+    from matplotlib.transforms import ScaledTranslation
+
     lg = ax.get_legend()
     if lg is None:
         return
     fig = ax.figure
     renderer = renderer or _renderer(fig)
-    right = ax.bbox.x1
+    tight = []
     for a in [ax, *_twins(ax)]:
-        lg_in = a.get_legend()
-        vis = None
-        if lg_in is not None:
-            vis = lg_in.get_visible()
-            lg_in.set_visible(False)
-        right = max(right, a.get_tightbbox(renderer).x1)
-        if lg_in is not None:
-            lg_in.set_visible(vis)
-    x = (right - ax.bbox.x0) / max(ax.bbox.width, 1.0) + 0.02
-    lg.set_loc("upper left")
-    lg.set_bbox_to_anchor((x, 1.0), transform=ax.transAxes)
+        shown = [g for g in (a.get_legend(),) if g is not None and g.get_visible()]
+        for g in shown:
+            g.set_visible(False)
+        tight.append(a.get_tightbbox(renderer))
+        for g in shown:
+            g.set_visible(True)
+    if where == "below":
+        dy = (ax.bbox.y0 - min(t.y0 for t in tight)) / fig.dpi + 0.06    # [in]
+        lg.set_loc("upper center")
+        lg.set_bbox_to_anchor((0.5, 0.0), transform=ax.transAxes + ScaledTranslation(0.0, -dy, fig.dpi_scale_trans))
+    else:
+        dx = (max(t.x1 for t in tight) - ax.bbox.x1) / fig.dpi + 0.06    # [in]
+        lg.set_loc("upper left")
+        lg.set_bbox_to_anchor((1.0, 1.0), transform=ax.transAxes + ScaledTranslation(dx, 0.0, fig.dpi_scale_trans))
+    lg.borderaxespad = 0.0   # the offset above is the gap
+
+
+def _side(ax, lg, renderer) -> str:
+    """Right of the axes, or below them for a legend wider than 40 % of the axes (several columns)."""
+    return "below" if lg.get_window_extent(renderer).width > 0.4 * ax.bbox.width else "right"
 
 
 def place_legends(fig, outside: bool = False):
@@ -268,34 +333,35 @@ def place_legends(fig, outside: bool = False):
 
     A legend inside an axes stays where it is when it covers no data; else it moves to the first
     free place of :data:`_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
-    right of its axes (and of their twins). Figure legends are left where they are (they sit
-    outside the axes by construction). The figure is laid out and drawn to measure (constrained
-    layout then makes room for the legends moved outside).
+    right of its axes (and of their twins), or below them when it is wider than 40 % of the axes. The figure is laid out and drawn to measure, and the
+    check is repeated after each move (constrained layout resizes the axes for the legends
+    outside, which changes what an inside legend covers). Figure legends are left where they are
+    (they sit outside the axes by construction).
     """
     items = [(lg, ax) for lg, ax in _legends(fig) if ax is not None]
     if not items:
         return fig
-    renderer = _renderer(fig)
-    moved = []
-    for lg, ax in items:
-        if outside:
-            moved.append(ax)
-            continue
-        if not _legend_hits(fig, lg, renderer):
-            continue
-        for loc in _INSIDE:
-            lg.set_loc(loc)
-            lg.set_bbox_to_anchor(None)
-            renderer = _renderer(fig)
-            if not _legend_hits(fig, lg, renderer):
-                break
-        else:
-            moved.append(ax)
-    for _ in range(3):   # the layout shrinks the axes for the legends outside: place them again
-        if not moved:
-            break
-        for ax in moved:
-            legend_outside(ax, renderer)
+    out = {}
+    if outside:
         renderer = _renderer(fig)
-        moved = [ax for ax in moved if _legend_hits(fig, ax.get_legend(), renderer)]
+        for lg, ax in items:
+            out[id(ax)] = _side(ax, lg, renderer)
+            legend_outside(ax, renderer, out[id(ax)])
+    for _ in range(5):
+        renderer = _renderer(fig)
+        changed = False
+        for lg, ax in items:
+            if not _legend_hits(fig, lg, renderer):
+                continue
+            changed = True
+            if id(ax) not in out:
+                loc = _free_inside(fig, ax, lg, renderer)
+                if loc is not None:
+                    lg.set_loc(loc)
+                    lg.set_bbox_to_anchor(None)
+                    continue
+                out[id(ax)] = _side(ax, lg, renderer)
+            legend_outside(ax, renderer, out[id(ax)])
+        if not changed:
+            break
     return fig

@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 
-from ._style import place_legends, style
+from ._style import loop_text, place_legends, style
 from .phase import draw_equilibria
 
 __all__ = ["plot_basin"]
@@ -146,9 +146,8 @@ def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     if title is None:
         g = settings.get("gain")
-        loop = "open loop" if g is None else (
-            f"closed loop, delay {settings.get('delay', 0):g} s"
-            + ("" if settings.get("saturation") is None else f", |δ| ≤ {np.degrees(settings['saturation']):.3g}°"))
+        loop = loop_text({"loop": "open" if g is None else "closed", "gain": g, "delay": settings.get("delay", 0.0),
+                          "saturation": settings.get("saturation")})
         title = (f"Basin of attraction, {loop}, z₀ {settings.get('z0', 'steady')}, "
                  f"horizon {settings.get('t_end', 0):g} s")
     fig.suptitle(title)

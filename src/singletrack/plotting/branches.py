@@ -54,8 +54,8 @@ _ZOOM_BELOW = 0.05
 
 #: corners of the axes (fractions) where the inset can go
 #: (clear of the main tick labels on the left and of the inset's title at the top)
-_CORNERS = {"lower right": (0.6, 0.07), "upper left": (0.12, 0.54), "lower left": (0.12, 0.07),
-            "upper right": (0.6, 0.54)}
+_CORNERS = {"lower right": (0.6, 0.14), "upper left": (0.16, 0.52), "lower left": (0.16, 0.14),
+            "upper right": (0.6, 0.52)}
 _BOX = (0.36, 0.36)
 
 
@@ -115,13 +115,13 @@ def _inset(ax, branches, fx, fy, gx, gy, box, corner):
     ax.indicate_inset_zoom(axi, edgecolor="0.4")
 
 
-def _labels(ax, xlabel: str, ylabel: str):
-    """Axis labels on ``ax`` and on its enlarged inset (smaller, same words)."""
+def _labels(ax, xlabel: str, ylabel: str, short: tuple[str, str]):
+    """Axis labels on ``ax``, and their ``short`` forms (symbol and unit) on its enlarged inset."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     for axi in ax.child_axes:
-        axi.set_xlabel(xlabel, fontsize=8, labelpad=1)
-        axi.set_ylabel(ylabel, fontsize=8, labelpad=1)
+        axi.set_xlabel(short[0], fontsize=8, labelpad=1)
+        axi.set_ylabel(short[1], fontsize=8, labelpad=1)
 
 
 def _speed(branches) -> str:
@@ -139,7 +139,8 @@ def plot_handling(branches, title: str | None = None):
     ax.axhline(0, color="k", lw=0.6)
     _diagram(ax, branches, lambda b: b.ay, lambda b: np.degrees(b.delta1),
              lambda f: f["ay"], lambda f: np.degrees(f["delta1"]))
-    _labels(ax, "lateral acceleration $a_y = v_x r^*$ [m/s²]", "front steering angle δ₁ [deg]")
+    _labels(ax, "lateral acceleration $a_y = v_x r^*$ [m/s²]", "front steering angle δ₁ [deg]",
+            ("$a_y$ [m/s²]", "δ₁ [deg]"))
     ax.set_title(title or f"Handling diagram (understeer characteristic){_speed(branches)}")
     return fig
 
@@ -154,14 +155,14 @@ def plot_bifurcation(branches, title: str | None = None):
     if branches.parameter == "vx":
         _diagram(ax, branches, lambda b: b.vx, lambda b: np.degrees(b.beta),
                  lambda f: f["vx"], lambda f: np.degrees(f["beta"]))
-        xl = "longitudinal speed $v_x$ [m/s]"
+        xl, xs = "longitudinal speed $v_x$ [m/s]", "$v_x$ [m/s]"
         t = f"Bifurcation diagram in the speed, δ₁ = {np.degrees(branches.branches[0].delta1[0]):.3g}°" \
             if branches.branches else "Bifurcation diagram in the speed"
     else:
         _diagram(ax, branches, lambda b: np.degrees(b.delta1), lambda b: np.degrees(b.beta),
                  lambda f: np.degrees(f["delta1"]), lambda f: np.degrees(f["beta"]))
-        xl = "front steering angle δ₁ [deg]"
+        xl, xs = "front steering angle δ₁ [deg]", "δ₁ [deg]"
         t = f"Bifurcation diagram in the steering{_speed(branches)}"
-    _labels(ax, xl, "equilibrium sideslip β* [deg]")
+    _labels(ax, xl, "equilibrium sideslip β* [deg]", (xs, "β* [deg]"))
     ax.set_title(title or t)
     return fig

@@ -152,7 +152,7 @@ def _max_real_panel(fig, ax, ds, full):
     lim = float(np.max(np.abs(mr[fin]))) if np.any(fin) else 1.0
     lim = max(lim, 1e-9)
     tol = float(ds.attrs.get("tolerance", 0.0) or 0.0)
-    thresh = min(1.0, lim) if tol <= 0 else min(max(tol, 1e-6), lim)
+    thresh = max(tol, 1e-3 * lim)   # three decades of log scale each side, linear within the marginal band
     pc = ax.pcolormesh(xs, ys, np.where(fin, mr, np.nan), cmap="RdBu_r", shading="nearest", rasterized=True,
                        norm=SymLogNorm(linthresh=thresh, vmin=-lim, vmax=lim))
     fig.colorbar(pc, ax=ax, label="max Re λ of the full model [1/s] (red: unstable)", pad=0.01)

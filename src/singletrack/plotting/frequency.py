@@ -36,7 +36,8 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
     plt = style()
     outs = [o for o in outputs if o in result.outputs]
     f = result.frequency
-    fig, axes = plt.subplots(2, len(outs), figsize=(5.2 * len(outs), 6.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(outs), figsize=(5.4 * len(outs), 7.0), sharex=True, squeeze=False)
+    models = []
     for k, name in enumerate(outs):
         lab, unit = _LABEL[name]
         g_full = result.response(name, "full", input)
@@ -44,12 +45,14 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
         axg, axp = axes[0, k], axes[1, k]
         for g, style_, txt in ((g_full, "-", "full ODE-PDE (exact)"), (g_red, "--", "reduced (τ_z → 0)")):
             with np.errstate(divide="ignore"):
-                axg.loglog(f, np.abs(g), style_, lw=1.8, label=txt)
+                (h,) = axg.loglog(f, np.abs(g), style_, lw=1.8, label=txt)
+            if k == 0:
+                models.append(h)
             ph = np.degrees(np.unwrap(np.angle(g)))
             # start the phase near the steady gain's (0° or 180°) branch
             ph0 = math.degrees(np.angle(result.steady_full[name][result.inputs.index(input)]))
             ph -= 360.0 * round((ph[0] - ph0) / 360.0)
-            axp.semilogx(f, ph, style_, lw=1.8, label=txt)
+            axp.semilogx(f, ph, style_, lw=1.8, color=h.get_color())
         if metrics is not None:
             bw = metrics.get(f"bandwidth_{name}")
             if bw is not None:
@@ -59,10 +62,12 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
                 fr = None if met is None else met.get("resonance_frequency")
                 if fr is not None:
                     axg.axvline(fr, color=col, ls=ls, lw=1.3, label=f"resonance ({who}): {fr:.3g} Hz")
+                elif met is not None:
+                    axg.plot([], [], " ", label=f"{who}: no resonance (|r/δ₁| has no interior maximum)")
         lag = None if metrics is None else metrics.get(f"phase_lag_{name}_1hz")
-        one = "1 Hz" + ("" if lag is None else f": ISO 7401 phase lag {lag:.3g}° (full)")
+        one = "1 Hz" + ("" if lag is None else f": ISO 7401 phase lag {lag:.3g}°")
         if reduced_metrics is not None and reduced_metrics.get(f"phase_lag_{name}_1hz") is not None:
-            one += f", {reduced_metrics[f'phase_lag_{name}_1hz']:.3g}° (reduced)"
+            one += f"\n(reduced {reduced_metrics[f'phase_lag_{name}_1hz']:.3g}°)"
         axg.axvline(1.0, color="0.55", lw=1.0, ls="-")
         axp.axvline(1.0, color="0.55", lw=1.0, ls="-", label=one)
         axg.set_ylabel(f"|{lab}| [{unit}]")
@@ -71,10 +76,13 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
         axg.set_title(f"{lab} at v_x = {result.vx:g} m/s")
         log_ticks(axg.yaxis)
         log_ticks(axp.xaxis)
-        axg.legend(fontsize=8)
-        axp.legend(fontsize=8)
+        for a in (axg, axp):
+            marks = [ln for ln in a.get_lines()[2:] if not str(ln.get_label()).startswith("_")]
+            if marks:
+                a.legend(handles=marks, fontsize=8)
     if loop is None:
         loop = {"loop": "open"} if result.gain is None else {"loop": "closed", "gain": result.gain,
                                                                   "delay": result.delay}
     fig.suptitle(f"Steering frequency response ({loop_text(loop)}), {f[0]:.3g} to {f[-1]:.3g} Hz")
+    fig.legend(handles=models, loc="outside lower center", ncols=2, fontsize=9)
     return place_legends(fig)

@@ -47,7 +47,7 @@ def plot_step(result):
         a.set_ylabel(lab)
         t50 = m["full"]["t50"]
         if t50 is not None:
-            a.axvline(t50, color="0.5", ls=":", lw=1)
+            a.axvline(t50, color="0.5", ls=":", lw=1, label=f"t50 = {t50:.3g} s (50 % of the steering)")
     for key, a in (("response_time_r", ax[0, 1]), ("response_time_ay", ax[1, 0])):
         rt = m["full"].get(key)
         if rt is not None:
@@ -101,11 +101,9 @@ def plot_frequency_check(result, gain_tolerance: float = 0.01, phase_tolerance: 
         ax[1, 1].set_yticks([])
     for a in ax[1]:
         a.set_xlabel("frequency f [Hz]")
-    from matplotlib.ticker import NullFormatter
-
     for a in ax.ravel():
         a.legend(fontsize=8)
-        a.xaxis.set_minor_formatter(NullFormatter())   # decade labels only: the minor ones overlap
+        log_ticks(a.xaxis)
     m = result.metrics
     lt = loop_text(m) if "loop" in m else ""
     fig.suptitle(f"ISO 7401 {m['kind']} steer at v_x = {m['vx']:g} m/s, amplitude {m['amplitude']:.3g} rad: "
@@ -114,7 +112,7 @@ def plot_frequency_check(result, gain_tolerance: float = 0.01, phase_tolerance: 
 
 
 def _pct(v) -> str:
-    return "—" if v is None or not math.isfinite(v) else f"{100 * v:.1f} %"
+    return "—" if v is None or not math.isfinite(v) else f"{round(100 * v, 1) + 0.0:.1f} %"   # no "−0.0"
 
 
 def _verdict_words(row, limits) -> str:
@@ -331,11 +329,17 @@ def plot_steady_circle(result):
         xs = np.array([0.0, float(lin_max)])
         ax[0].plot(xs, dh[j0] + slope / 9.80665 * (xs - ay[j0]), "-", color="C2", lw=2.2, alpha=0.8,
                    label=f"fitted steering gradient {slope:.3g} °/g over a_y ≤ {lin_max:.3g} m/s²")
-    for a in ax:
-        a.legend(fontsize=8)
+    handles = {}
+    for a in ax:   # one legend for both panels, below them
+        for h in a.get_lines() + a.patches:
+            lab = str(h.get_label())
+            if not lab.startswith("_"):
+                handles.setdefault(lab, h)
+    fig.legend(handles=list(handles.values()), loc="outside lower center", ncols=2, fontsize=8)
     K = m["full"]["understeer_gradient_deg_per_g"]
     held = f", δ_H = {m['steer_handwheel_deg']:.3g}° held" if m.get("steer_handwheel_deg") is not None else ""
-    note = (f"; |β| up to {np.max(np.abs(be)):.3g}°, beyond the small-angle range (shaded)" if np.any(wide) else "")
+    note = (f"\n|β| reaches {np.max(np.abs(be)):.3g}°: beyond the small-angle range of the model where shaded"
+            if np.any(wide) else "")
     fig.suptitle(f"ISO 4138 steady-state circular driving ({m['method']}{held}): understeer gradient {K:.3g} °/g, "
                  f"max a_y {m['full']['max_lateral_acceleration']:.3g} m/s²{note}", fontsize=10)
     return place_legends(fig)

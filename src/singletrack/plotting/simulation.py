@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ._style import place_legends, style
+from ._style import log_ticks, place_legends, style
 
 __all__ = ["plot_simulation", "plot_bristles", "plot_norm", "align_zeros"]
 
@@ -20,23 +20,19 @@ __all__ = ["plot_simulation", "plot_bristles", "plot_norm", "align_zeros"]
 def align_zeros(ax, twin):
     """Set the y limits of ``ax`` and its twin ``twin`` so that y = 0 lies at the same height on both.
 
-    Each range is widened to hold zero; both then put zero at the larger of their two fractions of
-    the height below zero (a range only grows, so no data leaves the axes).
+    Each range is widened to hold zero; both then put zero at the mean of their two fractions of
+    the height below zero, kept within 10 … 90 % of the height (a range only grows, so no data
+    leaves the axes; data of opposite signs share the height).
     """
     lims = []
     for a in (ax, twin):
         lo, hi = a.get_ylim()
         lo, hi = min(lo, 0.0), max(hi, 0.0)
         lims.append((lo, hi) if hi > lo else (-1.0, 1.0))
-    f = max(-lo / (hi - lo) for lo, hi in lims)
+    f = min(max(float(np.mean([-lo / (hi - lo) for lo, hi in lims])), 0.1), 0.9)
     for a, (lo, hi) in zip((ax, twin), lims, strict=True):
-        if f <= 0.0:
-            a.set_ylim(0.0, hi)
-        elif f >= 1.0:
-            a.set_ylim(lo, 0.0)
-        else:
-            top = max(hi, -lo * (1.0 - f) / f)
-            a.set_ylim(-top * f / (1.0 - f), top)
+        top = max(hi, -lo * (1.0 - f) / f)
+        a.set_ylim(-top * f / (1.0 - f), top)
 
 
 def plot_simulation(result, title: str | None = None):
@@ -74,6 +70,8 @@ def plot_simulation(result, title: str | None = None):
     else:
         d.text(0.5, 0.5, "the norm is zero or not finite throughout", ha="center", va="center", transform=d.transAxes)
     d.set_ylabel("‖(X − X*, z$_δ$)‖$_𝒳$ [-]")
+    if np.any(ok):
+        log_ticks(d.yaxis)
     d.set_xlabel("time t [s]")
     d.set_title("(d) distance from the equilibrium X*", loc="left")
     vx = result.config.get("vehicle", {}).get("vx")

@@ -17,6 +17,8 @@ overlays the separatrices on its map:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import optimize
 from scipy.integrate import solve_ivp
@@ -97,10 +99,17 @@ def saddle_manifolds(model, eqs, box, delta, gain, x_star, saturation, t_back, e
             return float(np.min(np.concatenate([X - lo, hi - X])))
 
         leave.terminal = True
+        # the unstable branch leaves the saddle as e^{λ_u t}: start it further out and follow it
+        # long enough to grow to the box's size (the stable one is unchanged)
+        e0 = eps if stable else 1e-4
+        t1 = t_back if stable else t_back + 2.0 * math.log(1.0 / e0) / max(float(ev.real[k]), 1e-9)
         for sgn in (1.0, -1.0):
-            sol = solve_ivp(back, (0.0, t_back), xs + sgn * eps * v, method="DOP853", rtol=1e-9, atol=1e-12,
+            sol = solve_ivp(back, (0.0, t1), xs + sgn * e0 * v, method="DOP853", rtol=1e-9, atol=1e-12,
                             events=leave, dense_output=True)
-            y = sol.sol(np.linspace(0.0, sol.t[-1], 400))
+            ts = np.linspace(0.0, sol.t[-1], 400)
+            if not stable:   # the solver's own steps too: the run across the box is short in time
+                ts = np.unique(np.concatenate([ts, sol.t]))
+            y = sol.sol(ts)
             out.append({"beta": np.concatenate([[xs[0]], y[0]]), "r": np.concatenate([[xs[1]], y[1]]),
                         "saddle": [float(xs[0]), float(xs[1])]})
     return out
