@@ -343,10 +343,10 @@ def test_bode_starts_below_the_slowest_pole_draws_beta_and_labels_1_hz():
     g = fr.response("r", "full", "delta1")
     assert abs(math.degrees(np.angle(g[0] / fr.steady_full["r"][0]))) < 1.0
     # one tick style per axis: all decades plain or all 10ⁿ
-    for ax in fig.axes:
-        texts = [t.get_text() for t in ax.xaxis.get_ticklabels() + ax.yaxis.get_ticklabels() if t.get_text()]
-        sup = [("⁰" in t or "¹" in t or "⁻" in t) for t in texts if t.startswith("10")]
-        assert all(sup) or not any(sup), texts
+    for axis in [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)]:
+        texts = [t.get_text() for t in axis.get_ticklabels() if t.get_text()]
+        powers = [any(c in t for c in "⁰¹²³⁴⁵⁶⁷⁸⁹") for t in texts]
+        assert all(powers) or not any(powers), texts
 
 
 def test_bode_marks_each_models_resonance_where_there_is_one():

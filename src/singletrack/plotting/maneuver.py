@@ -47,7 +47,7 @@ def plot_step(result):
         a.set_ylabel(lab)
         t50 = m["full"]["t50"]
         if t50 is not None:
-            a.axvline(t50, color="0.5", ls=":", lw=1, label=f"t50 = {t50:.3g} s (50 % of the steering)")
+            a.axvline(t50, color="0.5", ls=":", lw=1, label=f"t₅₀ = {t50:.3g} s (half the steering)")
     for key, a in (("response_time_r", ax[0, 1]), ("response_time_ay", ax[1, 0])):
         rt = m["full"].get(key)
         if rt is not None:
@@ -83,8 +83,8 @@ def plot_frequency_check(result, gain_tolerance: float = 0.01, phase_tolerance: 
             pos = err > 0   # an exact zero has no place on a log axis
             a.loglog(np.asarray(f)[pos], err[pos], "o-", color=c, ms=3, label=f"{name}/δ₁")
         ax[1, 1].semilogx(f, d["coherence"], "o-", color=c, ms=3, label=f"{name}/δ₁")
-    for a, lim, unit in ((ax[0, 1], 100 * gain_tolerance, "%"), (ax[1, 0], phase_tolerance, "°")):
-        a.axhline(lim, color="C3", ls="--", lw=1.2, label=f"tolerance {lim:g} {unit}")
+    for a, lim, unit in ((ax[0, 1], 100 * gain_tolerance, " %"), (ax[1, 0], phase_tolerance, "°")):
+        a.axhline(lim, color="C3", ls="--", lw=1.2, label=f"tolerance {lim:g}{unit}")
         lo = min([lim] + [float(np.min(ln.get_ydata())) for ln in a.get_lines() if len(ln.get_ydata())])
         a.set_ylim(lo / 3.0, lim * 3.0)
         log_ticks(a.yaxis)

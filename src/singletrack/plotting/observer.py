@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import place_legends, style
+from ._style import log_ticks, place_legends, style
 
 __all__ = ["plot_estimate", "plot_observer_spectrum", "plot_observer_chart", "plot_distributed_estimate"]
 
@@ -118,8 +118,10 @@ def plot_observer_chart(ds, title: str | None = None):
         ax.legend(loc="best")
     fig.colorbar(pc, ax=ax, label="max Re λ of the full loop [1/s] (red: unstable)")
     ax.set_xscale("log")
+    log_ticks(ax.xaxis)
     if ds.attrs.get("kind") == "poles":
         ax.set_yscale("log")
+        log_ticks(ax.yaxis)
     ax.set_xlabel("longitudinal speed v$_x$ [m/s]")
     ax.set_ylabel(ds["y"].attrs.get("long_name", "y"))
     ax.set_title(title or (f"observer-based loop ({ds.attrs.get('kind')}, outputs {ds.attrs.get('outputs')}), "
