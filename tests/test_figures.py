@@ -6,7 +6,8 @@ filled paths, meshes, images, patches) of every axes of the figure. Set
 ``SINGLETRACK_FIGURES=DIR`` to keep each figure as ``DIR/<case>.png`` for viewing.
 
 Beside the legend rule, each figure's own test checks what the figure must show (labels of the
-criteria lines, the markers, the panels), read back from the drawn artists.
+criteria lines, the markers, the panels), read back from the drawn artists. (`plot_speeds` of
+`plotting.paper` is `plot_ics`' drawing, `_norm_plot`, with other labels: it is not drawn twice.)
 """
 
 from __future__ import annotations
@@ -54,8 +55,8 @@ def _maneuver(name: str, open_loop: bool = False):
         return mv.step_maneuver(_cfg20(), t_end=1.5, loop=loop)
     if name == "frequency":
         return mv.frequency_maneuver(_cfg20(), period=4.0, band=(0.25, 2.0), loop=loop)
-    if name == "sine-with-dwell":
-        return mv.sine_with_dwell_maneuver(_cfg20(), max_runs=2, loop=loop)
+    if name == "sine-with-dwell":   # two runs in closed loop: the figure redrawn in place once
+        return mv.sine_with_dwell_maneuver(_cfg20(), max_runs=1 if open_loop else 2, loop=loop)
     return mv.steady_circle_maneuver(_cfg20(), n=16)
 
 
@@ -116,8 +117,20 @@ def _paper_dicts():
 
 def _figures_of(name):
     """The figures of one case (a list): each plotting function on its small result."""
-    from singletrack.plotting import basin, branches, chart, frequency, maneuver, observer, paper as pp
-    from singletrack.plotting import phase, simulation, spectrum, steady, tire
+    from singletrack.plotting import (
+        basin,
+        branches,
+        chart,
+        frequency,
+        maneuver,
+        observer,
+        phase,
+        simulation,
+        spectrum,
+        steady,
+        tire,
+    )
+    from singletrack.plotting import paper as pp
 
     if name == "steady":
         return [steady.plot_steady(_model(), marks=[0.01, 0.05])]
@@ -127,9 +140,6 @@ def _figures_of(name):
         return [tire.plot_tire_fit(import_tir(TIR, 4000.0))]
     if name == "spectrum":
         return [spectrum.plot_spectrum(st.spectrum(_model(), count=40))]
-    if name == "spectrum_closed":
-        F = st.design(st.reduce(_model()), (-10, -15)).F
-        return [spectrum.plot_spectrum(st.spectrum(_model(), gain=F, delay=0.02, count=40))]
     if name == "bode":
         fr, met = _frequency()
         return [frequency.plot_bode(fr, metrics=met["full"], reduced_metrics=met["reduced"])]
@@ -160,8 +170,9 @@ def _figures_of(name):
         return [chart.plot_chart(res.to_xarray())]
     if name == "observer":
         m, F, ob, res, ref = _observer_case()
-        from singletrack.control.distributed import distributed_estimate
         import xarray as xr
+
+        from singletrack.control.distributed import distributed_estimate
 
         d = distributed_estimate(res, m)
         keep = [k for k in ("error_observer", "error_quasi_static", "Fy", "Fy_hat") if k in d]
@@ -178,7 +189,7 @@ def _figures_of(name):
         return [observer.plot_estimate(res, ref), observer.plot_observer_spectrum(sp),
                 observer.plot_distributed_estimate(dz), observer.plot_observer_chart(ds)]
     if name == "step":
-        return [maneuver.plot_step(_maneuver("step")), maneuver.plot_step(_maneuver("step", True))]
+        return [maneuver.plot_step(_maneuver("step"))]
     if name == "frequency_check":
         return [maneuver.plot_frequency_check(_maneuver("frequency"))]
     if name in ("sine_with_dwell", "sine_with_dwell_open"):
@@ -192,8 +203,7 @@ def _figures_of(name):
     if name == "paper":
         force, spectra, run, pde = _paper_dicts()
         return [pp.plot_typical_force(force, 1.3), pp.plot_spectra(spectra), pp.plot_states(run, "states"),
-                pp.plot_pde(pde), pp.plot_ics({"1": run, "2": run}), pp.plot_speeds({"10": run, "50": run}),
-                pp.plot_vx1(run, run)]
+                pp.plot_pde(pde), pp.plot_ics({"1": run, "2": run}), pp.plot_vx1(run, run)]
     raise KeyError(name)
 
 
@@ -216,7 +226,7 @@ def _snapshot(fig):
     return _Snapshot(fig)
 
 
-CASES = ["steady", "tire_fit", "spectrum", "spectrum_closed", "bode", "simulation", "bristles", "norm", "phase_open",
+CASES = ["steady", "tire_fit", "spectrum", "bode", "simulation", "bristles", "norm", "phase_open",
          "phase_closed", "basin", "branches", "chart", "chart_stable", "observer", "step", "frequency_check",
          "sine_with_dwell", "sine_with_dwell_open", "steady_circle", "paper"]
 

@@ -108,7 +108,8 @@ def log_ticks(axis):
 
 
 def _renderer(fig):
-    fig.canvas.draw()
+    """Lay ``fig`` out and place every artist (no pixels are rendered); its renderer."""
+    fig.draw_without_rendering()
     return fig.canvas.get_renderer()
 
 
@@ -236,6 +237,8 @@ def legend_overlaps(fig, draw: bool = True) -> list[str]:
     list of str
         One line per overlap, "axes title: legend over artist"; empty when no legend covers data.
     """
+    if not _legends(fig):
+        return []
     renderer = _renderer(fig) if draw else fig.canvas.get_renderer()
     found = []
     for lg, owner in _legends(fig):
@@ -270,7 +273,7 @@ def _legend_hits(fig, lg, renderer) -> bool:
 
 
 def _free_inside(fig, ax, lg, renderer):
-    """The first place of :data:`_INSIDE` where the legend's box would cover no data, or None."""
+    """The first place of `_INSIDE` where the legend's box would cover no data, or None."""
     from matplotlib.transforms import Bbox
 
     w, h = lg.get_window_extent(renderer).size
@@ -332,8 +335,9 @@ def place_legends(fig, outside: bool = False):
     """The legend rule: every legend of ``fig`` where no data lies; returns ``fig``.
 
     A legend inside an axes stays where it is when it covers no data; else it moves to the first
-    free place of :data:`_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
-    right of its axes (and of their twins), or below them when it is wider than 40 % of the axes. The figure is laid out and drawn to measure, and the
+    free place of `_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
+    right of its axes (and of their twins), or below them when it is wider than 40 % of the axes.
+    The figure is laid out and drawn to measure, and the
     check is repeated after each move (constrained layout resizes the axes for the legends
     outside, which changes what an inside legend covers). Figure legends are left where they are
     (they sit outside the axes by construction).
@@ -347,21 +351,22 @@ def place_legends(fig, outside: bool = False):
         for lg, ax in items:
             out[id(ax)] = _side(ax, lg, renderer)
             legend_outside(ax, renderer, out[id(ax)])
+    renderer = _renderer(fig)
     for _ in range(5):
-        renderer = _renderer(fig)
-        changed = False
+        relaid = False   # a legend moved outside: the layout changes, so every legend is checked again
         for lg, ax in items:
             if not _legend_hits(fig, lg, renderer):
                 continue
-            changed = True
             if id(ax) not in out:
                 loc = _free_inside(fig, ax, lg, renderer)
-                if loc is not None:
+                if loc is not None:   # measured at its new place already: no layout change
                     lg.set_loc(loc)
                     lg.set_bbox_to_anchor(None)
                     continue
                 out[id(ax)] = _side(ax, lg, renderer)
             legend_outside(ax, renderer, out[id(ax)])
-        if not changed:
+            relaid = True
+        if not relaid:
             break
+        renderer = _renderer(fig)
     return fig

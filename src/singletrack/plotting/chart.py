@@ -188,7 +188,8 @@ def plot_chart(ds):
     matplotlib.figure.Figure
         Left: the full ODE-PDE's rightmost eigenvalue max Re λ per cell on a symmetric-log
         colour scale (blue stable, red unstable) with the line max Re λ = 0, as the observer
-        chart draws it (the verdict shares are in the title). Right: reduced vs full verdicts, with the cells the reduced
+        chart draws it (the verdict shares are in the title). Right: reduced vs full verdicts, with
+        the cells the reduced
         model gets wrong in colour. Both panels carry the reduced model's critical speed
         (the oversteer divergence boundary).
     """

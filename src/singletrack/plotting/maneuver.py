@@ -78,8 +78,8 @@ def plot_frequency_check(result, gain_tolerance: float = 0.01, phase_tolerance: 
                           label=f"{name}: exact (reduced)")
         ax[0, 0].semilogx(f, 20 * np.log10(np.abs(d["H1"]) / g0), "o", color=c, ms=4, mfc="none",
                           label=f"{name}: H1 of the simulation")
-        for a, err, what in ((ax[0, 1], 100 * np.abs(np.asarray(d["gain_error"], dtype=float)), "gain"),
-                             (ax[1, 0], np.abs(np.asarray(d["phase_error_deg"], dtype=float)), "phase")):
+        for a, err in ((ax[0, 1], 100 * np.abs(np.asarray(d["gain_error"], dtype=float))),
+                       (ax[1, 0], np.abs(np.asarray(d["phase_error_deg"], dtype=float)))):
             pos = err > 0   # an exact zero has no place on a log axis
             a.loglog(np.asarray(f)[pos], err[pos], "o-", color=c, ms=3, label=f"{name}/δ₁")
         ax[1, 1].semilogx(f, d["coherence"], "o-", color=c, ms=3, label=f"{name}/δ₁")
@@ -135,7 +135,7 @@ def _verdict_words(row, limits) -> str:
 
 def _draw_sine_with_dwell_run(fig, run, red, row_full, row_red, *, steering_ratio, t_bos, t_cos, limits,
                               driver=None, loop=None):
-    """Draw one FMVSS 126 run into ``fig`` (cleared first); the layout of :func:`plot_sine_with_dwell_run`."""
+    """Draw one FMVSS 126 run into ``fig`` (cleared first); the layout of `plot_sine_with_dwell_run`."""
     fig.clear()
     a0, a1, a2 = fig.subplots(3, 1, sharex=True)
     out = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
@@ -209,7 +209,7 @@ def plot_sine_with_dwell_run(run, red, row_full, row_red, *, steering_ratio: flo
     run, red : SimulationResult
         The full and the reduced model's run.
     row_full, row_red : dict
-        Their metrics (:func:`~singletrack.response.metrics.sine_with_dwell_metrics` and the amplitude).
+        Their metrics (`sine_with_dwell_metrics` of `singletrack.response.metrics`, and the amplitude).
     limits : dict
         FMVSS 126 limits (``ratio_1_00``, ``ratio_1_75``, ``lateral_displacement``); the result's ``metrics["limits"]``.
     driver : array, optional
@@ -227,7 +227,7 @@ def plot_sine_with_dwell_run(run, red, row_full, row_red, *, steering_ratio: flo
 def sine_with_dwell_run_figures(result):
     """Yield ``(k, figure)`` for every run of a sine-with-dwell series, one figure redrawn in place.
 
-    The first run makes the figure (:func:`plot_sine_with_dwell_run`); each later run clears it and
+    The first run makes the figure (`plot_sine_with_dwell_run`); each later run clears it and
     draws into it again (saving is the caller's). The legends sit outside the axes, right of them.
     """
     m = result.metrics
@@ -286,7 +286,7 @@ def plot_steady_circle(result):
 
     Drawn: the equilibria (full model stable or not, where the reduced verdict differs), each
     fold as a labelled line, the fitted steering gradient over the fit range, and the a_y where
-    |β| exceeds :data:`SMALL_ANGLE_DEG` shaded (the small-angle model is outside its range there).
+    |β| exceeds `SMALL_ANGLE_DEG` shaded (the small-angle model is outside its range there).
     """
     plt = style()
     m = result.metrics
@@ -319,7 +319,8 @@ def plot_steady_circle(result):
         if np.any(wide):
             x0 = float(ay[np.argmax(wide)])
             a.axvspan(x0, float(ay.max()), color="C1", alpha=0.12, lw=0,
-                      label=f"|β| > {SMALL_ANGLE_DEG:g}°: beyond the small-angle model (max |β| {np.max(np.abs(be)):.3g}°)")
+                      label=f"|β| > {SMALL_ANGLE_DEG:g}°: beyond the small-angle model "
+                            f"(max |β| {np.max(np.abs(be)):.3g}°)")
         a.set_xlabel("lateral acceleration a_y [m/s²]")
         a.set_ylabel(lab)
     slope = m["full"].get("steering_gradient_handwheel_deg_per_g")

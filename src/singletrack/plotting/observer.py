@@ -1,6 +1,6 @@
 """Figures of output-feedback runs and spectra (drawing only, no computation).
 
-:func:`plot_estimate` draws an observer-based run: (a) β and β̂, (b) r and r̂, (c) and (d) the
+`plot_estimate` draws an observer-based run: (a) β and β̂, (b) r and r̂, (c) and (d) the
 estimation errors (rad and rad/s on their own axes), (e) the steering, optionally beside a
 state-feedback run.
 :func:`plot_observer_spectrum` draws the full spectrum of the observer-based loop beside the
@@ -17,7 +17,7 @@ __all__ = ["plot_estimate", "plot_observer_spectrum", "plot_observer_chart", "pl
 
 
 def plot_estimate(result, reference=None, title: str | None = None):
-    """Five stacked panels of an observer-based :class:`~singletrack.results.SimulationResult`:
+    """Five stacked panels of an observer-based `SimulationResult`:
     (a) β and β̂ [rad], (b) r and r̂ [rad/s], (c) β̂ − β [rad], (d) r̂ − r [rad/s] (one unit per
     axis), (e) the steering [deg].
 

@@ -2,7 +2,8 @@
 
 :func:`plot_simulation` draws the three panels of the paper's ``figure:StatesOpen`` /
 ``figure:StatesClosed``: (a) kinematic variables β, r; (b) axle forces F_y1, F_y2;
-(c) steering inputs δ1, δ2; and (d) the norm ‖(X − X*, z_δ)‖_𝒳 of ``figure:ICs``. :func:`plot_bristles` draws z_δ(ξ, t) (``figure:PDEs``) and
+(c) steering inputs δ1, δ2; and (d) the norm ‖(X − X*, z_δ)‖_𝒳 of ``figure:ICs``.
+`plot_bristles` draws z_δ(ξ, t) (``figure:PDEs``) and
 :func:`plot_norm` the norm ‖(X − X*, z_δ)‖_𝒳 of one or more runs (``figure:ICs``).
 """
 

@@ -411,7 +411,8 @@ class BasinResult(BatchResult):
         Full-model cells filled from a refinement block's corners (``refine``), not simulated.
     separatrices : tuple of dict
         The saddles' stable manifolds of the delay-free reduced loop over the box (``beta`` [rad],
-        ``r`` [rad/s] lists, ``saddle``; :func:`~singletrack.regional.manifolds.separatrices_of`),
+        ``r`` [rad/s] lists, ``saddle``;
+        [separatrices_of][singletrack.regional.manifolds.separatrices_of]),
         drawn over the map.
     chunks_total, chunks_computed, chunks_resumed, computed_chunks, execution, wall_time, extra
         How the basin ran (:class:`~singletrack.batch.BatchResult`).

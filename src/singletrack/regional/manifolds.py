@@ -1,6 +1,6 @@
 r"""The reduced loop's vector field, its equilibria in closed loop, and the saddles' manifolds.
 
-Shared by the phase portrait (:mod:`.portrait`) and the basin (:mod:`.attraction`), which
+Shared by the phase portrait (`regional.portrait`) and the basin (`regional.attraction`), which
 overlays the separatrices on its map:
 
 * [reduced_field][singletrack.regional.manifolds.reduced_field]: the delay-free reduced vector
@@ -8,7 +8,7 @@ overlays the separatrices on its map:
 * [closed_loop_equilibria][singletrack.regional.manifolds.closed_loop_equilibria]: its
   equilibria with saturation, by Newton from seeds on a grid, typed by their Jacobian;
 * [saddle_manifolds][singletrack.regional.manifolds.saddle_manifolds]: each saddle's stable
-  manifold (the separatrix, backward integration with :func:`scipy.integrate.solve_ivp`, DOP853,
+  manifold (the separatrix, backward integration with `scipy.integrate.solve_ivp`, DOP853,
   from :math:`X_s \pm \epsilon v_s`) or unstable manifold (forward), until it leaves the box
   enlarged by 50 % or after ``t_back``;
 * [separatrices_of][singletrack.regional.manifolds.separatrices_of]: the separatrices of a loop
@@ -34,8 +34,8 @@ __all__ = ["reduced_field", "closed_loop_equilibria", "saddle_manifolds", "separ
 def reduced_field(model: SingleTrack, X, delta=(0.0, 0.0), gain=None, x_star=(0.0, 0.0), saturation=None):
     """The delay-free reduced vector field ``eq:X_deltaRed0`` of the loop at states X (..., 2) (tabulated F̂).
 
-    :func:`singletrack.reduced.reduced_rhs` (``force="table"``) under the law
-    :func:`singletrack.control.laws.feedback_law` ``(delta, gain, X, x_star, saturation)``; a
+    [reduced_rhs][singletrack.reduced.reduced_rhs] (``force="table"``) under the law
+    [feedback_law][singletrack.control.laws.feedback_law] ``(delta, gain, X, x_star, saturation)``; a
     batch gives exactly the values of single states.
     """
     return reduced_rhs(model, X, feedback_law(delta, gain, X, x_star, saturation), force="table")
@@ -120,8 +120,8 @@ def separatrices_of(model, box, delta=(0.0, 0.0), gain=None, x_star=(0.0, 0.0), 
     """The separatrices (the saddles' stable manifolds) of the delay-free reduced loop over ``box``.
 
     The equilibria as the phase portrait finds them: every equilibrium at the steering ``delta``
-    in open loop (:func:`~singletrack.regional.search.equilibria`), those of the loop with its
-    saturation in closed loop (:func:`closed_loop_equilibria`).
+    in open loop (`equilibria` of `regional.search`), those of the loop with its
+    saturation in closed loop (`closed_loop_equilibria`).
 
     Returns
     -------
