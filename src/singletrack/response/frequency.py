@@ -61,18 +61,16 @@ INPUTS = ("delta1", "delta2")
 
 
 def default_omega(n: int = 400, slowest: float | None = None) -> np.ndarray:
-    """Logarithmic grid from 0.01 to 100 Hz, in rad/s (the CLI's default).
+    """Logarithmic grid of ``n`` points from 0.01 to 100 Hz, in rad/s (the CLI's default).
 
     With ``slowest``, the modulus of the loop's slowest pole [rad/s], the grid starts two decades
     below it when that is below 0.01 Hz (a first-order lag is then 0.6° from its steady phase at
-    the left edge), with ``n`` points per 4 decades as before.
+    the left edge).
     """
     lo = 0.01
     if slowest is not None and math.isfinite(slowest) and slowest > 0:
         lo = min(lo, slowest / (2.0 * math.pi) / 100.0)
-    if lo == 0.01:
-        return 2.0 * math.pi * np.geomspace(0.01, 100.0, int(n))
-    return 2.0 * math.pi * np.geomspace(lo, 100.0, int(round(n * math.log10(100.0 / lo) / 4.0)))
+    return 2.0 * math.pi * np.geomspace(lo, 100.0, int(n))
 
 
 def check_omega(omega, path: str = "omega") -> np.ndarray:
