@@ -158,6 +158,24 @@ def _observer_chart():
                           execution=st.ExecutionOptions(scheduler="serial", progress=False))
 
 
+def _pade():
+    from singletrack.rational.pade import pade_comparison
+
+    return pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=20.0, tol=1e-3, n_check=100, sweep=(1,))
+
+
+def _identification():
+    """A one-parameter fit (I_z) to a short noisy log of the paper's car at 10 m/s, open loop."""
+    from singletrack.identification import Log
+
+    cfg = st.load_config(preset="paper", overrides=["vehicle.vx=10.0"])
+    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0], output_dt=0.01,
+                    controller=None, gain=None)
+    noise = 1e-3 * np.random.default_rng(0).standard_normal(r.t.size)
+    log = Log(source="step", t=r.t, delta=r.U, channels={"r": r.X[:, 1] + noise})
+    return st.identify(cfg, [log], ["vehicle.Iz"], profile=False)
+
+
 #: class name -> a factory of one instance (a class without one fails test_every_result_class_has_a_factory)
 FACTORIES = {
     "SimulationResult": _simulation,
@@ -178,10 +196,14 @@ FACTORIES = {
     "FrictionFit": lambda: _tir().fit,
     "TrajectoryBatch": lambda: st.reduced_batch(_model(), np.array([[0.0, 0.0], [0.3, -0.2]]), t_end=2.0,
                                                 attractors=[{"x_star": (0.0, 0.0), "P": np.eye(2), "c": 1e-4}]),
+    "RationalModel": lambda: st.rational_model(_model(), omega_max=20.0, tol=1e-3),
+    "PadeComparison": lambda: _pade(),
+    "TireAtlas": lambda: st.tire_atlas(_model().params, [5.0, 20.0], outputs=("r", "ay"), n_omega=30),
     # written by other rooms; used once their classes join the protocol
     "ChartResult": _chart,
     "BasinResult": _basin,
     "ObserverChartResult": _observer_chart,
+    "IdentificationResult": _identification,
 }
 
 CLASSES = result_classes()
@@ -375,3 +397,23 @@ def test_to_jsonable_is_the_one_encoder():
     assert protocol.read_json_attr(protocol.json_attr({"x": [np.inf]})) == {"x": [math.inf]}
     with pytest.raises(ConfigError, match="nonfinite"):
         protocol.to_jsonable(1.0, nonfinite="drop")
+
+
+def test_writing_a_file_does_not_load_distributed(tmp_path):
+    """xarray's writer imports ``distributed`` to choose its write lock (0.3 s of every command that
+    writes a file); with no ``distributed`` loaded the package's writer keeps it out, the file reads
+    back, and a later ``import distributed`` still works. In a fresh process, where no test loaded it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, xarray as xr\n"
+        "from singletrack.protocol import save_dataset, open_dataset\n"
+        f"p = save_dataset(xr.Dataset({{'a': ('x', np.arange(3.0) + 1j)}}), {str(tmp_path / 'f.nc')!r})\n"
+        "loaded = sorted(k for k in sys.modules if 'distributed' in k.split('.'))\n"
+        "back = open_dataset(p)['a'].values.tolist()\n"
+        "import distributed\n"
+        "print(loaded, back, distributed.__name__)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[] [1j, (1+1j), (2+1j)] distributed"

@@ -7,14 +7,17 @@
 from __future__ import annotations
 
 from . import (  # noqa: F401 - they register commands
+    cmd_atlas,
     cmd_basin,
     cmd_branches,
     cmd_chart,
     cmd_frequency,
+    cmd_identify,
     cmd_maneuver,
     cmd_model,
     cmd_observer,
     cmd_phase,
+    cmd_rational,
     cmd_reproduce,
     cmd_simulate,
     cmd_spectrum,

@@ -42,10 +42,13 @@ def loop_text(loop) -> str:
     controller (F = …, δ_U = … s)".
 
     ``loop`` is a [Loop.describe][singletrack.control.resolve.Loop.describe] dictionary (``loop``,
-    ``gain``, ``delay``, ``saturation``, ``gain_source``) or None (nothing known: "").
+    ``gain``, ``delay``, ``saturation``, ``gain_source``) or None (nothing known: ""). Where it
+    holds the command's own words, ``loop_text`` (the JSON of the CLI commands), those are used.
     """
     if not loop:
         return ""
+    if loop.get("loop_text"):
+        return str(loop["loop_text"])
     gain = loop.get("gain")
     if loop.get("loop") == "open" or gain is None:
         return "open loop"
