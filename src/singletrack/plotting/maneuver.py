@@ -324,12 +324,13 @@ def plot_steady_circle(result):
         a.set_xlabel("lateral acceleration a_y [m/s²]")
         a.set_ylabel(lab)
     slope = m["full"].get("steering_gradient_handwheel_deg_per_g")
-    lin_max = m["full"].get("linear_max")
-    if not constant_steer and slope is not None and lin_max is not None and ay.size:
-        j0 = int(np.argmin(np.abs(ay)))
-        xs = np.array([0.0, float(lin_max)])
+    rng = m["full"].get("fit_range") or ([0.0, m["full"]["linear_max"]] if m["full"].get("linear_max") else None)
+    if not constant_steer and slope is not None and rng is not None and ay.size:
+        # the fit's slope through the drawn equilibrium nearest the start of its range
+        j0 = int(np.argmin(np.abs(ay - rng[0])))
+        xs = np.array([min(0.0, rng[0]), float(rng[1])])
         ax[0].plot(xs, dh[j0] + slope / 9.80665 * (xs - ay[j0]), "-", color="C2", lw=2.2, alpha=0.8,
-                   label=f"fitted steering gradient {slope:.3g} °/g over a_y ≤ {lin_max:.3g} m/s²")
+                   label=f"fitted steering gradient {slope:.3g} °/g (fit over a_y = {rng[0]:.3g} … {rng[1]:.3g} m/s²)")
     handles = {}
     for a in ax:   # one legend for both panels, below them
         for h in a.get_lines() + a.patches:
