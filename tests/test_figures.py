@@ -16,6 +16,7 @@ import functools
 import math
 import os
 import types
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -56,7 +57,9 @@ def _maneuver(name: str, open_loop: bool = False):
     if name == "frequency":
         return mv.frequency_maneuver(_cfg20(), period=4.0, band=(0.25, 2.0), loop=loop)
     if name == "sine-with-dwell":   # two runs in closed loop: the figure redrawn in place once
-        return mv.sine_with_dwell_maneuver(_cfg20(), max_runs=1 if open_loop else 2, loop=loop)
+        with warnings.catch_warnings():   # "A of the slowly increasing steer … differ": the maneuver's own note
+            warnings.simplefilter("ignore", UserWarning)
+            return mv.sine_with_dwell_maneuver(_cfg20(), max_runs=1 if open_loop else 2, loop=loop)
     return mv.steady_circle_maneuver(_cfg20(), n=16)
 
 
