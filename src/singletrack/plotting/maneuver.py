@@ -328,9 +328,18 @@ def plot_steady_circle(result):
     if not constant_steer and slope is not None and rng is not None and ay.size:
         # the fit's slope through the drawn equilibrium nearest the start of its range
         j0 = int(np.argmin(np.abs(ay - rng[0])))
+
+        def line(x):
+            return dh[j0] + slope / 9.80665 * (x - ay[j0])
+
         xs = np.array([min(0.0, rng[0]), float(rng[1])])
-        ax[0].plot(xs, dh[j0] + slope / 9.80665 * (xs - ay[j0]), "-", color="C2", lw=2.2, alpha=0.8,
+        ax[0].plot(xs, line(xs), "-", color="C2", lw=2.4, alpha=0.9,
                    label=f"fitted steering gradient {slope:.3g} °/g (fit over a_y = {rng[0]:.3g} … {rng[1]:.3g} m/s²)")
+        top = float(m["full"].get("linear_max") or 0.0)
+        if top > xs[1]:   # the same line on to the end of the linear range (0.4 g), dashed: not fitted there
+            xe = np.array([xs[1], top])
+            ax[0].plot(xe, line(xe), "--", color="C2", lw=1.4, alpha=0.9,
+                       label=f"the fitted line continued to a_y = {top:.3g} m/s² (not fitted there)")
     handles = {}
     for a in ax:   # one legend for both panels, below them
         for h in a.get_lines() + a.patches:
