@@ -68,8 +68,10 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     default, :func:`~singletrack.cli.app.command_loop`), with its ``[observer]`` when the table names
     outputs (:func:`singletrack.control.resolve.resolve_observer`) unless ``no_observer``.
     """
+    import numpy as np
+
     from ..control.resolve import Loop, resolve_observer
-    from ..linearization import zero_equilibrium
+    from ..linearization import linearize, zero_equilibrium
     from ..model import SingleTrack
     from ..response.frequency import default_omega, frequency_response
     from ..response.metrics import frequency_metrics
@@ -84,7 +86,11 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     lp = Loop.of(lp.gain, lp.delay, None, lp.source)  # a linearization: no saturation acts
     ob = None if no_observer else resolve_observer(cfg["observer"], model, lp.gain, open_loop=open_loop,
                                                    equilibrium=eq)
-    w = default_omega() if omega is None else omega
+    if omega is None:   # the band starts two decades below the slowest pole of the (reduced, delay-free) loop
+        lam = np.linalg.eigvals(linearize(model, eq, gain=lp.gain, delay=lp.delay).reduced_matrix())
+        w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
+    else:
+        w = omega
     fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob)
     ratio = cfg.params.vehicle.steering_ratio
     met = {"full": frequency_metrics(fr.linearization, steering_ratio=ratio, f_max=SEARCH_MAX_HZ, observer=ob),
@@ -148,7 +154,7 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
 
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
-        fig = plot_bode(fr, metrics=met["full"])
+        fig = plot_bode(fr, metrics=met["full"], reduced_metrics=met["reduced"], loop=d)   # d: its loop_text
         fig.savefig(folder / "bode.png", dpi=150)
         plt.close(fig)
         fr.to_netcdf(folder / "frequency.nc")

@@ -1,6 +1,22 @@
-"""Shared figure style."""
+"""Shared figure style and the legend rule of every figure.
+
+The rule: a legend lies where no artist of the figure lies. `place_legends` is called by every
+figure function before it returns: it lays the figure out, measures each legend's box against
+the drawn data (`legend_overlaps`), moves a legend that covers data to a free corner of its
+axes and, where there is none, outside the axes: right of the axes and their twins, or below
+them for a wide legend. `legend_overlaps` is public so that a test can hold every figure to the
+rule. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style.
+"""
 
 from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "loop_text", "log_ticks"]
+
+#: the corners and edges tried, in this order, for a legend inside its axes
+_INSIDE = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
+           "upper center", "lower center")
 
 
 def style():
@@ -19,3 +35,341 @@ def style():
         "savefig.dpi": 150,
     })
     return plt
+
+
+def loop_text(loop) -> str:
+    """The loop of a result in words, for a title: "open loop" or "closed loop with the config's
+    controller (F = …, δ_U = … s)".
+
+    ``loop`` is a [Loop.describe][singletrack.control.resolve.Loop.describe] dictionary (``loop``,
+    ``gain``, ``delay``, ``saturation``, ``gain_source``) or None (nothing known: ""). Where it
+    holds the command's own words, ``loop_text`` (the JSON of the CLI commands), those are used.
+    """
+    if not loop:
+        return ""
+    if loop.get("loop_text"):
+        return str(loop["loop_text"])
+    gain = loop.get("gain")
+    if loop.get("loop") == "open" or gain is None:
+        return "open loop"
+    F = np.asarray(gain, dtype=float)
+    parts = ["F = [" + "; ".join(" ".join(f"{v:.3g}" for v in row) for row in F) + "]",
+             f"δ_U = {float(loop.get('delay') or 0.0):g} s"]
+    if loop.get("saturation") is not None:
+        parts.append(f"|δ| ≤ {np.degrees(float(loop['saturation'])):.3g}°")
+    src = str(loop.get("gain_source") or "")
+    who = {"poles": " with placed poles", "gain": " with the given gain"}.get(src, "")
+    if src.startswith("controller"):
+        who = " with the config's controller"
+    return f"closed loop{who} ({', '.join(parts)})"
+
+
+_SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _sup(n: int) -> str:
+    """The integer ``n`` in superscript digits (no mathtext: tick labels stay cheap to draw)."""
+    return str(n).translate(_SUP)
+
+
+def log_ticks(axis):
+    """Decade ticks, one style per axis: plain numbers (0.001 … 10000) when every decade in view is
+    among them, else 10ⁿ throughout; minor ticks unlabelled, except 2 and 5 × 10ⁿ where the view
+    spans less than two decades (and every one where it spans less than 0.7 of a decade); a view
+    of less than 0.3 of a decade gets evenly spaced plain ticks."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, ScalarFormatter
+
+    def plain():
+        lo, hi = sorted(axis.get_view_interval())
+        return lo > 0 and lo >= 0.99e-3 and hi <= 1.01e4
+
+    def fmt(v, _):
+        if v <= 0:
+            return ""
+        return f"{v:g}" if plain() else "10" + _sup(int(round(np.log10(v))))
+
+    def minor(v, _):
+        lo, hi = sorted(axis.get_view_interval())
+        if v <= 0 or lo <= 0 or np.log10(hi / lo) >= 2.0:
+            return ""
+        m = v / 10.0 ** np.floor(np.log10(v) + 1e-9)
+        keep = range(2, 10) if np.log10(hi / lo) < 0.7 else (2, 5)   # a narrow view: every minor tick
+        if round(m) not in keep or abs(m - round(m)) > 1e-6:
+            return ""
+        return f"{v:g}" if plain() else f"{round(m)}·10" + _sup(int(np.floor(np.log10(v) + 1e-9)))
+
+    lo, hi = sorted(axis.get_view_interval())
+    if lo > 0 and np.log10(hi / lo) < 0.3:   # a sliver of a decade: evenly spaced plain ticks
+        axis.set_major_locator(MaxNLocator(5))
+        axis.set_major_formatter(ScalarFormatter())
+        axis.set_minor_formatter(NullFormatter())
+        return
+    axis.set_major_locator(LogLocator(base=10.0, numticks=12))
+    axis.set_major_formatter(FuncFormatter(fmt))
+    axis.set_minor_locator(LogLocator(base=10.0, subs=np.arange(2.0, 10.0), numticks=12))
+    axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def _renderer(fig):
+    """Lay ``fig`` out and place every artist (no pixels are rendered); its renderer."""
+    fig.draw_without_rendering()
+    return fig.canvas.get_renderer()
+
+
+def _data_artists(ax):
+    """The artists of ``ax`` that show data: lines, collections, patches and images (no legend,
+    no axes background, no text)."""
+    out = [a for a in ax.lines if a.get_visible()]
+    out += [c for c in ax.collections if c.get_visible()]
+    out += [p for p in ax.patches if p.get_visible()]
+    out += [im for im in ax.images if im.get_visible()]
+    return out
+
+
+def _line_hits(line, box) -> bool:
+    """Does a drawn line (its segments, or its markers) lie in the display box ``box``?"""
+    from matplotlib.path import Path
+
+    xy = np.asarray(line.get_xydata(), dtype=float)
+    if xy.size == 0:
+        return False
+    ok = np.all(np.isfinite(xy), axis=1)
+    trans = line.get_transform()
+    pts = trans.transform(xy[ok]) if np.any(ok) else np.empty((0, 2))
+    if line.get_marker() not in (None, "None", "none", "", " ") and pts.size:
+        pad = 0.5 * float(line.get_markersize()) * line.figure.dpi / 72.0
+        grown = box.padded(pad)
+        if np.any((pts[:, 0] >= grown.x0) & (pts[:, 0] <= grown.x1) & (pts[:, 1] >= grown.y0)
+                  & (pts[:, 1] <= grown.y1)):
+            return True
+    if line.get_linestyle() in ("None", "none", "", " ") or pts.shape[0] == 0:
+        return False
+    if pts.shape[0] == 1:
+        p = pts[0]
+        return bool(box.x0 <= p[0] <= box.x1 and box.y0 <= p[1] <= box.y1)
+    # each unbroken run of finite vertices is one polyline (NaN breaks the line)
+    idx = np.nonzero(ok)[0]
+    runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
+    full = trans.transform(np.where(ok[:, None], xy, 0.0))
+    for run in runs:
+        if run.size == 1:
+            p = full[run[0]]
+            if box.x0 <= p[0] <= box.x1 and box.y0 <= p[1] <= box.y1:
+                return True
+        elif run.size > 1 and Path(full[run]).intersects_bbox(box, filled=False):
+            return True
+    return False
+
+
+def _collection_hits(coll, box) -> bool:
+    """Scatter offsets in ``box``, or a drawn path (contour, fill, mesh) crossing or covering it."""
+    from matplotlib.collections import PathCollection, QuadMesh
+
+    if isinstance(coll, QuadMesh):
+        return bool(coll.get_window_extent().overlaps(box))
+    if isinstance(coll, PathCollection) and len(coll.get_sizes()):   # scatter: markers at the offsets
+        offsets = np.asarray(coll.get_offsets(), dtype=float).reshape(-1, 2)
+        offsets = offsets[np.all(np.isfinite(offsets), axis=1)]
+        if not offsets.size:
+            return False
+        pts = coll.get_offset_transform().transform(offsets)
+        pad = 0.5 * float(np.sqrt(np.max(coll.get_sizes()))) * coll.figure.dpi / 72.0
+        g = box.padded(pad)
+        return bool(np.any((pts[:, 0] >= g.x0) & (pts[:, 0] <= g.x1) & (pts[:, 1] >= g.y0) & (pts[:, 1] <= g.y1)))
+    fc = np.asarray(coll.get_facecolor()).reshape(-1, 4)
+    filled = bool(fc.size and np.any(fc[:, 3] > 0))
+    trans = coll.get_transform()
+    for p in coll.get_paths():
+        tp = trans.transform_path(p)
+        if len(tp.vertices) and tp.intersects_bbox(box, filled=filled):
+            return True
+    return False
+
+
+def _patch_hits(patch, box) -> bool:
+    path = patch.get_transform().transform_path(patch.get_path())
+    return bool(len(path.vertices) and path.intersects_bbox(box, filled=patch.get_fill()))
+
+
+def _hits(artist, box) -> bool:
+    from matplotlib.collections import Collection
+    from matplotlib.image import AxesImage
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    if isinstance(artist, Line2D):
+        return _line_hits(artist, box)
+    if isinstance(artist, Collection):
+        return _collection_hits(artist, box)
+    if isinstance(artist, AxesImage):
+        return bool(artist.get_window_extent().overlaps(box))
+    if isinstance(artist, Patch):
+        return _patch_hits(artist, box)
+    return False
+
+
+def _legends(fig):
+    """(legend, its axes or None for a figure legend) of every legend of the figure."""
+    out = [(ax.get_legend(), ax) for ax in fig.axes if ax.get_legend() is not None]
+    out += [(lg, None) for lg in fig.legends]
+    return out
+
+
+def _describe(artist) -> str:
+    lab = artist.get_label() if hasattr(artist, "get_label") else ""
+    lab = "" if lab is None or str(lab).startswith("_") else f" {lab!r}"
+    return f"{type(artist).__name__}{lab}"
+
+
+def legend_overlaps(fig, draw: bool = True) -> list[str]:
+    """Every (legend, data artist) pair of ``fig`` whose boxes overlap on the drawn figure.
+
+    A legend's window extent is compared with the display geometry of every data artist of
+    every axes of the figure (twins and insets included), clipped to that axes: the vertices and
+    segments of lines, the offsets of scatter collections, the paths of contour lines and filled
+    areas, meshes, images and patches. Text and the axes' own spines and grid are not data.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    draw : bool
+        Lay the figure out and draw it first (the extents are those of the last draw).
+
+    Returns
+    -------
+    list of str
+        One line per overlap, "axes title: legend over artist"; empty when no legend covers data.
+    """
+    if not _legends(fig):
+        return []
+    renderer = _renderer(fig) if draw else fig.canvas.get_renderer()
+    found = []
+    for lg, owner in _legends(fig):
+        if not lg.get_visible():
+            continue
+        box = lg.get_window_extent(renderer)
+        for ax in fig.axes:
+            inter = box.intersection(box, ax.bbox)
+            if inter is None or inter.width <= 0 or inter.height <= 0:
+                continue
+            for art in _data_artists(ax):
+                if _hits(art, inter):
+                    where = (owner.get_title() or owner.get_title(loc="left")) if owner is not None else "figure"
+                    found.append(f"{where or 'axes'}: legend over {_describe(art)} of axes "
+                                 f"{ax.get_title() or ax.get_title(loc='left') or fig.axes.index(ax)}")
+    return found
+
+
+def _box_hits(fig, box) -> bool:
+    """Does any data artist of any axes of ``fig`` lie in the display box ``box``?"""
+    for ax in fig.axes:
+        inter = box.intersection(box, ax.bbox)
+        if inter is None or inter.width <= 0 or inter.height <= 0:
+            continue
+        if any(_hits(a, inter) for a in _data_artists(ax)):
+            return True
+    return False
+
+
+def _legend_hits(fig, lg, renderer) -> bool:
+    return _box_hits(fig, lg.get_window_extent(renderer))
+
+
+def _free_inside(fig, ax, lg, renderer):
+    """The first place of `_INSIDE` where the legend's box would cover no data, or None."""
+    from matplotlib.transforms import Bbox
+
+    w, h = lg.get_window_extent(renderer).size
+    pad = lg.borderaxespad * lg.prop.get_size_in_points() * fig.dpi / 72.0
+    B = ax.bbox
+    xs = {"left": B.x0 + pad, "right": B.x1 - pad - w, "center": B.x0 + 0.5 * (B.width - w)}
+    ys = {"upper": B.y1 - pad - h, "lower": B.y0 + pad, "center": B.y0 + 0.5 * (B.height - h)}
+    if w + 2 * pad > B.width or h + 2 * pad > B.height:
+        return None
+    for loc in _INSIDE:
+        v, u = loc.split()
+        if not _box_hits(fig, Bbox.from_bounds(xs[u], ys[v], w, h)):
+            return loc
+    return None
+
+
+def _twins(ax):
+    fig = ax.figure
+    return [a for a in fig.axes if a is not ax and np.allclose(a.get_position().bounds, ax.get_position().bounds)]
+
+
+def legend_outside(ax, renderer=None, where: str = "right"):
+    """Move the legend of ``ax`` outside it, right of it (``where="right"``: its upper left corner
+    beside the axes' upper right one, past the tick labels of the axes and of its twins) or below
+    it (``"below"``: centred under the x tick labels and label). The offset is in inches, so it
+    holds when the layout resizes the axes."""
+    from matplotlib.transforms import ScaledTranslation
+
+    lg = ax.get_legend()
+    if lg is None:
+        return
+    fig = ax.figure
+    renderer = renderer or _renderer(fig)
+    tight = []
+    for a in [ax, *_twins(ax)]:
+        shown = [g for g in (a.get_legend(),) if g is not None and g.get_visible()]
+        for g in shown:
+            g.set_visible(False)
+        tight.append(a.get_tightbbox(renderer))
+        for g in shown:
+            g.set_visible(True)
+    if where == "below":
+        dy = (ax.bbox.y0 - min(t.y0 for t in tight)) / fig.dpi + 0.06    # [in]
+        lg.set_loc("upper center")
+        lg.set_bbox_to_anchor((0.5, 0.0), transform=ax.transAxes + ScaledTranslation(0.0, -dy, fig.dpi_scale_trans))
+    else:
+        dx = (max(t.x1 for t in tight) - ax.bbox.x1) / fig.dpi + 0.06    # [in]
+        lg.set_loc("upper left")
+        lg.set_bbox_to_anchor((1.0, 1.0), transform=ax.transAxes + ScaledTranslation(dx, 0.0, fig.dpi_scale_trans))
+    lg.borderaxespad = 0.0   # the offset above is the gap
+
+
+def _side(ax, lg, renderer) -> str:
+    """Right of the axes, or below them for a legend wider than 40 % of the axes (several columns)."""
+    return "below" if lg.get_window_extent(renderer).width > 0.4 * ax.bbox.width else "right"
+
+
+def place_legends(fig, outside: bool = False):
+    """The legend rule: every legend of ``fig`` where no data lies; returns ``fig``.
+
+    A legend inside an axes stays where it is when it covers no data; else it moves to the first
+    free place of `_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
+    right of its axes (and of their twins), or below them when it is wider than 40 % of the axes.
+    The figure is laid out and drawn to measure, and the
+    check is repeated after each move (constrained layout resizes the axes for the legends
+    outside, which changes what an inside legend covers). Figure legends are left where they are
+    (they sit outside the axes by construction).
+    """
+    items = [(lg, ax) for lg, ax in _legends(fig) if ax is not None]
+    if not items:
+        return fig
+    out = {}
+    if outside:
+        renderer = _renderer(fig)
+        for lg, ax in items:
+            out[id(ax)] = _side(ax, lg, renderer)
+            legend_outside(ax, renderer, out[id(ax)])
+    renderer = _renderer(fig)
+    for _ in range(5):
+        relaid = False   # a legend moved outside: the layout changes, so every legend is checked again
+        for lg, ax in items:
+            if not _legend_hits(fig, lg, renderer):
+                continue
+            if id(ax) not in out:
+                loc = _free_inside(fig, ax, lg, renderer)
+                if loc is not None:   # measured at its new place already: no layout change
+                    lg.set_loc(loc)
+                    lg.set_bbox_to_anchor(None)
+                    continue
+                out[id(ax)] = _side(ax, lg, renderer)
+            legend_outside(ax, renderer, out[id(ax)])
+            relaid = True
+        if not relaid:
+            break
+        renderer = _renderer(fig)
+    return fig
