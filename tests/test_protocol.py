@@ -164,14 +164,18 @@ def _pade():
     return pade_comparison(_model(), gain=GAIN, delay=0.02, omega_max=20.0, tol=1e-3, n_check=100, sweep=(1,))
 
 
+@functools.lru_cache(maxsize=1)
 def _identification():
-    """A one-parameter fit (I_z) to a short noisy log of the paper's car at 10 m/s, open loop."""
+    """A one-parameter fit (I_z) to a short noisy log of the paper's car at 10 m/s, open loop.
+
+    The log starts at rest with δ(0) = 0, as a log must (a step at t = 0 from rest would be
+    read as starting at the equilibrium of δ(0))."""
+    from singletrack.control.laws import RampStep
     from singletrack.identification import Log
 
     cfg = st.load_config(preset="paper", overrides=["vehicle.vx=10.0"])
-    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=(0.01, 0.0), x0=(0.0, 0.0), z0=[0.0, 0.0],
-                    output_dt=0.01,
-                    controller=None, gain=None)
+    r = st.simulate(st.SingleTrack(cfg.params), t_end=1.0, inputs=RampStep(0.01, 0.0, 0.1, 0.2), x0=(0.0, 0.0),
+                    z0=[0.0, 0.0], output_dt=0.01, controller=None, gain=None)
     noise = 1e-3 * np.random.default_rng(0).standard_normal(r.t.size)
     log = Log(source="step", t=r.t, delta=r.U, channels={"r": r.X[:, 1] + noise})
     return st.identify(cfg, [log], ["vehicle.Iz"], profile=False)

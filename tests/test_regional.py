@@ -181,6 +181,16 @@ def test_cli_equilibria_and_phase(tmp_path):
     d = json.loads(r.stdout)
     assert d["separatrices"] == 4 and d["trajectories"]["reduced"] == 8 + 1   # border points + the paper's X0
     assert (out / "phase.png").stat().st_size > 5_000
+    # phase.json is the summary (no samples); phase.nc holds every curve sample by sample
+    from singletrack.regional import PhasePortrait
+
+    summary = json.loads((out / "phase.json").read_text())
+    back = PhasePortrait.load(out / "phase.nc")
+    assert len(back.reduced) == 9 and len(back.separatrices) == 4
+    for s, c in zip(summary["reduced"], back.reduced, strict=True):
+        assert "beta" not in s and s["samples"] == len(c["beta"]) > 10
+        assert s["end"] == [float(c["beta"][-1]), float(c["r"][-1])] and s["x0"] == list(c["x0"])
+    assert (out / "phase.json").stat().st_size < (out / "phase.nc").stat().st_size
     r = CliRunner().invoke(main, ["phase", "--beta", "0.1:-0.1", "--out", str(out)])
     assert r.exit_code == 2 and "inverted" in r.output
 

@@ -36,7 +36,7 @@ def _range(text, what):
 @loop_options
 @click.option("--no-full", is_flag=True, help="Reduced-model trajectories only (faster).")
 @click.option("--out", type=click.Path(file_okay=False), default="phase", show_default=True,
-              help="Output folder: phase.png, phase.json.")
+              help="Output folder: phase.png, phase.json (the summary), phase.nc (the curves).")
 def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open_loop, closed_loop, gain, poles, delay,
               saturation, delta1, no_full, out):
     """Phase portrait in the β–r plane: trajectories of the full ODE-PDE and of the reduced model,
@@ -47,8 +47,11 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
         singletrack phase --preset paper --out phase
         singletrack phase --closed-loop --saturation 0.1745 --out phase-cl
     """
+    import json
+
     from ..model import SingleTrack
     from ..plotting.phase import plot_phase
+    from ..protocol import to_jsonable
     from ..regional import phase_portrait
 
     cfg = load_from_cli(config, preset, sets)
@@ -62,11 +65,13 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
     folder.mkdir(parents=True, exist_ok=True)
     fig = plot_phase(P)
     fig.savefig(folder / "phase.png", dpi=150)
-    (folder / "phase.json").write_text(P.to_json())
+    (folder / "phase.json").write_text(json.dumps(to_jsonable(P.summary()), indent=1, allow_nan=False))
+    nc = P.save(folder / "phase.nc")
     summary = {"status": P.status, "message": P.message, "equilibria": P.equilibria, "loop": P.loop,
                "trajectories": {"reduced": len(P.reduced), "full": len(P.full)},
                "separatrices": len(P.separatrices),
-               "files": {"phase.png": str(folder / "phase.png"), "phase.json": str(folder / "phase.json")}}
+               "files": {"phase.png": str(folder / "phase.png"), "phase.json": str(folder / "phase.json"),
+                         "phase.nc": str(nc)}}
     summary.update({k: v for k, v in loop_report(loop).items() if k != "loop"})  # "loop": the portrait's
 
     def text():

@@ -26,6 +26,7 @@ import numpy as np
 from ..checks import check_key, check_number
 from ..errors import ConfigError
 from ..model import SingleTrack
+from ..protocol import GriddedResult, tree_from_dataset, tree_to_dataset
 from ..simulation import simulate
 from ._outcome import Outcome
 from .attraction import PAPER_X0, _config_of
@@ -36,7 +37,7 @@ __all__ = ["phase_portrait", "PhasePortrait", "reduced_field"]
 
 
 @dataclass(frozen=True)
-class PhasePortrait(Outcome):
+class PhasePortrait(Outcome, GriddedResult):
     """The data of a β–r phase portrait (plotted by :func:`singletrack.plotting.phase.plot_phase`).
 
     Attributes
@@ -70,6 +71,42 @@ class PhasePortrait(Outcome):
                 "equilibria": self.equilibria, "reduced": self.reduced, "full": self.full,
                 "separatrices": self.separatrices, "unstable_manifolds": self.unstable_manifolds,
                 "extra": dict(self.extra)}
+
+    def summary(self) -> dict:
+        """What a person reads: everything but the samples of the curves (``phase.json`` of the CLI).
+
+        Each trajectory keeps ``x0``, ``status``, ``message``, its number of ``samples``, its
+        last time ``t_end`` [s] and last state ``end`` (β [rad], r [rad/s]); each manifold branch
+        its ``samples`` and ``end``. The curves themselves are in the file of :meth:`save`.
+        """
+        def curve(c: dict) -> dict:
+            beta, r = np.asarray(c["beta"]), np.asarray(c["r"])
+            out = {k: v for k, v in c.items() if k not in ("t", "beta", "r")}
+            out["samples"] = int(beta.size)
+            out["end"] = [float(beta[-1]), float(r[-1])] if beta.size else None
+            if "t" in c:
+                out["t_end"] = float(np.asarray(c["t"])[-1]) if beta.size else None
+            return out
+
+        out = dict(self._payload())
+        for key in ("reduced", "full", "separatrices", "unstable_manifolds"):
+            out[key] = [curve(c) for c in out[key]]
+        out["curves_file"] = "the trajectories and manifolds sample by sample: PhasePortrait.save / phase.nc"
+        return out
+
+    def to_xarray(self):
+        """One dataset holding the whole portrait, curves sample by sample (:func:`singletrack.protocol.tree_to_dataset`)."""
+        tree = {k: v for k, v in self._payload().items() if k not in ("status", "message")}
+        return tree_to_dataset(tree, {"title": "singletrack phase portrait", "status": int(self.status),
+                                      "message": self.message})
+
+    @classmethod
+    def from_xarray(cls, ds) -> "PhasePortrait":
+        """The inverse of :meth:`to_xarray`."""
+        t = tree_from_dataset(ds)
+        return cls(t["box"], t["equilibria"], t["reduced"], t["full"], t["separatrices"], t["loop"],
+                   t["unstable_manifolds"], status=int(ds.attrs["status"]), message=str(ds.attrs["message"]),
+                   extra=t["extra"])
 
 
 def _range(v, path):
