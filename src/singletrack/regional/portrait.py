@@ -95,7 +95,8 @@ class PhasePortrait(Outcome, GriddedResult):
         return out
 
     def to_xarray(self):
-        """One dataset holding the whole portrait, curves sample by sample (:func:`singletrack.protocol.tree_to_dataset`)."""
+        """One dataset holding the whole portrait, every curve sample by sample
+        (:func:`singletrack.protocol.tree_to_dataset`)."""
         tree = {k: v for k, v in self._payload().items() if k not in ("status", "message")}
         return tree_to_dataset(tree, {"title": "singletrack phase portrait", "status": int(self.status),
                                       "message": self.message})
