@@ -29,13 +29,22 @@ def test_reproduce_quick(tmp_path, monkeypatch):
         assert q in md, q
     assert "Where the separation principle fails" in md and "yaw-rate observer: delay margin" in md
     assert (tmp_path / "report.html").read_text().count("<img") == len(FIGURES)
-    # a second run reuses the cache. It draws every figure again from the cached data; writing them
-    # again (about 20 s of PNG and PDF rendering) would check nothing the first run did not
+    # a second run reuses the cache. It builds every figure again from the cached data; writing them
+    # again (about 20 s of PNG and PDF rendering) or laying out their legends again (a layout pass
+    # per figure) would check nothing the first run did not
+    import importlib
+    import pkgutil
+
     import matplotlib.pyplot as plt
 
+    import singletrack.plotting
     from singletrack.reproduce import stages
 
     monkeypatch.setattr(stages, "_save", lambda fig, out, stem: plt.close(fig))
+    for m in pkgutil.iter_modules(singletrack.plotting.__path__):
+        mod = importlib.import_module(f"singletrack.plotting.{m.name}")
+        if hasattr(mod, "place_legends"):
+            monkeypatch.setattr(mod, "place_legends", lambda fig, *a, **k: fig)
     r2 = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--quick", "--quiet", "--json"])
     assert r2.exit_code == 0, r2.output
     d2 = json.loads(r2.stdout)
