@@ -49,7 +49,7 @@ def run(quick: bool = False) -> list[dict]:
         rows.append({"case": "singletrack frequency --out DIR",
                      "wall_s": _median(lambda: _cli("frequency", "--out", str(out)), 2 if quick else 3),
                      "note": "paper preset, figures and frequency.nc"})
-        n_vx, n_y = (3, 2) if quick else (6, 2)
+        n_vx, n_y = (6, 3) if quick else (12, 6)   # the full grid is the command's default size (72 cells)
         common = ["observer-chart", "--serial", "--controller-poles", "-10", "-15", "--delay", "0"]
         one = _median(lambda: _cli(*common, "--vx", "20:20:1", "--y", "20:20:1", "--out", str(tmp / "oc1")), 2)
         many = _median(lambda: _cli(*common, "--vx", f"5:50:{n_vx}", "--y", f"10:100:{n_y}",
