@@ -124,27 +124,24 @@ def tire_models_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay,
 
 def _print(d, atlas):
     import numpy as np
-    from rich.console import Console
-    from rich.table import Table
 
-    c = Console()
+    from ._shared import paragraph, table
+
     idx = np.unique(np.linspace(0, atlas.vx.size - 1, min(atlas.vx.size, 12)).round().astype(int))
     fmax = atlas.omega_max / (2 * math.pi)
     for i, name in enumerate(atlas.variants):
-        t = Table(title=f"{name} tire: frequency of failure f [Hz] (> {100 * atlas.gain_tol:g} % gain or "
-                        f"> {atlas.phase_tol_deg:g}° phase against the exact tire) — {atlas.loop}")
-        t.add_column("v_x [m/s]", justify="right")
-        for o in atlas.outputs:
-            t.add_column(o, justify="right")
+        rows = []
         for j in idx:
             cells = []
             for k in range(len(atlas.outputs)):
                 f = atlas.f_fail[i, k, j]
                 cells.append(f"> {fmax:g}" if np.isinf(f) else ("—" if np.isnan(f) else f"{f:.3g}"))
-            t.add_row(f"{atlas.vx[j]:g}", *cells)
-        c.print(t)
+            rows.append([f"{atlas.vx[j]:g}", *cells])
+        click.echo(table(rows, ["v_x [m/s]", *atlas.outputs], align="r" * (1 + len(atlas.outputs)),
+                         title=f"{name} tire: frequency of failure f [Hz] (> {100 * atlas.gain_tol:g} % gain or "
+                               f"> {atlas.phase_tol_deg:g}° phase against the exact tire) — {atlas.loop}"))
     s = atlas.relaxation_length
-    c.print(f"relaxation length σ: front {np.nanmin(s[0]):.4g}–{np.nanmax(s[0]):.4g} m, rear "
-            f"{np.nanmin(s[1]):.4g}–{np.nanmax(s[1]):.4g} m; status {d['status']}: {d['message']}")
+    click.echo(paragraph(f"relaxation length σ: front {np.nanmin(s[0]):.4g}–{np.nanmax(s[0]):.4g} m, rear "
+                         f"{np.nanmin(s[1]):.4g}–{np.nanmax(s[1]):.4g} m; status {d['status']}: {d['message']}"))
     for note in atlas.notes[:5]:
-        c.print(note)
+        click.echo(paragraph(note))

@@ -109,33 +109,29 @@ def _g(v, spec=".5g"):
 
 
 def _print(res):
-    from rich.console import Console
-    from rich.table import Table
+    from ._shared import paragraph, table
 
-    c = Console()
-    t = Table(title="identified parameters (95 % intervals)")
-    for col in ("key", "value", "initial", "ci95", "std", "unit", "interval"):
-        t.add_column(col, justify="left" if col in ("key", "ci95", "unit", "interval") else "right")
+    rows = []
     for k, p in res.parameters.items():
         ci = f"[{p['ci95'][0]:.5g}, {p['ci95'][1]:.5g}]" if p["ci95"] else "not determined"
-        t.add_row(k, _g(p["value"]), _g(p["initial"]), ci, _g(p["std"], ".3g"), p.get("unit", ""),
-                  p.get("interval") or "—")
-    c.print(t)
+        rows.append([k, _g(p["value"]), _g(p["initial"]), ci, _g(p["std"], ".3g"), p.get("unit", "") or "-",
+                     p.get("interval") or "—"])
+    click.echo(table(rows, ["key", "value", "initial", "ci95", "std", "unit", "interval"],
+                     title="identified parameters (95 % intervals)", align="lrrlrll"))
     idf = res.identifiability
-    c.print(f"Fisher information: rank {idf['rank']} of {idf['parameters']}, condition number "
-            f"{_g(idf['condition_number'], '.3g')}")
+    click.echo(paragraph(f"Fisher information: rank {idf['rank']} of {idf['parameters']}, condition number "
+                         f"{_g(idf['condition_number'], '.3g')}"))
     for g in idf["degenerate"]:
-        c.print(f"[bold red]not determined:[/] {g['combination']}. {g['description']}")
-    q = Table(title="fit quality (fit % = 100 (1 − NRMSE))")
-    for col in ("experiment", "channel", "rmse", "fit %", "noise"):
-        q.add_column(col)
-    for kind, rows in (("fit", res.quality), ("held out", res.validation)):
-        for row in rows:
+        click.echo(paragraph(f"not determined: {g['combination']}. {g['description']}"))
+    q = []
+    for kind, rows_ in (("fit", res.quality), ("held out", res.validation)):
+        for row in rows_:
             for ch, v in row.items():
                 if isinstance(v, dict):
-                    q.add_row(f"{row['source']} ({kind})", ch, _g(v["rmse"], ".3g"), _g(v["fit_percent"], ".2f"),
-                              _g(v.get("noise"), ".3g"))
+                    q.append([f"{row['source']} ({kind})", ch, _g(v["rmse"], ".3g"), _g(v["fit_percent"], ".2f"),
+                              _g(v.get("noise"), ".3g")])
             if "error" in row:
-                q.add_row(f"{row['source']} ({kind})", "—", row["error"], "", "")
-    c.print(q)
-    c.print(f"status {res.status}: {res.message} ({res.wall_time:.1f} s)")
+                q.append([f"{row['source']} ({kind})", "—", row["error"], "", ""])
+    click.echo(table(q, ["experiment", "channel", "rmse", "fit %", "noise"],
+                     title="fit quality (fit % = 100 (1 − NRMSE))", align="llrrr"))
+    click.echo(paragraph(f"status {res.status}: {res.message} ({res.wall_time:.1f} s)"))

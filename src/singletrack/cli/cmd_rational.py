@@ -100,16 +100,13 @@ def rational_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
 
 
 def _print(d):
-    from rich.console import Console
-    from rich.table import Table
+    from ._shared import paragraph, table
 
-    c = Console()
     loop = "open loop" if d["loop"] == "open" else f"closed loop, δ_U = {d['delay']:g} s"
-    t = Table(title=f"Certified rational model — v_x = {d['vx']:g} m/s, {loop}, order {d['order']} ({d['method']})")
-    for col in ("channel", "certified bound", "sampled error", "error above ω_max (sampled)"):
-        t.add_column(col, justify="right" if col != "channel" else "left")
-    for k, v in d["channel_bounds"].items():
-        t.add_row(k, f"{v:.3g}", f"{d['sampled_errors'][k]:.3g}", f"{d['above_errors'][k]:.3g}")
-    c.print(t)
-    c.print(f"0 ≤ ω ≤ {d['omega_max']:g} rad/s, tol {d['tol']:g}; right-half-plane poles: model {d['rhp_model']}, "
-            f"exact {d['rhp_exact']}; status {d['status']}: {d['message']}")
+    rows = [[k, f"{v:.3g}", f"{d['sampled_errors'][k]:.3g}", f"{d['above_errors'][k]:.3g}"]
+            for k, v in d["channel_bounds"].items()]
+    click.echo(table(rows, ["channel", "certified bound", "sampled error", "error above ω_max (sampled)"],
+                     title=f"Certified rational model — v_x = {d['vx']:g} m/s, {loop}, order {d['order']} "
+                           f"({d['method']})"))
+    click.echo(paragraph(f"0 ≤ ω ≤ {d['omega_max']:g} rad/s, tol {d['tol']:g}; right-half-plane poles: model "
+                         f"{d['rhp_model']}, exact {d['rhp_exact']}; status {d['status']}: {d['message']}"))

@@ -51,20 +51,18 @@ def tire_import_cmd(file, load, friction, carcass, vx, out, as_json):
 
 
 def _print(d):
-    from rich.console import Console
-    from rich.table import Table
+    from ._shared import table
 
     f, m = d["from_file"], d["model"]
-    t = Table(title=f"{d['file']} ({d['format']}) at F_z = {d['load']:g} N per tire", show_header=False)
-    t.add_row("cornering stiffness K (per tire)", f"{f['cornering_stiffness_per_tire']:.6g} N/rad")
-    t.add_row("peak friction μ_y", f"{f['peak_mu']:.6g}")
-    t.add_row("relaxation length σ_α", f"{f['relaxation_length']:.6g} m")
-    t.add_row("contact length 2a", f"{f['contact_length']:.6g} m")
-    t.add_row("peak slip angle α_peak", f"{d['fit']['alpha_peak_deg']:.4g}°")
-    t.add_row("→ sigma0", f"{m['sigma0']:.6g} 1/m")
-    t.add_row("→ L", f"{m['L']:.6g} m")
-    t.add_row("→ phi", f"{m['phi']:.6g} ({m['carcass']} carcass)")
-    t.add_row("→ mu", str(m["mu"]))
-    t.add_row("model relaxation length", f"{m['relaxation_length']:.6g} m")
-    t.add_row("fit", d["fit"]["message"])
-    Console().print(t)
+    rows = [["cornering stiffness K (per tire)", f"{f['cornering_stiffness_per_tire']:.6g} N/rad"],
+            ["peak friction μ_y", f"{f['peak_mu']:.6g}"],
+            ["relaxation length σ_α", f"{f['relaxation_length']:.6g} m"],
+            ["contact length 2a", f"{f['contact_length']:.6g} m"],
+            ["peak slip angle α_peak", f"{d['fit']['alpha_peak_deg']:.4g}°"],
+            ["→ sigma0", f"{m['sigma0']:.6g} 1/m"],
+            ["→ L", f"{m['L']:.6g} m"],
+            ["→ phi", f"{m['phi']:.6g} ({m['carcass']} carcass)"],
+            ["→ mu", str(m["mu"])],
+            ["model relaxation length", f"{m['relaxation_length']:.6g} m"],
+            ["fit", d["fit"]["message"]]]
+    click.echo(table(rows, title=f"{d['file']} ({d['format']}) at F_z = {d['load']:g} N per tire", align="ll"))
