@@ -7,9 +7,10 @@ package with the same commands). Rows:
 * ``--help``: ``singletrack --help`` (the start of every command: what the CLI imports);
 * ``frequency --out``: the exact frequency response of the ``paper`` preset with its figures and
   ``frequency.nc``;
-* ``observer-chart``: the cost of one more cell, ``(t(N cells) − t(1 cell)) / (N − 1)`` with
-  ``--serial`` and the controller ``--controller-poles -10 -15 --delay 0`` on both sides (the
-  per-cell figure the issue compares with the state-feedback chart's);
+* ``observer-chart``: the whole command on its default grid (72 cells) with ``--serial`` and the
+  controller ``--controller-poles -10 -15 --delay 0`` on both sides (the cost per cell, old route
+  against new, is ``benchmarks/bench_observer_chart.py``: in process, where it is not lost in the
+  start of a process);
 * ``phase.json``: the size of the default ``singletrack phase --out DIR`` JSON file [MB] (no timing).
 """
 
@@ -49,14 +50,12 @@ def run(quick: bool = False) -> list[dict]:
         rows.append({"case": "singletrack frequency --out DIR",
                      "wall_s": _median(lambda: _cli("frequency", "--out", str(out)), 2 if quick else 3),
                      "note": "paper preset, figures and frequency.nc"})
-        n_vx, n_y = (6, 3) if quick else (12, 6)   # the full grid is the command's default size (72 cells)
+        # the whole default command (72 cells): the per-cell cost is below a process start's noise; it
+        # is timed in process, old route against new, by benchmarks/bench_observer_chart.py
         common = ["observer-chart", "--serial", "--controller-poles", "-10", "-15", "--delay", "0"]
-        one = _median(lambda: _cli(*common, "--vx", "20:20:1", "--y", "20:20:1", "--out", str(tmp / "oc1")), 2)
-        many = _median(lambda: _cli(*common, "--vx", f"5:50:{n_vx}", "--y", f"10:100:{n_y}",
-                                    "--out", str(tmp / "ocn")), 2)
-        n = n_vx * n_y
-        rows.append({"case": "observer-chart, one more cell", "wall_s": (many - one) / (n - 1),
-                     "note": f"({many:.2f} s for {n} cells − {one:.2f} s for 1) / {n - 1}, --serial"})
+        rows.append({"case": "observer-chart --out DIR (default grid, 72 cells)",
+                     "wall_s": _median(lambda: _cli(*common, "--out", str(tmp / "oc")), 1 if quick else 2),
+                     "note": "--serial, poles -10 -15, no delay (ms per cell: benchmarks observer_chart)"})
         _cli("phase", "--out", str(tmp / "phase"), check=False)
         p = tmp / "phase" / "phase.json"
         size = p.stat().st_size / 1e6 if p.exists() else float("nan")
