@@ -51,13 +51,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import check_delay, check_gain
-from ..control.observer import ObserverDesign, output_split
 from ..errors import ConfigError
 from ..linearization import linearize
 from ..model import SingleTrack
 from ..params import Params
 from ..protocol import ATTR_VERSION, GriddedResult, json_attr, open_dataset, read_json_attr
 from ..spectra.characteristic import transfer_function
+from ..spectra.observed import observed_loop
 from ..spectra.variants import tire_variant, variant_transfer_function
 from ..steady import Equilibrium
 from ..version import __version__
@@ -171,37 +171,19 @@ def _outputs(lin, s, X, F) -> dict[str, np.ndarray]:
 
 
 def _observed_response(lin, s, H, ob) -> dict[str, np.ndarray]:
-    """The responses of the observer-based loop (module docstring), H the per-axle tire transfer functions."""
-    if not isinstance(ob, ObserverDesign):
-        raise ConfigError("observer", type(ob).__name__, "a singletrack.control.observer.ObserverDesign")
-    if lin.gain is None:
-        raise ConfigError("observer", list(ob.outputs), "an observer together with a controller gain",
-                          "An observer feeds its estimate to the state-feedback gain F: give [controller] "
-                          "gain or poles (or --gain / --poles).")
-    n = s.size
-    z = np.exp(-s * lin.delay) if lin.delayed else np.ones_like(s)
-    K = z[:, None, None] * lin.gain[None]                                        # (n, 2, 2)
-    CX, CF = output_split(ob.outputs, lin.model.params.vehicle.m)
-    Ao, Bo = ob.A - ob.L @ ob.C, ob.B - ob.L @ ob.D
-    Hd = np.zeros((n, 2, 2), dtype=complex)
+    """The responses of the observer-based loop (module docstring), H the per-axle tire transfer functions.
+
+    The matrix is the one whose determinant the observer loop's spectrum zeroes
+    (`singletrack.spectra.observed.ObservedLoop.system_matrix`), with each force row divided by D_i.
+    """
+    loop = observed_loop(lin, ob)                      # the checks of an observer and its gain
+    one = np.ones_like(s)
+    M, c = loop.system_matrix(s, (one, one), H)
+    Hd = np.zeros((s.size, 2, 2), dtype=complex)
     Hd[:, 0, 0], Hd[:, 1, 1] = H
-    eye = np.eye(2)
-    M = np.zeros((n, 6, 6), dtype=complex)
-    M[:, 0:2, 0:2] = s[:, None, None] * eye - lin.A1
-    M[:, 0:2, 2:4] = -lin.G1
-    M[:, 2:4, 0:2] = -Hd @ lin.A2
-    M[:, 2:4, 2:4] = eye
-    M[:, 2:4, 4:6] = -Hd @ lin.G2 @ K
-    M[:, 4:6, 0:2] = -ob.L @ CX
-    M[:, 4:6, 2:4] = -ob.L @ CF
-    M[:, 4:6, 4:6] = s[:, None, None] * eye - Ao - Bo @ K
-    rhs = np.zeros((n, 6, 2), dtype=complex)
+    rhs = np.zeros((s.size, 6, 2), dtype=complex)
     rhs[:, 2:4, :] = Hd @ lin.G2
-    rhs[:, 4:6, :] = Bo
-    # the forces in units of C̃ (column × C̃_i, row ÷ C̃_i), as the characteristic function balances them
-    c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
-    M[:, :, 2:4] *= c
-    M[:, 2:4, :] /= c[:, None]
+    rhs[:, 4:6, :] = ob.B - ob.L @ ob.D
     rhs[:, 2:4, :] /= c[:, None]
     with np.errstate(all="ignore"):
         sol = np.linalg.solve(M, rhs)                                            # (n, 6, 2 inputs)

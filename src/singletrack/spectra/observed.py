@@ -158,16 +158,28 @@ class ObservedLoop:
 
     # --- route 2 --------------------------------------------------------------------------
 
-    def chi(self, s, z=None):
-        r"""The entire characteristic function :math:`\det\mathcal M(s)` (module docstring).
+    def system_matrix(self, s, D, H, z=None):
+        r"""The matrix :math:`\mathcal M(s)` (module docstring) at the points ``s``, forces balanced by C̃.
 
-        ``z`` replaces the delay factor :math:`e^{-s\delta_U}` (the delay polynomial).
+        Parameters
+        ----------
+        s : ndarray (n,) complex
+        D, H : sequences of two arrays (n,)
+            Per axle, the force's coefficient on the diagonal and the slip's gain: ``D_i`` and
+            :math:`\hat H_i` for the entire function (:meth:`chi`), or 1 and the tire's transfer
+            function :math:`\hat H_i/D_i` for the response (``response.frequency``).
+        z : array (n,) complex, optional
+            The delay factor (default :math:`e^{-s\delta_U}`).
+
+        Returns
+        -------
+        M : ndarray (n, 6, 6) complex
+            Unknowns :math:`(\delta X, \delta F/\tilde C, \hat x)`: the force columns are
+            multiplied and their rows divided by :math:`\tilde C_i` (the determinant is unchanged).
+        c : ndarray (2,)
+            The balancing :math:`|\tilde C_i|` (1 where it is 0 or not finite).
         """
         lin, ob = self.lin, self.observer
-        s = np.asarray(s, dtype=complex)
-        shape = s.shape
-        s = s.ravel()
-        (D1, _, H1), (D2, _, H2) = (axle_terms(ax, s) for ax in lin.axles)
         if z is None:
             z = np.exp(-s * lin.delay) if self.delayed else np.ones_like(s)
         z = np.broadcast_to(np.asarray(z, dtype=complex), s.shape)
@@ -181,19 +193,31 @@ class ObservedLoop:
         M[:, 0:2, 0:2] = s[:, None, None] * eye - lin.A1
         M[:, 0:2, 2:4] = -lin.G1
         Hd = np.zeros(s.shape + (2, 2), dtype=complex)
-        Hd[:, 0, 0], Hd[:, 1, 1] = H1, H2
+        Hd[:, 0, 0], Hd[:, 1, 1] = H
         M[:, 2:4, 0:2] = -Hd @ lin.A2
-        M[:, 2, 2], M[:, 3, 3] = D1, D2
+        M[:, 2, 2], M[:, 3, 3] = D
         K = z[:, None, None] * F
         M[:, 2:4, 4:6] = -Hd @ lin.G2 @ K
         M[:, 4:6, 0:2] = -L @ CX
         M[:, 4:6, 2:4] = -L @ CF
         M[:, 4:6, 4:6] = s[:, None, None] * eye - Ao - Bo @ K
         # balance the force unknowns by C̃ (column × C̃_i, row ÷ C̃_i: the determinant is unchanged)
-        for i, ax in enumerate(lin.axles):
-            c = abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0
-            M[:, :, 2 + i] *= c
-            M[:, 2 + i, :] /= c
+        c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
+        for i in range(2):
+            M[:, :, 2 + i] *= c[i]
+            M[:, 2 + i, :] /= c[i]
+        return M, c
+
+    def chi(self, s, z=None):
+        r"""The entire characteristic function :math:`\det\mathcal M(s)` (module docstring).
+
+        ``z`` replaces the delay factor :math:`e^{-s\delta_U}` (the delay polynomial).
+        """
+        s = np.asarray(s, dtype=complex)
+        shape = s.shape
+        s = s.ravel()
+        (D1, _, H1), (D2, _, H2) = (axle_terms(ax, s) for ax in self.lin.axles)
+        M, _ = self.system_matrix(s, (D1, D2), (H1, H2), z)
         return np.linalg.det(M).reshape(shape)
 
     def certificate_function(self, sigma: float, scale: float):
