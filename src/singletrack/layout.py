@@ -133,10 +133,16 @@ CT_HOLD = 10      #: 1.0 uses the held X0 before δ_U, 0.0 zero feedback (delay_
 CT_SAT = 11       #: saturation |δ_i| ≤ value [rad]; 0.0 none
 CT_BETA0 = 12     #: initial state β0 [rad] (held before δ_U)
 CT_R0 = 13        #: initial state r0 [rad/s]
-CT_OBS = 16       #: 1.0: output feedback, the feedback uses the estimate below instead of X(t − δ_U)
+CT_OBS = 16       #: OBS_ESTIMATE: the feedback uses the estimate below instead of X(t − δ_U); OBS_COMMAND: the command
 CT_XHAT_BETA = 17  #: delayed estimate β̂ [rad] (absolute), set by the driver at each sensor sample
 CT_XHAT_R = 18     #: delayed estimate r̂ [rad/s] (absolute)
-CT_XHAT_USE = 19   #: 1.0 the estimate acts, 0.0 no feedback yet (before δ_U with delay_initial "zero")
+CT_XHAT_USE = 19   #: 1.0 the estimate (or command) acts, 0.0 no feedback yet (before δ_U, delay_initial "zero")
+#: CT_OBS of an observer: F (x̂ − X*) is fed back
+OBS_ESTIMATE = 1.0
+#: CT_OBS of a dynamic controller: the driver sets its delayed command δU itself in the two slots below
+OBS_COMMAND = 2.0
+CT_CMD_DELTA1 = CT_XHAT_BETA  #: the command δU₁ [rad] of a dynamic controller (the estimate's slot)
+CT_CMD_DELTA2 = CT_XHAT_R     #: the command δU₂ [rad]
 
 # ------------------------------------------------------------------------------------------
 # bounds and delay history

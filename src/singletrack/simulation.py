@@ -65,10 +65,16 @@ from . import layout
 from .callbacks import release_callables
 from .checks import check_key, check_number, check_samples
 from .config import Config, default_sections, load_config, params_to_dict
-from .control.laws import Constant, SteeringProfile, as_profile, control_spec, profile_from_config
+from .control.laws import Constant, StateFeedback, SteeringProfile, as_profile, control_spec, profile_from_config
 from .control.observer import ObserverDesign
 from .control.resolve import Loop, resolve_loop, resolve_observer
-from .control.sampled import ObserverLoop, fill_columns, sampled_observer
+from .control.sampled import (
+    ControllerLoop,
+    ObserverLoop,
+    fill_columns,
+    sampled_controller,
+    sampled_observer,
+)
 from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
 from .params import DEFAULT_PRESET, Params
@@ -270,10 +276,13 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         samples on a uniform ξ grid (cubic spline), or callables z(ξ).
     inputs : SteeringProfile, callable f(t) -> (δ1, δ2), pair of numbers or [input]-like dict
         Open-loop steering U_ol(t) [rad]; with a constant profile it is U*.
-    controller : StateFeedback, optional
+    controller : StateFeedback, LTIController or control.StateSpace, optional
         Or give ``gain`` (2×2) or ``poles`` (two reduced closed-loop poles [1/s], designed
         with :func:`singletrack.control.synthesis.design`) with ``delay`` [s] and ``delay_initial``
-        (``eq:controlLwX``; resolved by :func:`singletrack.control.resolve.resolve_loop`).
+        (``eq:controlLwX``; resolved by :func:`singletrack.control.resolve.resolve_loop`). A dynamic
+        output-feedback controller δU = K(s) δy (`singletrack.control.lti`; the config's
+        ``[controller] statespace``) runs as a digital controller at the output interval
+        (`singletrack.control.sampled.SampledController`), delayed by ``delay``.
     saturation : float, optional
         Steering limit |δ_i| ≤ saturation [rad].
     x_star : (beta*, r*), optional
@@ -665,8 +674,11 @@ def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=No
         loop = None
         if obs is not None:  # output feedback: one sensor period at a time (control.sampled)
             try:
-                loop = ObserverLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay,
-                                    prob.feedback.delay_initial == "hold", prob.kernel.bounds)
+                if obs.get("kind") == "controller":
+                    loop = ControllerLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay)
+                else:
+                    loop = ObserverLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay,
+                                        prob.feedback.delay_initial == "hold", prob.kernel.bounds)
             except BaseException:
                 stepper.close()
                 raise
@@ -690,7 +702,7 @@ class _Prepared:
     ev_t: np.ndarray
     ev_f: np.ndarray
     observer: dict | None
-    sampler: ObserverLoop | None
+    sampler: ObserverLoop | ControllerLoop | None
     resolved: dict
     secs: dict
     ids: list = field(default_factory=list)
@@ -1325,8 +1337,13 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
         xs = np.asarray(eq.X, dtype=float)
     else:
         xs = np.zeros(2)  # F̂ is odd: X* = 0 is the equilibrium of U* = 0
-    loop = resolve_loop(sc, model, feedback=controller, gain=gain, poles=poles, delay=delay,
-                        delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star)
+    dyn = None if controller is None or isinstance(controller, StateFeedback) else controller
+    loop = resolve_loop(sc, model, feedback=None if dyn is not None else controller, gain=gain, poles=poles,
+                        delay=delay, delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star,
+                        controller=dyn, dynamic=True)
+    if loop.dynamic is not None and loop.delay_initial == "hold":
+        raise ConfigError("controller.delay_initial", "hold", "'zero' with a dynamic controller",
+                          "Its command starts from x_K = 0 and acts once its first sample is taken.")
     profile.check_run(t_end, loop.saturation)  # maneuver profiles: horizon and saturation
     if loop.feedback is not None:
         xs = loop.feedback.x_star
@@ -1381,10 +1398,11 @@ MAX_HISTORY = 2e7
 def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> Grid:
     """The scheme's grid (validated before any step), with the driver's lattice step count.
 
-    ``period``: the observer's sensor period T [s] (output feedback). The sensors are read on
-    the lattice, so when the scheme's automatic step h does not divide T, the step is chosen
-    again as ``dt = T / ceil(T / h)`` (≤ h: never coarser than the scheme asked for); a given
-    ``simulation.dt`` is kept (the observer then says which steps fit).
+    ``period``: the sensor period T [s] of a sampled loop (an observer, a dynamic controller).
+    The sensors are read on the lattice, so when the scheme's automatic step h does not divide
+    T, the step is chosen again as ``dt = T / ceil(T / h)`` (≤ h: never coarser than the scheme
+    asked for); a given ``simulation.dt`` is kept (the observer then says which steps fit). The
+    grid's ``info["sample_period"]`` tells the scheme that its input jumps at every t_k.
 
     Raises
     ------
@@ -1401,6 +1419,12 @@ def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> G
         q = period / grid.dt
         if abs(q - round(q)) > 1e-6 or round(q) < 1:
             grid = req.scheme.grid(prob, period / math.ceil(q * (1 - 1e-12)), req.nxi, req.rtol)
+            if grid.info.get("fixed_dt") is not None:
+                # the driver aligned the lattice with the sensors; the user fixed no step: a scheme
+                # with its own step control keeps it
+                grid = replace(grid, info={**grid.info, "fixed_dt": None, "set_by": "sensor period"})
+    if period is not None:  # the fed-back value jumps at every sample (a scheme may track the jumps)
+        grid = replace(grid, info={**grid.info, "sample_period": float(period)})
     grid = replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
     work = float(grid.nsteps) * (2.0 + sum(grid.cells))
     history = prob.delay / grid.dt if prob.feedback is not None else 0.0
@@ -1425,6 +1449,12 @@ def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> G
 def _observer_of(model, req: _Request, secs, observer):
     """The observer of a run (``simulate(observer=...)`` or the ``[observer]`` table), or None."""
 
+    if req.loop.dynamic is not None:
+        if isinstance(observer, ObserverDesign):
+            raise ConfigError("observer", list(observer.outputs), "no observer with a dynamic controller",
+                              "A dynamic controller reads the outputs itself: give one or the other.")
+        return {"sampled": sampled_controller(req.loop.dynamic, model=model, output_dt=req.output_dt,
+                                              x_star=req.x_star), "kind": "controller"}
     if observer is False:
         return None
     u_star = req.profile.value(0.0) if isinstance(req.profile, Constant) else np.zeros(2)
@@ -1537,8 +1567,9 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
     t = rec.t[:n]
     v = rec.rows[:n]
 
-    so = None if obs is None else obs["sampled"]
-    fill_columns(v, t, so, *(obs["run"][:2] if obs is not None and "run" in obs else (None, None)))
+    dyn = obs is not None and obs.get("kind") == "controller"
+    so = None if obs is None or dyn else obs["sampled"]
+    fill_columns(v, t, so, *(obs["run"][:2] if so is not None and "run" in obs else (None, None)))
     code, msg = _message(rec, prob.t_end, t[-1] if n else None, event)
     # never report success with non-finite output
     if code >= 0 and not np.all(np.isfinite(v)):
@@ -1556,7 +1587,11 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
                 "bound_r": float(bounds[layout.BOUND_R]), "bound_z": float(bounds[layout.BOUND_Z])})
     resolved = dict(resolved)
     resolved["simulation"] = sim
-    if controller is not None:
+    if dyn:
+        resolved["controller"] = {"statespace": obs["sampled"].describe(), "delay": controller.delay,
+                                  "delay_initial": controller.delay_initial,
+                                  "saturation": "none" if sat is None else sat}
+    elif controller is not None:
         resolved["controller"] = {"gain": controller.gain.tolist(), "delay": controller.delay,
                                   "delay_initial": controller.delay_initial,
                                   "saturation": "none" if sat is None else sat}
@@ -1571,7 +1606,7 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
              "wall_time_s": wall}
     if event is not None:
         stats["stop"] = {"rule": event.name, "index": event.index, "t": event.t}
-    if obs is not None:
+    if obs is not None and not dyn:
         resolved["observer"] = obs["sampled"].describe()
     return SimulationResult(
         t=t, X=v[:, layout.REC_X], U=v[:, layout.REC_U], Fy=v[:, layout.REC_FY], alpha=v[:, layout.REC_ALPHA],

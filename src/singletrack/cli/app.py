@@ -232,7 +232,7 @@ def loop_options(f=None, *, saturation: bool = False):
 
 
 def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False, gain=None, poles=None,
-                 delay=None, saturation=None, equilibrium=None):
+                 delay=None, saturation=None, equilibrium=None, dynamic: bool = False):
     """The loop of a command from its loop options and the config's ``[controller]``.
 
     Parameters
@@ -241,6 +241,10 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
         Without ``--open-loop``, ``--closed-loop``, ``--gain`` or ``--poles``: ``"config"`` runs the
         config's controller when it has a gain or poles (linearizations, handling tests), ``"open"``
         runs without feedback (sweeps over states and parameters: chart, phase, basin).
+    dynamic : bool
+        Whether the command takes a dynamic controller (``[controller] statespace``: spectrum,
+        frequency, simulate); otherwise such a controller in the config is refused where it
+        would act.
 
     Returns
     -------
@@ -265,7 +269,7 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
         raise ConfigError("/".join(chosen), " ".join(chosen), "at most one of --open-loop, --closed-loop, "
                           "--gain F11 F12 F21 F22, --poles P1 P2")
     sec = cfg["controller"]
-    has_controller = "gain" in sec or "poles" in sec
+    has_controller = "gain" in sec or "poles" in sec or "statespace" in sec
     if closed_loop and not has_controller:
         raise ConfigError("controller.gain", None, "a [controller] gain or poles for --closed-loop",
                           "Set it with --set 'controller.gain=[[F11, F12], [F21, F22]]' (or controller.poles), "
@@ -277,21 +281,22 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
     if default == "open" and not chosen:
         open_loop = True
     loop = resolve_loop(sec, model, open_loop=open_loop, gain=F, poles=P, delay=d, equilibrium=equilibrium,
-                        saturation=saturation)
+                        saturation=saturation, dynamic=dynamic)
     if d is not None and d > 0 and not loop.closed:
         raise ConfigError("--delay", delay, "0 in open loop (the delay acts through the feedback)",
                           "Give --closed-loop, --gain or --poles (or a [controller] gain in the config).")
     if not loop.closed:  # the config's saturation belongs to its controller: in open loop only the option's
         return Loop.of(None, 0.0, saturation, "open loop")
     source = {"gain": "--gain", "poles": "--poles"}.get(loop.source, loop.source)
-    return Loop(loop.feedback, loop.saturation, source, loop.u_star)
+    return Loop(loop.feedback, loop.saturation, source, loop.u_star, dynamic=loop.dynamic)
 
 
 #: where a loop's gain came from (``Loop.source``) → the words of the report
 _SOURCES = {"controller.gain": "the config's controller", "controller.poles": "the config's controller (poles)",
             "--gain": "the gain of --gain", "--poles": "the gain placing the poles of --poles",
             "gain": "the given gain", "poles": "the given poles", "feedback": "the given feedback",
-            "design": "the designed gain"}
+            "design": "the designed gain", "controller.statespace": "the config's dynamic controller",
+            "controller": "the given dynamic controller"}
 
 
 def loop_text(loop, observer=None) -> str:
@@ -311,9 +316,14 @@ def loop_text(loop, observer=None) -> str:
     d = loop.describe()
     if d["loop"] == "open":
         return "open loop" + ("" if d["saturation"] is None else f" (steering limit {d['saturation']:.4g} rad)")
-    F = d["gain"]
-    gain = "[" + ",".join("[" + ",".join(f"{v + 0.0:.4g}" for v in row) + "]" for row in F) + "]"
-    parts = [f"F = {gain}", f"δ_U = {d['delay']:.4g} s"]
+    if "controller" in d:
+        k = d["controller"]
+        parts = [f"K(s) of order {k['order']} from {', '.join(k['inputs'])} to {', '.join(k['outputs'])}"]
+    else:
+        F = d["gain"]
+        gain = "[" + ",".join("[" + ",".join(f"{v + 0.0:.4g}" for v in row) + "]" for row in F) + "]"
+        parts = [f"F = {gain}"]
+    parts.append(f"δ_U = {d['delay']:.4g} s")
     if d["saturation"] is not None:
         parts.append(f"|δ| ≤ {d['saturation']:.4g} rad")
     if observer is not None:

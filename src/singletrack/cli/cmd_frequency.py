@@ -75,6 +75,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     from ..model import SingleTrack
     from ..response.frequency import default_omega, frequency_response
     from ..response.metrics import frequency_metrics
+    from ..spectra.dynamic import dynamic_loop
     from .app import command_loop, loop_report
 
     model = SingleTrack(cfg.params)
@@ -82,20 +83,27 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
     lp = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
-                      poles=poles, delay=delay, equilibrium=eq)
-    lp = Loop.of(lp.gain, lp.delay, None, lp.source)  # a linearization: no saturation acts
-    ob = None if no_observer else resolve_observer(cfg["observer"], model, lp.gain, open_loop=open_loop,
-                                                   equilibrium=eq)
+                      poles=poles, delay=delay, equilibrium=eq, dynamic=True)
+    K = lp.dynamic
+    # a linearization: no saturation acts
+    lp = Loop.of(lp.gain, lp.delay, None, lp.source) if K is None else Loop.of_controller(K, lp.delay, None,
+                                                                                           lp.source)
+    ob = None if no_observer or K is not None else resolve_observer(cfg["observer"], model, lp.gain,
+                                                                    open_loop=open_loop, equilibrium=eq)
     if omega is None:   # the band starts two decades below the slowest pole of the (reduced, delay-free) loop
-        lam = np.linalg.eigvals(linearize(model, eq, gain=lp.gain, delay=lp.delay).reduced_matrix())
+        if K is None:
+            lam = np.linalg.eigvals(linearize(model, eq, gain=lp.gain, delay=lp.delay).reduced_matrix())
+        else:
+            lam = dynamic_loop(linearize(model, eq), K).reduced_eigenvalues()
         w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
     else:
         w = omega
-    fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob)
+    fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob,
+                            controller=K)
     ratio = cfg.params.vehicle.steering_ratio
-    met = {"full": frequency_metrics(fr.linearization, steering_ratio=ratio, f_max=SEARCH_MAX_HZ, observer=ob),
-           "reduced": frequency_metrics(fr.linearization, reduced=True, steering_ratio=ratio, f_max=SEARCH_MAX_HZ,
-                                        observer=ob)}
+    kw = {"steering_ratio": ratio, "f_max": SEARCH_MAX_HZ, "observer": ob, "controller": K}
+    met = {"full": frequency_metrics(fr.linearization, **kw),
+           "reduced": frequency_metrics(fr.linearization, reduced=True, **kw)}
     out = fr.to_dict()
     out.update(loop_report(lp, ob))
     if ob is not None:

@@ -2,7 +2,8 @@
 
 The loop is taken, in this order, from ``--open-loop``; ``--gain F11 F12 F21 F22`` (row-major);
 ``--poles P1 P2`` (pole placement on the reduced pair, ``sect:Controllllll``); the config's
-``[controller]`` ``gain`` or ``poles``; else open loop. The input delay is ``--delay`` or the
+``[controller]`` ``gain``, ``poles`` or ``statespace`` (a dynamic controller δU = K(s) δy,
+:mod:`singletrack.spectra.dynamic`); else open loop. The input delay is ``--delay`` or the
 config's ``controller.delay`` (closed loop only). Registered on :data:`singletrack.cli.main`.
 """
 
@@ -29,13 +30,16 @@ from .app import (
 __all__ = ["spectrum_cmd", "spectrum_dict", "linear_loop"]
 
 
-def linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False):
+def linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False, dynamic=False):
     """The loop of a linearization's loop options: :func:`~singletrack.cli.app.command_loop`, by
-    default the config's controller, without its saturation (which does not act on a linearization)."""
+    default the config's controller, without its saturation (which does not act on a linearization);
+    ``dynamic`` takes a ``[controller] statespace`` (else it is refused)."""
     from ..control.resolve import Loop
 
     loop = command_loop(cfg, model, default="config", open_loop=open_loop, closed_loop=closed_loop, gain=gain,
-                        poles=poles, delay=delay, equilibrium=eq)
+                        poles=poles, delay=delay, equilibrium=eq, dynamic=dynamic)
+    if loop.dynamic is not None:
+        return Loop.of_controller(loop.dynamic, loop.delay, None, loop.source)
     return Loop.of(loop.gain, loop.delay, None, loop.source)
 
 
@@ -66,16 +70,18 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
     eq = zero_equilibrium(model) if eq is None else eq
     if not eq.success:
         raise ConfigError("equilibrium", eq.message, "a converged equilibrium (change the operating point)")
-    lp = linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop)
+    lp = linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop, dynamic=True)
     F, d, source = lp.gain, lp.delay, lp.source
     tol = float(cfg["chart"]["tolerance"]) if tol is None else tol
     if not (math.isfinite(tol) and tol > 0):
         raise ConfigError("--tolerance", tol, "a finite number > 0 [1/s]")
-    ob = None if no_observer else resolve_observer(cfg["observer"], model, F, open_loop=open_loop, equilibrium=eq)
-    sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False, observer=ob)
+    K = lp.dynamic
+    ob = None if no_observer or K is not None else resolve_observer(cfg["observer"], model, F, open_loop=open_loop,
+                                                                    equilibrium=eq)
+    sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False, observer=ob, controller=K)
     out = sp.to_dict()
     out.update({
-        "loop": "open" if F is None else "closed",
+        "loop": "closed" if lp.closed else "open",
         "gain_source": source,
         "equilibrium": eq.to_dict(),
         "tau_z": model.tau_z,
@@ -83,10 +89,10 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
     })
     out.update({k: v for k, v in loop_report(lp, ob).items() if k not in ("gain", "delay")})
     if want_margin:
-        if F is None:
+        if not lp.closed:
             raise ConfigError("--delay-margin", True, "a closed loop (give --gain or --poles)",
                               "The delay margin is a property of the feedback loop.")
-        dm = delay_margin(model, eq, gain=F, tol=tol, observer=ob)
+        dm = delay_margin(model, eq, gain=F, tol=tol, observer=ob, controller=K)
         out["delay_margin"] = dm.delay_margin if math.isfinite(dm.delay_margin) else None
         out["delay_margin_detail"] = dm.to_dict()
     return out, sp
@@ -126,10 +132,11 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
         from ..plotting.spectrum import plot_spectrum
         from ..spectra import spectrum
 
-        ob = None if no_observer else resolve_observer(cfg["observer"], model, sp.gain, open_loop=open_loop,
-                                                       equilibrium=eq)
+        K = linear_loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop, dynamic=True).dynamic
+        ob = None if no_observer or K is not None else resolve_observer(cfg["observer"], model, sp.gain,
+                                                                        open_loop=open_loop, equilibrium=eq)
         wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
-                        throw=False, observer=ob)
+                        throw=False, observer=ob, controller=K)
         fig = plot_spectrum(wide, highlight=count)
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,7 @@ import numpy as np
 import tomllib
 
 from ..checks import check_samples, range_of
+from ..control.lti import load_controller
 from ..errors import ConfigError
 from ..params import PRESET_SECTIONS, PRESETS, Params, TireParams, VehicleParams
 from ..tire.loads import STANDARD_GRAVITY, static_loads
@@ -200,10 +201,11 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
             raise ConfigError(sec, t, f"a table [{sec}]")
         _check_unknown(t, SCHEMA[sec], sec)
         inherited = dict(base.get(sec, {}))
-        if sec == "controller" and ("gain" in t or "poles" in t):
+        if sec == "controller" and ("gain" in t or "poles" in t or "statespace" in t):
             # the user's choice of feedback replaces the preset's, instead of clashing with it
             inherited.pop("gain", None)
             inherited.pop("poles", None)
+            inherited.pop("statespace", None)
         merged[sec] = {**defaults.get(sec, {}), **inherited, **t}
 
     # tires: preset.tire.<axle> <- user.tire (shared keys) <- user.tire.<axle>
@@ -240,6 +242,16 @@ def load_config(path: str | Path | None = None, *, preset: str | None = None, ov
     if "gain" in c and "poles" in c:
         raise ConfigError("controller.poles", merged["controller"]["poles"],
                           "either `gain` or `poles`, not both", "Remove one of the two keys.")
+    if "statespace" in c:
+        if "gain" in c or "poles" in c:
+            other = "gain" if "gain" in c else "poles"
+            raise ConfigError("controller.statespace", c["statespace"], f"either `statespace` or `{other}`, not both",
+                              "A dynamic controller replaces the state-feedback gain: remove one of the two keys.")
+        ss = Path(c["statespace"]).expanduser()
+        if not ss.is_absolute() and source:
+            ss = Path(source).parent / ss
+        load_controller(ss).check_for(params.vehicle.chi)  # its checks now, with the key named
+        c["statespace"] = str(ss)
     if sections["input"]["kind"] == "csv" and "file" not in sections["input"]:
         raise ConfigError("input.file", None, 'a CSV file path when input.kind = "csv"')
     s = sections["simulation"]

@@ -361,6 +361,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                       ([[1.0, 2.0]], "big", [[1e4, 0.0], [0.0, 0.0]]), UNSET, _range_words("controller.gain")),
         "poles": Field("poles", "or: reduced closed-loop poles [p1, p2] [1/s] for pole placement", _poles,
                        ([-1.0], [1.0, -2.0]), UNSET, _range_words("controller.poles")),
+        "statespace": Field("statespace", "or: a dynamic controller δU = K(s) δy, a .npz or .mat file with A, B, C, D, "
+                            "inputs (of beta, r, ay) and outputs (of delta1, delta2), relative to the config file",
+                            _str, (3, ""), UNSET),
         "delay": _snum("controller", "delay", "input delay δ_U [s]", (-0.01,), 0.0),
         "saturation": Field("saturation", 'steering saturation |δ| ≤ value [rad], or "none"', _saturation,
                             (0.0, -1.0), "none", _range_words("controller.saturation")),

@@ -49,6 +49,7 @@ from ..layout import (
     CT_HOLD,
     CT_OBS,
     CT_ON,
+    OBS_COMMAND,
     CT_R0,
     CT_R_STAR,
     CT_SAT,
@@ -1016,7 +1017,12 @@ def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, Xcur
         x0 = 0.0
         x1 = 0.0
         use = True
-        if ctrl[CT_OBS] != 0.0:  # output feedback: the driver sets x̂(t − δ_U) per sensor sample
+        if ctrl[CT_OBS] == OBS_COMMAND:  # a dynamic controller: the driver sets its delayed command δU
+            if ctrl[CT_XHAT_USE] != 0.0:
+                out[0] += ctrl[CT_XHAT_BETA]
+                out[1] += ctrl[CT_XHAT_R]
+            use = False
+        elif ctrl[CT_OBS] != 0.0:  # output feedback: the driver sets x̂(t − δ_U) per sensor sample
             x0 = ctrl[CT_XHAT_BETA]
             x1 = ctrl[CT_XHAT_R]
             use = ctrl[CT_XHAT_USE] != 0.0

@@ -40,6 +40,7 @@ from ..errors import ConfigError
 from ..reduced import reduce, reduced_rhs
 from ..steady import equilibrium as solve_equilibrium
 from .laws import StateFeedback, feedback_law
+from .lti import LTIController, load_controller, lti_controller
 from .observer import observer_from_section
 from .synthesis import design
 
@@ -80,10 +81,18 @@ class Loop:
     saturation: float | None = None
     source: str = "open loop"
     u_star: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    dynamic: LTIController | None = None
 
     def __post_init__(self):
         if self.feedback is not None and not isinstance(self.feedback, StateFeedback):
             raise ConfigError("controller", self.feedback, "a singletrack.control.laws.StateFeedback")
+        if self.dynamic is not None:
+            if not isinstance(self.dynamic, LTIController):
+                raise ConfigError("controller.statespace", type(self.dynamic).__name__,
+                                  "a singletrack.control.lti.LTIController")
+            if self.feedback is None or np.any(self.feedback.gain != 0):
+                raise ConfigError("controller.statespace", self.dynamic.source,
+                                  "a dynamic controller whose feedback carries only the delay (a zero gain)")
         if self.saturation is not None:
             object.__setattr__(self, "saturation", check_key(self.saturation, "controller.saturation"))
         us = np.asarray(self.u_star, dtype=float)
@@ -127,8 +136,8 @@ class Loop:
 
     @property
     def gain(self) -> np.ndarray | None:
-        """The gain F (2×2) [rad per (rad, rad/s)], or None in open loop."""
-        return None if self.feedback is None else self.feedback.gain
+        """The gain F (2×2) [rad per (rad, rad/s)], or None in open loop and with a dynamic controller."""
+        return None if self.feedback is None or self.dynamic is not None else self.feedback.gain
 
     @property
     def delay(self) -> float:
@@ -149,6 +158,9 @@ class Loop:
         """The steering sat(U* + F(X − X*)) at the states X (..., 2) the feedback reads
         (:func:`~singletrack.control.laws.feedback_law`); ``u_star`` replaces the loop's U*
         (an open-loop steering U_ol)."""
+        if self.dynamic is not None:
+            raise ConfigError("controller.statespace", self.dynamic.source,
+                              "a state feedback: a dynamic controller's steering depends on its own states")
         return feedback_law(self.u_star if u_star is None else u_star, self.gain, X, self.x_star, self.saturation)
 
     def initial_input(self, u_ol, x0) -> np.ndarray:
@@ -156,6 +168,8 @@ class Loop:
         ``x0``: the law at X0 where the feedback acts at t = 0 (no delay, or ``delay_initial =
         "hold"``), else sat(U_ol(0)) (a zero feedback before δ_U), as the compiled driver applies it."""
         fb = self.feedback
+        if self.dynamic is not None:  # its command starts from x_K = 0 and reads y: at t = 0 not known here
+            return feedback_law(u_ol, None, x0, self.x_star, self.saturation)
         acts = fb is not None and (fb.delay == 0 or fb.delay_initial == "hold")
         return feedback_law(u_ol, fb.gain if acts else None, x0, self.x_star, self.saturation)
 
@@ -166,13 +180,25 @@ class Loop:
 
     def describe(self) -> dict:
         """``loop`` ("open"/"closed"), ``gain``, ``delay``, ``saturation``, ``gain_source``."""
-        return {"loop": "closed" if self.closed else "open", "gain": None if self.gain is None else self.gain.tolist(),
-                "delay": self.delay, "saturation": self.saturation, "gain_source": self.source}
+        d = {"loop": "closed" if self.closed else "open", "gain": None if self.gain is None else self.gain.tolist(),
+             "delay": self.delay, "saturation": self.saturation, "gain_source": self.source}
+        if self.dynamic is not None:
+            d["controller"] = self.dynamic.describe()
+        return d
+
+    @classmethod
+    def of_controller(cls, controller, delay: float = 0.0, saturation=None, source: str = "controller", *,
+                      x_star=None, delay_initial: str = "zero", u_star=None) -> "Loop":
+        """The loop of a dynamic controller (an LTIController or a python-control StateSpace) with delay δ_U."""
+        K = lti_controller(controller, path="controller.statespace")
+        fb = StateFeedback(gain=np.zeros((2, 2)), delay=delay, x_star=np.zeros(2) if x_star is None else x_star,
+                           delay_initial=delay_initial)
+        return cls(fb, saturation, source, np.zeros(2) if u_star is None else u_star, dynamic=K)
 
 
 def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = None, open_loop: bool = False,
                  gain=None, poles=None, delay=None, delay_initial=None, saturation=None, x_star=None,
-                 equilibrium=None, u_star=None) -> Loop:
+                 equilibrium=None, u_star=None, controller=None, dynamic: bool = False) -> Loop:
     """The steering loop from a ``[controller]`` table and explicit overrides (module docstring).
 
     Parameters
@@ -203,6 +229,11 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
         Operating point of the pole placement; default: the equilibrium of ``u_star``.
     u_star : array (2,), optional
         Operating input U* [rad] (default 0).
+    controller : LTIController or control.StateSpace, optional
+        An explicit dynamic controller (it replaces the table's gain, poles or ``statespace``).
+    dynamic : bool
+        Whether the caller's analysis takes a dynamic controller (``[controller] statespace`` or
+        ``controller``); False refuses one with a ConfigError that says where it acts.
 
     Returns
     -------
@@ -229,13 +260,30 @@ def resolve_loop(section: Mapping, model, *, feedback: StateFeedback | None = No
         if not isinstance(feedback, StateFeedback):
             raise ConfigError("controller", feedback, "a singletrack.control.laws.StateFeedback")
         return Loop(feedback, sat, "feedback", us)
-    if open_loop and (gain is not None or poles is not None):
+    if open_loop and (gain is not None or poles is not None or controller is not None):
         raise ConfigError("controller", {"open_loop": True, "gain": gain, "poles": poles},
-                          "either the open loop or a gain / poles, not both")
-    source = "gain" if gain is not None else "poles"
-    if gain is None and poles is None and not open_loop:
-        gain, poles = section.get("gain"), section.get("poles")
+                          "either the open loop or a gain / poles / controller, not both")
+    if controller is not None and (gain is not None or poles is not None):
+        raise ConfigError("controller", "a dynamic controller with a gain or poles",
+                          "either a state-feedback gain / poles or a dynamic controller, not both")
+    source = "gain" if gain is not None else "poles" if poles is not None else "controller"
+    if gain is None and poles is None and controller is None and not open_loop:
+        gain, poles, ss = section.get("gain"), section.get("poles"), section.get("statespace")
         source = "controller.gain" if gain is not None else "controller.poles"
+        if ss is not None:
+            if gain is not None or poles is not None:
+                raise ConfigError("controller.statespace", ss, "either `statespace` or `gain` / `poles`, not both")
+            controller, source = load_controller(ss), "controller.statespace"
+    if controller is not None:
+        if not dynamic:
+            raise ConfigError("controller.statespace", getattr(controller, "source", type(controller).__name__),
+                              "a state-feedback gain or poles here: a dynamic controller acts in the spectrum, "
+                              "the delay margin, the frequency response and the simulation",
+                              "Run `singletrack spectrum`, `frequency` or `simulate` with it, or give --open-loop / "
+                              "a gain for this command.")
+        K = lti_controller(controller, path="controller.statespace").check_for(model.params.vehicle.chi)
+        xs = np.zeros(2) if x_star is None else x_star
+        return Loop.of_controller(K, d, sat, source, x_star=xs, delay_initial=dinit, u_star=us)
     if gain is not None and poles is not None:
         raise ConfigError("controller.poles", poles, "either `gain` or `poles`, not both")
     if gain is None and poles is None:

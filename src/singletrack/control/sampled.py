@@ -44,7 +44,8 @@ import numpy as np
 from .. import layout
 from ..errors import ConfigError, SchemeError
 
-__all__ = ["SampledObserver", "sampled_observer", "ObserverLoop"]
+__all__ = ["SampledObserver", "sampled_observer", "ObserverLoop", "SampledController", "sampled_controller",
+           "ControllerLoop", "measure"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,18 +92,23 @@ class SampledObserver:
 
     def measure(self, row, rng) -> np.ndarray:
         """Sensor readings of one record row (absolute outputs with bias and noise)."""
-        y = np.empty(len(self.design.outputs))
-        for j, o in enumerate(self.design.outputs):
-            if o == "r":
-                y[j] = row[layout.REC_R]
-            elif o == "beta":
-                y[j] = row[layout.REC_BETA]
-            else:
-                y[j] = -(row[layout.REC_FY1] + row[layout.REC_FY2]) / self.mass
-        y += self.bias
+        y = measure(row, self.design.outputs, self.mass) + self.bias
         if np.any(self.noise > 0):
             y += self.noise * rng.standard_normal(y.size)
         return y
+
+
+def measure(row, outputs, mass: float) -> np.ndarray:
+    """The outputs (β, r, a_y = −(F_y1 + F_y2)/m) of one record row, absolute, without sensor errors."""
+    y = np.empty(len(outputs))
+    for j, o in enumerate(outputs):
+        if o == "r":
+            y[j] = row[layout.REC_R]
+        elif o == "beta":
+            y[j] = row[layout.REC_BETA]
+        else:
+            y[j] = -(row[layout.REC_FY1] + row[layout.REC_FY2]) / mass
+    return y
 
 
 def sampled_observer(design, *, model, output_dt: float, x0, x_star, u_star) -> SampledObserver:
@@ -181,7 +187,7 @@ class ObserverLoop:
         self.dev = [obs.xhat0 - obs.x_star]
         self.ts, self.ys = [], []
         self.ptr = 0
-        _write(ctrl, layout.CT_OBS, 1.0)
+        _write(ctrl, layout.CT_OBS, layout.OBS_ESTIMATE)
         self._feed()
 
     def _feed(self):
@@ -254,3 +260,130 @@ def fill_columns(rows, t, obs: SampledObserver | None, t_k, xhat):
     j = np.clip(j, 0, xhat.shape[0] - 1)
     rows[:, layout.REC_X_HAT] = xhat[j]
     rows[:, layout.REC_ERR] = xhat[j] - rows[:, layout.REC_X]
+
+
+# ------------------------------------------------------------------------------------------
+# a dynamic controller in simulation: the same sampled loop, its ZOH discretization
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SampledController:
+    r"""A dynamic controller (:class:`~singletrack.control.lti.LTIController`) run as a digital one.
+
+    At the sensor times :math:`t_k = kT` the outputs :math:`y_k` are read (no noise), the state
+    advances by the exact zero-order hold of :math:`\dot x_K = A_Kx_K + B_K(y - y^*)`,
+
+    .. math::
+
+        x_{k+1} = \Phi x_k + \Gamma(y_k - y^*), \qquad \Phi = e^{A_KT}, \quad
+        \Gamma = \int_0^T e^{A_K\tau}d\tau\,B_K,
+
+    and the command :math:`v_k = C_Kx_k + D_K(y_k - y^*)` is held from :math:`t_k + \delta_U` for
+    one period (δ_U rounded up to whole periods). The sample at :math:`t_k` is read when the
+    run reaches :math:`t_{k+1}`, so with δ_U < T the command acts from :math:`t_{k+1}` (one
+    period of computation, as an ECU's). As T → 0 the run tends to the continuous controller
+    at first order in T (``docs/controllers.md``).
+
+    Attributes
+    ----------
+    controller : LTIController
+    period : float
+        T [s] (the output interval ``simulation.output_dt``).
+    Phi, Gamma : ndarray
+    y_star : ndarray (n_y,)
+        The outputs at the equilibrium: β*, r*, a_y* = v_x r*.
+    mass : float
+    """
+
+    controller: object
+    period: float
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    y_star: np.ndarray
+    mass: float
+
+    def describe(self) -> dict:
+        d = self.controller.describe()
+        d["period"] = self.period
+        return d
+
+
+def sampled_controller(controller, *, model, output_dt: float, x_star) -> SampledController:
+    """The :class:`SampledController` of a controller for one run (period: the output interval)."""
+    from scipy.linalg import expm
+
+    K = controller
+    nk, ny = K.order, len(K.inputs)
+    T = float(output_dt)
+    M = np.zeros((nk + ny, nk + ny))
+    M[:nk, :nk] = K.A
+    M[:nk, nk:] = K.B
+    E = expm(M * T)
+    xs = np.asarray(x_star, dtype=float)
+    vx = model.params.vehicle.vx
+    ystar = np.array([{"r": xs[1], "beta": xs[0], "ay": vx * xs[1]}[o] for o in K.inputs])
+    return SampledController(controller=K, period=T, Phi=E[:nk, :nk], Gamma=E[:nk, nk:], y_star=ystar,
+                             mass=model.params.vehicle.m)
+
+
+class ControllerLoop:
+    r"""The dynamic controller's part of the driver loop: one sensor period per chunk (as :class:`ObserverLoop`).
+
+    A controller state that is not finite stops the run with the non-finite status (quantity
+    ``force``: the command it would apply); the record keeps the rows up to then.
+    """
+
+    def __init__(self, sc: SampledController, rec, ctrl, h: float, delay: float):
+        T = sc.period
+        if abs(T / h - round(T / h)) > 1e-6 or round(T / h) < 1:
+            raise SchemeError(f"the controller's sample period {T:g} s (simulation.output_dt) is not a multiple of "
+                              f"the scheme's lattice step {h:g} s. Set simulation.dt to a divisor of it.")
+        self.sc, self.rec, self.ctrl = sc, rec, ctrl
+        self.span = int(round(T / h))
+        self.tol = 1e-9 * h
+        self.dlag = int(math.ceil(delay / T - 1e-9)) if delay > 0 else 0
+        self.x = [np.zeros(sc.controller.order)]
+        self.cmd = []
+        self.ts, self.ys = [], []
+        self.ptr = 0
+        _write(ctrl, layout.CT_OBS, layout.OBS_COMMAND, layout.CT_XHAT_USE, 0.0)
+
+    def sample(self, n1: int) -> None:
+        """Between chunks (the stepper is at t_{k+1}): read the row at t_k, update, feed the delayed command."""
+        sc, rec, tol = self.sc, self.rec, self.tol
+        K = sc.controller
+        k = len(self.x) - 1
+        rows = int(rec.info[layout.OUT_COUNT])
+        tk = k * sc.period
+        while self.ptr < rows and rec.t[self.ptr] < tk - tol - 1e-12:
+            self.ptr += 1
+        # (pragma: the output events hold every t_k)
+        if self.ptr >= rows or abs(rec.t[self.ptr] - tk) > tol + 1e-12:  # pragma: no cover
+            raise RuntimeError(f"no record row at the sample time {tk:g} s")
+        y = measure(rec.rows[self.ptr], K.inputs, sc.mass)
+        dy = y - sc.y_star
+        v = K.C @ self.x[k] + K.D @ dy
+        x = sc.Phi @ self.x[k] + sc.Gamma @ dy
+        self.x.append(x)
+        self.cmd.append(v)
+        self.ts.append(tk)
+        self.ys.append(y)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+            rec.status[layout.ST_CODE] = layout.STATUS_NONFINITE
+            rec.status[layout.ST_WHAT] = layout.QTY_FORCE
+            rec.fault[layout.FAULT_TIME] = (k + 1) * sc.period
+            rec.fault[layout.FAULT_VALUE] = math.nan
+            return
+        # v_k acts from t_k + δ_U: over [t_{k+1}, t_{k+2}) the last command with t_j + δ_U ≤ t_{k+1}
+        # (v_k itself when δ_U < T: it is known at t_{k+1} only)
+        j = min(k, k + 1 - self.dlag)
+        if j >= 0:
+            c = self.cmd[j]
+            _write(self.ctrl, layout.CT_CMD_DELTA1, c[0], layout.CT_CMD_DELTA2, c[1], layout.CT_XHAT_USE, 1.0)
+
+    def result(self):
+        """``(t_k, x_K, y_k)``: the sample times [s], the controller states after each, the readings."""
+        ny = len(self.sc.controller.inputs)
+        return (np.asarray(self.ts), np.asarray(self.x[1:]).reshape(len(self.ts), -1),
+                np.asarray(self.ys).reshape(-1, ny))

@@ -57,6 +57,7 @@ from ..model import SingleTrack
 from ..params import Params
 from ..protocol import ATTR_VERSION, GriddedResult, json_attr, open_dataset, read_json_attr
 from ..spectra.characteristic import transfer_function
+from ..spectra.dynamic import dynamic_loop
 from ..spectra.observed import observed_loop
 from ..spectra.variants import tire_variant, variant_transfer_function
 from ..steady import Equilibrium
@@ -107,7 +108,8 @@ def check_omega(omega, path: str = "omega") -> np.ndarray:
     return w
 
 
-def evaluate_response(lin, s, *, reduced: bool = False, observer=None, tire="exact") -> dict[str, np.ndarray]:
+def evaluate_response(lin, s, *, reduced: bool = False, observer=None, tire="exact",
+                      controller=None) -> dict[str, np.ndarray]:
     r"""Transfer functions of every output at the Laplace variables ``s`` (module docstring).
 
     Parameters
@@ -123,6 +125,9 @@ def evaluate_response(lin, s, *, reduced: bool = False, observer=None, tire="exa
     tire : str or TireVariant
         The tire dynamics of the response when not ``reduced``: a name of
         `singletrack.spectra.variants.TIRE_VARIANTS` (``exact``, ``relaxation``, ``steady``).
+    controller : LTIController or control.StateSpace, optional
+        A dynamic output-feedback controller with the input delay ``lin.delay``
+        (`singletrack.spectra.dynamic.DynamicLoop.response`); ``lin`` is then the open loop.
 
     Returns
     -------
@@ -139,6 +144,9 @@ def evaluate_response(lin, s, *, reduced: bool = False, observer=None, tire="exa
         H = [transfer_function(ax, s) for ax in lin.axles]
     if observer is not None:
         return _observed_response(lin, s, H, observer)
+    if controller is not None:
+        X, F = dynamic_loop(lin, controller, lin.delay).response(s, H)
+        return _outputs(lin, s, X, F)
     z = np.exp(-s * lin.delay) if lin.delayed else np.zeros_like(s)
     Kx, Kd, A1, G1, G2 = lin.Kx, lin.Kd, lin.A1, lin.G1, lin.G2
     n = s.size
@@ -224,6 +232,9 @@ class FrequencyResponse(GriddedResult):
         :meth:`save` records its outputs (attribute ``observer_outputs``); a loaded result has none.
     tire : str
         The tire dynamics of ``full`` (`singletrack.spectra.variants.TIRE_VARIANTS`; default ``exact``).
+    controller : LTIController or None
+        The dynamic output-feedback controller of the loop (None: the gain, or the open loop);
+        the file records its description (attribute ``controller``), a loaded result has none.
     """
 
     omega: np.ndarray
@@ -241,11 +252,17 @@ class FrequencyResponse(GriddedResult):
     linearization: object = field(default=None, repr=False, compare=False)
     observer: object = field(default=None, repr=False, compare=False)
     tire: str = "exact"
+    controller: object = field(default=None, repr=False, compare=False)
 
     @property
     def observer_outputs(self) -> list | None:
         """The observer's measured outputs, None without an observer."""
         return None if self.observer is None else list(self.observer.outputs)
+
+    @property
+    def loop(self) -> str:
+        """``"open"``, or ``"closed"`` (a gain or a dynamic controller)."""
+        return "open" if self.gain is None and self.controller is None else "closed"
 
     @property
     def frequency(self) -> np.ndarray:
@@ -270,7 +287,7 @@ class FrequencyResponse(GriddedResult):
                               "A response read from a file has none: compute it with frequency_response().")
         w = check_omega(omega)
         return evaluate_response(self.linearization, 1j * w, reduced=reduced, observer=self.observer,
-                                 tire=self.tire)
+                                 tire=self.tire, controller=self.controller)
 
     def to_xarray(self):
         """:class:`xarray.Dataset` of complex responses over (``input``, ``omega``), ``f`` [Hz] as coordinate.
@@ -304,8 +321,9 @@ class FrequencyResponse(GriddedResult):
                    "status": int(self.status), "message": self.message, "vx": self.vx, "tau_z": self.tau_z,
                    "tire": self.tire,
                    "outputs": json_attr(list(self.outputs)),
-                   "loop": "open" if self.gain is None else "closed", "delay": self.delay,
+                   "loop": self.loop, "delay": self.delay,
                    "observer_outputs": json_attr(self.observer_outputs),
+                   "controller": json_attr(None if self.controller is None else self.controller.describe()),
                    "gain": [] if self.gain is None else np.asarray(self.gain).ravel().tolist(),
                    "equilibrium_beta": float(self.equilibrium.X[0]), "equilibrium_r": float(self.equilibrium.X[1]),
                    "equilibrium_delta1": float(self.equilibrium.U[0]),
@@ -344,8 +362,9 @@ class FrequencyResponse(GriddedResult):
             "outputs": {n: {"full": self.full[n][0], "reduced": self.reduced[n][0],
                             "steady": self.steady_full[n][0], "unit": OUTPUTS[n][0]}
                         for n in self.outputs},
-            "vx": self.vx, "tau_z": self.tau_z, "tire": self.tire, "loop": "open" if self.gain is None else "closed",
+            "vx": self.vx, "tau_z": self.tau_z, "tire": self.tire, "loop": self.loop,
             "gain": self.gain, "delay": self.delay, "observer_outputs": self.observer_outputs,
+            "controller": None if self.controller is None else self.controller.describe(),
             "equilibrium": self.equilibrium.to_dict(),
         }
         if "delta2" in self.inputs:
@@ -355,7 +374,8 @@ class FrequencyResponse(GriddedResult):
 
 
 def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: float = 0.0,
-                       outputs=("beta", "r", "ay"), observer=None, tire="exact") -> FrequencyResponse:
+                       outputs=("beta", "r", "ay"), observer=None, tire="exact",
+                       controller=None) -> FrequencyResponse:
     """Exact frequency response of the full ODE-PDE, and beside it the reduced model's (module docstring).
 
     Parameters
@@ -379,6 +399,10 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
         The tire dynamics of ``full``: ``exact`` (default, the distributed tire), ``relaxation``
         (first-order relaxation-length tire) or ``steady`` (= the reduced model), the registry
         `singletrack.spectra.variants.TIRE_VARIANTS`; ``reduced`` is always the steady tire.
+    controller : LTIController or control.StateSpace, optional
+        Any LTI output-feedback controller δU = K(s) δy with the input delay ``delay``
+        (`singletrack.spectra.dynamic`), instead of ``gain``; ``reduced`` closes it around the
+        reduced model.
 
     Returns
     -------
@@ -407,9 +431,14 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     d = check_delay(delay, "delay")
     tire = tire_variant(tire).name
     lin = linearize(model, equilibrium, gain=F, delay=d)
+    if controller is not None:
+        if F is not None or observer is not None:
+            raise ConfigError("controller", "a dynamic controller with a gain or an observer",
+                              "a dynamic controller alone (it replaces the gain and the observer)")
+        controller = dynamic_loop(lin, controller, d).controller      # its checks, once
     k = 2 if model.params.vehicle.chi == 1 else 1
     s = 1j * w
-    kw = {"observer": observer}
+    kw = {"observer": observer, "controller": controller}
     full = evaluate_response(lin, s, tire=tire, **kw)
     red = evaluate_response(lin, s, reduced=True, **kw)
     st_full = evaluate_response(lin, np.zeros(1), tire=tire, **kw)
@@ -430,7 +459,8 @@ def frequency_response(model, equilibrium=None, *, omega, gain=None, delay: floa
     return FrequencyResponse(omega=w, full=full, reduced=red, outputs=outputs, inputs=INPUTS[:k],
                              steady_full=st_full, steady_reduced=st_red, gain=F, delay=d,
                              equilibrium=lin.equilibrium, vx=model.params.vehicle.vx, tau_z=model.tau_z,
-                             status=status, message=msg, linearization=lin, observer=observer, tire=tire)
+                             status=status, message=msg, linearization=lin, observer=observer, tire=tire,
+                             controller=controller)
 
 
 def read_netcdf(path):

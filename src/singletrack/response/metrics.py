@@ -63,7 +63,7 @@ def _refine(fun, f_lo, f_hi, target=None):
 
 
 def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | None = None, f_max: float = 10.0,
-                      n: int = 4000, observer=None, tire="exact") -> dict:
+                      n: int = 4000, observer=None, tire="exact", controller=None) -> dict:
     r"""ISO 7401 frequency-response characteristics from the exact transfer functions.
 
     Parameters
@@ -86,6 +86,8 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
     observer : ObserverDesign, optional
         The loop feeds back this observer's estimate
         (:func:`~singletrack.response.frequency.evaluate_response`).
+    controller : LTIController, optional
+        A dynamic output-feedback controller with the delay ``lin.delay`` (``lin`` the open loop).
 
     Returns
     -------
@@ -104,9 +106,9 @@ def frequency_metrics(lin, *, reduced: bool = False, steering_ratio: float | Non
 
     def resp(f):
         return evaluate_response(lin, 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float)), reduced=reduced,
-                                 observer=observer, tire=tire)
+                                 observer=observer, tire=tire, controller=controller)
 
-    st = evaluate_response(lin, np.zeros(1), reduced=reduced, observer=observer, tire=tire)
+    st = evaluate_response(lin, np.zeros(1), reduced=reduced, observer=observer, tire=tire, controller=controller)
     r0, ay0, b0 = st["r"][0, 0].real, st["ay"][0, 0].real, st["beta"][0, 0].real
     f = np.geomspace(1e-3, f_max, int(n))
     R = resp(f)

@@ -119,7 +119,10 @@ class _DDEStepper(Stepper):
         if self.p.profile.kind == "step" and side == 1 and abs(t - self.p.profile.t0) <= 1e-12:
             u[:] = 0.0
         ctrl = self.p.kernel.ctrl
-        if self.F is not None:
+        if self.F is not None and ctrl[layout.CT_OBS] == layout.OBS_COMMAND:  # a dynamic controller's command
+            if ctrl[layout.CT_XHAT_USE] != 0.0:
+                u = u + ctrl[[layout.CT_CMD_DELTA1, layout.CT_CMD_DELTA2]]
+        elif self.F is not None:
             if ctrl[layout.CT_OBS] != 0.0:  # output feedback: x̂(t − δ_U), set by the driver per sensor sample
                 Xd = ctrl[[layout.CT_XHAT_BETA, layout.CT_XHAT_R]] if ctrl[layout.CT_XHAT_USE] != 0.0 else None
             elif self.delay == 0.0:
@@ -365,6 +368,14 @@ class DelayReduction(Scheme):
                     te = tb + k / ax.c
                     if 0.0 < te < problem.t_end:
                         out.append((te, layout.EV_SPLIT))
+        T = grid.info.get("sample_period")
+        if T:
+            # a sampled loop (observer, dynamic controller): the command jumps at every t_k, so z(1, t)
+            # has a kink one transit later; the solver restarts there instead of stepping over it
+            tk = np.arange(0.0, problem.t_end, T)
+            for ax in problem.model.axles:
+                te = tk + 1.0 / ax.c
+                out.extend((float(t), layout.EV_SPLIT) for t in te[te < problem.t_end])
         return out
 
     def stepper(self, problem, grid, buffers):

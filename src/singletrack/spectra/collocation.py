@@ -24,7 +24,8 @@ from .. import jitcache  # noqa: F401 - the cache check runs before this room's 
 from ..linearization import LinearizedSystem
 from .chebyshev import cheb_grid
 
-__all__ = ["chebyshev_matrix", "discrete_eigenvalues", "collocation_matrix", "axle_rows", "uniform_rows"]
+__all__ = ["chebyshev_matrix", "discrete_eigenvalues", "collocation_matrix", "axle_rows", "uniform_rows", "plant_io",
+           "delay_intervals"]
 
 #: rad/s: frequency scale of the micro-shimmy modes used to pick a resolution
 _OMEGA_EST = 60.0
@@ -108,6 +109,39 @@ def collocation_matrix(rows, A1, G1, Kx, Kd, delay: float, n: int, m: int) -> np
                      float(delay), Dn, Dm)
 
 
+def plant_io(lin: LinearizedSystem, CX, CF, n: int):
+    r"""The open-loop plant's collocation with its steering input and measured outputs.
+
+    :math:`\dot p = A p + B\,\delta U`, :math:`y = C_p p + D_p\,\delta U` for the state
+    :math:`p = (\delta X, z_1, z_2)` on ``n`` Chebyshev intervals per tire, with the outputs
+    :math:`y = C_X\delta X + C_F\delta F` (:func:`singletrack.control.observer.output_split`) read
+    off the per-axle force rows, :math:`\delta F_i = \mathrm{row}_F\cdot z_i + F_\alpha\delta\alpha_i`,
+    :math:`\delta\alpha = A_2\delta X + G_2\delta U`: :math:`D_p` is the direct term of a_y.
+
+    Returns
+    -------
+    A : ndarray (2 + 2n, 2 + 2n)
+    B : ndarray (2 + 2n, 2)
+    Cp : ndarray (ny, 2 + 2n)
+    Dp : ndarray (ny, 2)
+    """
+    g = cheb_grid(int(n))
+    xi, w = g.nodes[1:], g.weights[1:]
+    rows = [axle_rows(ax, xi, w) for ax in lin.axles]
+    z2 = np.zeros((2, 2))
+    A = collocation_matrix(rows, lin.A1, lin.G1, lin.A2, z2, 0.0, n, 0)
+    B = collocation_matrix(rows, z2, lin.G1, lin.G2, z2, 0.0, n, 0)[:, :2]
+    ny = CX.shape[0]
+    Cp = np.zeros((ny, A.shape[0]))
+    Cp[:, :2] = CX
+    Dp = np.zeros((ny, 2))
+    for i, (_c, _a, _ell, rowf, _col, falpha) in enumerate(rows):
+        Cp[:, 2 + i * n:2 + (i + 1) * n] += np.outer(CF[:, i], rowf)
+        Cp[:, :2] += np.outer(CF[:, i], falpha * lin.A2[i])
+        Dp += np.outer(CF[:, i], falpha * lin.G2[i])
+    return A, B, Cp, Dp
+
+
 def chebyshev_matrix(lin: LinearizedSystem, n: int, m: int | None = None) -> np.ndarray:
     r"""Matrix of the Chebyshev semi-discretization of the linearized system.
 
@@ -144,4 +178,9 @@ def _auto_n(lin: LinearizedSystem) -> int:
 
 
 def _auto_m(lin: LinearizedSystem) -> int:
-    return int(np.clip(math.ceil(12 + 1.5 * _OMEGA_EST * lin.delay), 12, 64)) if lin.delayed else 0
+    return delay_intervals(lin.delay) if lin.delayed else 0
+
+
+def delay_intervals(delay: float) -> int:
+    """The default Chebyshev intervals of a delay line of δ_U [s] (12 to 64, more for longer delays)."""
+    return int(np.clip(math.ceil(12 + 1.5 * _OMEGA_EST * delay), 12, 64))

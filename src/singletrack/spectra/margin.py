@@ -18,6 +18,7 @@ from ..linearization import LinearizedSystem
 from ..protocol import Result
 from ..steady import Equilibrium
 from .characteristic import characteristic_entire, delay_polynomial, newton_root
+from .dynamic import dynamic_loop
 from .observed import observed_loop
 from .roots import _as_linearized, _omega_scale, spectrum
 
@@ -145,8 +146,22 @@ def _reduced_delay_margin(lin: LinearizedSystem, grid) -> float:
     return cr[0][1] if cr else math.inf
 
 
-def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_max: float | None = None,
-                 tol: float = 1e-6, verify: bool = True, verify_eps: float = 1e-3, observer=None) -> DelayMargin:
+def _reduced_dynamic_margin(loop, grid) -> float:
+    """Delay margin of a dynamic controller's reduced loop (`DynamicLoop.reduced_delay_polynomial`)."""
+    if np.any(loop.reduced_eigenvalues().real >= 0):
+        return 0.0
+
+    def zfun(w):
+        c0, c1, c2 = loop.reduced_delay_polynomial(1j * np.asarray(w, dtype=float))
+        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
+
+    cr = _crossings(zfun, grid, zfun(grid))
+    return cr[0][1] if cr else math.inf
+
+
+def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain=None, omega_max: float | None = None,
+                 tol: float = 1e-6, verify: bool = True, verify_eps: float = 1e-3, observer=None,
+                 controller=None) -> DelayMargin:
     r"""Smallest input delay δ* that destabilizes the closed loop ``eq:controlLwX`` (root crossing).
 
     χ is quadratic in :math:`z = e^{-s\delta}`: :math:`\chi(s; z) = c_0(s) + c_1(s)z + c_2(s)z^2`
@@ -162,7 +177,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     Parameters
     ----------
     gain : array_like (2, 2)
-        Feedback gain F (required).
+        Feedback gain F (required unless ``controller``).
     omega_max : float, optional
         Upper end of the frequency sweep [rad/s]; default: where :math:`|c_0| > 4(|c_1| + |c_2|)`
         holds on a geometric grid to 64× that frequency (``H(iω) → 0``, so no crossing beyond).
@@ -171,15 +186,31 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         (:mod:`singletrack.spectra.observed`; its χ is quadratic in z too). The reduced margin is
         then that of the state feedback: on the reduced model the estimation error does not see
         the delay (separation principle).
+    controller : control.StateSpace or LTIController, optional
+        Any LTI output-feedback controller instead of the gain (`singletrack.spectra.dynamic`;
+        its χ is quadratic in z). The reduced margin is then that of the same controller on the
+        reduced model.
     """
 
 
     F = check_gain(gain)
-    if F is None:
-        raise ConfigError("gain", None, "a 2×2 gain: the delay margin is a closed-loop property")
+    if F is None and controller is None:
+        raise ConfigError("gain", None, "a 2×2 gain (or a controller): the delay margin is a closed-loop property")
+    if controller is not None and (F is not None or observer is not None):
+        raise ConfigError("controller", "a dynamic controller with a gain or an observer",
+                          "a dynamic controller alone (it replaces the gain and the observer)")
     lin0 = _as_linearized(model, equilibrium, F, 0.0)
-    sp0 = spectrum(lin0, count=2, tol=tol, throw=False, observer=observer)
+    sp0 = spectrum(lin0, count=2, tol=tol, throw=False, observer=observer, controller=controller)
     poly, chi = delay_polynomial, characteristic_entire  # the state-feedback loop's
+    dl0 = None
+    if controller is not None:
+        dl0 = dynamic_loop(lin0, controller)
+
+        def poly(lin_, s):  # the dynamic controller's loop
+            return dl0.delay_polynomial(s)
+
+        def chi(lin_, s):
+            return dl0.with_delay(lin_.delay).chi(s)
     if observer is not None:
         ol0 = observed_loop(lin0, observer)
 
@@ -199,7 +230,7 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         c0, c1, c2 = poly(lin1, 1j * np.asarray(w, dtype=float))
         return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
 
-    scale = _omega_scale(lin0, sp0.eigenvalues)
+    scale = _omega_scale(lin0, sp0.eigenvalues) if dl0 is None else dl0.scale(sp0.eigenvalues)
     cmin = min(ax.c for ax in lin0.axles)
     if omega_max is None:
         wmax = 4.0 * scale
@@ -213,14 +244,15 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
         wmax = float(omega_max)
     # grid step: fine on the slow scale of the loop (reduced and rightmost modes) and on the
     # tire period 2πc, so that no pair of crossings falls between two grid points
-    red = np.linalg.eigvals(lin0.reduced_matrix()) if observer is None else ol0.reduced_eigenvalues()
+    red = (dl0.reduced_eigenvalues() if dl0 is not None else np.linalg.eigvals(lin0.reduced_matrix())
+           if observer is None else ol0.reduced_eigenvalues())
     slow = max(1e-3, min(float(np.min(np.abs(red))), float(abs(sp0.eigenvalues[0]))))
     step = min(slow / 20.0, 2.0 * np.pi * cmin / 64.0)
     nlin = int(min(400000, math.ceil(wmax / step)))
     grid = np.unique(np.concatenate([np.geomspace(1e-6 * scale, wmax, 2000), np.linspace(0.0, wmax, nlin + 1)[1:]]))
     Z = zfun(grid)
     crossings = _crossings(zfun, grid, Z)
-    reduced_margin = _reduced_delay_margin(lin0, grid)
+    reduced_margin = _reduced_delay_margin(lin0, grid) if dl0 is None else _reduced_dynamic_margin(dl0, grid)
     if not crossings:
         return DelayMargin(math.inf, nan, [], True, sp0.max_real, sp0.max_real, nan, reduced_margin, status=0,
                            message=f"no crossing frequency up to ω = {wmax:.4g} rad/s: stable for every delay")
@@ -243,9 +275,9 @@ def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain, omega_m
     verified = False
     if verify:
         sb = spectrum(lin0.with_delay(dstar * (1 - verify_eps)), count=2, tol=tol * 1e-3, throw=False,
-                      observer=observer)
+                      observer=observer, controller=controller)
         sa = spectrum(lin0.with_delay(dstar * (1 + verify_eps)), count=2, tol=tol * 1e-3, throw=False,
-                      observer=observer)
+                      observer=observer, controller=controller)
         below, above = sb.max_real, sa.max_real
         verified = bool(sb.verdict == "stable" and sa.verdict == "unstable")
         if not verified:

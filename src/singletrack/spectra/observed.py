@@ -50,7 +50,7 @@ from ..errors import ConfigError
 from ..linearization import LinearizedSystem
 from .characteristic import axle_terms
 from .chebyshev import cheb_grid
-from .collocation import _auto_m, _auto_n, axle_rows, collocation_matrix
+from .collocation import _auto_m, _auto_n, plant_io
 from .kernels import ObservedBlock, nb_observed_core
 from .verdicts import verdict_of
 
@@ -101,6 +101,11 @@ class ObservedLoop:
     def delayed(self) -> bool:
         return self.lin.delayed
 
+    @property
+    def delay(self) -> float:
+        """δ_U [s]."""
+        return self.lin.delay
+
     # --- route 1 --------------------------------------------------------------------------
 
     def matrix(self, n: int, m: int | None = None) -> np.ndarray:
@@ -109,23 +114,9 @@ class ObservedLoop:
         delayed = self.delayed
         m = (int(m) if m is not None else int(n)) if delayed else 0
         n = int(n)
-        g = cheb_grid(n)
-        xi, w = g.nodes[1:], g.weights[1:]
-        rows = [axle_rows(ax, xi, w) for ax in lin.axles]
-        z2 = np.zeros((2, 2))
-        Apl = collocation_matrix(rows, lin.A1, lin.G1, lin.A2, z2, 0.0, n, 0)
-        Bpl = collocation_matrix(rows, z2, lin.G1, lin.G2, z2, 0.0, n, 0)[:, :2]
-        npl = Apl.shape[0]
-        # outputs of the full model: y = Cp p + Dp δU (a_y from the forces δF_i = row_F·z_i + F_α δα_i)
         CX, CF = self._output_split()
-        ny = CX.shape[0]
-        Cp = np.zeros((ny, npl))
-        Cp[:, :2] = CX
-        Dp = np.zeros((ny, 2))
-        for i, (_c, _a, _ell, rowf, _col, falpha) in enumerate(rows):
-            Cp[:, 2 + i * n:2 + (i + 1) * n] += np.outer(CF[:, i], rowf)
-            Cp[:, :2] += np.outer(CF[:, i], falpha * lin.A2[i])
-            Dp += np.outer(CF[:, i], falpha * lin.G2[i])
+        Apl, Bpl, Cp, Dp = plant_io(lin, CX, CF, n)
+        npl = Apl.shape[0]
         size = npl + 2 + 2 * m
         A = np.zeros((size, size))
         ix = slice(npl, npl + 2)

@@ -49,9 +49,11 @@ from .collocation import (
     _auto_m,
     _auto_n,
     collocation_matrix,
+    delay_intervals,
     discrete_eigenvalues,
     uniform_rows,
 )
+from .dynamic import dynamic_loop
 from .kernels import nb_chart_core, nb_count_right, nb_rightmost
 from .observed import observed_loop
 from .variants import lumped_loop, tire_variant
@@ -228,7 +230,7 @@ def _omega_scale(lin: LinearizedSystem, ev) -> float:
 def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay: float = 0.0, count: int = 6,
              n: int | None = None, m: int | None = None, tol: float = 1e-6, rtol: float = 1e-7,
              polish: bool = True, certify: bool = True, throw: bool = True, observer=None,
-             tire="exact") -> SpectrumResult:
+             tire="exact", controller=None) -> SpectrumResult:
     """Rightmost eigenvalues of the full linearized ODE-PDE (routes 1 and 2, module docstring).
 
     Parameters
@@ -262,6 +264,10 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         The tire dynamics (`singletrack.spectra.variants.TIRE_VARIANTS`): ``exact`` (default, the
         distributed tire), or a lumped one, ``relaxation`` or ``steady``, whose loop is a delay
         equation of finite order (`singletrack.spectra.variants.LumpedLoop`; ``extra`` names it).
+    controller : control.StateSpace or LTIController, optional
+        Any LTI output-feedback controller :math:`\\delta U = K(s)\\,\\delta y` with the input delay
+        ``delay`` (`singletrack.spectra.dynamic`): both routes then include its states, and
+        ``reduced_eigenvalues`` is its loop on the reduced model. Not with ``gain`` or ``observer``.
     """
     t0 = time.perf_counter()
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
@@ -273,6 +279,12 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
             raise ConfigError(name, v, f"an integer in [4, {_N_MAX}] (Chebyshev intervals)")
     lin = _as_linearized(model, equilibrium, check_gain(gain), check_delay(delay))
     ol = None
+    if controller is not None:
+        if gain is not None or observer is not None or tire_variant(tire).lumped:
+            raise ConfigError("controller", "a dynamic controller with " + ("a gain" if gain is not None else
+                              "an observer" if observer is not None else f"tire = {tire!r}"),
+                              "a dynamic controller alone: it replaces the gain and the observer, on the exact tire")
+        ol = dynamic_loop(lin, controller, lin.delay)
     if observer is not None:
 
         ol = observed_loop(lin, observer)
@@ -280,16 +292,17 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         if observer is not None:
             raise ConfigError("tire", tire, "'exact' with an observer (the observer-based loop has the exact tire)")
         ol = lumped_loop(lin, tire)
+    delayed, dly = (lin.delayed, lin.delay) if ol is None else (ol.delayed, ol.delay)
     disc = (lambda n_, m_: discrete_eigenvalues(lin, n_, m_)) if ol is None else ol.discrete_eigenvalues
     red_eigs = np.linalg.eigvals(lin.reduced_matrix()) if ol is None else ol.reduced_eigenvalues()
     extra = {} if ol is None else ol.describe()
     n1 = int(n) if n is not None else _auto_n(lin)
-    m1 = (int(m) if m is not None else _auto_m(lin)) if lin.delayed else 0
+    m1 = (int(m) if m is not None else delay_intervals(dly)) if delayed else 0
     notes = []
     status = 0
     for _attempt in range(4):
         n2 = n1 + max(8, n1 // 2)
-        m2 = m1 + max(8, m1 // 2) if lin.delayed else 0
+        m2 = m1 + max(8, m1 // 2) if delayed else 0
         with np.errstate(all="ignore"):
             ev1 = disc(n1, m1 or None)
             ev2 = disc(n2, m2 or None)
@@ -302,7 +315,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         if not right_unconv or n is not None or n1 >= _N_MAX:
             break
         n1 = min(_N_MAX, int(1.5 * n2))
-        m1 = min(_M_MAX, int(1.5 * m2)) if lin.delayed else 0
+        m1 = min(_M_MAX, int(1.5 * m2)) if delayed else 0
     if not np.any(conv):
         res = dict(n=n1, n_check=n2, m=m1, m_check=m2)
         msg = (f"no eigenvalue converged between n = {n1} and n = {n2} Chebyshev intervals; "
@@ -311,7 +324,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
             raise SingletrackError(msg)
         return SpectrumResult(np.array([], complex), np.array([], complex), np.array([], bool), "unresolved",
                               "chebyshev", int(ev1.size), math.nan, math.nan, tol, False, res,
-                              red_eigs, lin.gain, lin.delay, lin.model.vx,
+                              red_eigs, lin.gain, dly, lin.model.vx,
                               time.perf_counter() - t0, extra, status=-1, message=msg)
     kept = ev1[conv]
     # one representative per conjugate pair (Im ≥ 0 first), rightmost first
@@ -346,8 +359,8 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         f = (lambda s: characteristic_entire(lin, s)) if ol is None else ol.certificate_function(  # noqa: E731
             top.real + eta, scale)
         cap = 2.0 * math.pi * min(ax.c for ax in lin.axles) / 16.0
-        if lin.delayed:
-            cap = min(cap, 2.0 * math.pi / lin.delay / 16.0)
+        if delayed:
+            cap = min(cap, 2.0 * math.pi / dly / 16.0)
         cnt, note = count_roots_right(f, top.real + eta, omega_scale=scale, step_cap=cap)
         if math.isnan(cnt):
             notes.append(f"argument-principle certificate failed: {note}")
@@ -369,7 +382,7 @@ def spectrum(model, equilibrium: Equilibrium | None = None, *, gain=None, delay:
         eigenvalues=report, discrete=discrete, polished=polished, verdict=verdict, method=method, status=status,
         message=msg, dropped=dropped, max_real=max_real, max_imag=max_imag, tolerance=tol, certified=certified,
         resolution=res, reduced_eigenvalues=red_eigs, gain=lin.gain,
-        delay=lin.delay, vx=lin.model.vx, elapsed=time.perf_counter() - t0, extra=extra)
+        delay=dly, vx=lin.model.vx, elapsed=time.perf_counter() - t0, extra=extra)
 
 
 # ------------------------------------------------------------------------------------------

@@ -222,6 +222,16 @@ class LumpedLoop:
     lin: LinearizedSystem
     variant: TireVariant
 
+    @property
+    def delayed(self) -> bool:
+        """Whether the delayed state enters (the linearization's)."""
+        return self.lin.delayed
+
+    @property
+    def delay(self) -> float:
+        """δ_U [s]."""
+        return self.lin.delay
+
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A₀, A_d) of `variant_matrix`."""
         return variant_matrix(self.lin, self.variant)
