@@ -107,7 +107,8 @@ def test_scheme_declares_itself(name):
 def test_convergence_order_against_exact_solution(name):
     cls = SCHEMES[name]
     if getattr(cls, "reduced", False):
-        pytest.skip("a reduced-model scheme has no bristle PDE: its order is measured in tests/test_quasi_static.py")
+        pytest.skip("a reduced-model or lumped-tire scheme has no bristle PDE: its order is measured in its own "
+                    "tests (tests/test_quasi_static.py, tests/test_relaxation.py)")
     model = _rigid_model()
     errs, steps = [], []
     exact = None

@@ -17,10 +17,12 @@ from .base import Grid, Scheme, Stepper
 from .characteristics import Characteristics
 from .delay import DelayReduction
 from .quasi_static import QuasiStatic
+from .relaxation import Relaxation
 from .upwind import Upwind
 
 __all__ = ["SCHEMES", "DEFAULT_SCHEME", "get_scheme", "register", "Scheme", "Stepper", "Grid",
-           "Characteristics", "Upwind", "DelayReduction", "QuasiStatic", "pack_physics"]
+           "Characteristics", "Upwind", "DelayReduction", "QuasiStatic", "Relaxation",
+           "pack_physics"]
 
 #: registered schemes, name -> class
 SCHEMES: dict[str, type[Scheme]] = {}
@@ -40,6 +42,7 @@ register(Characteristics)
 register(Upwind)
 register(DelayReduction)
 register(QuasiStatic)
+register(Relaxation)
 
 
 def get_scheme(spec="default", **options) -> Scheme:

@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..linearization import AxleLinearization, LinearizedSystem
+from ..schemes.relaxation import use_relaxation_time
 from .characteristic import polish_roots, transfer_function, vehicle_det
 from .chebyshev import cheb_grid
 
@@ -91,6 +92,10 @@ def relaxation_time(ax: AxleLinearization) -> float:
         _TAU_CACHE.pop(next(iter(_TAU_CACHE)))
     _TAU_CACHE[id(ax)] = (ax, tau)  # the entry holds ax, so its id is not reused while cached
     return tau
+
+
+# the relaxation scheme (schemes room, below this one) simulates with this τ at the zero equilibrium
+use_relaxation_time(relaxation_time)
 
 
 def relaxation_length(ax: AxleLinearization) -> float:
