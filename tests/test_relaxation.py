@@ -19,7 +19,7 @@ from singletrack.schemes import relaxation as rx
 from singletrack.schemes.relaxation import RK4_REAL_STABILITY, Relaxation, relaxation_times
 from singletrack.simulation import simulate
 from singletrack.spectra.variants import relaxation_time, variant_matrix
-from singletrack.steady import steady_force
+from singletrack.steady import steady_force, steady_profile
 
 X_IN = (0.006, -0.02)   # inside the open-loop basin at 50 m/s
 BASE = np.array([0.03, -0.25])  # the paper's initial state
@@ -56,6 +56,13 @@ def test_agrees_with_independent_integration(paper_model):
     # the slip angles are the model's, the norm is |X − X*|
     np.testing.assert_allclose(res.alpha, paper_model.alpha(res.X, np.zeros(2)), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(res.norm, np.hypot(res.X[:, 0], res.X[:, 1]), rtol=1e-12)
+    # z1 and the profiles: the steady profile of the current slip (the lumped tire has none)
+    for i, ax in enumerate(paper_model.axles):
+        z1 = [float(steady_profile(ax, a, 1.0)) for a in res.alpha[:, i]]
+        np.testing.assert_allclose(res.z1[:, i], z1, rtol=1e-10)
+        j = np.searchsorted(res.t, res.t_z[-1])
+        np.testing.assert_allclose(res.z[-1, i], steady_profile(ax, res.alpha[j, i], res.xi), rtol=1e-10, atol=1e-16)
+    assert np.all(res.z_delta == 0.0)
 
 
 def test_measured_order_is_4():
@@ -177,3 +184,16 @@ def test_without_the_tau_formula_the_error_says_how_to_get_it(paper_model, monke
         simulate(paper_model, t_end=0.01, scheme="relaxation")
     # an explicit τ needs no formula
     assert simulate(paper_model, t_end=0.01, scheme=Relaxation(tau=(1e-3, 1e-3))).success
+
+
+def test_closer_to_the_full_model_than_quasi_static():
+    """The paper's closed loop: the lag brings the forces near the distributed tire's (docs/schemes.md)."""
+    kw = dict(t_end=0.5, output_dt=0.005, rtol=1e-7)
+    full = simulate(None, **kw)
+    err = {}
+    for name in ("relaxation", "quasi-static"):
+        r = simulate(None, scheme=name, **kw)
+        err[name] = (np.max(np.abs(r.X - full.X)) / np.max(np.abs(full.X)),
+                     np.max(np.abs(r.Fy - full.Fy)) / np.max(np.abs(full.Fy)))
+    assert err["relaxation"][0] < err["quasi-static"][0], err
+    assert err["relaxation"][1] < err["quasi-static"][1] / 5, err

@@ -35,7 +35,7 @@ relaxation length per tire, from the small-slip linearization). Consequences:
 * linearized at :math:`\alpha^* \ne 0` it is the lag :math:`\tilde C(\alpha^*)/(1 + s\tau(0))`,
   while the exact tire's first moment gives :math:`\tau(\alpha^*)`, which is shorter: the
   relaxation coefficient :math:`a(\alpha) = \bar\sigma_0|\alpha|_\varepsilon/\bar g` grows with
-  the slip (for the paper's tires τ(α*)/τ(0) ≈ 0.94 at α* = 0.02 rad and 0.73–0.75 at 0.1 rad,
+  the slip (for the paper's tires τ(α*)/τ(0) ≈ 0.94 at α* = 0.02 rad and 0.72–0.75 at 0.1 rad,
   ``docs/schemes.md``). The scheme's transients away from small slip are therefore slower than
   the linear variant's at that operating point; their steady states are the same.
 
