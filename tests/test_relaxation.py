@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 import singletrack as st
+from singletrack.control.laws import Step
 from singletrack.errors import ConfigError, SchemeError
 from singletrack.linearization import linearize
 from singletrack.schemes import SCHEMES, get_scheme
@@ -63,6 +64,28 @@ def test_agrees_with_independent_integration(paper_model):
         j = np.searchsorted(res.t, res.t_z[-1])
         np.testing.assert_allclose(res.z[-1, i], steady_profile(ax, res.alpha[j, i], res.xi), rtol=1e-10, atol=1e-16)
     assert np.all(res.z_delta == 0.0)
+
+
+def test_tire_rig_step_relaxes_exponentially_with_tau(paper_model):
+    """Frozen vehicle, steering step at t0: F_i(t) = F̂_i(α⁺) + (F̂_i(α⁻) − F̂_i(α⁺)) e^{−(t − t0)/τ_i} exactly.
+
+    Also the order against this exact solution (steps well above the table's ~1e-11 floor).
+    """
+    tau = relaxation_times(paper_model)
+    t0, d = 0.002, 0.01
+    F_before, F_after = _steady(paper_model, X_IN), _steady(paper_model, X_IN, (d, 0.0))
+    errs = []
+    for h in (8e-5, 4e-5):
+        res = simulate(paper_model, t_end=0.008, scheme="relaxation", x0=X_IN, frozen_vehicle=True,
+                       inputs=Step(delta1=d, t0=t0), output_dt=4e-4, dt=h)
+        assert res.success, res.message
+        lag = np.exp(-np.clip(res.t - t0, 0.0, None)[:, None] / tau)
+        exact = F_after + (F_before - F_after) * lag
+        exact[res.t < t0] = F_before
+        errs.append(np.max(np.abs(res.Fy - exact)) / np.max(np.abs(exact)))
+        assert np.all(res.X == np.array(X_IN))
+    assert abs(res.Fy[-1, 0] - F_before[0]) > 0.9 * abs(F_after[0] - F_before[0])  # the step is seen
+    assert errs[1] < 1e-7 and 3.6 <= np.log2(errs[0] / errs[1]) <= 4.6, errs
 
 
 def test_measured_order_is_4():
