@@ -239,3 +239,34 @@ def test_iso7401_metrics_with_a_variant():
     assert rel["yaw_rate_gain"] == pytest.approx(ex["yaw_rate_gain"], rel=1e-12)      # steady gains agree
     # the phase lag at 1 Hz: the relaxation tire is closer to the exact one than the steady tire
     assert abs(rel["phase_lag_r_1hz"] - ex["phase_lag_r_1hz"]) < abs(stdy["phase_lag_r_1hz"] - ex["phase_lag_r_1hz"])
+
+
+def test_simulate_takes_a_tire_variant_and_runs_its_scheme():
+    import singletrack as st
+    from singletrack.errors import ConfigError
+
+    kw = dict(t_end=0.2)
+    a = st.simulate(None, tire="relaxation", **kw)
+    b = st.simulate(None, tire="steady", **kw)
+    assert (a.scheme, b.scheme) == ("relaxation", "quasi-static") and a.success and b.success
+    np.testing.assert_array_equal(b.X, st.simulate(None, scheme="quasi-static", **kw).X)
+    with pytest.raises(ConfigError, match="tire"):
+        st.simulate(None, tire="steady", scheme="upwind", **kw)
+    with pytest.raises(ConfigError, match="tire"):
+        st.simulate(None, tire="exact", scheme="relaxation", **kw)
+    with pytest.raises(ConfigError, match="tire"):
+        st.simulate(None, tire="magic", **kw)
+
+
+def test_spectrum_command_takes_tire_model():
+    res = CliRunner().invoke(main, ["spectrum", "--preset", "paper", "--tire-model", "relaxation", "--count", "2",
+                                    "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["tire"] == "relaxation"
+    m = SingleTrack(paper())
+    F = np.asarray(d["gain"]) if d.get("gain") is not None else None
+    want = spectrum(m, gain=F, delay=d["delay"], count=2, tire="relaxation")
+    np.testing.assert_allclose([complex(*e) for e in d["eigenvalues"]], want.eigenvalues, rtol=1e-12)
+    bad = CliRunner().invoke(main, ["spectrum", "--preset", "paper", "--tire-model", "magic"])
+    assert bad.exit_code == 2 and "--tire-model" in bad.output

@@ -81,6 +81,7 @@ from .params import DEFAULT_PRESET, Params
 from .protocol import Result, to_jsonable
 from .results import SimulationResult
 from .schemes import get_scheme, pack_physics
+from .spectra.variants import TIRE_VARIANTS, tire_variant
 from .schemes.base import (
     TRAJECTORY_VERDICTS,
     VERDICT_DIVERGED,
@@ -256,7 +257,8 @@ def vehicle_time_scale(model: SingleTrack, gain=None) -> float:
 def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None, inputs=None, controller=None,
              gain=None, poles=None, delay=None, delay_initial=None, saturation=None, x_star=None, dt=None, nxi=None,
              rtol=None, output_dt=None, z_output_dt=None, nxi_out: int = 51, bounds=None,
-             frozen_vehicle: bool = False, progress=None, throw: bool = False, observer=None) -> SimulationResult:
+             frozen_vehicle: bool = False, progress=None, throw: bool = False, observer=None,
+             tire=None) -> SimulationResult:
     """Simulate the ODE-PDE single-track model (``eq:originalSystems``).
 
     Parameters
@@ -302,6 +304,10 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         Progress bar on stderr (default: on for long runs when stderr is a terminal).
     throw : bool
         Raise :class:`SimulationError` instead of returning a failed result.
+    tire : str, optional
+        A tire variant (`singletrack.spectra.variants.TIRE_VARIANTS`): ``relaxation`` runs the
+        first-order relaxation-length tire (scheme ``relaxation``), ``steady`` the reduced model
+        (scheme ``quasi-static``); ``exact`` (or None) the ODE-PDE on ``scheme``.
     observer : ObserverDesign or False, optional
         Output feedback :math:`U = U^* + F\\hat x(t - \\delta_U)` with this observer, its sensors
         sampled from the full model (:mod:`singletrack.control.sampled`); default: the config's
@@ -322,7 +328,8 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
     with prepare_run(model_or_config, t_end=t_end, scheme=scheme, x0=x0, z0=z0, inputs=inputs, controller=controller,
                      gain=gain, poles=poles, delay=delay, delay_initial=delay_initial, saturation=saturation,
                      x_star=x_star, dt=dt, nxi=nxi, rtol=rtol, output_dt=output_dt, z_output_dt=z_output_dt,
-                     nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle, observer=observer) as run:
+                     nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle, observer=observer,
+                     tire=tire) as run:
         run.advance(progress=progress)
     return run.result(throw=throw)
 
@@ -635,7 +642,7 @@ def _as_rules(rules) -> list:
 def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None, inputs=None, controller=None,
                 gain=None, poles=None, delay=None, delay_initial=None, saturation=None, x_star=None, dt=None,
                 nxi=None, rtol=None, output_dt=None, z_output_dt=None, nxi_out: int = 51, bounds=None,
-                frozen_vehicle: bool = False, observer=None) -> Run:
+                frozen_vehicle: bool = False, observer=None, tire=None) -> Run:
     """Prepare a run: resolve the arguments, build the problem, choose the grid, allocate the buffers.
 
     Nothing is integrated yet; :meth:`Run.advance` and :meth:`Run.until` take the steps.
@@ -662,7 +669,8 @@ def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=No
     req = _resolve(model, secs, base_dir, t_end=t_end, scheme=scheme, x0=x0, z0=z0, inputs=inputs,
                    controller=controller, gain=gain, poles=poles, delay=delay, delay_initial=delay_initial,
                    saturation=saturation, x_star=x_star, dt=dt, nxi=nxi, rtol=rtol, output_dt=output_dt,
-                   z_output_dt=z_output_dt, nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle)
+                   z_output_dt=z_output_dt, nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle,
+                   tire=tire)
     ids: list[int] = []
     try:
         obs = _observer_of(model, req, secs, observer)
@@ -1281,7 +1289,8 @@ class _Request:
 
 
 def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller, gain, poles, delay, delay_initial,
-             saturation, x_star, dt, nxi, rtol, output_dt, z_output_dt, nxi_out, bounds, frozen_vehicle) -> _Request:
+             saturation, x_star, dt, nxi, rtol, output_dt, z_output_dt, nxi_out, bounds, frozen_vehicle,
+             tire=None) -> _Request:
     """Explicit arguments over the ``[initial]``, ``[controller]``, ``[input]``, ``[simulation]`` tables.
 
     The tables come from :func:`_sections` with every default filled in; nothing is defaulted here.
@@ -1311,6 +1320,15 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     bounds = np.array([check_key(ss[f"bound_{n}"] if b is None else b, f"simulation.bound_{n}")
                        for b, n in zip(bounds, names, strict=True)])
     sch = get_scheme(ss["scheme"] if scheme is None else scheme)
+    if tire is not None:  # a tire variant is simulated by its scheme (spectra.variants.TIRE_VARIANTS)
+        v = tire_variant(tire)
+        if v.scheme is not None:
+            if scheme is not None and get_scheme(scheme).name != v.scheme:
+                raise ConfigError("tire", v.name, f"the scheme {v.scheme!r} that simulates it (or no scheme)",
+                                  f"scheme = {get_scheme(scheme).name!r} simulates the exact tire.")
+            sch = get_scheme(v.scheme)
+        elif sch.name in {x.scheme for x in TIRE_VARIANTS.values() if x.scheme}:
+            raise ConfigError("tire", v.name, f"a scheme of the PDE, not {sch.name!r} (a lumped tire's)")
 
     # --- initial state
     if x0 is None:

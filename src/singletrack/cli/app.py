@@ -22,7 +22,8 @@ from ..errors import SingletrackError
 from ..version import __version__
 
 __all__ = ["main", "common_options", "load_from_cli", "emit_json", "fail", "op_options",
-           "operating_point", "loop_options", "finish", "files_of", "command_loop", "loop_report", "loop_text"]
+           "operating_point", "loop_options", "finish", "files_of", "command_loop", "loop_report", "loop_text",
+           "tire_model_option", "check_tire_model"]
 
 
 def emit_json(obj) -> None:
@@ -144,6 +145,25 @@ def main(debug):
     # a warning is one line for the person at the terminal, like an error (not a source line)
     warnings.formatwarning = lambda message, category, *args, **kwargs: (
         f"singletrack: warning: {message}\n")
+
+
+def tire_model_option(f):
+    """``--tire-model NAME``: the tire dynamics of a linear analysis (the registry
+    `singletrack.spectra.variants.TIRE_VARIANTS`; checked by :func:`check_tire_model`)."""
+    return click.option("--tire-model", "tire_model", default="exact", show_default=True, metavar="NAME",
+                        help="Tire dynamics: exact (the distributed tire), relaxation (first-order "
+                             "relaxation length) or steady (the reduced model).")(f)
+
+
+def check_tire_model(value) -> str:
+    """The variant's name, or ConfigError naming ``--tire-model`` with the registered names."""
+    from ..errors import ConfigError
+    from ..spectra.variants import TIRE_VARIANTS
+
+    if value not in TIRE_VARIANTS:
+        raise ConfigError("--tire-model", value, "one of " + ", ".join(repr(k) for k in TIRE_VARIANTS),
+                          "For a simulation, pick its scheme: --set simulation.scheme=relaxation (or quasi-static).")
+    return value
 
 
 def check_angle_option(value, key: str, option: str):

@@ -25,6 +25,7 @@ from .app import (
     main,
     op_options,
     operating_point,
+    tire_model_option,
 )
 
 __all__ = ["spectrum_cmd", "spectrum_dict", "linear_loop"]
@@ -51,7 +52,7 @@ def _loop(cfg, model, eq, open_loop, gain, poles, delay, closed_loop=False):
 
 def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None, count=6,
                   n=None,
-                  tol=None, want_margin=False, no_observer=False):
+                  tol=None, want_margin=False, no_observer=False, tire_model="exact"):
     """The ``spectrum`` JSON for a config (see module docstring for the loop).
 
     With an ``[observer]`` table naming ``outputs`` (and not ``no_observer``), the loop feeds back
@@ -78,7 +79,14 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
     K = lp.dynamic
     ob = None if no_observer or K is not None else resolve_observer(cfg["observer"], model, F, open_loop=open_loop,
                                                                     equilibrium=eq)
-    sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False, observer=ob, controller=K)
+    from .app import check_tire_model
+
+    tire_model = check_tire_model(tire_model)
+    if tire_model != "exact" and (ob is not None or K is not None):
+        raise ConfigError("--tire-model", tire_model, "'exact' with an observer or a dynamic controller",
+                          "Their loops are built on the exact tire; give --no-observer, or another controller.")
+    sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False, observer=ob, controller=K,
+                  tire=tire_model)
     out = sp.to_dict()
     out.update({
         "loop": "closed" if lp.closed else "open",
@@ -86,12 +94,16 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
         "equilibrium": eq.to_dict(),
         "tau_z": model.tau_z,
         "delay_margin": None,
+        "tire": tire_model,
     })
     out.update({k: v for k, v in loop_report(lp, ob).items() if k not in ("gain", "delay")})
     if want_margin:
         if not lp.closed:
             raise ConfigError("--delay-margin", True, "a closed loop (give --gain or --poles)",
                               "The delay margin is a property of the feedback loop.")
+        if tire_model != "exact":
+            raise ConfigError("--delay-margin", True, "the exact tire (--tire-model exact)",
+                              "The delay margin is computed on the distributed tire's loop.")
         dm = delay_margin(model, eq, gain=F, tol=tol, observer=ob, controller=K)
         out["delay_margin"] = dm.delay_margin if math.isfinite(dm.delay_margin) else None
         out["delay_margin_detail"] = dm.to_dict()
@@ -110,8 +122,9 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Folder for spectrum.png.")
 @click.option("--no-observer", "no_observer", is_flag=True,
               help="Feed back X itself even when the config has an [observer] section.")
+@tire_model_option
 def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
-                 delay, count, n, tol, want_margin, out, no_observer):
+                 delay, count, n, tol, want_margin, out, no_observer, tire_model):
     """Rightmost eigenvalues of the full linearized ODE-PDE (two routes), verdict, delay margin.
 
     Example: singletrack spectrum --preset paper --open-loop --json
@@ -124,7 +137,8 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
     given = yaw_rate is not None or ay is not None or delta1 != 0.0 or delta2 != 0.0
     eq = operating_point(model, delta1, delta2, yaw_rate, ay) if given else None
     d, sp = spectrum_dict(cfg, eq=eq, open_loop=open_loop, closed_loop=closed_loop, gain=gain, poles=poles,
-                          delay=delay, count=count, n=n, tol=tol, want_margin=want_margin, no_observer=no_observer)
+                          delay=delay, count=count, n=n, tol=tol, want_margin=want_margin, no_observer=no_observer,
+                          tire_model=tire_model)
     if out is not None:
         from pathlib import Path
 
@@ -136,7 +150,7 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
         ob = None if no_observer or K is not None else resolve_observer(cfg["observer"], model, sp.gain,
                                                                         open_loop=open_loop, equilibrium=eq)
         wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
-                        throw=False, observer=ob, controller=K)
+                        throw=False, observer=ob, controller=K, tire=tire_model)
         fig = plot_spectrum(wide, highlight=count)
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
@@ -154,7 +168,8 @@ def _print(d):
     out = []
     rows = [[str(k), f"{re:.10g}", f"{im:.10g}", "yes" if pol else "no"]
             for k, ((re, im), pol) in enumerate(zip(d["eigenvalues"], d["polished"], strict=True), 1)]
-    out.append(paragraph(f"singletrack spectrum — v_x = {d['vx']:g} m/s, {d['loop_text']}"))
+    tire = "" if d.get("tire", "exact") == "exact" else f"{d['tire']} tire, "
+    out.append(paragraph(f"singletrack spectrum — v_x = {d['vx']:g} m/s, {tire}{d['loop_text']}"))
     out.append(table(rows, ["#", "Re λ [1/s]", "Im λ [1/s]", "polished"], align="rrrl"))
     red = ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in d["reduced_eigenvalues"])
     out.append(paragraph(f"reduced model (τ_z → 0): {red} 1/s"

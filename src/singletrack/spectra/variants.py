@@ -128,20 +128,25 @@ class TireVariant:
         ``transfer(ax, s)`` → H(s) [N/rad] of one `AxleLinearization` at the Laplace variables s.
     lumped : bool
         True for a finite-dimensional tire (its loop is an ODE, a delay equation with δ_U > 0).
+    scheme : str or None
+        The time scheme that simulates this tire (`singletrack.schemes.SCHEMES`); None: any
+        scheme of the PDE (the exact tire).
     """
 
     name: str
     description: str
     transfer: Callable
     lumped: bool
+    scheme: str | None = None
 
 
 #: the registry: name → variant (the CLI, the frequency response and the atlas read it)
 TIRE_VARIANTS: dict[str, TireVariant] = {
     "exact": TireVariant("exact", "distributed FrBD tire (the PDE, exact transfer function)", _exact, False),
     "relaxation": TireVariant("relaxation", "first-order relaxation-length tire, σ = −v_x H′(0)/H(0)",
-                              _relaxation, True),
-    "steady": TireVariant("steady", "steady tire H = C̃(α*): the reduced model (τ_z → 0)", _steady, True),
+                              _relaxation, True, "relaxation"),
+    "steady": TireVariant("steady", "steady tire H = C̃(α*): the reduced model (τ_z → 0)", _steady, True,
+                          "quasi-static"),
 }
 
 
