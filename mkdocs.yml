@@ -29,6 +29,7 @@ nav:
   - Stability charts: charts.md
   - Frequency response and handling tests: handling.md
   - Output feedback and observers: observer.md
+  - Any LTI controller: controllers.md
   - Certified rational models: rational.md
   - Lumped tire models and the atlas: tire_models.md
   - Beyond local stability: regional.md

@@ -259,7 +259,8 @@ def test_bad_controller_files_exit_2_naming_the_key(case50, tmp_path):
         res = CliRunner().invoke(main, ["spectrum", str(tmp_path / "c.toml"), "--json"])
         assert res.exit_code == 2, (name, res.output)
         assert "controller.statespace" in res.output and "Traceback" not in res.output, res.output
-    (tmp_path / "both.toml").write_text('preset = "paper"\n[controller]\nstatespace = "dims.npz"\ngain = [[0.1, 0.0], [0.0, 0.0]]\n')
+    (tmp_path / "both.toml").write_text('preset = "paper"\n[controller]\nstatespace = "dims.npz"\n'
+                                        'gain = [[0.1, 0.0], [0.0, 0.0]]\n')
     res = CliRunner().invoke(main, ["spectrum", str(tmp_path / "both.toml")])
     assert res.exit_code == 2 and "statespace" in res.output and "not both" in res.output
     # δ2 on a car without rear steering (χ = 0)

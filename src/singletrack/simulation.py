@@ -81,7 +81,6 @@ from .params import DEFAULT_PRESET, Params
 from .protocol import Result, to_jsonable
 from .results import SimulationResult
 from .schemes import get_scheme, pack_physics
-from .spectra.variants import TIRE_VARIANTS, tire_variant
 from .schemes.base import (
     TRAJECTORY_VERDICTS,
     VERDICT_DIVERGED,
@@ -98,6 +97,7 @@ from .schemes.base import (
     verdict_name,
 )
 from .schemes.quasi_static import qs_batch
+from .spectra.variants import TIRE_VARIANTS, tire_variant
 from .steady import cornering_stiffness, equilibrium, steady_profile
 from .tabulated import table_with_fallback
 from .version import __version__

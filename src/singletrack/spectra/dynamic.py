@@ -29,7 +29,8 @@ Chebyshev delay line per driven channel that carries the command v; the line's i
 
     \mathcal M(s) = \begin{pmatrix}
         sI - A_1 & -G_1 & 0 \\
-        -\operatorname{diag}(\hat H)(A_2 + zG_2ED_KC_X) & \operatorname{diag}(D) - z\operatorname{diag}(\hat H)G_2ED_KC_F
+        -\operatorname{diag}(\hat H)(A_2 + zG_2ED_KC_X)
+            & \operatorname{diag}(D) - z\operatorname{diag}(\hat H)G_2ED_KC_F
             & -z\operatorname{diag}(\hat H)G_2EC_K \\
         -B_KC_X & -B_KC_F & sI - A_K
     \end{pmatrix}.
@@ -211,7 +212,8 @@ class DynamicLoop:
         return np.linalg.det(M).reshape(shape)
 
     def certificate_function(self, sigma: float, scale: float):
-        r""":math:`\det\mathcal M(s)/(s + \omega_0)^{n_K}`, :math:`\omega_0 = |\sigma| + \text{scale} + 1` (≈ s² at ∞)."""
+        r""":math:`\det\mathcal M(s)/(s + \omega_0)^{n_K}`, :math:`\omega_0 = |\sigma| + \text{scale} + 1`
+        (≈ s² at ∞)."""
         w0 = abs(sigma) + scale + 1.0
         nk = self.controller.order
         return lambda s: self.chi(s) / (np.asarray(s, dtype=complex) + w0) ** nk

@@ -46,7 +46,6 @@ from .characteristic import characteristic_entire, polish_roots
 from .chebyshev import cheb_grid
 from .collocation import (
     _OMEGA_EST,
-    _auto_m,
     _auto_n,
     collocation_matrix,
     delay_intervals,
