@@ -279,3 +279,22 @@ def test_matrix_checks_name_the_matrix_and_the_shape():
         lti_controller(D=[[np.nan]], inputs=["r"])
     with pytest.raises(ConfigError, match="controller alone"):
         st.spectrum(st.paper(), gain=[[0.01, 0.0], [0.0, 0.0]], controller=lti_controller(D=[[0.1]], inputs=["r"]))
+
+
+def test_simulate_and_frequency_commands_run_the_configs_controller(case50, tmp_path):
+    m, red, F = case50
+    K = observer_compensator(design_observer(m, red, ["r", "ay"], **KALMAN), F)
+    _write(tmp_path, K)
+    (tmp_path / "c.toml").write_text('preset = "paper"\n[controller]\nstatespace = "K.npz"\ndelay = 0.02\n'
+                                     '[simulation]\nt_end = 0.2\n')
+    res = CliRunner().invoke(main, ["simulate", str(tmp_path / "c.toml"), "--json", "--no-plot",
+                                    "--out", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["loop"] == "closed" and "dynamic controller" in d["loop_text"]
+    res = CliRunner().invoke(main, ["frequency", str(tmp_path / "c.toml"), "--json", "--omega", "1", "10"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    want = st.frequency_response(m, omega=[1.0, 10.0], controller=K, delay=0.02)
+    assert d["loop"] == "closed" and d["controller"]["order"] == 2
+    np.testing.assert_allclose(complex(*d["outputs"]["r"]["full"][1]), want.full["r"][0, 1], rtol=1e-12)

@@ -23,6 +23,11 @@ def run_loop(cfg, res):
     c = res.config.get("controller", {})
     sat = c.get("saturation")
     sat = None if sat in (None, "none") else float(sat)
+    if "statespace" in c:  # a dynamic controller: the config's file (the run records its description)
+        from ..control.lti import load_controller
+
+        K = load_controller(cfg["controller"]["statespace"])
+        return Loop.of_controller(K, c["delay"], sat, "controller.statespace")
     if "gain" not in c:
         return Loop.of(None, 0.0, sat)
     src = "controller.poles" if "poles" in cfg["controller"] and "gain" not in cfg["controller"] else "controller.gain"

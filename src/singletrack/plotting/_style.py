@@ -50,6 +50,10 @@ def loop_text(loop) -> str:
     if loop.get("loop_text"):
         return str(loop["loop_text"])
     gain = loop.get("gain")
+    if loop.get("controller"):
+        k = loop["controller"]
+        return (f"closed loop with a dynamic controller K(s) of order {k['order']} from {', '.join(k['inputs'])} "
+                f"to {', '.join(k['outputs'])}, δ_U = {float(loop.get('delay') or 0.0):g} s")
     if loop.get("loop") == "open" or gain is None:
         return "open loop"
     F = np.asarray(gain, dtype=float)
