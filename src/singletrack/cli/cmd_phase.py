@@ -63,7 +63,7 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
                        gain=gain, delay=dly, saturation=sat, delta=(delta1, 0.0), full=not no_full)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    fig = plot_phase(P)
+    fig = plot_phase(P, loop=loop_report(loop))
     fig.savefig(folder / "phase.png", dpi=150)
     (folder / "phase.json").write_text(json.dumps(to_jsonable(P.summary()), indent=1, allow_nan=False))
     nc = P.save(folder / "phase.nc")

@@ -151,7 +151,7 @@ def spectrum_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, ga
                                                                         open_loop=open_loop, equilibrium=eq)
         wide = spectrum(model, eq, gain=sp.gain, delay=sp.delay, count=max(count, 40), n=n, tol=sp.tolerance,
                         throw=False, observer=ob, controller=K, tire=tire_model)
-        fig = plot_spectrum(wide, highlight=count)
+        fig = plot_spectrum(wide, highlight=count, loop=d)
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         fig.savefig(folder / "spectrum.png", dpi=150)

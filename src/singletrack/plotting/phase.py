@@ -65,13 +65,15 @@ def _undecided(tr, equilibria, box) -> bool:
     return all(np.hypot((b - e["beta"]) / wb, (r - e["r"]) / wr) > 0.02 for e in equilibria)
 
 
-def plot_phase(portrait, title: str | None = None):
+def plot_phase(portrait, title: str | None = None, loop: dict | None = None):
     """The phase portrait; β and r in degrees and deg/s.
 
     Drawn: the reduced and full trajectories (arrows along the reduced ones), a hollow square
     where a trajectory ended undecided at its horizon and a cross where one stopped early (it left
     the bounds or failed), the saddles' stable manifolds (separatrices) and unstable manifolds,
-    the equilibria by type, and the trajectories from the paper's X₀, thick.
+    the equilibria by type, and the trajectories from the paper's X₀, thick. ``loop``: the
+    command's loop entries (``loop_text``, ``singletrack.cli.app.loop_report``) for the title;
+    default: the portrait's gain and delay.
     """
     plt = style()
     d = portrait.to_dict() if hasattr(portrait, "to_dict") else portrait
@@ -124,9 +126,12 @@ def plot_phase(portrait, title: str | None = None):
     ax.set_ylim(*_deg(box["r"]))
     ax.set_xlabel("sideslip angle β [deg]")
     ax.set_ylabel("yaw rate r [deg/s]")
+    given_loop = loop
     loop = d["loop"]
     if title is None:
-        if loop["gain"] is None:
+        if given_loop is not None:
+            what = loop_text(given_loop)
+        elif loop["gain"] is None:
             what = "open loop"
         else:
             what = loop_text({"loop": "closed", "gain": loop["gain"], "delay": loop["delay"],

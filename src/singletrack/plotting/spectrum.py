@@ -9,8 +9,11 @@ from ._style import loop_text, place_legends, style
 __all__ = ["plot_spectrum"]
 
 
-def plot_spectrum(result, highlight: int = 6):
+def plot_spectrum(result, highlight: int = 6, loop: dict | None = None):
     """Eigenvalues of a :class:`~singletrack.spectra.SpectrumResult` in the complex plane.
+
+    ``loop``: the command's loop entries (``loop_text``, as ``singletrack.cli.app.loop_report``
+    gives them) for the title; default: the result's gain and delay (or its dynamic controller).
 
     Left: every reported eigenvalue of the full ODE-PDE (polished ones filled) and the reduced
     model's eigenvalues (τ_z → 0, ``eq:A1tilde``). Right: a zoom on the slow part of the
@@ -50,7 +53,10 @@ def plot_spectrum(result, highlight: int = 6):
             pad = 0.1 * max(re_hi - re_lo, 1e-3)
             ax.set_xlim(re_lo - pad, re_hi + pad)
             ax.set_ylim(-1.15 * im, 1.15 * im)
-    loop = {"loop": "open"} if result.gain is None else {"loop": "closed", "gain": result.gain, "delay": result.delay}
+    if loop is None:
+        ctrl = (result.extra or {}).get("controller")
+        loop = ({"loop": "closed", "controller": ctrl, "delay": result.delay} if ctrl else {"loop": "open"}
+                if result.gain is None else {"loop": "closed", "gain": result.gain, "delay": result.delay})
     fig.suptitle(f"Spectrum at v_x = {result.vx:g} m/s ({loop_text(loop)})", fontsize=11)
     axes[0].set_title("every reported eigenvalue")
     axes[1].set_title(f"slow part: verdict {result.verdict}, max Re λ = {result.max_real:.4g} 1/s")
