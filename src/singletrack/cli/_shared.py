@@ -183,10 +183,17 @@ def execution_from_cli(out, *, serial=False, local=False, scheduler=None, schedu
 
 @contextlib.contextmanager
 def interrupt_note(folder):
-    """On Ctrl-C: say how many chunks are checkpointed under ``folder/checkpoints`` and exit 130."""
+    """On Ctrl-C: say how many chunks are checkpointed under ``folder/checkpoints`` and exit 130.
+
+    Further Ctrl-C presses while it shuts down are ignored (a person presses it until the run
+    stops; a second press would otherwise kill the process mid-exit, status −2 instead of 130).
+    """
     try:
         yield
     except KeyboardInterrupt:
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         folder = Path(folder)
         done = len(list((folder / "checkpoints").glob("chunk-*.npz")))
         click.echo(f"singletrack: interrupted; {done} finished chunks are checkpointed in {folder / 'checkpoints'}. "
