@@ -120,7 +120,7 @@ PROFILE_PYTHON = -1
 # ------------------------------------------------------------------------------------------
 
 #: length of the control vector
-NCTRL = 20
+NCTRL = 22
 CT_ON = 0        #: 1.0 with state feedback, 0.0 open loop
 CT_F11 = 1       #: gain F, row-major: F11 [rad/rad]
 CT_F12 = 2       #: F12 [rad·s/rad]
@@ -139,10 +139,10 @@ CT_XHAT_R = 18     #: delayed estimate r̂ [rad/s] (absolute)
 CT_XHAT_USE = 19   #: 1.0 the estimate (or command) acts, 0.0 no feedback yet (before δ_U, delay_initial "zero")
 #: CT_OBS of an observer: F (x̂ − X*) is fed back
 OBS_ESTIMATE = 1.0
-#: CT_OBS of a dynamic controller: the driver sets its delayed command δU itself in the two slots below
+#: CT_OBS of a dynamic controller: the driver sets its delayed command δU itself in CT_CMD_*
 OBS_COMMAND = 2.0
-CT_CMD_DELTA1 = CT_XHAT_BETA  #: the command δU₁ [rad] of a dynamic controller (the estimate's slot)
-CT_CMD_DELTA2 = CT_XHAT_R     #: the command δU₂ [rad]
+CT_CMD_DELTA1 = 20  #: the delayed command δU₁ [rad] of a dynamic controller (CT_OBS = OBS_COMMAND)
+CT_CMD_DELTA2 = 21  #: its δU₂ [rad]
 
 # ------------------------------------------------------------------------------------------
 # bounds and delay history

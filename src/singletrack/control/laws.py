@@ -41,6 +41,8 @@ from ..errors import ConfigError
 from ..layout import (
     CT_BETA0,
     CT_BETA_STAR,
+    CT_CMD_DELTA1,
+    CT_CMD_DELTA2,
     CT_DELAY,
     CT_F11,
     CT_F12,
@@ -1019,8 +1021,8 @@ def control_input(inp, tt, tu, ctrl, ht, hX, hdl, hdr, hinfo, t, side, tol, Xcur
         use = True
         if ctrl[CT_OBS] == OBS_COMMAND:  # a dynamic controller: the driver sets its delayed command δU
             if ctrl[CT_XHAT_USE] != 0.0:
-                out[0] += ctrl[CT_XHAT_BETA]
-                out[1] += ctrl[CT_XHAT_R]
+                out[0] += ctrl[CT_CMD_DELTA1]
+                out[1] += ctrl[CT_CMD_DELTA2]
             use = False
         elif ctrl[CT_OBS] != 0.0:  # output feedback: the driver sets x̂(t − δ_U) per sensor sample
             x0 = ctrl[CT_XHAT_BETA]
