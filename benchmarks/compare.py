@@ -17,6 +17,26 @@ Only the harness contract is assumed of either side: ``benchmarks/bench_<name>.p
 ``run(quick: bool) -> list[dict]``. A module that times only what any tree's package offers (whole
 commands in fresh processes) says so with ``PORTABLE = True``; when the base tree has no such
 module, the current tree's runs against the base's package (its ``src`` first on the path).
+
+**Warm-up (default; ``--no-warm`` skips it).** Before the first round, each side gets caches of its
+own, built in a plain process: a warm-up child per side imports that side's package and runs each
+benchmark once with ``quick=True``, and its rows are discarded. Every child of a side (the warm-up,
+the timed runs, and the processes they start, which inherit the environment) uses
+
+* ``NUMBA_CACHE_DIR=<tmp>/numba-<side>``: numba's on-disk cache of the compiled kernels, empty at
+  the start, so the warm-up compiles every kernel the benchmarks call and the timed runs load them.
+  A cache compiled elsewhere (inside a test run, under a tracer or other options) can load code
+  that runs measurably slower (a kernel was 15 % slower until its cache was compiled again in a
+  plain process), and a fresh base worktree has no cache at all, so its first timed run would
+  compile inside the timing;
+* ``PYTHONPYCACHEPREFIX=<tmp>/pyc-<side>``, with ``PYTHONDONTWRITEBYTECODE`` unset: the bytecode
+  of every imported module, written by the warm-up outside both trees, so that no timed run
+  compiles Python sources (an installed package never does; with ``PYTHONDONTWRITEBYTECODE`` set
+  in the environment every process would compile the whole package again, and a larger package
+  would pay more for it).
+
+The folders are removed with the temporary worktrees (``--keep`` keeps them). With ``--no-warm``
+the children inherit this process's environment and the trees' own caches, as before.
 """
 
 from __future__ import annotations
@@ -69,6 +89,26 @@ print(mark + json.dumps({"rows": rows, "singletrack": src,
                          "version": getattr(singletrack, "__version__", "?")}))
 """
 
+# The warm-up child: this tree's singletrack and benchmarks, every named module once with quick
+# settings, rows discarded (module docstring); prints which modules failed.
+WARM = r"""
+import importlib, json, os, sys, traceback
+tree, names, mark = sys.argv[1], sys.argv[2].split(","), sys.argv[3]
+import singletrack
+src = os.path.realpath(singletrack.__file__)
+if not src.startswith(os.path.realpath(tree) + os.sep):
+    sys.exit(f"singletrack was imported from {src}, not from the tree {tree}: "
+             "an installed copy shadows PYTHONPATH")
+failed = {}
+for name in names:
+    try:
+        importlib.import_module("benchmarks.bench_" + name).run(quick=True)
+    except Exception as e:
+        failed[name] = f"{type(e).__name__}: {e}"
+        traceback.print_exc()
+print(mark + json.dumps({"failed": failed}))
+"""
+
 
 def _git(*args, cwd=ROOT) -> str:
     return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout.strip()
@@ -84,11 +124,22 @@ def _portable(tree: Path, name: str) -> bool:
     return p.is_file() and any(ln.strip() == "PORTABLE = True" for ln in p.read_text(encoding="utf-8").splitlines())
 
 
-def _run_child(tree: Path, name: str, quick: bool, python: str, timeout: float | None,
-               bench_tree: Path | None = None) -> dict:
-    """One module on one side: ``tree``'s package, the benchmarks of ``bench_tree`` (default ``tree``)."""
+def _child_env(tree: Path, bench_tree: Path | None, caches: dict | None) -> dict:
+    """A child's environment: ``tree``'s ``src`` and ``bench_tree``'s benchmarks on the path, and the
+    side's cache folders (``caches``: ``{"numba": DIR, "pyc": DIR}``, module docstring) if any."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(tree / "src"), str(bench_tree or tree)])
+    if caches is not None:
+        env["NUMBA_CACHE_DIR"] = str(caches["numba"])
+        env["PYTHONPYCACHEPREFIX"] = str(caches["pyc"])
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def _run_child(tree: Path, name: str, quick: bool, python: str, timeout: float | None,
+               bench_tree: Path | None = None, caches: dict | None = None) -> dict:
+    """One module on one side: ``tree``'s package, the benchmarks of ``bench_tree`` (default ``tree``)."""
+    env = _child_env(tree, bench_tree, caches)
     t0 = time.perf_counter()
     try:
         # the working directory comes first on the child's path: the tree whose benchmarks run
@@ -105,6 +156,25 @@ def _run_child(tree: Path, name: str, quick: bool, python: str, timeout: float |
     out = json.loads(lines[-1][len(MARK):])
     out["wall_s"] = wall
     return out
+
+
+def _warm_child(tree: Path, names: list[str], python: str, timeout: float | None, bench_tree: Path | None,
+                caches: dict) -> dict:
+    """The warm-up of one side: ``names`` run once each with ``quick=True`` in one plain child
+    process with the side's ``caches``; returns ``failed`` (module -> error) and ``wall_s``."""
+    env = _child_env(tree, bench_tree, caches)
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run([python, "-c", WARM, str(tree), ",".join(names), MARK], cwd=bench_tree or tree, env=env,
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"failed": {",".join(names): f"timed out after {timeout:g} s"}, "wall_s": time.perf_counter() - t0}
+    wall = time.perf_counter() - t0
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith(MARK)]
+    if p.returncode != 0 or not lines:
+        tail = (p.stderr or p.stdout).strip().splitlines()[-8:]
+        return {"failed": {",".join(names): f"exit status {p.returncode}: " + " | ".join(tail)}, "wall_s": wall}
+    return {"failed": json.loads(lines[-1][len(MARK):])["failed"], "wall_s": wall}
 
 
 def _is_timing(key: str, value) -> bool:
@@ -171,7 +241,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="pass --quick to the benchmarks (smaller cases)")
     ap.add_argument("--timeout", type=float, default=None, help="seconds per child process")
     ap.add_argument("--python", default=sys.executable, help="interpreter of both sides (default: this one)")
-    ap.add_argument("--keep", action="store_true", help="keep the temporary worktrees")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary worktrees (and cache folders)")
+    ap.add_argument("--no-warm", dest="warm", action="store_false",
+                    help="no warm-up: the children use the trees' own numba and bytecode caches (module docstring)")
     args = ap.parse_args(argv)
     if args.rounds < 1:
         ap.error("--rounds must be >= 1")
@@ -203,15 +275,36 @@ def main(argv=None) -> int:
 
         print(f"base:    {labels['base']}  ({base_tree})")
         print(f"current: {labels['current']}  ({cur_tree})")
+        print("caches:  " + ("fresh numba and bytecode caches per side, built by a warm-up child (quick runs, "
+                             "discarded)" if args.warm else "the trees' own (--no-warm)"))
         results = {n: {"base": [], "current": []} for n in names}
         errors = []
+
+        def bench_tree(side, n):
+            return cur_tree if (side == "base" and n in borrowed) else None
+
+        caches = {side: None for side in sides}
+        if args.warm:
+            for side in sides:
+                caches[side] = {"numba": tmp / f"numba-{side}", "pyc": tmp / f"pyc-{side}"}
+                for d in caches[side].values():
+                    d.mkdir()
+                # one plain child per side (and per benchmark folder: borrowed modules use the current tree's)
+                groups: dict = {}
+                for n in names:
+                    groups.setdefault(bench_tree(side, n), []).append(n)
+                for bt, group in groups.items():
+                    print(f"[warm-up] {side}: {', '.join(group)} (quick, discarded) ...", file=sys.stderr, flush=True)
+                    w = _warm_child(sides[side], group, args.python, args.timeout, bt, caches[side])
+                    print(f"    {w['wall_s']:.1f} s" + "".join(f"  FAILED {k}: {v}" for k, v in w["failed"].items()),
+                          file=sys.stderr, flush=True)
         for rnd in range(args.rounds):
             order = ("base", "current") if rnd % 2 == 0 else ("current", "base")
             for n in names:
                 for side in order:
                     print(f"[round {rnd + 1}/{args.rounds}] {n}: {side} ...", file=sys.stderr, flush=True)
-                    r = _run_child(sides[side], n, args.quick, args.python, args.timeout,
-                                   cur_tree if (side == "base" and n in borrowed) else None)
+                    r = _run_child(sides[side], n, args.quick, args.python, args.timeout, bench_tree(side, n),
+                                   caches[side])
                     if "error" in r:
                         errors.append(f"{n} ({side}, round {rnd + 1}): {r['error']}")
                     else:
