@@ -8,14 +8,18 @@ the same loop for the same config. Registered on :data:`singletrack.cli.main`.
 
 from __future__ import annotations
 
+import atexit
+import functools
+import gc
 import math
+from contextlib import contextmanager
 
 import click
 
 from ..errors import ConfigError
 from .app import common_options, files_of, finish, load_from_cli, loop_options, main, op_options, operating_point
 
-__all__ = ["frequency_cmd", "frequency_dict", "FloatList"]
+__all__ = ["frequency_cmd", "frequency_dict", "FloatList", "collector_paused"]
 
 
 def _is_number(tok: str) -> bool:
@@ -46,6 +50,34 @@ class FloatList(click.Option):
             opt.process = process
             break
         return ret
+
+
+@contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector paused inside the block, and idle at the process's exit.
+
+    The command imports scipy, xarray and matplotlib and builds a figure of thousands of
+    artists: each full collection walks all of those objects again and frees next to nothing.
+    Inside the block the collector is off (reference counting still frees what it frees; the
+    cycles left are collected after the block, when it is on again as before). At the exit of
+    the process the objects still alive are frozen (:func:`gc.freeze`, an :mod:`atexit` hook
+    registered once): the interpreter's shutdown would otherwise walk them in collection after
+    collection, 0.5 s or more after the command has finished. Memory is not kept longer than the
+    process; only cycles alive at its exit are left to the operating system.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+        _freeze_at_exit()
+
+
+@functools.cache
+def _freeze_at_exit() -> None:
+    atexit.register(gc.freeze)
 
 
 #: the ISO 7401 metrics of the text report and the JSON's ``metric_units``, in order
@@ -116,6 +148,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
               help="Folder for bode.png and frequency.nc.")
 @click.option("--no-observer", "no_observer", is_flag=True,
               help="Feed back X itself even when the config has an [observer] section (as spectrum).")
+@collector_paused()
 def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
                   delay, omega, out, no_observer):
     """Exact steering frequency response of the full ODE-PDE, beside the reduced model's, with ISO 7401 metrics.
@@ -150,12 +183,13 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
 
         import matplotlib.pyplot as plt
 
+        from ..plotting import save_figure
         from ..plotting.frequency import plot_bode
 
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         fig = plot_bode(fr, metrics=met["full"], reduced_metrics=met["reduced"], loop=d)   # d: its loop_text
-        fig.savefig(folder / "bode.png", dpi=150)
+        save_figure(fig, folder / "bode.png")   # at savefig.dpi, as plot_bode laid it out: one layout, one draw
         plt.close(fig)
         fr.to_netcdf(folder / "frequency.nc")
         d["files"] = files_of([folder / "bode.png", folder / "frequency.nc"], folder)

@@ -7,8 +7,9 @@ where no data lies (inside when a corner is free, else outside the axes), and
 [legend_overlaps][singletrack.plotting.legend_overlaps] is the check a test holds every figure to.
 """
 
-from ._style import legend_outside, legend_overlaps, place_legends, style
+from ._style import legend_outside, legend_overlaps, place_legends, save_figure, style
 from .steady import plot_steady
 from .tire import plot_tire_fit
 
-__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "plot_steady", "plot_tire_fit"]
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "save_figure", "plot_steady",
+           "plot_tire_fit"]

@@ -5,14 +5,18 @@ figure function before it returns: it lays the figure out, measures each legend'
 the drawn data (`legend_overlaps`), moves a legend that covers data to a free corner of its
 axes and, where there is none, outside the axes: right of the axes and their twins, or below
 them for a wide legend. `legend_overlaps` is public so that a test can hold every figure to the
-rule. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style.
+rule. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style;
+`save_figure` writes a figure laid out by `place_legends` without laying it out again.
 """
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
-__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "loop_text", "log_ticks"]
+__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "loop_text", "log_ticks", "save_figure"]
 
 #: the corners and edges tried, in this order, for a legend inside its axes
 _INSIDE = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
@@ -76,27 +80,14 @@ def log_ticks(axis):
     """Decade ticks, one style per axis: plain numbers (0.001 … 10000) when every decade in view is
     among them, else 10ⁿ throughout; minor ticks unlabelled, except 2 and 5 × 10ⁿ where the view
     spans less than two decades (and every one where it spans less than 0.7 of a decade); a view
-    of less than 0.3 of a decade gets evenly spaced plain ticks."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, ScalarFormatter
+    of less than 0.3 of a decade gets evenly spaced plain ticks.
 
-    def plain():
-        lo, hi = sorted(axis.get_view_interval())
-        return lo > 0 and lo >= 0.99e-3 and hi <= 1.01e4
-
-    def fmt(v, _):
-        if v <= 0:
-            return ""
-        return f"{v:g}" if plain() else "10" + _sup(int(round(np.log10(v))))
-
-    def minor(v, _):
-        lo, hi = sorted(axis.get_view_interval())
-        if v <= 0 or lo <= 0 or np.log10(hi / lo) >= 2.0:
-            return ""
-        m = v / 10.0 ** np.floor(np.log10(v) + 1e-9)
-        keep = range(2, 10) if np.log10(hi / lo) < 0.7 else (2, 5)   # a narrow view: every minor tick
-        if round(m) not in keep or abs(m - round(m)) > 1e-6:
-            return ""
-        return f"{v:g}" if plain() else f"{round(m)}·10" + _sup(int(np.floor(np.log10(v) + 1e-9)))
+    The locators give only the ticks in view (matplotlib's `LogLocator` adds a decade on either
+    side, which the axis then hides: a third of the minor ticks of a four-decade axis), and the
+    formatters read the view once per set of ticks: the layout measures the tick labels many
+    times, so this is most of the cost of a log axis.
+    """
+    from matplotlib.ticker import MaxNLocator, NullFormatter, ScalarFormatter
 
     lo, hi = sorted(axis.get_view_interval())
     if lo > 0 and np.log10(hi / lo) < 0.3:   # a sliver of a decade: evenly spaced plain ticks
@@ -104,10 +95,99 @@ def log_ticks(axis):
         axis.set_major_formatter(ScalarFormatter())
         axis.set_minor_formatter(NullFormatter())
         return
-    axis.set_major_locator(LogLocator(base=10.0, numticks=12))
-    axis.set_major_formatter(FuncFormatter(fmt))
-    axis.set_minor_locator(LogLocator(base=10.0, subs=np.arange(2.0, 10.0), numticks=12))
-    axis.set_minor_formatter(FuncFormatter(minor))
+    locator, formatter = _log_tick_types()
+    axis.set_major_locator(locator(base=10.0, numticks=12))
+    axis.set_major_formatter(formatter(minor=False))
+    axis.set_minor_locator(locator(base=10.0, subs=np.arange(2.0, 10.0), numticks=12))
+    axis.set_minor_formatter(formatter(minor=True))
+
+
+@functools.cache
+def _log_tick_types():
+    """The locator and formatter classes of `log_ticks` (built on first use: matplotlib loads late)."""
+    from matplotlib.ticker import Formatter, LogLocator
+
+    class InViewLogLocator(LogLocator):
+        """`LogLocator`'s ticks, less those outside the view (which the axis would not draw)."""
+
+        def __call__(self):
+            ticks = super().__call__()
+            lo, hi = sorted(self.axis.get_view_interval())
+            if not (lo > 0 and math.isfinite(hi)):
+                return ticks
+            # the axis draws a tick within 1e-10 of the view's width (log space) of its ends: keep a margin above that
+            a, b = math.log10(lo) - 1e-6, math.log10(hi) + 1e-6
+            return np.asarray([t for t in ticks if t > 0 and a <= math.log10(t) <= b], dtype=float)
+
+    class DecadeFormatter(Formatter):
+        """The labels of `log_ticks`: major ticks (``minor=False``) or minor ticks."""
+
+        def __init__(self, minor: bool):
+            self.minor = minor
+
+        def _view(self):
+            """(plain, decades in view) of the axis' current view."""
+            lo, hi = sorted(self.axis.get_view_interval())
+            plain = lo > 0 and lo >= 0.99e-3 and hi <= 1.01e4
+            return plain, (math.log10(hi / lo) if lo > 0 else math.inf)
+
+        def _text(self, v, plain, span) -> str:
+            if v <= 0:
+                return ""
+            if not self.minor:
+                return f"{v:g}" if plain else "10" + _sup(int(round(math.log10(v))))
+            if span >= 2.0:
+                return ""
+            e = math.floor(math.log10(v) + 1e-9)
+            m = v / 10.0 ** e
+            keep = range(2, 10) if span < 0.7 else (2, 5)   # a narrow view: every minor tick
+            if round(m) not in keep or abs(m - round(m)) > 1e-6:
+                return ""
+            return f"{v:g}" if plain else f"{round(m)}·10" + _sup(e)
+
+        def __call__(self, x, pos=None):
+            return self._text(x, *self._view())
+
+        def format_ticks(self, values):
+            view = self._view()
+            return [self._text(v, *view) for v in values]
+
+    return InViewLogLocator, DecadeFormatter
+
+
+def save_figure(fig, path, dpi=None):
+    """Write ``fig`` to ``path`` as ``fig.savefig(path, dpi=dpi)`` does, laid out once.
+
+    ``savefig`` lays a figure with a layout engine out again and draws it twice (a draw to lay
+    out, then the rendering). Where `place_legends` (or any draw) laid the figure out at the
+    file's resolution and nothing changed since (the figure is not stale), that layout is the
+    one ``savefig`` would compute, so the engine is set aside for the save (and restored): one
+    draw. Otherwise this is ``fig.savefig(path, dpi=dpi)``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or path-like
+    dpi : float, optional
+        The file's resolution (default: :rc:`savefig.dpi`, 150 under `style`).
+    """
+    import matplotlib
+
+    if dpi is None:
+        dpi = matplotlib.rcParams["savefig.dpi"]
+    if dpi == "figure":
+        dpi = fig.dpi
+    engine = fig.get_layout_engine()
+    if engine is None or fig.stale or float(fig.dpi) != float(dpi):
+        fig.savefig(path, dpi=dpi)
+        return path
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)   # no engine: savefig draws the figure once, as laid out
+    try:
+        fig.savefig(path, dpi=dpi)
+    finally:
+        fig.set_layout_engine(engine)
+    return path
 
 
 def _renderer(fig):

@@ -36,7 +36,10 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
     plt = style()
     outs = [o for o in outputs if o in result.outputs]
     f = result.frequency
-    fig, axes = plt.subplots(2, len(outs), figsize=(5.4 * len(outs), 7.0), sharex=True, squeeze=False)
+    # at the files' resolution: the layout place_legends measures is the one saved (save_figure)
+    dpi = plt.rcParams["savefig.dpi"]
+    fig, axes = plt.subplots(2, len(outs), figsize=(5.4 * len(outs), 7.0), sharex=True, squeeze=False,
+                             dpi=None if dpi == "figure" else dpi)
     models = []
     for k, name in enumerate(outs):
         lab, unit = _LABEL[name]
