@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 
 import numpy as np
 
@@ -156,13 +157,17 @@ def _log_tick_types():
 
 
 def save_figure(fig, path, dpi=None):
-    """Write ``fig`` to ``path`` as ``fig.savefig(path, dpi=dpi)`` does, laid out once.
+    """Write ``fig`` to ``path`` as ``fig.savefig(path, dpi=dpi)`` does, without drawing it again
+    where it was drawn for `place_legends` at the file's resolution.
 
-    ``savefig`` lays a figure with a layout engine out again and draws it twice (a draw to lay
-    out, then the rendering). Where `place_legends` (or any draw) laid the figure out at the
-    file's resolution and nothing changed since (the figure is not stale), that layout is the
-    one ``savefig`` would compute, so the engine is set aside for the save (and restored): one
-    draw. Otherwise this is ``fig.savefig(path, dpi=dpi)``.
+    ``savefig`` lays a figure with a layout engine out and draws it twice (a draw to lay out, then
+    the rendering). `place_legends` has drawn the figure already, laid out, to measure its
+    legends: on matplotlib's Agg canvas that draw rendered the pixels. Where nothing changed since
+    (the figure is not stale and was not drawn again), the resolution is the figure's own and the
+    file is a PNG under the default ``savefig`` colours, those pixels are the file's and are
+    written as ``savefig`` writes them (same bytes). Where only the pixels are missing (another
+    canvas, or a draw without rendering since), the layout is kept and the figure drawn once.
+    Otherwise this is ``fig.savefig(path, dpi=dpi)``.
 
     Parameters
     ----------
@@ -171,14 +176,28 @@ def save_figure(fig, path, dpi=None):
     dpi : float, optional
         The file's resolution (default: :rc:`savefig.dpi`, 150 under `style`).
     """
-    import matplotlib
+    from pathlib import Path
 
+    import matplotlib
+    from matplotlib.image import imsave
+
+    rc = matplotlib.rcParams
     if dpi is None:
-        dpi = matplotlib.rcParams["savefig.dpi"]
+        dpi = rc["savefig.dpi"]
     if dpi == "figure":
         dpi = fig.dpi
     engine = fig.get_layout_engine()
-    if engine is None or fig.stale or float(fig.dpi) != float(dpi):
+    if fig.stale or float(fig.dpi) != float(dpi):
+        fig.savefig(path, dpi=dpi)
+        return path
+    suffix = Path(path).suffix.lower()[1:] or rc["savefig.format"]
+    plain = (suffix == "png" and rc["savefig.facecolor"] == "auto" and rc["savefig.edgecolor"] == "auto"
+             and not rc["savefig.transparent"] and rc["savefig.bbox"] is None)
+    if plain and _RENDERED.get(fig) is _agg_renderer(fig):
+        # what FigureCanvasAgg.print_png writes after its draw, from the pixels of the draw already made
+        imsave(path, fig.canvas.buffer_rgba(), format="png", origin="upper", dpi=fig.dpi)
+        return path
+    if engine is None:
         fig.savefig(path, dpi=dpi)
         return path
     with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
@@ -190,10 +209,41 @@ def save_figure(fig, path, dpi=None):
     return path
 
 
+#: figure -> the Agg renderer whose pixels hold its last draw (`_renderer`); any later draw drops it
+_RENDERED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: the canvases whose draws drop their figure from `_RENDERED`
+_WATCHED: weakref.WeakSet = weakref.WeakSet()
+
+
+def _agg_renderer(fig):
+    """The renderer of ``fig``'s canvas where that is matplotlib's own Agg canvas, else None."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return fig.canvas.get_renderer() if type(fig.canvas) is FigureCanvasAgg else None
+
+
+def _forget_pixels(event):
+    _RENDERED.pop(event.canvas.figure, None)
+
+
 def _renderer(fig):
-    """Lay ``fig`` out and place every artist (no pixels are rendered); its renderer."""
-    fig.draw_without_rendering()
-    return fig.canvas.get_renderer()
+    """Lay ``fig`` out and draw it; its renderer.
+
+    On matplotlib's Agg canvas the draw renders the pixels (little dearer than placing the artists
+    without rendering), which `save_figure` writes where nothing changes after it; on any other
+    canvas every artist is placed and nothing rendered.
+    """
+    if _agg_renderer(fig) is None:
+        fig.draw_without_rendering()
+        return fig.canvas.get_renderer()
+    canvas = fig.canvas
+    if canvas not in _WATCHED:   # every draw of the figure drops its pixels
+        canvas.mpl_connect("draw_event", _forget_pixels)
+        _WATCHED.add(canvas)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    _RENDERED[fig] = renderer   # after the draw's own draw_event
+    return renderer
 
 
 def _data_artists(ax):
