@@ -450,3 +450,37 @@ def test_chart_panel_a_is_coloured_by_max_real():
         vals = np.asarray(mesh.get_array(), dtype=float)
         assert np.unique(vals[np.isfinite(vals)]).size > 2, name
         assert any("max Re λ" in ax.get_ylabel() for ax in fig.axes)   # the colour bar
+
+
+def test_save_figure_writes_the_pixels_savefig_writes(tmp_path):
+    """`save_figure` writes the pixels of the legend check's draw where nothing drew the figure since,
+    byte for byte what ``savefig`` writes; after a draw without rendering (which blanks those pixels) or
+    a change it draws again. (Each file from a fresh figure without a layout engine: ``savefig`` lays
+    out nothing, and leaves the engine of ``figure.constrained_layout.use`` behind it.)"""
+    from singletrack.plotting import save_figure
+
+    plt = style()
+
+    def figure(title=""):
+        fig, ax = plt.subplots(figsize=(3.0, 2.0), dpi=150, layout="none")
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="a line")
+        ax.legend()
+        ax.set_title(title)
+        return fig
+
+    def saved(name, fig, how):
+        how(fig, tmp_path / name)
+        plt.close(fig)
+        return (tmp_path / name).read_bytes()
+
+    def checked(fig, then=None):
+        place_legends(fig)
+        if then is not None:
+            then(fig)
+        return fig
+
+    plain = saved("plain.png", figure(), lambda f, p: f.savefig(p, dpi=150))
+    assert saved("a.png", checked(figure()), save_figure) == plain
+    assert saved("b.png", checked(figure(), lambda f: f.draw_without_rendering()), save_figure) == plain
+    changed = saved("c.png", checked(figure(), lambda f: f.axes[0].set_title("changed")), save_figure)
+    assert changed == saved("d.png", figure("changed"), lambda f, p: f.savefig(p, dpi=150)) != plain
