@@ -5,6 +5,8 @@ result (``steady``, ``simulation``, ``spectrum``, ``chart``, …). Every figure 
 rule before it is returned: [place_legends][singletrack.plotting.place_legends] puts each legend
 where no data lies (inside when a corner is free, else outside the axes), and
 [legend_overlaps][singletrack.plotting.legend_overlaps] is the check a test holds every figure to.
+[save_figure][singletrack.plotting.save_figure] saves a figure as ``savefig`` does, from the pixels of
+that rule's draw where nothing changed since (a figure made at the file's resolution is drawn once).
 """
 
 from ._style import legend_outside, legend_overlaps, place_legends, save_figure, style
