@@ -1,6 +1,7 @@
 """Exact frequency response: analytic limits, Chebyshev oracle, closed loop with delay, metrics, CLI."""
 
 import dataclasses
+import gc
 import json
 import math
 
@@ -236,6 +237,7 @@ def test_cli_frequency_json_and_files(tmp_path):
     assert set(d["metrics"]) == {"full", "reduced"}
     r2 = CliRunner().invoke(main, ["frequency", "--open-loop", "--json"])
     assert r2.exit_code == 0 and len(json.loads(r2.stdout)["omega"]) == 400
+    assert gc.isenabled()   # the command paused the collector (cmd_frequency.collector_paused), not for good
 
 
 @pytest.mark.parametrize("args", [["--omega", "0"], ["--omega", "1", "-2"], ["--gain", "1", "2", "3", "x"],
@@ -244,6 +246,23 @@ def test_cli_frequency_bad_input_exits_2(args):
     r = CliRunner().invoke(main, ["frequency", *args])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output
+    assert gc.isenabled()
+
+
+def test_collector_paused_gives_the_collector_back_as_it_was():
+    from singletrack.cli.cmd_frequency import collector_paused
+
+    assert gc.isenabled()
+    with collector_paused():
+        assert not gc.isenabled()
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with collector_paused():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
 
 
 def test_observer_based_response_separation_steady_gain_and_poles():
