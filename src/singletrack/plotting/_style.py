@@ -229,11 +229,14 @@ def _forget_pixels(event):
 def _renderer(fig):
     """Lay ``fig`` out and draw it; its renderer.
 
-    On matplotlib's Agg canvas the draw renders the pixels (little dearer than placing the artists
-    without rendering), which `save_figure` writes where nothing changes after it; on any other
-    canvas every artist is placed and nothing rendered.
+    A figure at the files' resolution (:rc:`savefig.dpi`) on matplotlib's Agg canvas is rendered
+    (little dearer than placing the artists without rendering): `save_figure` writes those pixels
+    where nothing changes after the draw. Any other figure is laid out and placed, not rendered.
     """
-    if _agg_renderer(fig) is None:
+    import matplotlib
+
+    file_dpi = matplotlib.rcParams["savefig.dpi"]
+    if _agg_renderer(fig) is None or (file_dpi != "figure" and float(file_dpi) != float(fig.dpi)):
         fig.draw_without_rendering()
         return fig.canvas.get_renderer()
     canvas = fig.canvas
