@@ -120,7 +120,7 @@ PROFILE_PYTHON = -1
 # ------------------------------------------------------------------------------------------
 
 #: length of the control vector
-NCTRL = 20
+NCTRL = 22
 CT_ON = 0        #: 1.0 with state feedback, 0.0 open loop
 CT_F11 = 1       #: gain F, row-major: F11 [rad/rad]
 CT_F12 = 2       #: F12 [rad·s/rad]
@@ -133,10 +133,16 @@ CT_HOLD = 10      #: 1.0 uses the held X0 before δ_U, 0.0 zero feedback (delay_
 CT_SAT = 11       #: saturation |δ_i| ≤ value [rad]; 0.0 none
 CT_BETA0 = 12     #: initial state β0 [rad] (held before δ_U)
 CT_R0 = 13        #: initial state r0 [rad/s]
-CT_OBS = 16       #: 1.0: output feedback, the feedback uses the estimate below instead of X(t − δ_U)
+CT_OBS = 16       #: OBS_ESTIMATE: the feedback uses the estimate below instead of X(t − δ_U); OBS_COMMAND: the command
 CT_XHAT_BETA = 17  #: delayed estimate β̂ [rad] (absolute), set by the driver at each sensor sample
 CT_XHAT_R = 18     #: delayed estimate r̂ [rad/s] (absolute)
-CT_XHAT_USE = 19   #: 1.0 the estimate acts, 0.0 no feedback yet (before δ_U with delay_initial "zero")
+CT_XHAT_USE = 19   #: 1.0 the estimate (or command) acts, 0.0 no feedback yet (before δ_U, delay_initial "zero")
+#: CT_OBS of an observer: F (x̂ − X*) is fed back
+OBS_ESTIMATE = 1.0
+#: CT_OBS of a dynamic controller: the driver sets its delayed command δU itself in CT_CMD_*
+OBS_COMMAND = 2.0
+CT_CMD_DELTA1 = 20  #: the delayed command δU₁ [rad] of a dynamic controller (CT_OBS = OBS_COMMAND)
+CT_CMD_DELTA2 = 21  #: its δU₂ [rad]
 
 # ------------------------------------------------------------------------------------------
 # bounds and delay history

@@ -65,10 +65,16 @@ from . import layout
 from .callbacks import release_callables
 from .checks import check_key, check_number, check_samples
 from .config import Config, default_sections, load_config, params_to_dict
-from .control.laws import Constant, SteeringProfile, as_profile, control_spec, profile_from_config
+from .control.laws import Constant, StateFeedback, SteeringProfile, as_profile, control_spec, profile_from_config
 from .control.observer import ObserverDesign
 from .control.resolve import Loop, resolve_loop, resolve_observer
-from .control.sampled import ObserverLoop, fill_columns, sampled_observer
+from .control.sampled import (
+    ControllerLoop,
+    ObserverLoop,
+    fill_columns,
+    sampled_controller,
+    sampled_observer,
+)
 from .errors import ConfigError, SchemeError, SingletrackError
 from .model import SingleTrack
 from .params import DEFAULT_PRESET, Params
@@ -91,6 +97,7 @@ from .schemes.base import (
     verdict_name,
 )
 from .schemes.quasi_static import qs_batch
+from .spectra.variants import TIRE_VARIANTS, tire_variant
 from .steady import cornering_stiffness, equilibrium, steady_profile
 from .tabulated import table_with_fallback
 from .version import __version__
@@ -250,7 +257,8 @@ def vehicle_time_scale(model: SingleTrack, gain=None) -> float:
 def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None, inputs=None, controller=None,
              gain=None, poles=None, delay=None, delay_initial=None, saturation=None, x_star=None, dt=None, nxi=None,
              rtol=None, output_dt=None, z_output_dt=None, nxi_out: int = 51, bounds=None,
-             frozen_vehicle: bool = False, progress=None, throw: bool = False, observer=None) -> SimulationResult:
+             frozen_vehicle: bool = False, progress=None, throw: bool = False, observer=None,
+             tire=None) -> SimulationResult:
     """Simulate the ODE-PDE single-track model (``eq:originalSystems``).
 
     Parameters
@@ -270,10 +278,13 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         samples on a uniform ξ grid (cubic spline), or callables z(ξ).
     inputs : SteeringProfile, callable f(t) -> (δ1, δ2), pair of numbers or [input]-like dict
         Open-loop steering U_ol(t) [rad]; with a constant profile it is U*.
-    controller : StateFeedback, optional
+    controller : StateFeedback, LTIController or control.StateSpace, optional
         Or give ``gain`` (2×2) or ``poles`` (two reduced closed-loop poles [1/s], designed
         with :func:`singletrack.control.synthesis.design`) with ``delay`` [s] and ``delay_initial``
-        (``eq:controlLwX``; resolved by :func:`singletrack.control.resolve.resolve_loop`).
+        (``eq:controlLwX``; resolved by :func:`singletrack.control.resolve.resolve_loop`). A dynamic
+        output-feedback controller δU = K(s) δy (`singletrack.control.lti`; the config's
+        ``[controller] statespace``) runs as a digital controller at the output interval
+        (`singletrack.control.sampled.SampledController`), delayed by ``delay``.
     saturation : float, optional
         Steering limit |δ_i| ≤ saturation [rad].
     x_star : (beta*, r*), optional
@@ -293,6 +304,10 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
         Progress bar on stderr (default: on for long runs when stderr is a terminal).
     throw : bool
         Raise :class:`SimulationError` instead of returning a failed result.
+    tire : str, optional
+        A tire variant (`singletrack.spectra.variants.TIRE_VARIANTS`): ``relaxation`` runs the
+        first-order relaxation-length tire (scheme ``relaxation``), ``steady`` the reduced model
+        (scheme ``quasi-static``); ``exact`` (or None) the ODE-PDE on ``scheme``.
     observer : ObserverDesign or False, optional
         Output feedback :math:`U = U^* + F\\hat x(t - \\delta_U)` with this observer, its sensors
         sampled from the full model (:mod:`singletrack.control.sampled`); default: the config's
@@ -313,7 +328,8 @@ def simulate(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None,
     with prepare_run(model_or_config, t_end=t_end, scheme=scheme, x0=x0, z0=z0, inputs=inputs, controller=controller,
                      gain=gain, poles=poles, delay=delay, delay_initial=delay_initial, saturation=saturation,
                      x_star=x_star, dt=dt, nxi=nxi, rtol=rtol, output_dt=output_dt, z_output_dt=z_output_dt,
-                     nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle, observer=observer) as run:
+                     nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle, observer=observer,
+                     tire=tire) as run:
         run.advance(progress=progress)
     return run.result(throw=throw)
 
@@ -626,7 +642,7 @@ def _as_rules(rules) -> list:
 def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=None, inputs=None, controller=None,
                 gain=None, poles=None, delay=None, delay_initial=None, saturation=None, x_star=None, dt=None,
                 nxi=None, rtol=None, output_dt=None, z_output_dt=None, nxi_out: int = 51, bounds=None,
-                frozen_vehicle: bool = False, observer=None) -> Run:
+                frozen_vehicle: bool = False, observer=None, tire=None) -> Run:
     """Prepare a run: resolve the arguments, build the problem, choose the grid, allocate the buffers.
 
     Nothing is integrated yet; :meth:`Run.advance` and :meth:`Run.until` take the steps.
@@ -653,7 +669,8 @@ def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=No
     req = _resolve(model, secs, base_dir, t_end=t_end, scheme=scheme, x0=x0, z0=z0, inputs=inputs,
                    controller=controller, gain=gain, poles=poles, delay=delay, delay_initial=delay_initial,
                    saturation=saturation, x_star=x_star, dt=dt, nxi=nxi, rtol=rtol, output_dt=output_dt,
-                   z_output_dt=z_output_dt, nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle)
+                   z_output_dt=z_output_dt, nxi_out=nxi_out, bounds=bounds, frozen_vehicle=frozen_vehicle,
+                   tire=tire)
     ids: list[int] = []
     try:
         obs = _observer_of(model, req, secs, observer)
@@ -665,8 +682,11 @@ def prepare_run(model_or_config=None, *, t_end=None, scheme=None, x0=None, z0=No
         loop = None
         if obs is not None:  # output feedback: one sensor period at a time (control.sampled)
             try:
-                loop = ObserverLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay,
-                                    prob.feedback.delay_initial == "hold", prob.kernel.bounds)
+                if obs.get("kind") == "controller":
+                    loop = ControllerLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay)
+                else:
+                    loop = ObserverLoop(obs["sampled"], buf.records, prob.kernel.ctrl, grid.dt, prob.delay,
+                                        prob.feedback.delay_initial == "hold", prob.kernel.bounds)
             except BaseException:
                 stepper.close()
                 raise
@@ -690,7 +710,7 @@ class _Prepared:
     ev_t: np.ndarray
     ev_f: np.ndarray
     observer: dict | None
-    sampler: ObserverLoop | None
+    sampler: ObserverLoop | ControllerLoop | None
     resolved: dict
     secs: dict
     ids: list = field(default_factory=list)
@@ -1269,7 +1289,8 @@ class _Request:
 
 
 def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller, gain, poles, delay, delay_initial,
-             saturation, x_star, dt, nxi, rtol, output_dt, z_output_dt, nxi_out, bounds, frozen_vehicle) -> _Request:
+             saturation, x_star, dt, nxi, rtol, output_dt, z_output_dt, nxi_out, bounds, frozen_vehicle,
+             tire=None) -> _Request:
     """Explicit arguments over the ``[initial]``, ``[controller]``, ``[input]``, ``[simulation]`` tables.
 
     The tables come from :func:`_sections` with every default filled in; nothing is defaulted here.
@@ -1299,6 +1320,15 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     bounds = np.array([check_key(ss[f"bound_{n}"] if b is None else b, f"simulation.bound_{n}")
                        for b, n in zip(bounds, names, strict=True)])
     sch = get_scheme(ss["scheme"] if scheme is None else scheme)
+    if tire is not None:  # a tire variant is simulated by its scheme (spectra.variants.TIRE_VARIANTS)
+        v = tire_variant(tire)
+        if v.scheme is not None:
+            if scheme is not None and get_scheme(scheme).name != v.scheme:
+                raise ConfigError("tire", v.name, f"the scheme {v.scheme!r} that simulates it (or no scheme)",
+                                  f"scheme = {get_scheme(scheme).name!r} simulates the exact tire.")
+            sch = get_scheme(v.scheme)
+        elif sch.name in {x.scheme for x in TIRE_VARIANTS.values() if x.scheme}:
+            raise ConfigError("tire", v.name, f"a scheme of the PDE, not {sch.name!r} (a lumped tire's)")
 
     # --- initial state
     if x0 is None:
@@ -1325,8 +1355,13 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
         xs = np.asarray(eq.X, dtype=float)
     else:
         xs = np.zeros(2)  # F̂ is odd: X* = 0 is the equilibrium of U* = 0
-    loop = resolve_loop(sc, model, feedback=controller, gain=gain, poles=poles, delay=delay,
-                        delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star)
+    dyn = None if controller is None or isinstance(controller, StateFeedback) else controller
+    loop = resolve_loop(sc, model, feedback=None if dyn is not None else controller, gain=gain, poles=poles,
+                        delay=delay, delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star,
+                        controller=dyn, dynamic=True)
+    if loop.dynamic is not None and loop.delay_initial == "hold":
+        raise ConfigError("controller.delay_initial", "hold", "'zero' with a dynamic controller",
+                          "Its command starts from x_K = 0 and acts once its first sample is taken.")
     profile.check_run(t_end, loop.saturation)  # maneuver profiles: horizon and saturation
     if loop.feedback is not None:
         xs = loop.feedback.x_star
@@ -1381,10 +1416,11 @@ MAX_HISTORY = 2e7
 def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> Grid:
     """The scheme's grid (validated before any step), with the driver's lattice step count.
 
-    ``period``: the observer's sensor period T [s] (output feedback). The sensors are read on
-    the lattice, so when the scheme's automatic step h does not divide T, the step is chosen
-    again as ``dt = T / ceil(T / h)`` (≤ h: never coarser than the scheme asked for); a given
-    ``simulation.dt`` is kept (the observer then says which steps fit).
+    ``period``: the sensor period T [s] of a sampled loop (an observer, a dynamic controller).
+    The sensors are read on the lattice, so when the scheme's automatic step h does not divide
+    T, the step is chosen again as ``dt = T / ceil(T / h)`` (≤ h: never coarser than the scheme
+    asked for); a given ``simulation.dt`` is kept (the observer then says which steps fit). The
+    grid's ``info["sample_period"]`` tells the scheme that its input jumps at every t_k.
 
     Raises
     ------
@@ -1401,6 +1437,12 @@ def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> G
         q = period / grid.dt
         if abs(q - round(q)) > 1e-6 or round(q) < 1:
             grid = req.scheme.grid(prob, period / math.ceil(q * (1 - 1e-12)), req.nxi, req.rtol)
+            if grid.info.get("fixed_dt") is not None:
+                # the driver aligned the lattice with the sensors; the user fixed no step: a scheme
+                # with its own step control keeps it
+                grid = replace(grid, info={**grid.info, "fixed_dt": None, "set_by": "sensor period"})
+    if period is not None:  # the fed-back value jumps at every sample (a scheme may track the jumps)
+        grid = replace(grid, info={**grid.info, "sample_period": float(period)})
     grid = replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
     work = float(grid.nsteps) * (2.0 + sum(grid.cells))
     history = prob.delay / grid.dt if prob.feedback is not None else 0.0
@@ -1425,6 +1467,12 @@ def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> G
 def _observer_of(model, req: _Request, secs, observer):
     """The observer of a run (``simulate(observer=...)`` or the ``[observer]`` table), or None."""
 
+    if req.loop.dynamic is not None:
+        if isinstance(observer, ObserverDesign):
+            raise ConfigError("observer", list(observer.outputs), "no observer with a dynamic controller",
+                              "A dynamic controller reads the outputs itself: give one or the other.")
+        return {"sampled": sampled_controller(req.loop.dynamic, model=model, output_dt=req.output_dt,
+                                              x_star=req.x_star), "kind": "controller"}
     if observer is False:
         return None
     u_star = req.profile.value(0.0) if isinstance(req.profile, Constant) else np.zeros(2)
@@ -1537,8 +1585,9 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
     t = rec.t[:n]
     v = rec.rows[:n]
 
-    so = None if obs is None else obs["sampled"]
-    fill_columns(v, t, so, *(obs["run"][:2] if obs is not None and "run" in obs else (None, None)))
+    dyn = obs is not None and obs.get("kind") == "controller"
+    so = None if obs is None or dyn else obs["sampled"]
+    fill_columns(v, t, so, *(obs["run"][:2] if so is not None and "run" in obs else (None, None)))
     code, msg = _message(rec, prob.t_end, t[-1] if n else None, event)
     # never report success with non-finite output
     if code >= 0 and not np.all(np.isfinite(v)):
@@ -1556,7 +1605,11 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
                 "bound_r": float(bounds[layout.BOUND_R]), "bound_z": float(bounds[layout.BOUND_Z])})
     resolved = dict(resolved)
     resolved["simulation"] = sim
-    if controller is not None:
+    if dyn:
+        resolved["controller"] = {"statespace": obs["sampled"].describe(), "delay": controller.delay,
+                                  "delay_initial": controller.delay_initial,
+                                  "saturation": "none" if sat is None else sat}
+    elif controller is not None:
         resolved["controller"] = {"gain": controller.gain.tolist(), "delay": controller.delay,
                                   "delay_initial": controller.delay_initial,
                                   "saturation": "none" if sat is None else sat}
@@ -1571,7 +1624,7 @@ def _result(req: _Request, prob: Problem, grid: Grid, buf: Buffers, resolved, se
              "wall_time_s": wall}
     if event is not None:
         stats["stop"] = {"rule": event.name, "index": event.index, "t": event.t}
-    if obs is not None:
+    if obs is not None and not dyn:
         resolved["observer"] = obs["sampled"].describe()
     return SimulationResult(
         t=t, X=v[:, layout.REC_X], U=v[:, layout.REC_U], Fy=v[:, layout.REC_FY], alpha=v[:, layout.REC_ALPHA],

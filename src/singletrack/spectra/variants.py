@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..linearization import AxleLinearization, LinearizedSystem
+from ..schemes.relaxation import use_relaxation_time
 from .characteristic import polish_roots, transfer_function, vehicle_det
 from .chebyshev import cheb_grid
 
@@ -93,6 +94,10 @@ def relaxation_time(ax: AxleLinearization) -> float:
     return tau
 
 
+# the relaxation scheme (schemes room, below this one) simulates with this τ at the zero equilibrium
+use_relaxation_time(relaxation_time)
+
+
 def relaxation_length(ax: AxleLinearization) -> float:
     r"""The relaxation length \(\sigma = v_x\tau = -v_xH'(0)/H(0)\) [m] of one axle."""
     return float(ax.axle.vx) * relaxation_time(ax)
@@ -123,20 +128,25 @@ class TireVariant:
         ``transfer(ax, s)`` → H(s) [N/rad] of one `AxleLinearization` at the Laplace variables s.
     lumped : bool
         True for a finite-dimensional tire (its loop is an ODE, a delay equation with δ_U > 0).
+    scheme : str or None
+        The time scheme that simulates this tire (`singletrack.schemes.SCHEMES`); None: any
+        scheme of the PDE (the exact tire).
     """
 
     name: str
     description: str
     transfer: Callable
     lumped: bool
+    scheme: str | None = None
 
 
 #: the registry: name → variant (the CLI, the frequency response and the atlas read it)
 TIRE_VARIANTS: dict[str, TireVariant] = {
     "exact": TireVariant("exact", "distributed FrBD tire (the PDE, exact transfer function)", _exact, False),
     "relaxation": TireVariant("relaxation", "first-order relaxation-length tire, σ = −v_x H′(0)/H(0)",
-                              _relaxation, True),
-    "steady": TireVariant("steady", "steady tire H = C̃(α*): the reduced model (τ_z → 0)", _steady, True),
+                              _relaxation, True, "relaxation"),
+    "steady": TireVariant("steady", "steady tire H = C̃(α*): the reduced model (τ_z → 0)", _steady, True,
+                          "quasi-static"),
 }
 
 
@@ -221,6 +231,16 @@ class LumpedLoop:
 
     lin: LinearizedSystem
     variant: TireVariant
+
+    @property
+    def delayed(self) -> bool:
+        """Whether the delayed state enters (the linearization's)."""
+        return self.lin.delayed
+
+    @property
+    def delay(self) -> float:
+        """δ_U [s]."""
+        return self.lin.delay
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A₀, A_d) of `variant_matrix`."""
