@@ -270,3 +270,13 @@ def test_spectrum_command_takes_tire_model():
     np.testing.assert_allclose([complex(*e) for e in d["eigenvalues"]], want.eigenvalues, rtol=1e-12)
     bad = CliRunner().invoke(main, ["spectrum", "--preset", "paper", "--tire-model", "magic"])
     assert bad.exit_code == 2 and "--tire-model" in bad.output
+
+
+def test_frequency_command_takes_tire_model():
+    res = CliRunner().invoke(main, ["frequency", "--preset", "paper", "--open-loop", "--tire-model", "relaxation",
+                                    "--omega", "1", "10", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    want = frequency_response(SingleTrack(paper()), omega=[1.0, 10.0], tire="relaxation")
+    assert d["tire"] == "relaxation"
+    np.testing.assert_allclose(complex(*d["outputs"]["r"]["full"][1]), want.full["r"][0, 1], rtol=1e-12)

@@ -17,7 +17,17 @@ from contextlib import contextmanager
 import click
 
 from ..errors import ConfigError
-from .app import common_options, files_of, finish, load_from_cli, loop_options, main, op_options, operating_point
+from .app import (
+    common_options,
+    files_of,
+    finish,
+    load_from_cli,
+    loop_options,
+    main,
+    op_options,
+    operating_point,
+    tire_model_option,
+)
 
 __all__ = ["frequency_cmd", "frequency_dict", "FloatList", "collector_paused"]
 
@@ -93,7 +103,7 @@ SEARCH_MAX_HZ = 10.0
 
 
 def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=False, gain=None, poles=None, delay=None,
-                   outputs=("beta", "r", "ay", "Fy1", "Fy2"), no_observer=False):
+                   outputs=("beta", "r", "ay", "Fy1", "Fy2"), no_observer=False, tire_model="exact"):
     """(JSON dict, FrequencyResponse, metrics) of ``singletrack frequency`` for a config.
 
     The loop is that of ``spectrum`` for the same config and options (the config's controller by
@@ -108,7 +118,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
     from ..response.frequency import default_omega, frequency_response
     from ..response.metrics import frequency_metrics
     from ..spectra.dynamic import dynamic_loop
-    from .app import command_loop, loop_report
+    from .app import check_tire_model, command_loop, loop_report
 
     model = SingleTrack(cfg.params)
     eq = zero_equilibrium(model) if eq is None else eq
@@ -130,11 +140,15 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
         w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
     else:
         w = omega
+    tire_model = check_tire_model(tire_model)
+    if tire_model != "exact" and (ob is not None or K is not None):
+        raise ConfigError("--tire-model", tire_model, "'exact' with an observer or a dynamic controller",
+                          "Their loops are built on the exact tire; give --no-observer, or another controller.")
     fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob,
-                            controller=K)
+                            controller=K, tire=tire_model)
     ratio = cfg.params.vehicle.steering_ratio
     kw = {"steering_ratio": ratio, "f_max": SEARCH_MAX_HZ, "observer": ob, "controller": K}
-    met = {"full": frequency_metrics(fr.linearization, **kw),
+    met = {"full": frequency_metrics(fr.linearization, tire=tire_model, **kw),
            "reduced": frequency_metrics(fr.linearization, reduced=True, **kw)}
     out = fr.to_dict()
     out.update(loop_report(lp, ob))
@@ -156,9 +170,10 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
               help="Folder for bode.png and frequency.nc.")
 @click.option("--no-observer", "no_observer", is_flag=True,
               help="Feed back X itself even when the config has an [observer] section (as spectrum).")
+@tire_model_option
 @collector_paused()
 def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, gain, poles, open_loop, closed_loop,
-                  delay, omega, out, no_observer):
+                  delay, omega, out, no_observer, tire_model):
     """Exact steering frequency response of the full ODE-PDE, beside the reduced model's, with ISO 7401 metrics.
 
     The loop is that of spectrum for the same config: the config's [controller] (and its
@@ -185,7 +200,7 @@ def frequency_cmd(config, preset, sets, as_json, delta1, delta2, yaw_rate, ay, g
             raise ConfigError("--omega", bad, "finite angular frequencies ω > 0 [rad/s]",
                               "The steady-state gains (ω = 0) are reported under `metrics`.")
     d, fr, met = frequency_dict(cfg, eq=eq, omega=w, open_loop=open_loop, closed_loop=closed_loop, gain=gain,
-                                poles=poles, delay=delay, no_observer=no_observer)
+                                poles=poles, delay=delay, no_observer=no_observer, tire_model=tire_model)
     if out is not None:
         from pathlib import Path
 
@@ -224,11 +239,13 @@ def frequency_text(d) -> str:
     from ._shared import paragraph, table
 
     rows = [[k, metric_value(d, k, "full"), metric_value(d, k, "reduced")] for k in METRIC_UNITS]
-    head = paragraph(f"ISO 7401 frequency response at v_x = {d['vx']:.4g} m/s, {d['loop_text']}")
+    tire = "" if d.get("tire", "exact") == "exact" else f"{d['tire']} tire, "
+    head = paragraph(f"ISO 7401 frequency response at v_x = {d['vx']:.4g} m/s, {tire}{d['loop_text']}")
     w = np.asarray(d["omega"])
     tail = paragraph(f"{w.size} frequencies from {w.min():.4g} to {w.max():.4g} rad/s; status {d['status']}: "
                      f"{d['message']}")
-    return "\n".join([head, table(rows, ["metric", "full ODE-PDE", "reduced (τ_z → 0)"]), tail])
+    full = "full ODE-PDE" if d.get("tire", "exact") == "exact" else f"{d['tire']} tire"
+    return "\n".join([head, table(rows, ["metric", full, "reduced (τ_z → 0)"]), tail])
 
 
 def _print(d):

@@ -84,8 +84,10 @@ def plot_bode(result, outputs=("r", "ay", "beta"), input: str = "delta1", metric
             if marks:
                 a.legend(handles=marks, fontsize=8)
     if loop is None:
-        loop = {"loop": "open"} if result.gain is None else {"loop": "closed", "gain": result.gain,
-                                                                  "delay": result.delay}
+        ctrl = getattr(result, "controller", None)
+        loop = ({"loop": "closed", "controller": ctrl.describe(), "delay": result.delay} if ctrl is not None
+                else {"loop": "open"} if result.gain is None
+                else {"loop": "closed", "gain": result.gain, "delay": result.delay})
     fig.suptitle(f"Steering frequency response ({loop_text(loop)}), {f[0]:.3g} to {f[-1]:.3g} Hz")
     fig.legend(handles=models, loc="outside lower center", ncols=2, fontsize=9)
     return place_legends(fig)
