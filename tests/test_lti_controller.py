@@ -298,3 +298,21 @@ def test_simulate_and_frequency_commands_run_the_configs_controller(case50, tmp_
     want = st.frequency_response(m, omega=[1.0, 10.0], controller=K, delay=0.02)
     assert d["loop"] == "closed" and d["controller"]["order"] == 2
     np.testing.assert_allclose(complex(*d["outputs"]["r"]["full"][1]), want.full["r"][0, 1], rtol=1e-12)
+
+
+def test_figure_titles_name_the_dynamic_controller(case50):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from singletrack.plotting.frequency import plot_bode
+    from singletrack.plotting.spectrum import plot_spectrum
+
+    m, red, F = case50
+    K = observer_compensator(design_observer(m, red, ["r"], poles=[-20, -25]), F)
+    for fig in (plot_spectrum(st.spectrum(m, controller=K, count=3)),
+                plot_bode(st.frequency_response(m, omega=np.geomspace(1.0, 100.0, 20), controller=K))):
+        title = fig._suptitle.get_text()
+        assert "dynamic controller K(s) of order 2" in title and "open loop" not in title, title
+        plt.close(fig)
