@@ -316,3 +316,15 @@ def test_figure_titles_name_the_dynamic_controller(case50):
         title = fig._suptitle.get_text()
         assert "dynamic controller K(s) of order 2" in title and "open loop" not in title, title
         plt.close(fig)
+
+
+def test_every_registered_scheme_runs_a_dynamic_controller(case50):
+    from singletrack.schemes import SCHEMES
+
+    m, red, F = case50
+    K = observer_compensator(design_observer(m, red, ["r", "ay"], **KALMAN), F)
+    for name in SCHEMES:
+        r = st.simulate(m, scheme=name, t_end=0.04, controller=K, delay=0.02, x0=[0.01, 0.0], z0=[0, 0])
+        assert r.success, (name, r.message)
+        late = r.t > 0.0215
+        assert np.all(r.U[r.t < 0.02, 0] == 0) and np.all(r.U[late, 0] != 0), name
