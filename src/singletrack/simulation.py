@@ -1437,10 +1437,6 @@ def _choose_grid(req: _Request, prob: Problem, period: float | None = None) -> G
         q = period / grid.dt
         if abs(q - round(q)) > 1e-6 or round(q) < 1:
             grid = req.scheme.grid(prob, period / math.ceil(q * (1 - 1e-12)), req.nxi, req.rtol)
-            if grid.info.get("fixed_dt") is not None:
-                # the driver aligned the lattice with the sensors; the user fixed no step: a scheme
-                # with its own step control keeps it
-                grid = replace(grid, info={**grid.info, "fixed_dt": None, "set_by": "sensor period"})
     if period is not None:  # the fed-back value jumps at every sample (a scheme may track the jumps)
         grid = replace(grid, info={**grid.info, "sample_period": float(period)})
     grid = replace(grid, nsteps=lattice_steps(prob.t_end, grid.dt))
