@@ -152,7 +152,33 @@ def sampled_observer(design, *, model, output_dt: float, x0, x_star, u_star) -> 
                            u_star=np.asarray(u_star, dtype=float), y_star=ystar, mass=model.params.vehicle.m)
 
 
-class ObserverLoop:
+class _SampledLoop:
+    """What the observer's and the controller's loops share: one sensor period per chunk of lattice
+    steps (:attr:`span`), and the record row of a sensor time (:meth:`_row`)."""
+
+    def __init__(self, period: float, h: float, rec, ctrl, what: str, hint: str):
+        T = period
+        if abs(T / h - round(T / h)) > 1e-6 or round(T / h) < 1:
+            raise SchemeError(f"the {what} {T:g} s is not a multiple of the scheme's lattice step {h:g} s: the "
+                              f"sensors are read between lattice steps. {hint}")
+        self.rec, self.ctrl = rec, ctrl
+        self.span = int(round(T / h))
+        self.tol = 1e-9 * h
+        self.ptr = 0
+
+    def _row(self, tk: float):
+        """The record row at the sensor time ``tk`` (the output events hold every sensor time)."""
+        rec, tol = self.rec, self.tol
+        rows = int(rec.info[layout.OUT_COUNT])
+        while self.ptr < rows and rec.t[self.ptr] < tk - tol - 1e-12:
+            self.ptr += 1
+        # (pragma: the output events hold every t_k)
+        if self.ptr >= rows or abs(rec.t[self.ptr] - tk) > tol + 1e-12:  # pragma: no cover
+            raise RuntimeError(f"no record row at the sensor time {tk:g} s")
+        return rec.rows[self.ptr]
+
+
+class ObserverLoop(_SampledLoop):
     r"""The observer's part of the driver loop: one sensor period per chunk of lattice steps.
 
     The driver (:class:`singletrack.simulation.Run`, the one loop of every run) advances the
@@ -170,13 +196,10 @@ class ObserverLoop:
     def __init__(self, obs: SampledObserver, rec, ctrl, h: float, delay: float, hold: bool, bounds):
 
         T = obs.period
-        if abs(T / h - round(T / h)) > 1e-6 or round(T / h) < 1:
-            raise SchemeError(f"the observer's sensor period {T:g} s is not a multiple of the scheme's lattice step "
-                              f"{h:g} s: the sensors are read between lattice steps. Set simulation.dt to the sensor "
-                              "period or a divisor of it (or change observer.sample_rate / simulation.output_dt).")
-        self.obs, self.rec, self.ctrl, self.hold = obs, rec, ctrl, bool(hold)
-        self.span = int(round(T / h))
-        self.tol = 1e-9 * h
+        super().__init__(T, h, rec, ctrl, "observer's sensor period",
+                         "Set simulation.dt to the sensor period or a divisor of it (or change observer.sample_rate "
+                         "/ simulation.output_dt).")
+        self.obs, self.hold = obs, bool(hold)
         self.bounds = np.asarray(bounds, dtype=float)[[layout.BOUND_BETA, layout.BOUND_R]]
         if not np.all(np.abs(obs.xhat0) <= self.bounds):
             raise ConfigError("observer.initial", obs.xhat0.tolist(),
@@ -186,7 +209,6 @@ class ObserverLoop:
         self.dlag = int(math.ceil(delay / T - 1e-9)) if delay > 0 else 0
         self.dev = [obs.xhat0 - obs.x_star]
         self.ts, self.ys = [], []
-        self.ptr = 0
         _write(ctrl, layout.CT_OBS, layout.OBS_ESTIMATE)
         self._feed()
 
@@ -200,16 +222,10 @@ class ObserverLoop:
 
     def sample(self, n1: int) -> None:
         """Between chunks (the stepper is at t_{k+1}): read the row at t_k, update, check, feed back."""
-        obs, rec, tol = self.obs, self.rec, self.tol
+        obs, rec = self.obs, self.rec
         k = len(self.dev) - 1
-        rows = int(rec.info[layout.OUT_COUNT])
         tk = k * obs.period
-        while self.ptr < rows and rec.t[self.ptr] < tk - tol - 1e-12:
-            self.ptr += 1
-        # (pragma: the output events hold every t_k)
-        if self.ptr >= rows or abs(rec.t[self.ptr] - tk) > tol + 1e-12:  # pragma: no cover
-            raise RuntimeError(f"no record row at the sensor time {tk:g} s")
-        row = rec.rows[self.ptr]
+        row = self._row(tk)
         y = obs.measure(row, self.rng)
         u = row[layout.REC_U] - obs.u_star
         d = obs.Phi @ self.dev[k] + obs.Gamma @ np.concatenate([u, y - obs.y_star])
@@ -327,7 +343,7 @@ def sampled_controller(controller, *, model, output_dt: float, x_star) -> Sample
                              mass=model.params.vehicle.m)
 
 
-class ControllerLoop:
+class ControllerLoop(_SampledLoop):
     r"""The dynamic controller's part of the driver loop: one sensor period per chunk (as :class:`ObserverLoop`).
 
     A controller state that is not finite stops the run with the non-finite status (quantity
@@ -336,32 +352,22 @@ class ControllerLoop:
 
     def __init__(self, sc: SampledController, rec, ctrl, h: float, delay: float):
         T = sc.period
-        if abs(T / h - round(T / h)) > 1e-6 or round(T / h) < 1:
-            raise SchemeError(f"the controller's sample period {T:g} s (simulation.output_dt) is not a multiple of "
-                              f"the scheme's lattice step {h:g} s. Set simulation.dt to a divisor of it.")
-        self.sc, self.rec, self.ctrl = sc, rec, ctrl
-        self.span = int(round(T / h))
-        self.tol = 1e-9 * h
+        super().__init__(T, h, rec, ctrl, "controller's sample period (simulation.output_dt)",
+                         "Set simulation.dt to a divisor of it.")
+        self.sc = sc
         self.dlag = int(math.ceil(delay / T - 1e-9)) if delay > 0 else 0
         self.x = [np.zeros(sc.controller.order)]
         self.cmd = []
         self.ts, self.ys = [], []
-        self.ptr = 0
         _write(ctrl, layout.CT_OBS, layout.OBS_COMMAND, layout.CT_XHAT_USE, 0.0)
 
     def sample(self, n1: int) -> None:
         """Between chunks (the stepper is at t_{k+1}): read the row at t_k, update, feed the delayed command."""
-        sc, rec, tol = self.sc, self.rec, self.tol
+        sc, rec = self.sc, self.rec
         K = sc.controller
         k = len(self.x) - 1
-        rows = int(rec.info[layout.OUT_COUNT])
         tk = k * sc.period
-        while self.ptr < rows and rec.t[self.ptr] < tk - tol - 1e-12:
-            self.ptr += 1
-        # (pragma: the output events hold every t_k)
-        if self.ptr >= rows or abs(rec.t[self.ptr] - tk) > tol + 1e-12:  # pragma: no cover
-            raise RuntimeError(f"no record row at the sample time {tk:g} s")
-        y = measure(rec.rows[self.ptr], K.inputs, sc.mass)
+        y = measure(self._row(tk), K.inputs, sc.mass)
         dy = y - sc.y_star
         v = K.C @ self.x[k] + K.D @ dy
         x = sc.Phi @ self.x[k] + sc.Gamma @ dy
