@@ -328,3 +328,12 @@ def test_every_registered_scheme_runs_a_dynamic_controller(case50):
         assert r.success, (name, r.message)
         late = r.t > 0.0215
         assert np.all(r.U[r.t < 0.02, 0] == 0) and np.all(r.U[late, 0] != 0), name
+
+
+def test_sample_period_off_the_lattice_is_refused(case50):
+    from singletrack.errors import SchemeError
+
+    m, red, F = case50
+    K = observer_compensator(design_observer(m, red, ["r"], poles=[-20, -25]), F)
+    with pytest.raises(SchemeError, match=r"controller's sample period .* not a multiple"):
+        st.simulate(m, t_end=0.01, controller=K, dt=3e-4, output_dt=1e-3)
