@@ -62,9 +62,9 @@ from ..control.observer import output_matrices, output_split
 from ..errors import ConfigError
 from ..linearization import LinearizedSystem
 from ..reduced import reduce
-from .characteristic import axle_terms
 from .chebyshev import cheb_grid
 from .collocation import plant_io
+from .observed import LoopMatrices, balance_forces
 
 __all__ = ["DynamicLoop", "dynamic_loop"]
 
@@ -80,7 +80,7 @@ def _solve_loop(W, path="controller.statespace"):
 
 
 @dataclass(frozen=True, eq=False)
-class DynamicLoop:
+class DynamicLoop(LoopMatrices):
     """The full linearized ODE-PDE under an LTI controller with input delay (module docstring).
 
     It offers what `singletrack.spectra.spectrum` runs on a loop (as the observer-based and
@@ -160,11 +160,6 @@ class DynamicLoop:
                 A[off:off + m, :] += np.outer(-Dm[1:, 0] / d, V[j])
         return A
 
-    def discrete_eigenvalues(self, n: int, m: int | None = None) -> np.ndarray:
-        """Eigenvalues of :meth:`matrix`, rightmost first."""
-        ev = np.linalg.eigvals(self.matrix(n, m))
-        return ev[np.lexsort((-ev.imag, -ev.real))]
-
     # --- route 2 --------------------------------------------------------------------------
 
     def system_matrix(self, s, D, H, z=None):
@@ -196,20 +191,7 @@ class DynamicLoop:
         M[:, 4:, 0:2] = -K.B @ CX
         M[:, 4:, 2:4] = -K.B @ CF
         M[:, 4:, 4:] = s[:, None, None] * np.eye(nk) - K.A
-        c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
-        for i in range(2):
-            M[:, :, 2 + i] *= c[i]
-            M[:, 2 + i, :] /= c[i]
-        return M, c
-
-    def chi(self, s, z=None):
-        r"""The entire characteristic function :math:`\det\mathcal M(s)` (``z`` replaces the delay factor)."""
-        s = np.asarray(s, dtype=complex)
-        shape = s.shape
-        s = s.ravel()
-        (D1, _, H1), (D2, _, H2) = (axle_terms(ax, s) for ax in self.lin.axles)
-        M, _ = self.system_matrix(s, (D1, D2), (H1, H2), z)
-        return np.linalg.det(M).reshape(shape)
+        return M, balance_forces(M, lin.axles)
 
     def certificate_function(self, sigma: float, scale: float):
         r""":math:`\det\mathcal M(s)/(s + \omega_0)^{n_K}`, :math:`\omega_0 = |\sigma| + \text{scale} + 1`
@@ -217,14 +199,6 @@ class DynamicLoop:
         w0 = abs(sigma) + scale + 1.0
         nk = self.controller.order
         return lambda s: self.chi(s) / (np.asarray(s, dtype=complex) + w0) ** nk
-
-    def delay_polynomial(self, s):
-        r"""Coefficients :math:`(c_0, c_1, c_2)` with :math:`\det\mathcal M(s; z) = c_0 + c_1z + c_2z^2`."""
-        s = np.asarray(s, dtype=complex)
-        p0 = self.chi(s, np.zeros_like(s))
-        p1 = self.chi(s, np.ones_like(s))
-        pm = self.chi(s, -np.ones_like(s))
-        return p0, 0.5 * (p1 - pm), 0.5 * (p1 + pm) - p0
 
     def with_delay(self, delay: float) -> "DynamicLoop":
         """The same loop with another input delay δ_U [s]."""

@@ -54,7 +54,8 @@ from .collocation import _auto_m, _auto_n, plant_io
 from .kernels import ObservedBlock, nb_observed_core
 from .verdicts import verdict_of
 
-__all__ = ["ObservedLoop", "observed_loop", "separation_prediction", "COMPILED_STATUS"]
+__all__ = ["ObservedLoop", "observed_loop", "separation_prediction", "COMPILED_STATUS", "LoopMatrices",
+           "balance_forces"]
 
 
 #: route-1 eigenvalues (Im ≥ 0, rightmost first) that seed the compiled route's second try
@@ -75,8 +76,46 @@ def separation_prediction(lin: LinearizedSystem, obs) -> np.ndarray:
     return ev[np.lexsort((-ev.imag, -ev.real))]
 
 
+def balance_forces(M, axles) -> np.ndarray:
+    """Balance the force unknowns of a loop matrix 𝓜 (n, k, k) in place: columns 2, 3 × C̃_i and their
+    rows ÷ C̃_i (the determinant is unchanged); returns the factors (1 where C̃_i is 0 or not finite)."""
+    c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in axles])
+    for i in range(2):
+        M[:, :, 2 + i] *= c[i]
+        M[:, 2 + i, :] /= c[i]
+    return c
+
+
+class LoopMatrices:
+    """What a loop with a route-1 ``matrix(n, m)`` and a route-2 ``system_matrix(s, D, H, z)`` offers:
+    its discrete eigenvalues, the entire characteristic function det 𝓜 and its quadratic in z
+    (the observer-based loop, and any LTI controller's, `singletrack.spectra.dynamic`)."""
+
+    def discrete_eigenvalues(self, n: int, m: int | None = None) -> np.ndarray:
+        """Eigenvalues of ``matrix``, rightmost first."""
+        ev = np.linalg.eigvals(self.matrix(n, m))
+        return ev[np.lexsort((-ev.imag, -ev.real))]
+
+    def chi(self, s, z=None):
+        r"""The entire characteristic function :math:`\det\mathcal M(s)`; ``z`` replaces the delay factor."""
+        s = np.asarray(s, dtype=complex)
+        shape = s.shape
+        s = s.ravel()
+        (D1, _, H1), (D2, _, H2) = (axle_terms(ax, s) for ax in self.lin.axles)
+        M, _ = self.system_matrix(s, (D1, D2), (H1, H2), z)
+        return np.linalg.det(M).reshape(shape)
+
+    def delay_polynomial(self, s):
+        r"""Coefficients :math:`(c_0, c_1, c_2)` with :math:`\det\mathcal M(s; z) = c_0 + c_1z + c_2z^2`."""
+        s = np.asarray(s, dtype=complex)
+        p0 = self.chi(s, np.zeros_like(s))
+        p1 = self.chi(s, np.ones_like(s))
+        pm = self.chi(s, -np.ones_like(s))
+        return p0, 0.5 * (p1 - pm), 0.5 * (p1 + pm) - p0
+
+
 @dataclass(frozen=True, eq=False)
-class ObservedLoop:
+class ObservedLoop(LoopMatrices):
     """The full linearized ODE-PDE with an observer-based delayed feedback (module docstring).
 
     Attributes
@@ -142,11 +181,6 @@ class ObservedLoop:
                 A[off:off + m, npl + j] += -Dm[1:, 0] / d
         return A
 
-    def discrete_eigenvalues(self, n: int, m: int | None = None) -> np.ndarray:
-        """Eigenvalues of :meth:`matrix`, rightmost first."""
-        ev = np.linalg.eigvals(self.matrix(n, m))
-        return ev[np.lexsort((-ev.imag, -ev.real))]
-
     # --- route 2 --------------------------------------------------------------------------
 
     def system_matrix(self, s, D, H, z=None):
@@ -192,37 +226,12 @@ class ObservedLoop:
         M[:, 4:6, 0:2] = -L @ CX
         M[:, 4:6, 2:4] = -L @ CF
         M[:, 4:6, 4:6] = s[:, None, None] * eye - Ao - Bo @ K
-        # balance the force unknowns by C̃ (column × C̃_i, row ÷ C̃_i: the determinant is unchanged)
-        c = np.array([abs(ax.C) if np.isfinite(ax.C) and ax.C != 0 else 1.0 for ax in lin.axles])
-        for i in range(2):
-            M[:, :, 2 + i] *= c[i]
-            M[:, 2 + i, :] /= c[i]
-        return M, c
-
-    def chi(self, s, z=None):
-        r"""The entire characteristic function :math:`\det\mathcal M(s)` (module docstring).
-
-        ``z`` replaces the delay factor :math:`e^{-s\delta_U}` (the delay polynomial).
-        """
-        s = np.asarray(s, dtype=complex)
-        shape = s.shape
-        s = s.ravel()
-        (D1, _, H1), (D2, _, H2) = (axle_terms(ax, s) for ax in self.lin.axles)
-        M, _ = self.system_matrix(s, (D1, D2), (H1, H2), z)
-        return np.linalg.det(M).reshape(shape)
+        return M, balance_forces(M, lin.axles)
 
     def certificate_function(self, sigma: float, scale: float):
         r""":math:`\det\mathcal M(s)/(s + \omega_0)^2`, :math:`\omega_0 = |\sigma| + \text{scale} + 1` (≈ s² at ∞)."""
         w0 = abs(sigma) + scale + 1.0
         return lambda s: self.chi(s) / (np.asarray(s, dtype=complex) + w0) ** 2
-
-    def delay_polynomial(self, s):
-        r"""Coefficients :math:`(c_0, c_1, c_2)` with :math:`\det\mathcal M(s; z) = c_0 + c_1z + c_2z^2`."""
-        s = np.asarray(s, dtype=complex)
-        p0 = self.chi(s, np.zeros_like(s))
-        p1 = self.chi(s, np.ones_like(s))
-        pm = self.chi(s, -np.ones_like(s))
-        return p0, 0.5 * (p1 - pm), 0.5 * (p1 + pm) - p0
 
     # --- route 2 compiled (the chart's route) ----------------------------------------------
 
