@@ -215,6 +215,10 @@ def test_file_round_trip_npz_and_mat(case50, tmp_path):
     ss = km.statespace()
     assert ss.input_labels == ["r"] and ss.output_labels == ["delta1"]
     assert isinstance(lti_controller(ss), LTIController)
+    back_mat = load_controller(K.save(tmp_path / "K2.mat"))
+    for name in "ABCD":
+        np.testing.assert_array_equal(getattr(back_mat, name), getattr(K, name))
+    assert back_mat.inputs == K.inputs and back_mat.outputs == K.outputs
 
 
 def _write(tmp_path, K, name="K.npz", **over):

@@ -42,7 +42,8 @@ import numpy as np
 from ..errors import ConfigError
 from .observer import OUTPUTS
 
-__all__ = ["LTIController", "STEERING", "lti_controller", "load_controller", "observer_compensator"]
+__all__ = ["LTIController", "STEERING", "lti_controller", "load_controller", "observer_compensator",
+           "write_statespace"]
 
 #: the steering channels a controller can drive
 STEERING = ("delta1", "delta2")
@@ -141,12 +142,29 @@ class LTIController:
         return d
 
     def save(self, path) -> Path:
-        """``A, B, C, D`` (the driven rows) and ``inputs``, ``outputs`` in one ``.npz`` (no pickle)."""
-        p = Path(path)
+        """``A, B, C, D`` (the driven rows) and ``inputs``, ``outputs`` in a ``.npz`` or ``.mat``
+        file (:func:`write_statespace`; another suffix: ``.npz`` appended)."""
         ch = list(self.channels)
-        np.savez(p, A=self.A, B=self.B, C=self.C[ch], D=self.D[ch], inputs=np.array(self.inputs, dtype=str),
-                 outputs=np.array(self.outputs, dtype=str))
-        return p if p.suffix == ".npz" else p.with_name(p.name + ".npz")
+        return write_statespace(path, self.A, self.B, self.C[ch], self.D[ch], self.inputs, self.outputs)
+
+
+def write_statespace(path, A, B, C, D, inputs, outputs, **extra) -> Path:
+    """The state-space file of the package: real ``A, B, C, D``, string ``inputs`` and ``outputs``
+    (and the numbers of ``extra``), as ``.mat`` (MATLAB's ``ss(A, B, C, D)``) or ``.npz`` (no pickle:
+    :func:`load_controller` reads it back with ``allow_pickle=False``) by the suffix of ``path``.
+
+    Returns the path written (``.npz`` appended to another suffix).
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".mat":
+        import scipy.io
+
+        scipy.io.savemat(p, {"A": A, "B": B, "C": C, "D": D, "inputs": np.array(inputs, dtype=object),
+                             "outputs": np.array(outputs, dtype=object), **extra})
+        return p
+    np.savez(p, A=A, B=B, C=C, D=D, inputs=np.array(inputs, dtype=str), outputs=np.array(outputs, dtype=str),
+             **{k: np.float64(v) for k, v in extra.items()})
+    return p if p.suffix == ".npz" else p.with_name(p.name + ".npz")
 
 
 def lti_controller(K=None, *, A=None, B=None, C=None, D=None, inputs=None, outputs=None,

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..checks import check_delay, check_gain
 from ..config import Config
+from ..control.lti import write_statespace
 from ..errors import ConfigError
 from ..linearization import LinearizedSystem, linearize
 from ..model import SingleTrack
@@ -221,27 +222,19 @@ class RationalModel(GriddedResult):
                    status=int(a["status"]), message=str(a["message"]))
 
     def save_npz(self, path) -> "Path":  # noqa: F821
-        """``A, B, C, D`` (real) and ``inputs``, ``outputs`` (string arrays) in one ``.npz``, no pickle."""
-        from pathlib import Path
-
-        p = Path(path)
-        np.savez(p, A=self.A, B=self.B, C=self.C, D=self.D, inputs=np.array(self.inputs, dtype=str),
-                 outputs=np.array(self.outputs, dtype=str), omega_max=np.float64(self.omega_max),
-                 error_bound=np.float64(self.error_bound))
-        return p
+        """``A, B, C, D`` (real), ``inputs``, ``outputs`` (string arrays), ``omega_max`` and
+        ``error_bound`` in one ``.npz``, no pickle (`singletrack.control.lti.write_statespace`)."""
+        return write_statespace(path, self.A, self.B, self.C, self.D, self.inputs, self.outputs,
+                                omega_max=self.omega_max, error_bound=self.error_bound)
 
     def save_mat(self, path) -> "Path":  # noqa: F821
-        """The same names in a MATLAB ``.mat`` file (``ss(A, B, C, D)``)."""
+        """The same names in a MATLAB ``.mat`` file (``ss(A, B, C, D)``; ``.mat`` appended to another suffix)."""
         from pathlib import Path
 
-        import scipy.io
-
         p = Path(path)
-        scipy.io.savemat(p, {"A": self.A, "B": self.B, "C": self.C, "D": self.D,
-                             "inputs": np.array(self.inputs, dtype=object),
-                             "outputs": np.array(self.outputs, dtype=object),
-                             "omega_max": self.omega_max, "error_bound": self.error_bound})
-        return p
+        p = p if p.suffix.lower() == ".mat" else p.with_name(p.name + ".mat")
+        return write_statespace(p, self.A, self.B, self.C, self.D, self.inputs, self.outputs,
+                                omega_max=self.omega_max, error_bound=self.error_bound)
 
 
 # ------------------------------------------------------------------------------------------
