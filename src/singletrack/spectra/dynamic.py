@@ -53,7 +53,7 @@ The **reduced prediction** closes the same controller around the reduced model (
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -100,6 +100,15 @@ class DynamicLoop(LoopMatrices):
     lin: LinearizedSystem
     controller: LTIController
     delay: float = 0.0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def _reduced(self):
+        """(ReducedModel, C_y, D_y) at the operating point, computed once per loop."""
+        if "reduced" not in self._cache:
+            lin = self.lin
+            red = reduce(lin.model, lin.equilibrium)
+            self._cache["reduced"] = (red, *output_matrices(lin.model, red, self.controller.inputs))
+        return self._cache["reduced"]
 
     @property
     def delayed(self) -> bool:
@@ -202,7 +211,7 @@ class DynamicLoop(LoopMatrices):
 
     def with_delay(self, delay: float) -> "DynamicLoop":
         """The same loop with another input delay δ_U [s]."""
-        return DynamicLoop(self.lin, self.controller, float(delay))
+        return DynamicLoop(self.lin, self.controller, float(delay), self._cache)
 
     def response(self, s, H) -> tuple[np.ndarray, np.ndarray]:
         r"""(δX̂, δF̂), each (n, 2, 2 inputs), per unit open-loop steering at ``s``; H the tire transfer functions."""
@@ -221,9 +230,8 @@ class DynamicLoop(LoopMatrices):
 
     def reduced_matrix(self) -> np.ndarray:
         """The reduced closed loop's matrix on (δX, x_K), delay ignored (module docstring)."""
-        K, lin = self.controller, self.lin
-        red = reduce(lin.model, lin.equilibrium)
-        Cy, Dy = output_matrices(lin.model, red, K.inputs)
+        K = self.controller
+        red, Cy, Dy = self._reduced()
         E = self._E()
         ch = list(K.channels)
         Ck, Dk = K.C[ch], K.D[ch]
@@ -240,9 +248,8 @@ class DynamicLoop(LoopMatrices):
         :math:`(sI - A_K)x_K = B_K(C_yX + D_yU)`, :math:`U = zE(C_Kx_K + D_K(C_yX + D_yU))`; z enters
         the two U rows only.
         """
-        K, lin = self.controller, self.lin
-        red = reduce(lin.model, lin.equilibrium)
-        Cy, Dy = output_matrices(lin.model, red, K.inputs)
+        K = self.controller
+        red, Cy, Dy = self._reduced()
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         nk = K.order
         size = 4 + nk

@@ -126,6 +126,17 @@ def _crossings(zfun, grid, Z) -> list:
     return out
 
 
+def _first_delay(poly, grid) -> float:
+    """The smallest delay of a crossing |z(ω)| = 1 of the quadratic ``poly(s) -> (c0, c1, c2)`` on ``grid``."""
+
+    def zfun(w):
+        c0, c1, c2 = poly(1j * np.asarray(w, dtype=float))
+        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
+
+    cr = _crossings(zfun, grid, zfun(grid))
+    return cr[0][1] if cr else math.inf
+
+
 def _reduced_delay_margin(lin: LinearizedSystem, grid) -> float:
     r"""Delay margin of the reduced loop :math:`\det(sI - \tilde A_1 - \tilde G_1Fe^{-s\delta})` (for comparison)."""
     C = np.diag([ax.C for ax in lin.axles])
@@ -134,29 +145,21 @@ def _reduced_delay_margin(lin: LinearizedSystem, grid) -> float:
     if np.any(np.linalg.eigvals(At + B).real >= 0):
         return 0.0
 
-    def zfun(w):
-        s = 1j * np.asarray(w, dtype=float)
+    def poly(s):
         t00, t01, t10, t11 = s - At[0, 0], -At[0, 1] + 0 * s, -At[1, 0] + 0 * s, s - At[1, 1]
         c0 = t00 * t11 - t01 * t10
         c1 = -(t11 * B[0, 0] - t01 * B[1, 0] - t10 * B[0, 1] + t00 * B[1, 1])
         c2 = (B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]) + 0 * s
-        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
+        return c0, c1, c2
 
-    cr = _crossings(zfun, grid, zfun(grid))
-    return cr[0][1] if cr else math.inf
+    return _first_delay(poly, grid)
 
 
 def _reduced_dynamic_margin(loop, grid) -> float:
     """Delay margin of a dynamic controller's reduced loop (`DynamicLoop.reduced_delay_polynomial`)."""
     if np.any(loop.reduced_eigenvalues().real >= 0):
         return 0.0
-
-    def zfun(w):
-        c0, c1, c2 = loop.reduced_delay_polynomial(1j * np.asarray(w, dtype=float))
-        return _z_roots(np.atleast_1d(c0), np.atleast_1d(c1), np.atleast_1d(c2))
-
-    cr = _crossings(zfun, grid, zfun(grid))
-    return cr[0][1] if cr else math.inf
+    return _first_delay(loop.reduced_delay_polynomial, grid)
 
 
 def delay_margin(model, equilibrium: Equilibrium | None = None, *, gain=None, omega_max: float | None = None,
