@@ -280,3 +280,10 @@ def test_frequency_command_takes_tire_model():
     want = frequency_response(SingleTrack(paper()), omega=[1.0, 10.0], tire="relaxation")
     assert d["tire"] == "relaxation"
     np.testing.assert_allclose(complex(*d["outputs"]["r"]["full"][1]), want.full["r"][0, 1], rtol=1e-12)
+
+
+def test_tire_model_with_an_observer_loop_is_refused(tmp_path):
+    (tmp_path / "c.toml").write_text('preset = "paper"\n[observer]\noutputs = ["r"]\npoles = [-20.0, -25.0]\n')
+    for cmd in ("spectrum", "frequency"):
+        res = CliRunner().invoke(main, [cmd, str(tmp_path / "c.toml"), "--tire-model", "steady"])
+        assert res.exit_code == 2 and "--tire-model" in res.output and "observer" in res.output, res.output

@@ -155,14 +155,19 @@ def tire_model_option(f):
                              "relaxation length) or steady (the reduced model).")(f)
 
 
-def check_tire_model(value) -> str:
-    """The variant's name, or ConfigError naming ``--tire-model`` with the registered names."""
+def check_tire_model(value, exact_loop: bool = False) -> str:
+    """The variant's name, or ConfigError naming ``--tire-model``: not a registered name, or a
+    lumped tire where the loop (``exact_loop``: an observer or a dynamic controller) is built on the
+    exact one."""
     from ..errors import ConfigError
     from ..spectra.variants import TIRE_VARIANTS
 
     if value not in TIRE_VARIANTS:
         raise ConfigError("--tire-model", value, "one of " + ", ".join(repr(k) for k in TIRE_VARIANTS),
                           "For a simulation, pick its scheme: --set simulation.scheme=relaxation (or quasi-static).")
+    if exact_loop and value != "exact":
+        raise ConfigError("--tire-model", value, "'exact' with an observer or a dynamic controller",
+                          "Their loops are built on the exact tire; give --no-observer, or another controller.")
     return value
 
 

@@ -140,10 +140,7 @@ def frequency_dict(cfg, *, eq=None, omega=None, open_loop=False, closed_loop=Fal
         w = default_omega(slowest=float(np.min(np.abs(lam))) if lam.size else None)
     else:
         w = omega
-    tire_model = check_tire_model(tire_model)
-    if tire_model != "exact" and (ob is not None or K is not None):
-        raise ConfigError("--tire-model", tire_model, "'exact' with an observer or a dynamic controller",
-                          "Their loops are built on the exact tire; give --no-observer, or another controller.")
+    tire_model = check_tire_model(tire_model, exact_loop=ob is not None or K is not None)
     fr = frequency_response(model, eq, omega=w, gain=lp.gain, delay=lp.delay, outputs=outputs, observer=ob,
                             controller=K, tire=tire_model)
     ratio = cfg.params.vehicle.steering_ratio

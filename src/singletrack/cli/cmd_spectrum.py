@@ -81,10 +81,7 @@ def spectrum_dict(cfg, *, eq=None, open_loop=False, closed_loop=False, gain=None
                                                                     equilibrium=eq)
     from .app import check_tire_model
 
-    tire_model = check_tire_model(tire_model)
-    if tire_model != "exact" and (ob is not None or K is not None):
-        raise ConfigError("--tire-model", tire_model, "'exact' with an observer or a dynamic controller",
-                          "Their loops are built on the exact tire; give --no-observer, or another controller.")
+    tire_model = check_tire_model(tire_model, exact_loop=ob is not None or K is not None)
     sp = spectrum(model, eq, gain=F, delay=d, count=count, n=n, tol=tol, throw=False, observer=ob, controller=K,
                   tire=tire_model)
     out = sp.to_dict()
