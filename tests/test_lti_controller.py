@@ -341,3 +341,10 @@ def test_sample_period_off_the_lattice_is_refused(case50):
     K = observer_compensator(design_observer(m, red, ["r"], poles=[-20, -25]), F)
     with pytest.raises(SchemeError, match=r"controller's sample period .* not a multiple"):
         st.simulate(m, t_end=0.01, controller=K, dt=3e-4, output_dt=1e-3)
+
+
+def test_hold_before_the_delay_is_refused_for_a_dynamic_controller(case50):
+    m, red, F = case50
+    K = observer_compensator(design_observer(m, red, ["r"], poles=[-20, -25]), F)
+    with pytest.raises(ConfigError, match=r"controller\.delay_initial"):
+        st.simulate(m, t_end=0.01, controller=K, delay=0.02, delay_initial="hold")

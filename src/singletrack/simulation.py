@@ -1359,9 +1359,6 @@ def _resolve(model, secs, base_dir, *, t_end, scheme, x0, z0, inputs, controller
     loop = resolve_loop(sc, model, feedback=None if dyn is not None else controller, gain=gain, poles=poles,
                         delay=delay, delay_initial=delay_initial, saturation=saturation, x_star=xs, u_star=u_star,
                         controller=dyn, dynamic=True)
-    if loop.dynamic is not None and loop.delay_initial == "hold":
-        raise ConfigError("controller.delay_initial", "hold", "'zero' with a dynamic controller",
-                          "Its command starts from x_K = 0 and acts once its first sample is taken.")
     profile.check_run(t_end, loop.saturation)  # maneuver profiles: horizon and saturation
     if loop.feedback is not None:
         xs = loop.feedback.x_star

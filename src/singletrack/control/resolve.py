@@ -189,7 +189,14 @@ class Loop:
     @classmethod
     def of_controller(cls, controller, delay: float = 0.0, saturation=None, source: str = "controller", *,
                       x_star=None, delay_initial: str = "zero", u_star=None) -> "Loop":
-        """The loop of a dynamic controller (an LTIController or a python-control StateSpace) with delay δ_U."""
+        """The loop of a dynamic controller (an LTIController or a python-control StateSpace) with delay δ_U.
+
+        ``delay_initial`` must be ``"zero"``: the command starts from x_K = 0 and acts once the
+        controller's first sample is taken (there is no held state to feed back before δ_U).
+        """
+        if delay_initial == "hold":
+            raise ConfigError("controller.delay_initial", "hold", "'zero' with a dynamic controller",
+                              "Its command starts from x_K = 0 and acts once its first sample is taken.")
         K = lti_controller(controller, path="controller.statespace")
         fb = StateFeedback(gain=np.zeros((2, 2)), delay=delay, x_star=np.zeros(2) if x_star is None else x_star,
                            delay_initial=delay_initial)
