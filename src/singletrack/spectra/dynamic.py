@@ -186,14 +186,7 @@ class DynamicLoop(LoopMatrices):
         CX, CF = self._split()
         nk = K.order
         size = 4 + nk
-        M = np.zeros(s.shape + (size, size), dtype=complex)
-        eye = np.eye(2)
-        M[:, 0:2, 0:2] = s[:, None, None] * eye - lin.A1
-        M[:, 0:2, 2:4] = -lin.G1
-        Hd = np.zeros(s.shape + (2, 2), dtype=complex)
-        Hd[:, 0, 0], Hd[:, 1, 1] = H
-        M[:, 2:4, 0:2] = -Hd @ lin.A2
-        M[:, 2, 2], M[:, 3, 3] = D
+        M, Hd = self.plant_rows(s, D, H, size)
         # δU = z (C_K x_K + D_K (C_X δX + C_F δF)), the full rows of K (zero where not driven)
         Urow = np.hstack([K.D @ CX, K.D @ CF, K.C])                     # (2, 4 + n_K)
         M[:, 2:4, :] -= z[:, None, None] * (Hd @ (lin.G2 @ Urow))

@@ -91,6 +91,22 @@ class LoopMatrices:
     its discrete eigenvalues, the entire characteristic function det 𝓜 and its quadratic in z
     (the observer-based loop, and any LTI controller's, `singletrack.spectra.dynamic`)."""
 
+    def plant_rows(self, s, D, H, size: int):
+        r"""𝓜 (n, size, size) with the plant's rows filled, and diag(Ĥ) (n, 2, 2).
+
+        Rows 0–1: :math:`(sI - A_1)\delta X - G_1\delta F`; rows 2–3 without the steering:
+        :math:`D_i\delta F_i - \hat H_i(A_2\delta X)_i`. The loop adds its steering and its own rows.
+        """
+        lin = self.lin
+        M = np.zeros(s.shape + (size, size), dtype=complex)
+        M[:, 0:2, 0:2] = s[:, None, None] * np.eye(2) - lin.A1
+        M[:, 0:2, 2:4] = -lin.G1
+        Hd = np.zeros(s.shape + (2, 2), dtype=complex)
+        Hd[:, 0, 0], Hd[:, 1, 1] = H
+        M[:, 2:4, 0:2] = -Hd @ lin.A2
+        M[:, 2, 2], M[:, 3, 3] = D
+        return M, Hd
+
     def discrete_eigenvalues(self, n: int, m: int | None = None) -> np.ndarray:
         """Eigenvalues of ``matrix``, rightmost first."""
         ev = np.linalg.eigvals(self.matrix(n, m))
@@ -213,14 +229,8 @@ class ObservedLoop(LoopMatrices):
         L = ob.L
         Ao = ob.A - L @ ob.C
         Bo = ob.B - L @ ob.D
-        M = np.zeros(s.shape + (6, 6), dtype=complex)
+        M, Hd = self.plant_rows(s, D, H, 6)
         eye = np.eye(2)
-        M[:, 0:2, 0:2] = s[:, None, None] * eye - lin.A1
-        M[:, 0:2, 2:4] = -lin.G1
-        Hd = np.zeros(s.shape + (2, 2), dtype=complex)
-        Hd[:, 0, 0], Hd[:, 1, 1] = H
-        M[:, 2:4, 0:2] = -Hd @ lin.A2
-        M[:, 2, 2], M[:, 3, 3] = D
         K = z[:, None, None] * F
         M[:, 2:4, 4:6] = -Hd @ lin.G2 @ K
         M[:, 4:6, 0:2] = -L @ CX
