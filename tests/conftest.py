@@ -105,3 +105,13 @@ def paper_model():
     from singletrack.params import paper
 
     return SingleTrack(paper())
+
+
+@pytest.fixture(scope="module")
+def case50():
+    """The paper's car at 50 m/s: (model, reduced model, the gain placing the reduced poles −10, −15)."""
+    import singletrack as st
+
+    m = st.SingleTrack(st.paper())
+    red = st.reduce(m)
+    return m, red, st.design(red, (-10, -15)).F

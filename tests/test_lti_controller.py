@@ -27,13 +27,6 @@ from singletrack.spectra.observed import observed_loop
 KALMAN = dict(process_noise=[1e-4, 1e-2], measurement_noise=[1e-6, 1e-3])
 
 
-@pytest.fixture(scope="module")
-def case50():
-    m = st.SingleTrack(st.paper())
-    red = st.reduce(m)
-    return m, red, st.design(red, (-10, -15)).F
-
-
 def _static(F):
     return lti_controller(D=F, inputs=["beta", "r"], outputs=["delta1", "delta2"])
 

@@ -31,13 +31,6 @@ from singletrack.spectra.observed import observed_loop
 KALMAN = dict(process_noise=[1e-4, 1e-2], measurement_noise=[1e-6, 1e-3])
 
 
-@pytest.fixture(scope="module")
-def case50():
-    m = st.SingleTrack(st.paper())
-    red = st.reduce(m)
-    return m, red, st.design(red, (-10, -15)).F
-
-
 def _scaled(p, k):
     """Patch lengths × k and micro-stiffness ÷ k: the same C̃ (reduced model), τ_z × k."""
     return replace(p, front=replace(p.front, L=p.front.L * k, sigma0=p.front.sigma0 / k),
