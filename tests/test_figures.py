@@ -1,4 +1,5 @@
-"""Every figure type of `singletrack.plotting`, drawn on small cases: no legend covers data.
+"""Every figure type of `singletrack.plotting`, drawn on small cases: no legend covers data, and
+no title, label, text or legend reaches beyond the figure (`singletrack.plotting.text_outside`).
 
 The check is `singletrack.plotting.legend_overlaps`: each legend's window extent against the
 display geometry of every data artist (line vertices and segments, scatter offsets, contour and
@@ -26,7 +27,7 @@ import pytest
 import singletrack as st
 from singletrack.config import load_config
 from singletrack.params import paper
-from singletrack.plotting import legend_overlaps, place_legends, style
+from singletrack.plotting import legend_overlaps, place_legends, style, text_outside
 
 matplotlib.use("Agg")
 TIR = Path(__file__).parent / "data" / "pac2002_test.tir"
@@ -155,9 +156,13 @@ def _figures_of(name):
     if name == "phase_open":
         return [phase.plot_phase(st.phase_portrait(paper(), n=3, t_end=1.5, full=True))]
     if name == "phase_closed":
+        from singletrack.cli.app import loop_report
+        from singletrack.control.resolve import Loop
+
         F = st.design(st.reduce(_model()), (-10, -15)).F
-        return [phase.plot_phase(st.phase_portrait(paper(), n=2, t_end=1.0, full=True, gain=F, delay=0.0,
-                                                   saturation=0.2))]
+        P = st.phase_portrait(paper(), n=2, t_end=1.0, full=True, gain=F, delay=0.0, saturation=0.2)
+        # the command's title: its loop in words, long enough to reach past the narrowed axes
+        return [phase.plot_phase(P, loop=loop_report(Loop.of(F, 0.0, 0.2, "controller.gain")))]
     if name == "basin":
         res = st.basin(None, "beta:-0.1:0.1:7", "r:-0.3:0.3:7", t_end=1.0, refine=2, execution=SERIAL)
         return [basin.plot_basin(res.to_xarray())]
@@ -215,6 +220,7 @@ class _Snapshot:
 
     def __init__(self, fig):
         self.problems = legend_overlaps(fig)
+        self.problems += text_outside(fig, draw=fig.stale)
         self.png = None
         if OUT:
             import io
@@ -255,6 +261,25 @@ def drawn(name):
 def test_no_legend_covers_data(name):
     problems = [f"{name}[{k}]: {p}" for k, s in enumerate(drawn(name)) for p in s.problems]
     assert not problems, "\n".join(problems)
+
+
+def test_a_title_too_wide_for_the_figure_is_seen_and_wrapped_by_the_title_rule():
+    """The check itself: a centred title wider than the figure, and a suptitle with mathtext, are
+    found cut; `place_legends` wraps both at spaces (never inside $…$) and then nothing is cut."""
+    plt = style()
+    fig, ax = plt.subplots(figsize=(4.0, 3.0))
+    ax.plot([0, 1], [0, 1], label="a line")
+    ax.legend(loc="upper left")
+    long = "closed loop with the config's controller (F = [[2.038,-0.458],[0,0]], δ_U = 0.02 s), " * 2
+    ax.set_title(long.strip())
+    fig.suptitle("Spectrum at $v_x = 50$ m/s and " + "a long tail of words " * 6)
+    cut = text_outside(fig)
+    assert any("title" in c for c in cut) and any("figure text" in c for c in cut), cut
+    place_legends(fig)
+    assert text_outside(fig) == []
+    assert "\n" in ax.get_title() and ax.get_title().replace("\n", " ") == long.strip()
+    assert "$v_x = 50$" in fig.get_suptitle()
+    plt.close(fig)
 
 
 def test_the_overlap_check_sees_a_legend_over_a_point_a_line_and_an_image():

@@ -1,11 +1,12 @@
-"""Shared figure style and the legend rule of every figure.
+"""Shared figure style, and the legend and title rules of every figure.
 
 The rule: a legend lies where no artist of the figure lies. `place_legends` is called by every
 figure function before it returns: it lays the figure out, measures each legend's box against
 the drawn data (`legend_overlaps`), moves a legend that covers data to a free corner of its
 axes and, where there is none, outside the axes: right of the axes and their twins, or below
-them for a wide legend. `legend_overlaps` is public so that a test can hold every figure to the
-rule. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style;
+them for a wide legend. Then it wraps any title or text that would reach beyond the figure's
+edge (`fit_texts`). `legend_overlaps` and `text_outside` are public so that a test can hold every
+figure to both rules. `loop_text` words a result's loop for titles; `log_ticks` gives log axes one tick style;
 `save_figure` writes a figure laid out by `place_legends` without laying it out again.
 """
 
@@ -17,7 +18,8 @@ import weakref
 
 import numpy as np
 
-__all__ = ["style", "place_legends", "legend_overlaps", "legend_outside", "loop_text", "log_ticks", "save_figure"]
+__all__ = ["style", "place_legends", "legend_overlaps", "text_outside", "fit_texts", "legend_outside", "loop_text",
+           "log_ticks", "save_figure"]
 
 #: the corners and edges tried, in this order, for a legend inside its axes
 _INSIDE = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
@@ -472,7 +474,8 @@ def _side(ax, lg, renderer) -> str:
 
 
 def place_legends(fig, outside: bool = False):
-    """The legend rule: every legend of ``fig`` where no data lies; returns ``fig``.
+    """The legend rule, and the title rule: every legend of ``fig`` where no data lies, and every
+    text inside the figure; returns ``fig``.
 
     A legend inside an axes stays where it is when it covers no data; else it moves to the first
     free place of `_INSIDE`; where none is free, or with ``outside``, it moves outside, to the
@@ -480,18 +483,28 @@ def place_legends(fig, outside: bool = False):
     The figure is laid out and drawn to measure, and the
     check is repeated after each move (constrained layout resizes the axes for the legends
     outside, which changes what an inside legend covers). Figure legends are left where they are
-    (they sit outside the axes by construction).
+    (they sit outside the axes by construction). Then a title, suptitle or text that reaches
+    beyond the figure (a long loop description over axes narrowed by a legend outside) is wrapped
+    at word boundaries to the width it has (`fit_texts`), and the legends are checked again.
     """
     items = [(lg, ax) for lg, ax in _legends(fig) if ax is not None]
-    if not items:
-        return fig
     out = {}
-    if outside:
+    if outside and items:
         renderer = _renderer(fig)
         for lg, ax in items:
             out[id(ax)] = _side(ax, lg, renderer)
             legend_outside(ax, renderer, out[id(ax)])
     renderer = _renderer(fig)
+    for _ in range(2):
+        renderer = _place(fig, items, out, renderer)
+        if not fit_texts(fig, renderer):
+            break
+        renderer = _renderer(fig)
+    return fig
+
+
+def _place(fig, items, out, renderer):
+    """The legend loop of `place_legends`; the renderer of the last draw."""
     for _ in range(5):
         relaid = False   # a legend moved outside: the layout changes, so every legend is checked again
         for lg, ax in items:
@@ -509,4 +522,95 @@ def place_legends(fig, outside: bool = False):
         if not relaid:
             break
         renderer = _renderer(fig)
-    return fig
+    return renderer
+
+
+def _texts(fig):
+    """(text artist, what it is) of every title, suptitle, axis label and text of ``fig``
+    (no tick labels: the layout keeps those inside)."""
+    from matplotlib.text import Text
+
+    out = [(t, "figure text") for t in fig.texts]
+    for ax in fig.axes:
+        out += [(t, "axes text" if t in ax.texts else "title") for t in ax.get_children() if isinstance(t, Text)]
+        out += [(ax.xaxis.label, "x label"), (ax.yaxis.label, "y label")]
+    return [(t, w) for t, w in out if t.get_visible() and t.get_text()]
+
+
+#: a text may reach this far past the figure's edge [px] (anti-aliasing) before it counts as cut
+_EDGE = 1.0
+
+
+def _beyond(box, fig) -> bool:
+    W, H = fig.bbox.width, fig.bbox.height
+    return box.x0 < -_EDGE or box.x1 > W + _EDGE or box.y0 < -_EDGE or box.y1 > H + _EDGE
+
+
+def text_outside(fig, draw: bool = True) -> list[str]:
+    """Every title, suptitle, axis label, text and legend of ``fig`` that reaches beyond the
+    figure's edges on the drawn figure (it would be cut in the file).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    draw : bool
+        Lay the figure out and draw it first (the extents are those of the last draw).
+
+    Returns
+    -------
+    list of str
+        One line per cut artist; empty when everything lies inside the figure.
+    """
+    renderer = _renderer(fig) if draw else fig.canvas.get_renderer()
+    found = [f"{what} {t.get_text()[:60]!r} reaches beyond the figure" for t, what in _texts(fig)
+             if _beyond(t.get_window_extent(renderer), fig)]
+    found += [f"legend of {_describe(owner) if owner is not None else 'the figure'} reaches beyond the figure"
+              for lg, owner in _legends(fig) if lg.get_visible() and _beyond(lg.get_window_extent(renderer), fig)]
+    return found
+
+
+def _wrap_keeping_math(text: str, width: int) -> str:
+    """``text`` wrapped at spaces to lines of at most ``width`` characters (its own line breaks kept),
+    never inside a ``$…$`` mathtext span."""
+    import re
+    import textwrap
+
+    lines = []
+    for line in text.split("\n"):
+        held = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", "\x00"), line)
+        wrapped = textwrap.wrap(held, max(width, 8), break_long_words=False, break_on_hyphens=False) or [""]
+        lines += [w.replace("\x00", " ") for w in wrapped]
+    return "\n".join(lines)
+
+
+def fit_texts(fig, renderer) -> bool:
+    """Wrap every title, suptitle or text of ``fig`` that reaches beyond the figure's left or right
+    edge on the last draw (``renderer``) to the width it has there; True when one was wrapped.
+
+    The width a text has is twice the distance from its anchor to the nearer edge for a centred
+    text, and the distance to the far edge for a text aligned left or right. Its characters per
+    line are those that fit that width at the text's measured mean character width.
+    """
+    W = fig.bbox.width
+    changed = False
+    for t, what in _texts(fig):
+        if what in ("x label", "y label") or t.get_rotation() != 0:
+            continue
+        box = t.get_window_extent(renderer)
+        if box.x0 >= -_EDGE and box.x1 <= W + _EDGE:
+            continue
+        ha = t.get_horizontalalignment()
+        if ha == "center":
+            room = 2.0 * min(box.x0 + 0.5 * box.width, W - box.x0 - 0.5 * box.width)
+        elif ha == "right":
+            room = box.x1
+        else:
+            room = W - box.x0
+        text = t.get_text()
+        longest = max(len(s) for s in text.split("\n"))
+        width = int(longest * 0.96 * max(room, 1.0) / box.width)
+        if width >= longest:
+            continue
+        t.set_text(_wrap_keeping_math(text, width))
+        changed = True
+    return changed
