@@ -451,15 +451,18 @@ def test_branch_insets_have_axis_labels():
     assert insets and all(a.get_xlabel() and a.get_ylabel() for a in insets)
 
 
-def test_observer_errors_one_unit_per_axis():
+def test_observer_errors_one_unit_per_axis_and_the_loop_with_its_observer_in_the_heading():
     fig = _fig("observer")
     ylabels = [ax.get_ylabel() for ax in fig.axes]
     assert "β̂ − β [rad]" in ylabels and "r̂ − r [rad/s]" in ylabels
+    head = fig.get_suptitle().replace("\n", " ")
+    assert "closed loop with" in head and "δ_U = 0 s" in head and "observer of r, ay" in head, head
 
 
-def test_simulation_has_the_norm_panel_and_aligned_zeros():
+def test_simulation_has_the_norm_panel_aligned_zeros_and_its_loop_in_the_heading():
     fig = _fig("simulation")
     assert any("‖" in ax.get_ylabel() for ax in fig.axes)
+    assert "\nopen loop" in fig.get_suptitle()   # the run's loop, read from its resolved config
     a = fig.axes[0]
     twin = next(ax for ax in fig.axes[1:] if np.allclose(ax.get_position().bounds, a.get_position().bounds))
     assert a.transData.transform((0.0, 0.0))[1] == pytest.approx(twin.transData.transform((0.0, 0.0))[1], abs=0.5)

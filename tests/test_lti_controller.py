@@ -310,8 +310,8 @@ def test_figure_titles_name_the_dynamic_controller(case50):
     K = observer_compensator(design_observer(m, red, ["r"], poles=[-20, -25]), F)
     for fig in (plot_spectrum(st.spectrum(m, controller=K, count=3)),
                 plot_bode(st.frequency_response(m, omega=np.geomspace(1.0, 100.0, 20), controller=K))):
-        title = fig._suptitle.get_text()
-        assert "dynamic controller K(s) of order 2" in title and "open loop" not in title, title
+        title = fig.get_suptitle().replace("\n", " ")
+        assert "dynamic controller (K(s) of order 2" in title and "open loop" not in title, title
         plt.close(fig)
 
 

@@ -286,9 +286,9 @@ class SimulationResult(GriddedResult):
         savemat(path, d, do_compression=True)
         return path
 
-    def plot(self):
-
-        return plot_simulation(self)
+    def plot(self, loop: dict | None = None):
+        """`plot_simulation` of this run (``loop``: a command's loop entries for the heading)."""
+        return plot_simulation(self, loop=loop)
 
     def save(self, path, plot=None):
         """Write the result as one netCDF file at ``path`` (``.nc`` appended when it has no suffix).
@@ -312,9 +312,11 @@ class SimulationResult(GriddedResult):
         """
         return bool((self.config or {}).get("observer", {}).get("outputs"))
 
-    def export(self, folder, plot: bool = True) -> list[Path]:
+    def export(self, folder, plot: bool = True, loop: dict | None = None) -> list[Path]:
         """Write ``timeseries.csv``, ``result.nc`` (the file of :meth:`save`), ``result.mat`` and,
-        with ``plot``, ``simulation.png`` (and ``observer.png`` with an observer) into ``folder``."""
+        with ``plot``, ``simulation.png`` (and ``observer.png`` with an observer) into ``folder``.
+        ``loop``: a command's loop entries (``loop_text``) for the figures' headings; default: the
+        run's loop in words."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         out = [self.to_csv(folder / "timeseries.csv"), self.to_netcdf(folder / "result.nc"),
@@ -322,12 +324,12 @@ class SimulationResult(GriddedResult):
         if plot:
             import matplotlib.pyplot as plt
 
-            fig = self.plot()
+            fig = self.plot(loop)
             fig.savefig(folder / "simulation.png", dpi=150)
             plt.close(fig)
             out.append(folder / "simulation.png")
             if self.had_observer:  # output feedback: estimate against truth, and the steering
-                fig = plot_estimate(self)
+                fig = plot_estimate(self, loop=loop)
                 fig.savefig(folder / "observer.png", dpi=150)
                 plt.close(fig)
                 out.append(folder / "observer.png")

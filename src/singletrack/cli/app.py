@@ -317,19 +317,9 @@ def command_loop(cfg, model, *, default: str, open_loop=False, closed_loop=False
 
 
 #: where a loop's gain came from (``Loop.source``) → the words of the report
-_SOURCES = {"controller.gain": "the config's controller", "controller.poles": "the config's controller (poles)",
-            "--gain": "the gain of --gain", "--poles": "the gain placing the poles of --poles",
-            "gain": "the given gain", "poles": "the given poles", "feedback": "the given feedback",
-            "design": "the designed gain", "controller.statespace": "the config's dynamic controller",
-            "controller": "the given dynamic controller"}
-
-
 def loop_text(loop, observer=None) -> str:
-    """The loop of a command in words, the same in every command's text, JSON and figure title.
-
-    ``"open loop"``, or ``"closed loop with the config's controller (F = [[…], […]], δ_U = 0.02 s)"``
-    with the saturation and the observer where there are any
-    (:meth:`singletrack.control.resolve.Loop.describe`).
+    """The loop of a command in words, the same in every command's text, JSON and figure title
+    (:meth:`singletrack.control.resolve.Loop.text`).
 
     Parameters
     ----------
@@ -338,45 +328,16 @@ def loop_text(loop, observer=None) -> str:
     observer : ObserverDesign or dict, optional
         The observer whose estimate the feedback reads (or its ``to_dict()``).
     """
-    d = loop.describe()
-    if d["loop"] == "open":
-        return "open loop" + ("" if d["saturation"] is None else f" (steering limit {d['saturation']:.4g} rad)")
-    if "controller" in d:
-        k = d["controller"]
-        parts = [f"K(s) of order {k['order']} from {', '.join(k['inputs'])} to {', '.join(k['outputs'])}"]
-    else:
-        F = d["gain"]
-        gain = "[" + ",".join("[" + ",".join(f"{v + 0.0:.4g}" for v in row) + "]" for row in F) + "]"
-        parts = [f"F = {gain}"]
-    parts.append(f"δ_U = {d['delay']:.4g} s")
-    if d["saturation"] is not None:
-        parts.append(f"|δ| ≤ {d['saturation']:.4g} rad")
-    if observer is not None:
-        method, outputs, eigs = _observer_parts(observer)
-        poles = ", ".join(f"{e.real + 0.0:.4g}" + (f"{e.imag:+.4g}j" if e.imag else "")
-                          for e in sorted(eigs, key=lambda e: (-e.real, -e.imag)))
-        parts.append(f"{method} observer of {', '.join(outputs)} (poles {poles} 1/s)")
-    src = _SOURCES.get(d["gain_source"], d["gain_source"])
-    return f"closed loop with {src} ({', '.join(parts)})"
-
-
-def _observer_parts(observer):
-    """(method, outputs, eigenvalues) of an ObserverDesign or of its ``to_dict()`` (a run's config)."""
-    import numpy as np
-
-    if isinstance(observer, dict):
-        eig = []
-        for e in observer.get("eigenvalues", []):
-            eig.append(complex(*e) if isinstance(e, (list, tuple)) else complex(e))
-        return observer.get("method", "?"), list(observer.get("outputs", [])), np.array(eig, dtype=complex)
-    return observer.method, list(observer.outputs), np.asarray(observer.eigenvalues)
+    return loop.text(observer)
 
 
 def loop_report(loop, observer=None) -> dict:
     """The loop entries of a command's JSON: :meth:`~singletrack.control.resolve.Loop.describe`
     (``loop``, ``gain``, ``delay``, ``saturation``, ``gain_source``), ``observer_outputs`` (None
     without an observer) and ``loop_text`` (:func:`loop_text`)."""
+    from ..control.resolve import observer_parts
+
     d = loop.describe()
-    d["observer_outputs"] = None if observer is None else _observer_parts(observer)[1]
+    d["observer_outputs"] = None if observer is None else observer_parts(observer)[1]
     d["loop_text"] = loop_text(loop, observer)
     return d

@@ -46,10 +46,10 @@ def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
 
     cfg = load_from_cli(config, preset, sets)
     res = simulate(cfg, progress=False if quiet else None)
-    files = res.export(out, plot=not no_plot)
     summary = res.summary()
     obs = res.config.get("observer")  # the resolved config always holds the table; a run's observer has a method
     summary.update(loop_report(run_loop(cfg, res), obs if isinstance(obs, dict) and "method" in obs else None))
+    files = res.export(out, plot=not no_plot, loop=summary)
     summary["files"] = files_of(files, out)
 
     def text():

@@ -44,7 +44,76 @@ from .lti import LTIController, load_controller, lti_controller
 from .observer import observer_from_section
 from .synthesis import design
 
-__all__ = ["Loop", "resolve_loop", "resolve_observer"]
+__all__ = ["Loop", "resolve_loop", "resolve_observer", "loop_words", "describe_run", "observer_parts",
+           "GAIN_SOURCES"]
+
+#: who chose a loop's gain (``Loop.source``, the ``gain_source`` of its description), in words
+GAIN_SOURCES = {"controller.gain": "the config's controller", "controller.poles": "the config's controller (poles)",
+                "--gain": "the gain of --gain", "--poles": "the gain placing the poles of --poles",
+                "gain": "the given gain", "poles": "the given poles", "feedback": "the given feedback",
+                "design": "the designed gain", "controller.statespace": "the config's dynamic controller",
+                "controller": "the given dynamic controller"}
+
+
+def observer_parts(observer):
+    """(method, outputs, eigenvalues) of an ObserverDesign or of its ``to_dict()`` (a run's
+    resolved ``[observer]`` table)."""
+    if isinstance(observer, Mapping):
+        eig = [complex(*e) if isinstance(e, (list, tuple)) else complex(e) for e in observer.get("eigenvalues", [])]
+        return observer.get("method", "?"), list(observer.get("outputs", [])), np.array(eig, dtype=complex)
+    return observer.method, list(observer.outputs), np.asarray(observer.eigenvalues)
+
+
+def describe_run(config: Mapping) -> dict:
+    """The description (:meth:`Loop.describe`) of the loop a run applied, read from its resolved
+    config (``SimulationResult.config``): the ``[controller]`` table's gain or dynamic controller,
+    delay and saturation; the open loop where the table holds neither."""
+    c = config.get("controller", {}) or {}
+    sat = c.get("saturation")
+    d = {"loop": "open", "gain": None, "delay": 0.0, "saturation": None if sat in (None, "none") else float(sat),
+         "gain_source": None}
+    if isinstance(c.get("statespace"), Mapping):
+        d.update(loop="closed", gain=[[0.0, 0.0], [0.0, 0.0]], delay=float(c.get("delay", 0.0)),
+                 gain_source="controller.statespace", controller=dict(c["statespace"]))
+    elif c.get("gain") is not None:
+        d.update(loop="closed", gain=c["gain"], delay=float(c.get("delay", 0.0)), gain_source="controller.gain")
+    return d
+
+
+def loop_words(d: Mapping, observer=None) -> str:
+    """A loop in words, the same in every command's text, JSON and figure title.
+
+    ``"open loop"``, or ``"closed loop with the config's controller (F = [[…], […]], δ_U = 0.02 s)"``
+    with the saturation and the observer where there are any.
+
+    Parameters
+    ----------
+    d : Mapping
+        A loop's description (:meth:`Loop.describe`: ``loop``, ``gain``, ``delay``,
+        ``saturation``, ``gain_source`` and, for a dynamic controller, ``controller``).
+    observer : ObserverDesign or dict, optional
+        The observer whose estimate the feedback reads (or its ``to_dict()``).
+    """
+    sat = d.get("saturation")
+    if d.get("loop") == "open" or (d.get("gain") is None and not d.get("controller")):
+        return "open loop" + ("" if sat is None else f" (steering limit {float(sat):.4g} rad)")
+    if d.get("controller"):
+        k = d["controller"]
+        parts = [f"K(s) of order {k['order']} from {', '.join(k['inputs'])} to {', '.join(k['outputs'])}"]
+    else:
+        F = np.asarray(d["gain"], dtype=float)
+        parts = ["F = [" + ",".join("[" + ",".join(f"{v + 0.0:.4g}" for v in row) + "]" for row in F) + "]"]
+    parts.append(f"δ_U = {float(d.get('delay') or 0.0):.4g} s")
+    if sat is not None:
+        parts.append(f"|δ| ≤ {float(sat):.4g} rad")
+    if observer is not None:
+        method, outputs, eigs = observer_parts(observer)
+        poles = ", ".join(f"{e.real + 0.0:.4g}" + (f"{e.imag:+.4g}j" if e.imag else "")
+                          for e in sorted(eigs, key=lambda e: (-e.real, -e.imag)))
+        parts.append(f"{method} observer of {', '.join(outputs)} (poles {poles} 1/s)")
+    src = d.get("gain_source")
+    who = GAIN_SOURCES.get(src, src) if src else "a dynamic controller" if d.get("controller") else "a state feedback"
+    return f"closed loop with {who} ({', '.join(parts)})"
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,6 +246,11 @@ class Loop:
         """The delay-free reduced vector field of the loop at the states X (..., 2):
         :func:`~singletrack.reduced.reduced_rhs` under :meth:`law` (``force``: ``"table"`` or ``"exact"``)."""
         return reduced_rhs(model, X, self.law(X, u_star), force=force)
+
+    def text(self, observer=None) -> str:
+        """The loop in words (:func:`loop_words` of :meth:`describe`), with ``observer``'s where
+        the feedback reads an estimate."""
+        return loop_words(self.describe(), observer)
 
     def describe(self) -> dict:
         """``loop`` ("open"/"closed"), ``gain``, ``delay``, ``saturation``, ``gain_source``."""

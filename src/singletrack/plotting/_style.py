@@ -18,6 +18,8 @@ import weakref
 
 import numpy as np
 
+from ..control.resolve import loop_words
+
 __all__ = ["style", "place_legends", "legend_overlaps", "text_outside", "fit_texts", "legend_outside", "loop_text",
            "log_ticks", "save_figure"]
 
@@ -50,29 +52,14 @@ def loop_text(loop) -> str:
 
     ``loop`` is a [Loop.describe][singletrack.control.resolve.Loop.describe] dictionary (``loop``,
     ``gain``, ``delay``, ``saturation``, ``gain_source``) or None (nothing known: ""). Where it
-    holds the command's own words, ``loop_text`` (the JSON of the CLI commands), those are used.
+    holds the command's own words, ``loop_text`` (the JSON of the CLI commands), those are used;
+    else the words of [loop_words][singletrack.control.resolve.loop_words], the commands' own rule.
     """
     if not loop:
         return ""
     if loop.get("loop_text"):
         return str(loop["loop_text"])
-    gain = loop.get("gain")
-    if loop.get("controller"):
-        k = loop["controller"]
-        return (f"closed loop with a dynamic controller K(s) of order {k['order']} from {', '.join(k['inputs'])} "
-                f"to {', '.join(k['outputs'])}, δ_U = {float(loop.get('delay') or 0.0):g} s")
-    if loop.get("loop") == "open" or gain is None:
-        return "open loop"
-    F = np.asarray(gain, dtype=float)
-    parts = ["F = [" + "; ".join(" ".join(f"{v:.3g}" for v in row) for row in F) + "]",
-             f"δ_U = {float(loop.get('delay') or 0.0):g} s"]
-    if loop.get("saturation") is not None:
-        parts.append(f"|δ| ≤ {np.degrees(float(loop['saturation'])):.3g}°")
-    src = str(loop.get("gain_source") or "")
-    who = {"poles": " with placed poles", "gain": " with the given gain"}.get(src, "")
-    if src.startswith("controller"):
-        who = " with the config's controller"
-    return f"closed loop{who} ({', '.join(parts)})"
+    return loop_words(loop)
 
 
 _SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")

@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from ._style import log_ticks, place_legends, style
+from .simulation import run_heading
 
 __all__ = ["plot_estimate", "plot_observer_spectrum", "plot_observer_chart", "plot_distributed_estimate"]
 
 
-def plot_estimate(result, reference=None, title: str | None = None):
+def plot_estimate(result, reference=None, title: str | None = None, loop: dict | None = None):
     """Five stacked panels of an observer-based `SimulationResult`:
     (a) β and β̂ [rad], (b) r and r̂ [rad/s], (c) β̂ − β [rad], (d) r̂ − r [rad/s] (one unit per
     axis), (e) the steering [deg].
@@ -27,6 +28,10 @@ def plot_estimate(result, reference=None, title: str | None = None):
         A run with an observer (its ``X_hat``).
     reference : SimulationResult, optional
         A state-feedback run of the same case, drawn dashed in (a), (b) and (e).
+    title : str, optional
+        The heading; default: the run's, with its loop and observer in words (`run_heading`).
+    loop : dict, optional
+        The command's loop entries (``loop_text``) for the default heading.
     """
     plt = style()
     fig, (a, b, c, c2, d) = plt.subplots(5, 1, figsize=(8.5, 12.5), sharex=True)
@@ -57,11 +62,8 @@ def plot_estimate(result, reference=None, title: str | None = None):
     d.set_title("(e) steering", loc="left")
     for ax in (a, b, c, c2, d):
         ax.legend(loc="best")
-    obs = result.config.get("observer", {})
-    vx = result.config.get("vehicle", {}).get("vx")
-    head = title or ("observer-based loop" + (f" — v$_x$ = {vx:g} m/s" if vx is not None else "")
-                     + (f", {obs.get('method')} on {', '.join(obs.get('outputs', []))}" if obs else ""))
-    fig.suptitle(head, fontsize=12)
+    head = title or run_heading(result, "observer-based loop", loop)
+    fig.suptitle(head, fontsize=10 if not result.success else 12, color="C3" if not result.success else "black")
     return place_legends(fig)
 
 

@@ -13,9 +13,30 @@ import math
 
 import numpy as np
 
-from ._style import log_ticks, place_legends, style
+from ..control.resolve import describe_run, loop_words
+from ._style import log_ticks, loop_text, place_legends, style
 
-__all__ = ["plot_simulation", "plot_bristles", "plot_norm", "align_zeros"]
+__all__ = ["plot_simulation", "plot_bristles", "plot_norm", "align_zeros", "run_heading"]
+
+
+def run_heading(result, what: str, loop: dict | None = None) -> str:
+    """The heading of a run's figure: ``what``, the speed and scheme, the loop in words and, for a
+    run that stopped early, its message.
+
+    ``loop``: the command's loop entries (``loop_text``, ``singletrack.cli.app.loop_report``);
+    default: the words of the loop the run applied, read from its resolved config
+    (:func:`~singletrack.control.resolve.describe_run`), with its observer where it had one.
+    """
+    if loop:
+        words = loop_text(loop)
+    else:
+        obs = (result.config or {}).get("observer") or {}
+        words = loop_words(describe_run(result.config or {}), obs if "method" in obs else None)
+    vx = (result.config or {}).get("vehicle", {}).get("vx")
+    head = f"{what} — " + (f"v$_x$ = {vx:g} m/s, " if vx is not None else "") + f"scheme {result.scheme}\n{words}"
+    if not result.success:
+        head += "\n" + _wrap(result.message, 95)
+    return head
 
 
 def align_zeros(ax, twin):
@@ -36,9 +57,10 @@ def align_zeros(ax, twin):
         a.set_ylim(-top * f / (1.0 - f), top)
 
 
-def plot_simulation(result, title: str | None = None):
+def plot_simulation(result, title: str | None = None, loop: dict | None = None):
     """Four stacked panels: (a) β [rad] and r [rad/s] (zeros aligned); (b) F_y [kN]; (c) δ [deg];
-    (d) the norm ‖(X − X*, z_δ)‖_𝒳 (log scale)."""
+    (d) the norm ‖(X − X*, z_δ)‖_𝒳 (log scale). The heading names the loop (`run_heading`;
+    ``loop``: the command's loop entries)."""
     plt = style()
     fig, (a, b, c, d) = plt.subplots(4, 1, figsize=(8.5, 11.0), sharex=True)
     t = result.t
@@ -75,11 +97,8 @@ def plot_simulation(result, title: str | None = None):
         log_ticks(d.yaxis)
     d.set_xlabel("time t [s]")
     d.set_title("(d) distance from the equilibrium X*", loc="left")
-    vx = result.config.get("vehicle", {}).get("vx")
-    head = title or (f"singletrack simulation — v$_x$ = {vx:g} m/s, scheme {result.scheme}" if vx is not None
-                     else f"singletrack simulation — scheme {result.scheme}")
+    head = title or run_heading(result, "singletrack simulation", loop)
     if not result.success:
-        head += "\n" + _wrap(result.message, 95)
         fig.suptitle(head, fontsize=10, color="C3")
     else:
         fig.suptitle(head, fontsize=12)
