@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import singletrack as st
 from singletrack import layout
 from singletrack.cli import main
 from singletrack.config import load_config
@@ -345,6 +346,15 @@ def test_steady_circle_gradient_and_fold(model20):
     # the fold of the steering curve is where the equilibria lose stability (a real eigenvalue crosses 0)
     assert pts[k - 1]["reduced_stable"] and not pts[k + 1]["reduced_stable"]
     assert pts[k - 1]["full_stable"] and not pts[k + 1]["full_stable"]
+    # refined, not a grid point: the root of dδ/da_y agrees with the fold of the branches in the
+    # steering (a root of det Ã₁, an independent computation), and the stable branch of both models
+    # ends there (the root of max Re λ)
+    B = st.equilibrium_branches(SingleTrack(cfg.params), "delta1", alpha_max=0.3)
+    fold = next(f["ay"] for f in B.folds if f["refined"] and f["ay"] > 0)
+    assert res.metrics["full"]["fold_ay"] == [pytest.approx(fold, rel=1e-8)]
+    assert pts[k - 1]["ay"] < fold < pts[k + 1]["ay"] and min(abs(p["ay"] - fold) for p in pts) > 1e-3
+    assert res.metrics["full"]["stable_up_to"] == pytest.approx(fold, rel=1e-8)
+    assert res.metrics["reduced"]["stable_up_to"] == pytest.approx(fold, rel=1e-8)
 
 
 def test_constant_steer_angle_method_gives_the_textbook_understeer_gradient():

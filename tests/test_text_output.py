@@ -194,7 +194,7 @@ def test_iso4138_gradient_on_the_stable_branch_agrees_with_l_K():
     assert full["understeer_gradient_linear"] == pytest.approx(lK, rel=1e-12)
     assert full["understeer_gradient"] == pytest.approx(lK, rel=0.05)
     stable_end = res.metrics["reduced"]["stable_up_to"]
-    assert 1.7 < stable_end < 1.75    # the branch loses stability before 0.4 g
+    assert 1.955 < stable_end < 1.956    # refined: the branch loses stability at its fold, before 0.4 g
     assert full["fit_range"][1] <= stable_end + 1e-12 and not full["understeer_gradient_warning"]
     # the old fit across the fold is what the warning is for
     pts = res.metrics["points"]

@@ -356,8 +356,10 @@ def maneuver_text(d) -> str:
                 + (", WARNING: above 5 %)" if full["understeer_gradient_warning"] else ")")))
         if full.get("folds"):
             pts = m["points"]
-            out.append("folds of the steering curve at a_y = "
-                       + ", ".join(quantity(pts[k]["ay"], "m/s²") for k in full["folds"]))
+            at = full.get("fold_ay") or [pts[k]["ay"] for k in full["folds"]]
+            out.append(("folds of the steering curve (roots of dδ/da_y) at a_y = " if "fold_ay" in full
+                        else "folds of the steering curve between the sweep's points at a_y = ")
+                       + ", ".join(f"{a:.7g} m/s²" for a in at))
     if d["verdict_differs"]:
         out.append(paragraph("the distributed tire changes the verdict at: " + "; ".join(d["verdict_differs"])))
     else:

@@ -304,7 +304,7 @@ def plot_steady_circle(result):
         lab0 = "Ackermann angle i_s·l/R [°]"
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.6))
     wide = np.abs(be) > SMALL_ANGLE_DEG
-    folds = m["full"]["folds"]
+    folds = m["full"].get("fold_ay") or [float(ay[k]) for k in m["full"]["folds"]]   # refined where they are
     for a, y, lab in ((ax[0], dh, lab0), (ax[1], be, "sideslip β [°]")):
         a.plot(ay, y, "-", color="0.3", lw=1.2)
         fs = np.array([p.get("full_stable", True) for p in pts])
@@ -313,9 +313,9 @@ def plot_steady_circle(result):
         a.plot(ay[~fs], y[~fs], "o", color="C3", ms=5, label="full: unstable")
         if np.any(rs != fs):
             a.plot(ay[rs != fs], y[rs != fs], "x", color="k", ms=8, label="reduced verdict differs")
-        for j, k in enumerate(folds):
-            a.axvline(ay[k], color="C4", ls="--", lw=1.2,
-                      label=f"fold of the equilibrium branch (a_y = {ay[k]:.3g} m/s²)" if j == 0 else None)
+        for j, f in enumerate(folds):
+            a.axvline(f, color="C4", ls="--", lw=1.2,
+                      label=f"fold of the equilibrium branch (a_y = {f:.4g} m/s²)" if j == 0 else None)
         if np.any(wide):
             x0 = float(ay[np.argmax(wide)])
             a.axvspan(x0, float(ay.max()), color="C1", alpha=0.12, lw=0,

@@ -754,22 +754,33 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
         _check_amplitude(steer, _loop_of(cfg, base, {"open_loop": True}).saturation, "the constant steer angle")
     ays = np.linspace(0.0, ay_cap, int(n) + 1)[1:]
     speeds = np.linspace(0.0, v0.vx, int(n) + 1)[1:]
+    def solve(p):
+        """(model, equilibrium, a_y) at the sweep's parameter ``p``: the speed with a constant steer
+        angle, else a_y."""
+        if steer is not None:
+            model = _model(cfg, float(p))
+            eq = equilibrium(model, U=[steer, 0.0])
+            return model, eq, float(eq.X[1]) * model.params.vehicle.vx
+        model = base if radius is None else _model(cfg, math.sqrt(p * radius))
+        return model, equilibrium(model, lateral_acceleration=float(p)), float(p)
+
+    def max_real(p, full_model: bool) -> float:
+        """max Re λ of the full (spectrum) or the reduced model at the steady turn of ``p``."""
+        model, eq, _ = solve(p)
+        if not eq.success:
+            return math.nan
+        if full_model:
+            return float(spectrum(model, eq, count=2, throw=False).max_real)
+        return float(np.max(reduce(model, eq).eigenvalues.real))
+
     rows = []
     for k in range(int(n)):
-        if steer is not None:
-            model = _model(cfg, float(speeds[k]))
-            eq = equilibrium(model, U=[steer, 0.0])
-            if not eq.success:
-                break
-            ay = float(eq.X[1]) * model.params.vehicle.vx
+        model, eq, ay = solve(speeds[k] if steer is not None else ays[k])
+        if steer is not None and eq.success:
             # the branch of the steering's sign, a_y growing with the speed; the solver may land on
             # another branch (a spin, a_y of the other sign) past the limit
             if math.copysign(1.0, steer) * ay <= (math.copysign(1.0, steer) * rows[-1]["ay"] if rows else 0.0):
                 break
-        else:
-            ay = ays[k]
-            model = base if radius is None else _model(cfg, math.sqrt(ay * radius))
-            eq = equilibrium(model, lateral_acceleration=float(ay))
         if not eq.success:
             break
         red = reduce(model, eq)
@@ -794,10 +805,14 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
     lK = v0.m * (v0.l2 * C0[1] - v0.l1 * C0[0]) / (l * C0[0] * C0[1])
     full = steady_circle_metrics(A["ay"], A["delta"], A["beta"], A["r"], vx=A["vx"],
                                  steering_ratio=v0.steering_ratio, l=l, stable=stable, fit=fit, linear_gradient=lK)
+    param = "vx" if steer is not None else "ay"
+    if steer is None:   # each fold refined between its grid neighbours: a root of dδ/da_y
+        full["fold_ay"] = [_fold(lambda a: solve(a)[1], rows[k - 1]["ay"], rows[k + 1]["ay"], ays[-1])
+                           for k in full["folds"]]
     red_m = dict(full)
     if stability:
-        full["stable_up_to"] = _stable_up_to(rows, "full_stable")
-    red_m["stable_up_to"] = _stable_up_to(rows, "reduced_stable")
+        full["stable_up_to"] = _stable_up_to(rows, "full_stable", param, lambda p: max_real(p, True), solve)
+    red_m["stable_up_to"] = _stable_up_to(rows, "reduced_stable", param, lambda p: max_real(p, False), solve)
     status, msg = 0, "ok"
     if full["understeer_gradient_warning"]:
         status = 1
@@ -822,7 +837,7 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
              "understeer_gradient_linear_deg_per_g": "deg/g", "understeer_gradient_difference": "-",
              "steering_gradient_handwheel_deg_per_g": "deg/g", "sideslip_gradient_deg_per_g": "deg/g",
              "yaw_rate_gain": "1/s", "max_lateral_acceleration": "m/s^2", "linear_max": "m/s^2",
-             "fit_range": "m/s^2", "stable_up_to": "m/s^2", "vx": "m/s", "radius": "m", "wheelbase": "m"}
+             "fit_range": "m/s^2", "stable_up_to": "m/s^2", "fold_ay": "m/s^2", "vx": "m/s", "radius": "m", "wheelbase": "m"}
     return ManeuverResult("steady-circle", metrics, differs, [], [], {"points": rows}, units, status, msg,
                           time.perf_counter() - wall)
 
@@ -852,13 +867,45 @@ def _gradient_points(cfg, base, rows, stable, radius) -> dict:
     return {k: np.array(v) for k, v in out.items()}
 
 
-def _stable_up_to(rows, key):
-    out = None
-    for r_ in rows:
-        if not r_[key]:
-            break
-        out = r_["ay"]
-    return out
+#: the a_y [m/s²] to which the folds and the end of the stable branch are refined
+REFINE_XTOL = 1e-9
+
+
+def _fold(equilibrium_at, lo: float, hi: float, scale: float) -> float:
+    """The a_y in [lo, hi] where dδ/da_y = 0 (a fold of the steering curve), by Brent's method on
+    the central difference of δ over ±1e-6 of the sweep's a_y range (``scale``); the midpoint
+    where the slope does not change sign there."""
+    from scipy.optimize import brentq
+
+    h = 1e-6 * scale
+
+    def slope(a):
+        return (float(equilibrium_at(a + h).U[0]) - float(equilibrium_at(a - h).U[0])) / (2.0 * h)
+
+    s_lo, s_hi = slope(lo), slope(hi)
+    if not (math.isfinite(s_lo) and math.isfinite(s_hi)) or s_lo * s_hi > 0:
+        return 0.5 * (lo + hi)
+    return float(brentq(slope, lo, hi, xtol=REFINE_XTOL))
+
+
+def _stable_up_to(rows, key, param: str, max_real, solve):
+    """The a_y [m/s²] where the stable branch ends: the last stable point of the sweep, refined to
+    the root of max Re λ between it and the first unstable point (Brent's method on the sweep's
+    parameter ``param``, a_y or the speed); the last stable point where there is no sign change;
+    None when the first point is unstable, the last one when every point is stable."""
+    from scipy.optimize import brentq
+
+    first_bad = next((i for i, r_ in enumerate(rows) if not r_[key]), None)
+    if first_bad == 0:
+        return None
+    if first_bad is None:
+        return rows[-1]["ay"]
+    a, b = rows[first_bad - 1], rows[first_bad]
+    fa, fb = max_real(a[param]), max_real(b[param])
+    if not (math.isfinite(fa) and math.isfinite(fb)) or fa * fb > 0:
+        return a["ay"]
+    p = float(brentq(max_real, a[param], b[param], xtol=REFINE_XTOL))
+    return solve(p)[2]
 
 
 #: maneuver name -> driver
