@@ -354,6 +354,16 @@ def test_sine_with_dwell_run_marks_the_criteria_and_the_driver_steering():
     assert "driver's sine with dwell" in " | ".join(_labels(_fig("sine_with_dwell_open")))
 
 
+def test_sine_with_dwell_summary_says_a_cut_series_has_no_verdict_and_where_5A_lies():
+    res = _maneuver("sine-with-dwell")   # max_runs = 2: the series is cut short
+    assert not res.metrics["complete"]
+    fig = drawn("sine_with_dwell")[-1].fig
+    head = fig.get_suptitle().replace("\n", " ")
+    assert f"series incomplete (2 of {res.metrics['runs_planned']} amplitudes): no FMVSS 126 verdict" in head
+    assert "PASS" not in head and "FAIL" not in head
+    assert any(lab.startswith("5A = ") and "not tested" in lab for lab in _labels(fig))
+
+
 def test_a_failed_sine_with_dwell_run_says_which_criterion_failed():
     from singletrack.plotting.maneuver import plot_sine_with_dwell_run
 

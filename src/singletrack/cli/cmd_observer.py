@@ -153,7 +153,8 @@ def observer_chart_cmd(config, preset, sets, as_json, kind, vx_axis, y_axis, out
 
         from ..plotting.observer import plot_observer_chart
 
-        title = textwrap.fill(f"observer-based loop ({ds.attrs.get('kind')} observer of {ds.attrs.get('outputs')}), "
+        kind = {"poles": "pole-placement", "kalman": "Kalman"}.get(ds.attrs.get("kind"), ds.attrs.get("kind"))
+        title = textwrap.fill(f"observer-based loop ({kind} observer of {ds.attrs.get('outputs')}), "
                               f"{loop}; black: max Re λ = 0", 80, break_long_words=False)
         fig = plot_observer_chart(ds, title=title)
         fig.savefig(folder / "chart.png", dpi=150)

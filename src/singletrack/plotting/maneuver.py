@@ -263,7 +263,10 @@ def plot_sine_with_dwell_summary(result):
     ax[0].axhline(100 * FMVSS126_LIMITS["ratio_1_00"], color="C3", ls=":", lw=1, label="limit 35 % (1.00 s)")
     ax[0].axhline(100 * FMVSS126_LIMITS["ratio_1_75"], color="C4", ls=":", lw=1, label="limit 20 % (1.75 s)")
     ax[1].axhline(FMVSS126_LIMITS["lateral_displacement"], color="C3", ls=":", lw=1, label="limit 1.83 m")
-    ax[1].axvline(FMVSS126_LIMITS["responsiveness_from"] * m["A_deg"], color="0.6", ls="--", lw=1, label="5A")
+    a5 = FMVSS126_LIMITS["responsiveness_from"] * m["A_deg"]
+    beyond = bool(m.get("amplitudes_deg")) and a5 > max(m["amplitudes_deg"])
+    ax[1].axvline(a5, color="0.6", ls="--", lw=1,
+                  label=f"5A = {a5:.4g}°" + (": beyond every run, responsiveness not tested" if beyond else ""))
     ax[0].set_ylabel("yaw rate / peak yaw rate [%]")
     ax[1].set_ylabel("lateral displacement at BOS + 1.07 s [m]")
     for a in ax:
@@ -271,9 +274,15 @@ def plot_sine_with_dwell_summary(result):
         a.legend(fontsize=8)
     lt = loop_text(m) if "loop" in m else ""
     sis = m.get("A_slowly_increasing_deg")
+    if m.get("complete", True):
+        verdict = ", ".join(f"{k}: {'PASS' if m[k]['pass'] else 'FAIL'}" for k in ("full", "reduced"))
+    else:
+        verdict = (f"series incomplete ({len(m['full']['runs'])} of {m.get('runs_planned')} amplitudes): "
+                   "no FMVSS 126 verdict")
     fig.suptitle(f"FMVSS 126 sine with dwell at v_x = {m['vx']:.3g} m/s, A = {m['A_deg']:.2f}°"
                  + ("" if sis is None else f" (slowly increasing steer: {sis:.2f}°)")
-                 + (f"\n{lt}" if lt else ""), fontsize=11)
+                 + (f"\n{lt}" if lt else "") + f"\n{verdict}", fontsize=11,
+                 color="black" if m.get("complete", True) else "C3")
     return place_legends(fig)
 
 
