@@ -20,6 +20,8 @@ def test_reproduce_quick(tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     assert d["status"] == 0, d["message"]
+    # its loops, stated once for the run (the preset's controller) and named again in each row
+    assert d["loop_text"].startswith("open loop, and closed loop with the config's controller (F = [[2.038,-0.458]")
     for stem in FIGURES:
         assert (tmp_path / f"{stem}.png").stat().st_size > 5_000, stem
         assert (tmp_path / f"{stem}.pdf").exists(), stem

@@ -24,5 +24,5 @@ def reproduce_cmd(out, force, quick, stages, quiet, as_json):
 
     rep = reproduce(out, force=force, progress=not quiet and sys.stderr.isatty(), quick=quick,
                     stages=list(stages) or None)
-    finish(as_json, rep.to_dict(), f"{rep.message}; report: {rep.out / 'report.md'} (and report.html)",
-           failed=not rep.success)
+    finish(as_json, rep.to_dict(), f"{rep.message}; report: {rep.out / 'report.md'} (and report.html)\n"
+                                   f"loops: {rep.loop_text}", failed=not rep.success)

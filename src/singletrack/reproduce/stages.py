@@ -27,6 +27,7 @@ import numpy as np
 from ..batch import ExecutionOptions
 from ..charts import stability_chart
 from ..config import load_config
+from ..control.resolve import Loop
 from ..control.synthesis import design, place_single
 from ..model import SingleTrack
 from ..plotting.basin import plot_basin
@@ -77,10 +78,12 @@ class Reproduction(Result):
 
     out: Path
     stages: tuple
+    loop_text: str = ""
 
     def _payload(self) -> dict:
         return {
             "out": str(self.out), "status": self.status, "message": self.message, "version": __version__,
+            "loop_text": self.loop_text,
             "stages": [{"name": s.name, "status": s.status, "message": s.message,
                         "figures": [f for f, _ in s.figures], "info": s.info} for s in self.stages],
         }
@@ -506,7 +509,11 @@ def reproduce(out="out", *, force: bool = False, progress: bool = True, quick: b
     status = -1 if failed else 0
     msg = "all stages succeeded" if not failed else "failed stages: " + "; ".join(
         f"{s.name} ({s.message})" for s in failed)
-    rep = Reproduction(out, tuple(results), status=status, message=msg)
+    c = base["controller"]
+    paper_loop = Loop.of(np.asarray(c["gain"]), c["delay"], None, "controller.gain").text()
+    words = (f"open loop, and {paper_loop}; each row of report.md names its own loop (the paper's delay-free "
+             "cases, the other speeds' gains, the observers)")
+    rep = Reproduction(out, tuple(results), status=status, message=msg, loop_text=words)
     R.write_report(rep, base)
     return rep
 
