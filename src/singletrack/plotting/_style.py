@@ -558,13 +558,13 @@ def text_outside(fig, draw: bool = True) -> list[str]:
 
 def _wrap_keeping_math(text: str, width: int) -> str:
     """``text`` wrapped at spaces to lines of at most ``width`` characters (its own line breaks kept),
-    never inside a ``$…$`` mathtext span."""
+    never inside a ``$…$`` mathtext span nor beside an ``=`` (a value stays with its name)."""
     import re
     import textwrap
 
     lines = []
     for line in text.split("\n"):
-        held = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", "\x00"), line)
+        held = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", "\x00"), line).replace(" = ", "\x00=\x00")
         wrapped = textwrap.wrap(held, max(width, 8), break_long_words=False, break_on_hyphens=False) or [""]
         lines += [w.replace("\x00", " ") for w in wrapped]
     return "\n".join(lines)
