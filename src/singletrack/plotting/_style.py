@@ -535,7 +535,8 @@ def _beyond(box, fig) -> bool:
 
 def text_outside(fig, draw: bool = True) -> list[str]:
     """Every title, suptitle, axis label, text and legend of ``fig`` that reaches beyond the
-    figure's edges on the drawn figure (it would be cut in the file).
+    figure's edges on the drawn figure (it would be cut in the file), and every axis label longer
+    than its axes (it runs into the titles or the next panel).
 
     Parameters
     ----------
@@ -551,6 +552,10 @@ def text_outside(fig, draw: bool = True) -> list[str]:
     renderer = _renderer(fig) if draw else fig.canvas.get_renderer()
     found = [f"{what} {t.get_text()[:60]!r} reaches beyond the figure" for t, what in _texts(fig)
              if _beyond(t.get_window_extent(renderer), fig)]
+    for ax in fig.axes:   # an axis label longer than its axes runs into the titles or the next panel
+        for lab, size, span in ((ax.xaxis.label, "width", ax.bbox.width), (ax.yaxis.label, "height", ax.bbox.height)):
+            if lab.get_visible() and lab.get_text() and getattr(lab.get_window_extent(renderer), size) > span + _EDGE:
+                found.append(f"axis label {lab.get_text()[:60]!r} is longer than its axes")
     found += [f"legend of {_describe(owner) if owner is not None else 'the figure'} reaches beyond the figure"
               for lg, owner in _legends(fig) if lg.get_visible() and _beyond(lg.get_window_extent(renderer), fig)]
     return found

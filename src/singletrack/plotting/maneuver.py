@@ -250,7 +250,7 @@ def plot_sine_with_dwell_summary(result):
     plt = style()
     m = result.metrics
     FMVSS126_LIMITS = m["limits"]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.8))
     for key, rows in (("full", m["full"]["runs"]), ("reduced", m["reduced"]["runs"])):
         st = _FULL if key == "full" else _RED
         a = np.array([r["amplitude_deg"] for r in rows])
@@ -268,7 +268,9 @@ def plot_sine_with_dwell_summary(result):
     ax[1].axvline(a5, color="0.6", ls="--", lw=1,
                   label=f"5A = {a5:.4g}°" + (": beyond every run, responsiveness not tested" if beyond else ""))
     ax[0].set_ylabel("yaw rate / peak yaw rate [%]")
-    ax[1].set_ylabel("lateral displacement at BOS + 1.07 s [m]")
+    ax[0].set_title("(a) lateral stability", loc="left", fontsize=11)
+    ax[1].set_ylabel("Y(BOS + 1.07 s) [m]")
+    ax[1].set_title("(b) responsiveness: lateral displacement", loc="left", fontsize=11)
     for a in ax:
         a.set_xlabel("handwheel amplitude [°]")
         a.legend(fontsize=8)
