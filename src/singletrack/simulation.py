@@ -374,7 +374,8 @@ class RunRecord(NamedTuple):
     @property
     def z_delta2(self) -> float:
         """‖z_δ‖² = norm² − |X − X*|²: the bristle part of the squared norm (≈ 0 for the reduced model)."""
-        return self.norm ** 2 - float(np.sum((self.X - self.x_star) ** 2))
+        d0, d1 = float(self.X[0] - self.x_star[0]), float(self.X[1] - self.x_star[1])
+        return self.norm ** 2 - (d0 * d0 + d1 * d1)   # = np.sum((X − X*)²) for two entries, in Python floats
 
 
 class StopEvent(NamedTuple):
@@ -482,7 +483,7 @@ class NonFinite(StopRule):
 
     def __call__(self, record: RunRecord) -> bool:
         X = record.X
-        return not (np.isfinite(X[0]) and np.isfinite(X[1]))
+        return not (math.isfinite(X[0]) and math.isfinite(X[1]))
 
 
 class Attractors(NamedTuple):
@@ -595,9 +596,9 @@ class Converged(StopRule):
         return self.attractor
 
     def __call__(self, record: RunRecord) -> bool:
-        now = -1
-        if self.zeta is None or record.z_delta2 <= self.zeta * self.zeta:
-            now = self.attractors.index(record.X, self.scale)
+        now = self.attractors.index(record.X, self.scale)   # the bristle test only inside a set (it costs more)
+        if now >= 0 and self.zeta is not None and record.z_delta2 > self.zeta * self.zeta:
+            now = -1
         if now >= 0 and now == self._inside:
             self._since += record.t - self._prev
             self._count += 1
