@@ -233,6 +233,12 @@ class Engine:
             self._boot.start()
         return self._boot is not None
 
+    @property
+    def booting(self) -> bool:
+        """True while a local cluster started by :meth:`prestart` is still booting: the time
+        until the first call that needs it is free for this process's own work."""
+        return self._boot is not None and self._boot.is_alive()
+
     def client(self, mode):
         """The engine's client, opened for ``mode`` (``"local"``, an address, a Client) on first need.
 

@@ -944,6 +944,7 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
         cells.stage(name, positions=sp.indices, names=[k for m in mods for k in _MODEL_FIELDS[m]], messages=full)
         cells.run_stage(engine, sp, chunks, task, resume=opts.resume, auto="local" if full else "serial")
 
+    seps = None
     try:
         want = spec.settings["models"]
         quad = bool(refine) and min(nx, ny) >= 3 * refine
@@ -953,6 +954,10 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
                 engine.prestart()  # the local cluster boots while the reduced pass runs here
         if "reduced" in want:
             stage("reduced", ["reduced"])
+        if engine.booting:   # the cluster still boots: do now what the result needs at the end
+            import xarray  # noqa: F401 - the result's netCDF/xarray writer, a heavy library loaded once
+
+            seps = _separatrices(spec)
         if "full" in want:
             if quad and "reduced" in want:
                 inferred = _seeded(stage, cells, ny, nx, refine)
@@ -1021,7 +1026,8 @@ def basin(cfg=None, x=None, y=None, *, models=("full", "reduced"), z0="steady", 
         attractors=tuple(spec.settings["attractors"]), equilibria=tuple(eqs), settings=settings,
         config_toml=tomli_w.dumps(toml_clean(resolved)), basin_key=key, status=status, message=message,
         chunks_total=cells.total, chunks_computed=len(cells.computed), chunks_resumed=cells.resumed,
-        execution=cells.execution, full_inferred=inferred.reshape(shape), separatrices=_separatrices(spec))
+        execution=cells.execution, full_inferred=inferred.reshape(shape),
+        separatrices=_separatrices(spec) if seps is None else seps)
     cells.log(f"basin {key}: {len(cells.computed)} chunks computed, {cells.resumed} resumed; {message}")
     if opts.out is not None:
         res.save(opts.out / "basin.nc")
