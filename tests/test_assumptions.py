@@ -65,3 +65,9 @@ def test_uncontrollable_case_reported():
     assert not c.witness["controllable"]
     assert c.holds  # the uncontrollable mode is stable at this low speed
     assert "not controllable" in c.reason
+
+
+def test_differ_says_the_value_of_M_z(paper_model):
+    """ass:differ said "… = M_z" (the symbol, not its value)."""
+    c = check_assumptions(paper_model)["differ"]
+    assert f"M_z = {c.witness['M_z']:.4g}" in c.reason

@@ -348,3 +348,20 @@ def test_counts_say_which_full_cells_were_simulated_and_which_inferred():
     for k in ("converged", "diverged", "undecided", "failed"):
         assert c["simulated"][k] + c["inferred"][k] == c[k]
     assert c["inferred"]["converged"] == int(np.sum((b.full_verdict >= 0) & b.full_inferred))
+
+
+def test_basin_command_reports_a_fully_converged_box_s_own_area(tmp_path):
+    """Seen from outside: the command's ``areas`` of a box that converges everywhere was (N/(N − 1))²
+    times its area (here (5/4 · 4/3)² · 0.008 · 0.02)."""
+    import json
+
+    from click.testing import CliRunner
+
+    from singletrack.cli import main
+
+    r = CliRunner().invoke(main, ["basin", "--x", "beta:-0.004:0.004:5", "--y", "r:-0.01:0.01:4", "--models",
+                                  "reduced", "--t-end", "10", "--serial", "--no-plot", "--no-progress", "--json",
+                                  "--out", str(tmp_path)])
+    d = json.loads(r.stdout)
+    assert d["counts"]["reduced"]["converged"] == 20
+    assert d["areas"]["reduced"][0] == pytest.approx(0.008 * 0.02, rel=1e-12)

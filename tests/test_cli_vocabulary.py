@@ -102,3 +102,10 @@ def test_a_neutral_steer_car_is_neither_under_nor_oversteer_and_round_off_prints
     assert "e-4" not in r.output and "-0 " not in r.output    # no r* = 1.02634e-48, no "-0"
     d = json.loads(_run(["analyze", "--preset", "commonroad-bmw320i", "--json"]).output)
     assert d["steering_tendency"] == "neutral steer" and d["oversteer"] is False
+
+
+def test_analyze_says_neutral_steer_for_an_index_of_one():
+    """Seen from outside: ``analyze`` labelled the BMW's understeer index 1 "(understeer)"."""
+    r = _run(["analyze", "--preset", "commonroad-bmw320i"])
+    assert r.exit_code == 0
+    assert "(neutral steer)" in r.output and "(understeer)" not in r.output

@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -397,3 +398,43 @@ def test_the_maneuver_drivers_take_none_as_the_preset_and_refuse_other_types_cle
     for fn in (mv.step_maneuver, mv.frequency_maneuver, mv.sine_with_dwell_maneuver, mv.steady_circle_maneuver):
         with pytest.raises(ConfigError, match=r"`cfg` = 'int'.*a Config"):
             fn(3)
+
+
+@pytest.fixture(scope="module")
+def one_run_series(tmp_path_factory):
+    """(JSON, text) of ``maneuver sine-with-dwell --max-runs 1 --open-loop``: the defects below seen from
+    outside, as before the fixes (each of these tests failed on 1bf5f6e)."""
+    import warnings
+
+    out = tmp_path_factory.mktemp("swd1")
+    args = ["maneuver", "sine-with-dwell", "--max-runs", "1", "--open-loop", "--no-plot", "--out", str(out)]
+    with warnings.catch_warnings():   # "A of the slowly increasing steer … differ": the maneuver's own note
+        warnings.simplefilter("ignore", UserWarning)
+        d = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+        text = CliRunner().invoke(main, args).output
+    return d, text
+
+
+def test_cli_sine_with_dwell_cut_by_max_runs_is_incomplete(one_run_series):
+    """``--max-runs`` cut the series, and the result said "ok" and "pass"."""
+    d, _ = one_run_series
+    assert d["status"] != 0 and "incomplete" in d["message"]
+
+
+def test_cli_sine_with_dwell_takes_A_from_the_slowly_increasing_steer_and_says_the_gap(one_run_series):
+    """The series took A from the equilibrium (10.7° against the slowly increasing steer's 18.2° for the
+    bare vehicle), with no warning."""
+    d, _ = one_run_series
+    # A by the equilibrium solver: the handwheel angle i_s δ₁ of a steady 0.3 g turn
+    model = SingleTrack(load_config(preset="paper", overrides=[f"vehicle.vx={80 / 3.6}"]).params)
+    A_eq = math.degrees(equilibrium(model, lateral_acceleration=0.3 * G).U[0]) * model.params.vehicle.steering_ratio
+    A = d["metrics"]["full"]["runs"][0]["amplitude_deg"] / 1.5
+    assert A > 1.1 * A_eq                          # the ramp lags the steady state: A is the ramp's
+    assert "differ" in d["message"]                # and the gap of the two A's is said
+
+
+def test_cli_sine_with_dwell_text_prints_the_deciding_margins(one_run_series):
+    """The text was ``pass: full True reduced True``."""
+    _, text = one_run_series
+    assert "pass: full" not in text
+    assert re.search(r"(FAIL: |pass \(closest: )\d\.\d+ s \d", text), text

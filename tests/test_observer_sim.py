@@ -265,3 +265,16 @@ def test_observer_figure_only_for_a_run_with_an_observer(tmp_path):
     fed = st.simulate(cfg)
     assert fed.had_observer
     assert "observer.png" in {p.name for p in fed.export(tmp_path / "fed")}
+
+
+def test_simulate_command_writes_no_observer_png_without_an_observer(tmp_path):
+    """Seen from outside: ``simulate --out`` wrote observer.png ("None on") for every run, the resolved
+    config always holding an ``[observer]`` table. (With an observer it is written:
+    `test_observer_figure_only_for_a_run_with_an_observer`.)"""
+    from click.testing import CliRunner
+
+    from singletrack.cli import main
+
+    r = CliRunner().invoke(main, ["simulate", "--set", "simulation.t_end=0.05", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "simulation.png").is_file() and not (tmp_path / "observer.png").exists()

@@ -259,3 +259,100 @@ def test_folds_are_roots_of_the_jacobian_determinant_and_symmetric():
         C = steady_state(model, br.alpha[k:k + 2]).C
         dets = [np.linalg.det(reduced_jacobian(model, c)) for c in C]
         assert dets[0] * dets[1] < 0
+
+
+# ------------------------------------------------------------------------------------------
+# the same defects seen from outside: only the commands' text and JSON and public functions that
+# existed before the fixes (each of these failed on 1bf5f6e, where the tests above fail on a
+# missing name first)
+# ------------------------------------------------------------------------------------------
+
+
+def test_maneuver_step_text_is_a_table_with_units(tmp_path):
+    """``maneuver step`` printed ``r_ss: full 0.14132740522585646   reduced 0.14123972591429892``."""
+    text = run("maneuver", "step", "--speed", "20", "--t-end", "0.6", "--open-loop", "--no-plot", "--out",
+               str(tmp_path))
+    check_lines(text)
+    row = next(line for line in text.splitlines() if line.startswith("r_ss"))
+    assert row.count("rad/s") == 2
+
+
+MANEUVER_FREQUENCY = ["maneuver", "frequency", "--speed", "20", "--period", "5", "--band", "0.2", "2", "--open-loop",
+                      "--no-plot"]
+
+
+def test_maneuver_frequency_text_has_its_result(tmp_path):
+    """It printed its status and "the same verdicts", and no result."""
+    text = run(*MANEUVER_FREQUENCY, "--out", str(tmp_path))
+    check_lines(text)
+    assert "H1 gain error" in text and re.search(r"^r\s+\S+ %\s+\S+°", text, re.M)
+
+
+def test_maneuver_frequency_amplitude_is_handwheel_degrees_as_in_step(tmp_path):
+    """``--amplitude`` was road-wheel radians here and handwheel degrees in ``maneuver step``."""
+    d = json.loads(run(*MANEUVER_FREQUENCY, "--out", str(tmp_path), "--amplitude", "0.16", "--json"))
+    i_s = load_config(preset="paper").params.vehicle.steering_ratio
+    assert d["metrics"]["amplitude"] == pytest.approx(math.radians(0.16) / i_s, rel=1e-12)
+
+
+def test_the_presets_closed_loop_is_said_in_the_text():
+    """``spectrum`` and ``frequency`` said "closed loop, δ_U = 0.02 s": not whose controller."""
+    for args in (["spectrum"], ["frequency"]):
+        text = " ".join(run(*args).split())
+        assert "closed loop with the config's controller (F = [[2.038,-0.458],[0,0]], δ_U = 0.02 s)" in text, args
+
+
+def test_frequency_text_fits_and_says_a_bandwidth_beyond_the_band():
+    """The table cut its names ("lateral_acceleration…") and printed "—" for a crossing above 10 Hz."""
+    text = run("frequency")
+    check_lines(text)
+    row = next(line for line in text.splitlines() if line.startswith("bandwidth_r"))
+    assert "> 10 Hz" in row and "—" not in row
+
+
+def test_frequency_analyses_the_configs_observer_loop():
+    """The same config, with and without an ``[observer]``, gave the same response in ``frequency``."""
+    obs = ["--set", 'observer.outputs=["r"]', "--set", "observer.poles=[-20, -25]"]
+    fr = json.loads(run("frequency", *obs, "--json"))
+    plain = json.loads(run("frequency", "--json"))
+    assert abs(fr["metrics"]["full"]["resonance_frequency"] / plain["metrics"]["full"]["resonance_frequency"] - 1) > 0.1
+
+
+def test_observer_chart_cell_is_the_configs_loop(tmp_path):
+    """``observer-chart`` designed its own gain (poles −10, −15) and left the config's delay out."""
+    from singletrack.control.observer import design_observer
+    from singletrack.reduced import reduce
+    from singletrack.spectra import spectrum
+
+    d = json.loads(run("observer-chart", "--vx", "20:20:1", "--y", "10:10:1", "--serial", "--no-plot",
+                       "--no-progress", "--json", "--out", str(tmp_path)))
+    cfg = load_config(preset="paper", overrides=["vehicle.vx=20"])
+    m = SingleTrack(cfg.params)
+    ob = design_observer(m, reduce(m), ["r"], poles=[-10.0, -12.5])
+    sp = spectrum(m, gain=np.array(cfg["controller"]["gain"]), delay=0.02, observer=ob, count=2, throw=False)
+    assert d["max_real"][0][0] == pytest.approx(sp.max_real, rel=1e-9)
+
+
+def test_iso4138_gradient_is_within_5_percent_of_l_K():
+    """−0.551 °/g fitted across the fold against l·K = −0.397 °/g from C̃ (independent)."""
+    cfg = load_config(preset="paper")
+    res = mv.steady_circle_maneuver(cfg, n=40, stability=False)
+    model = SingleTrack(cfg.params)
+    v = model.params.vehicle
+    C = equilibrium(model, U=[0.0, 0.0]).C
+    lK = v.m * (v.l2 * C[1] - v.l1 * C[0]) / ((v.l1 + v.l2) * C[0] * C[1])
+    assert res.metrics["full"]["understeer_gradient"] == pytest.approx(lK, rel=0.05)
+
+
+def test_the_folds_of_an_odd_symmetric_car_are_symmetric_extrema_of_delta1():
+    """They were grid points: +1.99099 and −1.92332 m/s² on this branch grid."""
+    from singletrack.regional.continuation import equilibrium_branches
+
+    B = equilibrium_branches(SingleTrack(load_config(preset="paper").params), n=301)
+    folds = [f for f in B.folds if f["stability_changes"]]
+    assert len(folds) == 2
+    a, b = sorted(f["ay"] for f in folds)
+    assert a == pytest.approx(-b, rel=1e-9)
+    for f in folds:
+        k = f["index"]
+        assert abs(f["delta1"]) >= np.max(np.abs(B.branches[f["branch"]].delta1[k - 3:k + 4])) - 1e-15
