@@ -522,3 +522,22 @@ def test_save_figure_writes_the_pixels_savefig_writes(tmp_path):
     assert saved("b.png", checked(figure(), lambda f: f.draw_without_rendering()), save_figure) == plain
     changed = saved("c.png", checked(figure(), lambda f: f.axes[0].set_title("changed")), save_figure)
     assert changed == saved("d.png", figure("changed"), lambda f, p: f.savefig(p, dpi=150)) != plain
+
+
+def test_closed_loop_bode_log_ticks_are_not_mixed():
+    """The closed-loop Bode (the preset's controller) labelled the a_y gain axis "10⁰, 2×10⁰, … 6×10¹, 10²":
+    decades and multiples of them in one axis. Minor ticks count too; interfaces of 1bf5f6e only."""
+    from singletrack.cli.cmd_frequency import frequency_dict
+    from singletrack.plotting.frequency import plot_bode
+
+    _, fr, met = frequency_dict(load_config(preset="paper"))
+    fig = plot_bode(fr, metrics=met["full"])
+    fig.canvas.draw()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            texts = [t.get_text() for minor in (False, True) for t in axis.get_ticklabels(minor=minor)
+                     if t.get_text()]
+            assert not [t for t in texts if "×" in t or "times" in t], texts
+            powers = [any(c in t for c in "⁰¹²³⁴⁵⁶⁷⁸⁹") or "^" in t for t in texts]
+            assert all(powers) or not any(powers), texts
+    style().close(fig)
