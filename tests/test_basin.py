@@ -351,8 +351,8 @@ def test_counts_say_which_full_cells_were_simulated_and_which_inferred():
 
 
 def test_basin_command_reports_a_fully_converged_box_s_own_area(tmp_path):
-    """Seen from outside: the command's ``areas`` of a box that converges everywhere was (N/(N − 1))²
-    times its area (here (5/4 · 4/3)² · 0.008 · 0.02)."""
+    """Seen from outside: the command's ``areas`` of a box that converges everywhere was
+    N_x N_y/((N_x − 1)(N_y − 1)) times its area (here 5 · 4/(4 · 3): 2.667e-4 for 1.6e-4)."""
     import json
 
     from click.testing import CliRunner

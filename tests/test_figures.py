@@ -541,3 +541,19 @@ def test_closed_loop_bode_log_ticks_are_not_mixed():
             powers = [any(c in t for c in "⁰¹²³⁴⁵⁶⁷⁸⁹") or "^" in t for t in texts]
             assert all(powers) or not any(powers), texts
     style().close(fig)
+
+
+def test_closed_loop_bode_title_states_the_controller():
+    """The preset's closed loop was titled "(closed loop, δ_U = 0.02 s)": not which controller; interfaces
+    of 1bf5f6e only."""
+    from singletrack.cli.cmd_frequency import frequency_dict
+    from singletrack.plotting.frequency import plot_bode
+
+    cfg = load_config(preset="paper")
+    _, fr, met = frequency_dict(cfg)
+    fig = plot_bode(fr, metrics=met["full"])
+    F = np.array(cfg["controller"]["gain"])
+    head = fig.get_suptitle()
+    assert "closed loop" in head and "δ_U = 0.02 s" in head
+    assert f"F = [{F[0, 0]:.3g} {F[0, 1]:.3g}; {F[1, 0]:.3g} {F[1, 1]:.3g}]" in head
+    style().close(fig)

@@ -302,11 +302,14 @@ def test_the_presets_closed_loop_is_said_in_the_text():
         assert "closed loop with the config's controller (F = [[2.038,-0.458],[0,0]], δ_U = 0.02 s)" in text, args
 
 
-def test_frequency_text_fits_and_says_a_bandwidth_beyond_the_band():
-    """The table cut its names ("lateral_acceleration…") and printed "—" for a crossing above 10 Hz."""
-    text = run("frequency")
-    check_lines(text)
-    row = next(line for line in text.splitlines() if line.startswith("bandwidth_r"))
+def test_frequency_text_fits_100_columns_and_cuts_no_name():
+    """The table cut its names ("lateral_acceleration…") when stdout was not a wide terminal."""
+    check_lines(run("frequency"))
+
+
+def test_frequency_text_says_a_bandwidth_beyond_the_band():
+    """``bandwidth_r`` printed "—" for a crossing above the 10 Hz search band."""
+    row = next(line for line in run("frequency").splitlines() if "bandwidth_r" in line)
     assert "> 10 Hz" in row and "—" not in row
 
 
