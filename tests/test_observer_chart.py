@@ -170,3 +170,29 @@ def test_cli_observer_chart_bad_input():
     assert r.returncode == 2 and "--vx" in r.stderr and "Traceback" not in r.stderr
     r = _cli(["observer-chart", "--vx", "1:60:2", "--y", "-5:5:2", "--serial", "--no-plot"])
     assert r.returncode == 2 and "ρ > 0" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_chart_figure_title_states_the_configs_controller_and_its_delay(tmp_path, monkeypatch):
+    """``observer-chart``'s figure named its own poles (−10, −15) and left the delay out of its title. The
+    figure the command draws is read back through the plotting function it calls (the same on 1bf5f6e)."""
+    from click.testing import CliRunner
+
+    import singletrack.plotting.observer as po
+    from singletrack.cli import main
+
+    drawn = []
+    original = po.plot_observer_chart
+
+    def kept(*args, **kwargs):
+        fig = original(*args, **kwargs)
+        fig.savefig = lambda *a, **k: None   # the title is what is read: no PNG to render
+        drawn.append(fig)
+        return fig
+
+    monkeypatch.setattr(po, "plot_observer_chart", kept)
+    r = CliRunner().invoke(main, ["observer-chart", "--vx", "20:20:1", "--y", "10:10:1", "--serial", "--no-progress",
+                                  "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    (fig,) = drawn
+    title = " ".join(" ".join(ax.get_title() for ax in fig.axes).split())
+    assert "δ_U = 0.02 s" in title and "config's controller" in title, title
