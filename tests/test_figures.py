@@ -524,13 +524,20 @@ def test_save_figure_writes_the_pixels_savefig_writes(tmp_path):
     assert changed == saved("d.png", figure("changed"), lambda f, p: f.savefig(p, dpi=150)) != plain
 
 
+@functools.cache
+def _closed_frequency():
+    """``frequency``'s (JSON, response, metrics) of the preset: its controller's closed loop."""
+    from singletrack.cli.cmd_frequency import frequency_dict
+
+    return frequency_dict(load_config(preset="paper"))
+
+
 def test_closed_loop_bode_log_ticks_are_not_mixed():
     """The closed-loop Bode (the preset's controller) labelled the a_y gain axis "10⁰, 2×10⁰, … 6×10¹, 10²":
     decades and multiples of them in one axis. Minor ticks count too; interfaces of 1bf5f6e only."""
-    from singletrack.cli.cmd_frequency import frequency_dict
     from singletrack.plotting.frequency import plot_bode
 
-    _, fr, met = frequency_dict(load_config(preset="paper"))
+    _, fr, met = _closed_frequency()
     fig = plot_bode(fr, metrics=met["full"])
     fig.canvas.draw()
     for ax in fig.axes:
@@ -546,13 +553,11 @@ def test_closed_loop_bode_log_ticks_are_not_mixed():
 def test_closed_loop_bode_title_states_the_controller():
     """The preset's closed loop was titled "(closed loop, δ_U = 0.02 s)": not which controller; interfaces
     of 1bf5f6e only."""
-    from singletrack.cli.cmd_frequency import frequency_dict
     from singletrack.plotting.frequency import plot_bode
 
-    cfg = load_config(preset="paper")
-    _, fr, met = frequency_dict(cfg)
+    _, fr, met = _closed_frequency()
     fig = plot_bode(fr, metrics=met["full"])
-    F = np.array(cfg["controller"]["gain"])
+    F = np.array(load_config(preset="paper")["controller"]["gain"])
     head = fig.get_suptitle()
     assert "closed loop" in head and "δ_U = 0.02 s" in head
     assert f"F = [{F[0, 0]:.3g} {F[0, 1]:.3g}; {F[1, 0]:.3g} {F[1, 1]:.3g}]" in head
