@@ -109,3 +109,19 @@ def test_analyze_says_neutral_steer_for_an_index_of_one():
     r = _run(["analyze", "--preset", "commonroad-bmw320i"])
     assert r.exit_code == 0
     assert "(neutral steer)" in r.output and "(understeer)" not in r.output
+
+
+def test_equilibria_and_phase_print_round_off_as_zero_and_eigenvalues_without_plus_0j(tmp_path):
+    """``equilibria`` printed "r* = -0 rad/s" for the zero equilibrium and "0.226787+0j" for a
+    real eigenvalue; ``phase`` printed the same coordinates."""
+    import re
+
+    from singletrack.cli._shared import eigenvalues_text, state_value
+
+    assert state_value(-0.0) == "0" and state_value(1.02634e-48) == "0" and state_value(-0.0712357) == "-0.0712357"
+    assert eigenvalues_text([-1 + 2j, -1 - 2j, 0.5 + 0j]) == "0.5, -1 ± 2j"
+    for args in (["equilibria", "--no-spectra"], ["phase", "--n", "2", "--t-end", "0.2", "--no-full",
+                                                  "--out", str(tmp_path)]):
+        r = _run(args)
+        assert r.exit_code == 0, r.output
+        assert "r* = 0 rad/s" in r.output and not re.search(r"= -0 |-0 rad|\+0j", r.output), r.output

@@ -46,6 +46,34 @@ def number(value, digits: int = 4) -> str:
     return format(v + 0.0, f".{int(digits)}g")  # + 0.0: no "-0"
 
 
+#: equilibrium values below this are round-off of an exact zero [rad, rad/s]
+ROUND_OFF = 1e-12
+
+
+def state_value(v: float, digits: int = 6) -> str:
+    """An equilibrium's coordinate for a person: round-off of zero (|v| < :data:`ROUND_OFF`) as 0,
+    never "-0", ``digits`` significant digits."""
+    v = float(v)
+    return format(0.0 if abs(v) < ROUND_OFF else v + 0.0, f".{int(digits)}g")
+
+
+def eigenvalues_text(values, digits: int = 6) -> str:
+    """Eigenvalues for a person: "a" for a real one, "a ± bj" for a pair (once), "a + bj" otherwise,
+    rightmost first; no "-0", no "+0j"."""
+    out, seen = [], []
+    for e in sorted((complex(v) for v in values), key=lambda e: (-e.real, -abs(e.imag))):
+        re, im = e.real + 0.0, e.imag + 0.0
+        if im == 0:
+            out.append(format(re, f".{digits}g"))
+        elif any(abs(re - a) <= 1e-12 * max(1.0, abs(a)) and abs(im + b) <= 1e-12 * max(1.0, abs(b))
+                 for a, b in seen):
+            continue   # the conjugate of a pair written already
+        else:
+            seen.append((re, im))
+            out.append(f"{re:.{digits}g} ± {abs(im):.{digits}g}j")
+    return ", ".join(out)
+
+
 def quantity(value, unit: str = "", digits: int = 4) -> str:
     """``number(value)`` followed by its unit (none for ``-``, a missing value or a text value; ``°``
     written without a space)."""

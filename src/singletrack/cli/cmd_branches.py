@@ -58,8 +58,7 @@ def _not_with(option, value, parameter, allowed):
 
 def _text(s: dict) -> list[str]:
     """The summary in words: one line per branch, one per change of type."""
-    def g(x):
-        return f"{x + 0.0:.6g}"  # + 0.0: no "-0"
+    from ._shared import state_value as g
 
     vx_sweep = s["parameter"] == "vx"
     lines = [f"loop: {s['loop_text']} (equilibria of a constant steering, the reduced model's types)", s["message"]]

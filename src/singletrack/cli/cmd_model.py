@@ -70,23 +70,14 @@ def _fmt_eigs(e):
     return ", ".join(f"{re:.6g}{'' if im == 0 else f' {im:+.6g}j'}" for re, im in e)
 
 
-#: equilibrium values below this are round-off of an exact zero [rad, rad/s]
-ROUND_OFF = 1e-12
-
-
-def _clean(v: float) -> float:
-    """A printed value: round-off of zero (|v| < :data:`ROUND_OFF`) as 0, never "-0"."""
-    return 0.0 if abs(v) < ROUND_OFF else v + 0.0
-
-
 def _print_analysis(d):
-    from ._shared import paragraph, table
+    from ._shared import paragraph, state_value, table
 
     rows = []
     eq = d["equilibrium"]
-    z = {k: _clean(eq[k]) for k in ("beta", "r", "delta1", "delta2")}
-    rows.append(["equilibrium", f"β* = {z['beta']:.6g} rad, r* = {z['r']:.6g} rad/s, δ* = "
-                 f"[{z['delta1']:.6g}, {z['delta2']:.6g}] rad ({eq['message']})"])
+    z = {k: state_value(eq[k]) for k in ("beta", "r", "delta1", "delta2")}
+    rows.append(["equilibrium", f"β* = {z['beta']} rad, r* = {z['r']} rad/s, δ* = "
+                 f"[{z['delta1']}, {z['delta2']}] rad ({eq['message']})"])
     rows.append(["cornering stiffness C̃",
                  f"[{d['cornering_stiffness'][0]:.6g}, {d['cornering_stiffness'][1]:.6g}] N/rad"])
     rows.append(["understeer index C̃1 l1/(C̃2 l2)", f"{d['understeer_index']:.6g} ({d['steering_tendency']})"])

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from ._shared import loop_options
+from ._shared import eigenvalues_text, loop_options, state_value
 from .app import check_angle_option, command_loop, common_options, finish, load_from_cli, loop_report, main
 
 __all__ = ["phase_cmd", "equilibria_cmd"]
@@ -77,7 +77,7 @@ def phase_cmd(config, preset, sets, as_json, beta_range, r_range, n, t_end, open
     def text():
         click.echo(f"loop: {summary['loop_text']}")
         for e in P.equilibria:
-            click.echo(f"{e['type']:>15}: β* = {e['beta']:.6g} rad, r* = {e['r']:.6g} rad/s")
+            click.echo(f"{e['type']:>15}: β* = {state_value(e['beta'])} rad, r* = {state_value(e['r'])} rad/s")
         click.echo(f"{len(P.reduced)} reduced and {len(P.full)} full trajectories, {len(P.separatrices)} separatrix "
                    f"branches; {P.message}")
 
@@ -110,9 +110,10 @@ def equilibria_cmd(config, preset, sets, as_json, delta1, delta2, beta_range, r_
     click.echo(f"loop: {open_loop['loop_text']} (the equilibria of a constant steering)")
     click.echo(E.message)
     for p in E:
-        ev = ", ".join(f"{e.real:.6g}{e.imag:+.3g}j" for e in sorted(p.reduced_eigenvalues, key=lambda e: -e.real))
-        line = f"{p.type:>15}: β* = {p.X[0]:.6g} rad, r* = {p.X[1]:.6g} rad/s; reduced λ = {ev}"
+        ev = eigenvalues_text(p.reduced_eigenvalues)
+        line = (f"{p.type:>15}: β* = {state_value(p.X[0])} rad, r* = {state_value(p.X[1])} rad/s; "
+                f"reduced λ = {ev} 1/s")
         if p.full is not None:
-            line += (f"; full max Re λ = {p.full['max_real']:.8g} ({p.full['verdict']}, "
+            line += (f"; full max Re λ = {p.full['max_real']:.8g} 1/s ({p.full['verdict']}, "
                      f"{'certified' if p.full['certified'] else 'not certified'})")
         click.echo(line)

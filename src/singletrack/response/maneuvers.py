@@ -837,7 +837,8 @@ def steady_circle_maneuver(cfg, *, radius=None, speed=None, n: int = 40, stabili
              "understeer_gradient_linear_deg_per_g": "deg/g", "understeer_gradient_difference": "-",
              "steering_gradient_handwheel_deg_per_g": "deg/g", "sideslip_gradient_deg_per_g": "deg/g",
              "yaw_rate_gain": "1/s", "max_lateral_acceleration": "m/s^2", "linear_max": "m/s^2",
-             "fit_range": "m/s^2", "stable_up_to": "m/s^2", "fold_ay": "m/s^2", "vx": "m/s", "radius": "m", "wheelbase": "m"}
+             "fit_range": "m/s^2", "stable_up_to": "m/s^2", "fold_ay": "m/s^2", "vx": "m/s", "radius": "m",
+             "wheelbase": "m"}
     return ManeuverResult("steady-circle", metrics, differs, [], [], {"points": rows}, units, status, msg,
                           time.perf_counter() - wall)
 
