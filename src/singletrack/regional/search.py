@@ -348,5 +348,6 @@ def equilibria(model: SingleTrack, delta=(0.0, 0.0), *, alpha_max: float = math.
         out.append(EquilibriumPoint(eq, J, ev, kind, fold, full, note))
     out.sort(key=lambda p: p.X[1])
     status = 1 if notes else 0
-    msg = f"{len(out)} {'equilibrium' if len(out) == 1 else 'equilibria'}: " + ", ".join(p.type for p in out) + ("; " + "; ".join(notes) if notes else "")
+    msg = (f"{len(out)} {'equilibrium' if len(out) == 1 else 'equilibria'}: " + ", ".join(p.type for p in out)
+           + ("; " + "; ".join(notes) if notes else ""))
     return EquilibriumSet(tuple(out), d, domain, status=status, message=msg)
