@@ -63,7 +63,8 @@ def plot_estimate(result, reference=None, title: str | None = None, loop: dict |
     for ax in (a, b, c, c2, d):
         ax.legend(loc="best")
     head = title or run_heading(result, "observer-based loop", loop)
-    fig.suptitle(head, fontsize=10 if not result.success else 12, color="C3" if not result.success else "black")
+    ok = bool(getattr(result, "success", True))   # a run's record (SimpleNamespace) may carry no status
+    fig.suptitle(head, fontsize=12 if ok else 10, color="black" if ok else "C3")
     return place_legends(fig)
 
 
