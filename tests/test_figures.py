@@ -65,6 +65,11 @@ def _maneuver(name: str, open_loop: bool = False):
 
 
 @functools.cache
+def _basin_case():
+    return st.basin(None, "beta:-0.1:0.1:7", "r:-0.3:0.3:7", t_end=1.0, refine=2, execution=SERIAL)
+
+
+@functools.cache
 def _simulation():
     return st.simulate(_model(), t_end=0.3, x0=(0.03, -0.25))
 
@@ -164,8 +169,7 @@ def _figures_of(name):
         # the command's title: its loop in words, long enough to reach past the narrowed axes
         return [phase.plot_phase(P, loop=loop_report(Loop.of(F, 0.0, 0.2, "controller.gain")))]
     if name == "basin":
-        res = st.basin(None, "beta:-0.1:0.1:7", "r:-0.3:0.3:7", t_end=1.0, refine=2, execution=SERIAL)
-        return [basin.plot_basin(res.to_xarray())]
+        return [basin.plot_basin(_basin_case().to_xarray())]
     if name == "branches":
         B = st.equilibrium_branches(_model(), "delta1", alpha_max=0.3)
         V = st.equilibrium_branches(_model(), "vx", values=[40.0, 50.0, 60.0])
@@ -446,13 +450,20 @@ def test_phase_portrait_marks_undecided_ends_unstable_manifolds_and_the_closed_l
 
 
 def test_basin_legend_names_every_marker_hatches_inferred_cells_and_overlays_separatrices():
-    from matplotlib.collections import PatchCollection
-
     fig = _fig("basin")
     labels = " | ".join(t.get_text() for lg in fig.legends for t in lg.get_texts())
     for words in ("saddle", "stable node", "X₀", "ray", "separatrix", "inferred from the reduced map"):
         assert words in labels, words
-    assert any(isinstance(c, PatchCollection) and c.get_hatch() for c in fig.axes[0].collections)
+    # the hatch covers exactly the inferred cells: each inferred cell's centre, no simulated one's
+    ds = _basin_case().to_xarray()
+    inf = np.asarray(ds["full_inferred"].values, dtype=bool)
+    assert 0 < inf.sum() < inf.size
+    hatched = [p for p in fig.axes[0].patches if p.get_hatch()]
+    assert len(hatched) == 1
+    path = hatched[0].get_path()
+    B, R = np.meshgrid(np.degrees(ds["beta"].values), np.degrees(ds["r"].values))
+    inside = path.contains_points(np.column_stack([B.ravel(), R.ravel()])).reshape(inf.shape)
+    assert np.array_equal(inside, inf)
 
 
 def test_branch_insets_have_axis_labels():

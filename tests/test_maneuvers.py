@@ -383,7 +383,11 @@ def test_cli_steady_circle_constant_steer(tmp_path):
     assert [p["vx"] for p in d["metrics"]["points"]] == pytest.approx([6.25, 12.5, 18.75, 25.0])
     # up to the limit: the sweep stops where a_y stops growing on the steering's branch
     steer = math.radians(40) / paper().vehicle.steering_ratio
-    res = mv.steady_circle_maneuver(load_config(preset="paper"), steer=steer, speed=40.0, n=8, stability=False)
+    # its stable points lie far from a_y = 0: the fit differs from l·K by more than 5 %, and says so
+    with pytest.warns(UserWarning, match=r"differs from the linear value l·K = -0.3971 °/g by \+1\d\.\d %"):
+        res = mv.steady_circle_maneuver(load_config(preset="paper"), steer=steer, speed=40.0, n=8, stability=False)
+    assert res.status == 1 and res.metrics["full"]["understeer_gradient_warning"]
+    assert res.metrics["full"]["understeer_gradient_difference"] > 0.05
     ay = np.array([p["ay"] for p in res.metrics["points"]])
     assert res.metrics["limit_reached"] and 3 <= ay.size < 8 and np.all(ay > 0) and np.all(np.diff(ay) > 0)
     for bad in (["--steer", "0"], ["--steer", "10", "--radius", "40"], ["--steer", "10", "--open-loop"]):

@@ -32,21 +32,31 @@ def _rgb(codes, n_attr):
 
 
 def _hatch_inferred(ax, ds, xs, ys, dx, dy, transposed: bool):
-    """Hatch the full-model cells inferred from a refinement block's corners (not simulated)."""
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Rectangle
+    """Hatch the full-model cells inferred from a refinement block's corners (not simulated).
+
+    The cells are drawn as one compound path, a rectangle per run of neighbouring inferred cells
+    along the x axis: Agg fills one hatched path once, where a patch per cell (2234 of a 50 × 50
+    basin) was filled cell by cell (seconds of the command's figure)."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
 
     if "full_inferred" not in ds:
         return 0
     inf = np.asarray(ds["full_inferred"].values, dtype=bool)
-    jy, jx = np.nonzero(inf)
-    if not jy.size:
+    if not inf.any():
         return 0
-    cx, cy = (ys[jy], xs[jx]) if transposed else (xs[jx], ys[jy])
-    wx, wy = (2 * dy, 2 * dx) if transposed else (2 * dx, 2 * dy)
-    rects = [Rectangle((a - wx / 2, b - wy / 2), wx, wy) for a, b in zip(cx, cy, strict=True)]
-    ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor="0.35", hatch="////", lw=0.0, zorder=2))
-    return int(jy.size)
+    rects = []
+    for jy in range(inf.shape[0]):
+        row = np.concatenate(([False], inf[jy], [False]))
+        edges = np.flatnonzero(row[1:] != row[:-1])
+        for a, b in zip(edges[0::2], edges[1::2], strict=True):   # cells a … b−1 of this row
+            x0, x1, y0, y1 = xs[a] - dx, xs[b - 1] + dx, ys[jy] - dy, ys[jy] + dy
+            rects.append([(y0, x0), (y1, x0), (y1, x1), (y0, x1)] if transposed
+                         else [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+    verts = np.array([p for r in rects for p in (*r, r[0])], dtype=float)
+    codes = np.tile([Path.MOVETO, Path.LINETO, Path.LINETO, Path.LINETO, Path.CLOSEPOLY], len(rects))
+    ax.add_patch(PathPatch(Path(verts, codes), facecolor="none", edgecolor="0.35", hatch="////", lw=0.0, zorder=2))
+    return int(inf.sum())
 
 
 def plot_basin(ds, title: str | None = None, ray=(0.03, -0.25)):
