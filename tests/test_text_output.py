@@ -142,6 +142,10 @@ def test_maneuver_step_prints_units_and_takes_handwheel_or_road_wheel_degrees(tm
     assert d["metrics"]["delta"] == pytest.approx(math.radians(1.0), rel=1e-12)      # 16° handwheel / 16
     d = json.loads(run(*args, "--amplitude", "1", "--road-wheel", "--json"))
     assert d["metrics"]["delta"] == pytest.approx(math.radians(1.0), rel=1e-12)      # 1° road wheel
+    # beyond ±π/2 of road-wheel steering: the error names the value as typed, in its unit
+    r = CliRunner().invoke(main, [*args, "--amplitude", "2000"])
+    assert r.exit_code == 2 and "`--amplitude` = '2000° handwheel'" in r.output and "±1440° handwheel" in r.output
+    assert "2.182 rad of road-wheel steering (vehicle.steering_ratio = 16)" in r.output and "Traceback" not in r.output
 
 
 def test_maneuver_frequency_prints_its_result_and_takes_degrees(tmp_path):

@@ -167,13 +167,24 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, roa
         check_key(speed, "vehicle.vx", "--speed")
     ratio = cfg.params.vehicle.steering_ratio
 
-    def road_wheel_rad(value, option):
-        """A steering option [° handwheel, or ° road wheel with --road-wheel] as road-wheel radians."""
+    def road_wheel_rad(value, option, saturation=None):
+        """A steering option [° handwheel, or ° road wheel with --road-wheel] as road-wheel radians,
+        within ±π/2 (or the loop's steering limit ``saturation`` [rad]) of road-wheel steering; the
+        error names the value as given, in the option's unit."""
         if value is None:
             return None
         if not math.isfinite(value):
             raise ConfigError(option, value, "a finite steering angle [° handwheel; ° road wheel with --road-wheel]")
-        return math.radians(value) if road_wheel else math.radians(value) / ratio
+        rad = math.radians(value) if road_wheel else math.radians(value) / ratio
+        lim = math.pi / 2 if saturation is None else float(saturation)
+        if abs(rad) > lim:
+            unit, per = ("° road wheel", 1.0) if road_wheel else ("° handwheel", ratio)
+            raise ConfigError(option, f"{value:g}{unit}",
+                              f"a steering angle within ±{math.degrees(lim) * per:.4g}{unit} (±{lim:.4g} rad of "
+                              "road-wheel steering" + (", controller.saturation)" if saturation is not None else ")"),
+                              f"{value:g}{unit} is {rad:.4g} rad of road-wheel steering"
+                              + ("" if road_wheel else f" (vehicle.steering_ratio = {ratio:g})") + ".")
+        return rad
 
     if amplitude_rad is not None:
         import warnings
@@ -207,14 +218,14 @@ def maneuver_cmd(name, config, preset, sets, as_json, out, speed, amplitude, roa
         if rise_time is None or not (math.isfinite(rise_time) and rise_time > 0):
             raise ConfigError("--rise-time", rise_time, "a rise time > 0 [s]")
         check_key(rise_time, "input.rise_time", "--rise-time")
-        delta = road_wheel_rad(amplitude, "--amplitude")
+        delta = road_wheel_rad(amplitude, "--amplitude", loop.saturation)
         res = mv.step_maneuver(cfg, delta=delta, lateral_acceleration=ay, rise_time=rise_time, t_end=t_end,
                                speed=speed, loop=loop)
     elif name == "frequency":
         if band[0] <= 0 or band[1] <= band[0]:
             raise ConfigError("--band", list(band), "0 < F_LOW < F_HIGH [Hz]",
                               "A random steer needs its band of frequencies.")
-        amp = amplitude_rad if amplitude_rad is not None else road_wheel_rad(amplitude, "--amplitude")
+        amp = amplitude_rad if amplitude_rad is not None else road_wheel_rad(amplitude, "--amplitude", loop.saturation)
         res = mv.frequency_maneuver(cfg, amplitude=1e-5 if amp is None else amp, kind=kind, band=band,
                                     period=period, seed=seed, speed=speed, loop=loop)
     elif name == "sine-with-dwell":
