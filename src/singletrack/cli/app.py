@@ -334,10 +334,13 @@ def loop_text(loop, observer=None) -> str:
 def loop_report(loop, observer=None) -> dict:
     """The loop entries of a command's JSON: :meth:`~singletrack.control.resolve.Loop.describe`
     (``loop``, ``gain``, ``delay``, ``saturation``, ``gain_source``), ``observer_outputs`` (None
-    without an observer) and ``loop_text`` (:func:`loop_text`)."""
-    from ..control.resolve import observer_parts
+    without an observer) and ``loop_text`` (:func:`~singletrack.control.resolve.loop_words`).
+    ``loop``: a Loop, or such a description (a run's, :func:`~singletrack.control.resolve.describe_run`)."""
+    from collections.abc import Mapping
 
-    d = loop.describe()
+    from ..control.resolve import loop_words, observer_parts
+
+    d = dict(loop) if isinstance(loop, Mapping) else loop.describe()
     d["observer_outputs"] = None if observer is None else observer_parts(observer)[1]
-    d["loop_text"] = loop_text(loop, observer)
+    d["loop_text"] = loop_words(d, observer)
     return d

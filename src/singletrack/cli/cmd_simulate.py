@@ -16,24 +16,6 @@ import click
 from .app import common_options, files_of, finish, load_from_cli, loop_report, main
 
 
-def run_loop(cfg, res):
-    """The loop a run applied (its resolved ``[controller]``), as a :class:`~singletrack.control.resolve.Loop`."""
-    from ..control.resolve import Loop
-
-    c = res.config.get("controller", {})
-    sat = c.get("saturation")
-    sat = None if sat in (None, "none") else float(sat)
-    if "statespace" in c:  # a dynamic controller: the config's file (the run records its description)
-        from ..control.lti import load_controller
-
-        K = load_controller(cfg["controller"]["statespace"])
-        return Loop.of_controller(K, c["delay"], sat, "controller.statespace")
-    if "gain" not in c:
-        return Loop.of(None, 0.0, sat)
-    src = "controller.poles" if "poles" in cfg["controller"] and "gain" not in cfg["controller"] else "controller.gain"
-    return Loop.of(c["gain"], c["delay"], sat, src, delay_initial=c.get("delay_initial", "zero"))
-
-
 @main.command("simulate")
 @common_options
 @click.option("--out", type=click.Path(file_okay=False), default="out", show_default=True,
@@ -42,13 +24,17 @@ def run_loop(cfg, res):
 @click.option("--no-plot", is_flag=True, help="Skip simulation.png.")
 def simulate_cmd(config, preset, sets, as_json, out, quiet, no_plot):
     """Simulate the ODE-PDE model (schemes: `singletrack schemes`; see [simulation] in the config)."""
+    from ..control.resolve import describe_run
     from ..simulation import simulate
 
     cfg = load_from_cli(config, preset, sets)
     res = simulate(cfg, progress=False if quiet else None)
     summary = res.summary()
     obs = res.config.get("observer")  # the resolved config always holds the table; a run's observer has a method
-    summary.update(loop_report(run_loop(cfg, res), obs if isinstance(obs, dict) and "method" in obs else None))
+    c = cfg["controller"]   # a gain placed from the config's poles is recorded as a gain: say where it came from
+    placed = "controller.poles" if "poles" in c and "gain" not in c else None
+    summary.update(loop_report(describe_run(res.config, placed), obs if isinstance(obs, dict) and "method" in obs
+                               else None))
     files = res.export(out, plot=not no_plot, loop=summary)
     summary["files"] = files_of(files, out)
 

@@ -64,10 +64,12 @@ def observer_parts(observer):
     return observer.method, list(observer.outputs), np.asarray(observer.eigenvalues)
 
 
-def describe_run(config: Mapping) -> dict:
+def describe_run(config: Mapping, gain_source: str | None = None) -> dict:
     """The description (:meth:`Loop.describe`) of the loop a run applied, read from its resolved
     config (``SimulationResult.config``): the ``[controller]`` table's gain or dynamic controller,
-    delay and saturation; the open loop where the table holds neither."""
+    delay and saturation; the open loop where the table holds neither. ``gain_source`` names who
+    chose a gain where the caller knows better than the resolved table (``"controller.poles"``:
+    the gain was placed from the config's poles)."""
     c = config.get("controller", {}) or {}
     sat = c.get("saturation")
     d = {"loop": "open", "gain": None, "delay": 0.0, "saturation": None if sat in (None, "none") else float(sat),
@@ -76,7 +78,8 @@ def describe_run(config: Mapping) -> dict:
         d.update(loop="closed", gain=[[0.0, 0.0], [0.0, 0.0]], delay=float(c.get("delay", 0.0)),
                  gain_source="controller.statespace", controller=dict(c["statespace"]))
     elif c.get("gain") is not None:
-        d.update(loop="closed", gain=c["gain"], delay=float(c.get("delay", 0.0)), gain_source="controller.gain")
+        d.update(loop="closed", gain=c["gain"], delay=float(c.get("delay", 0.0)),
+                 gain_source=gain_source or "controller.gain")
     return d
 
 
